@@ -1,0 +1,20 @@
+"""wgpu-illum: the classic illumination models on WGSL passes, with a float64 NumPy twin.
+
+    import wgpu_illum as wi
+    scene = wi.load_scene("assets/scenes/default.toml")
+    img = wi.render(scene)                 # (H, W, 4) float32 linear RGBA
+    r = wi.Renderer()                      # holds the device and pipelines; reuse across frames
+"""
+
+from .errors import GPUError, InputError, NoAdapterError, WgpuIllumError
+from .gpu import Context
+from .output import write_image
+from .renderer import Renderer, RenderResult, render
+from .scene import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene,
+                    SpotLight, Transform, load_scene)
+
+__version__ = "0.1.0"
+
+__all__ = ["Camera", "Context", "DirectionalLight", "GPUError", "InputError", "Material", "NoAdapterError",
+           "Object", "Output", "PointLight", "Primitive", "RenderResult", "Renderer", "Scene", "SpotLight",
+           "Transform", "WgpuIllumError", "load_scene", "render", "write_image"]

@@ -1,0 +1,802 @@
+"""Triangle meshes: the built-in primitives, loading mesh files, and vertex normals.
+
+Every mesh the renderer draws is a :class:`MeshData`: indexed triangles in object space with one
+normal per vertex.  It comes either from :func:`make_primitive` (a sphere, plane, box, cylinder or
+torus with analytic normals) or from :func:`load_mesh` (OBJ, PLY, STL, OFF, glTF/GLB via trimesh),
+and then goes through :func:`prepare_mesh`, which applies the object's ``normals`` choice
+(``"file"``, ``"uniform"``, ``"angle"`` or ``"area"``).
+
+Conventions
+-----------
+* Triangles are counter-clockwise seen from outside: the geometric normal
+  ``cross(p1 - p0, p2 - p0)`` points out of the surface (right-hand rule).
+* Normals are unit length, or exactly zero for a *degenerate vertex* (one whose adjacent faces
+  all have zero area, or whose adjacent face normals cancel).  The renderer shades a vertex with a
+  zero normal with ambient + emission only (no diffuse or specular term).
+* A face is treated as zero-area when ``|cross(p1 - p0, p2 - p0)| <= 1e-10 * L**2``, with ``L``
+  its longest edge (it is collinear to far below float32 precision); it gets a zero face normal and
+  contributes nothing to vertex normals.
+* Recomputing normals (:func:`prepare_mesh` with ``"uniform"``, ``"angle"`` or ``"area"``) welds
+  vertices at bit-identical positions first, so seams that a file or a primitive splits for UVs
+  or hard edges (the sphere's seam and poles, the faces of an STL file, the sides of a box) are
+  smoothed over; pass ``weld=False`` to work on the index topology as it is.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import numbers
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, did_you_mean
+
+__all__ = [
+    "MeshData",
+    "make_primitive",
+    "load_mesh",
+    "vertex_normals",
+    "prepare_mesh",
+    "face_normals",
+    "PRIMITIVE_DEFAULTS",
+    "WEIGHTINGS",
+    "NORMAL_MODES",
+    "MAX_TRIANGLES",
+]
+
+#: The most triangles one primitive may have.
+MAX_TRIANGLES = 20_000_000
+#: The largest ``segments`` / ``rings`` / ``divisions`` value a primitive accepts.
+MAX_DIVISIONS = 4096
+#: Vertex-normal weightings of :func:`vertex_normals`.
+WEIGHTINGS = ("uniform", "angle", "area")
+#: The values of an object's ``normals`` field (see :func:`prepare_mesh`).
+NORMAL_MODES = ("file",) + WEIGHTINGS
+
+# A face is zero-area when |cross| <= _DEGENERATE_REL * (longest edge)^2.
+_DEGENERATE_REL = 1e-10
+
+#: Parameters of each primitive kind and their defaults (as in :class:`wgpu_illum.scene.Primitive`).
+PRIMITIVE_DEFAULTS: dict[str, dict] = {
+    "sphere": {"radius": 1.0, "segments": 64, "rings": 32},
+    "plane": {"size": (2.0, 2.0), "divisions": (1, 1)},
+    "box": {"size": (1.0, 1.0, 1.0), "divisions": 1},
+    "cylinder": {"radius": 0.5, "height": 1.0, "segments": 64, "rings": 1, "caps": True},
+    "torus": {"major_radius": 1.0, "minor_radius": 0.25, "major_segments": 64,
+              "minor_segments": 32},
+}
+
+
+# --------------------------------------------------------------------------------------------
+# MeshData
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class MeshData:
+    """An indexed triangle mesh in object space.
+
+    Attributes
+    ----------
+    positions : (n, 3) float32
+      Vertex positions, object space.
+    normals : (n, 3) float32
+      Vertex normals, unit length or exactly zero (degenerate vertex).
+    faces : (m, 3) uint32
+      Vertex indices, counter-clockwise seen from outside (outward = right-hand rule).
+    uvs : (n, 2) float32 or None
+      Texture coordinates, when the file (or primitive) has them.
+    normals_from_file : bool
+      True when ``normals`` came from the file, or are the analytic normals of a primitive.
+
+    The arrays are converted to the dtypes above (C-contiguous) on construction; a shape that
+    does not match raises ``ValueError``.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    uvs: np.ndarray | None = None
+    normals_from_file: bool = False
+
+    def __post_init__(self):
+        self.positions = np.ascontiguousarray(self.positions, dtype=np.float32).reshape(-1, 3)
+        n = len(self.positions)
+        self.normals = np.ascontiguousarray(self.normals, dtype=np.float32)
+        if self.normals.shape != (n, 3):
+            raise ValueError(f"normals must have shape ({n}, 3), got {self.normals.shape}")
+        faces = np.asarray(self.faces)
+        if faces.size == 0:
+            faces = faces.reshape(0, 3)
+        if faces.ndim != 2 or faces.shape[1] != 3:
+            raise ValueError(f"faces must have shape (m, 3), got {faces.shape}")
+        if faces.size and (faces.min() < 0 or faces.max() >= n):
+            raise ValueError(f"face indices must be in [0, {n - 1}]")
+        self.faces = np.ascontiguousarray(faces, dtype=np.uint32)
+        if self.uvs is not None:
+            self.uvs = np.ascontiguousarray(self.uvs, dtype=np.float32)
+            if self.uvs.shape != (n, 2):
+                raise ValueError(f"uvs must have shape ({n}, 2), got {self.uvs.shape}")
+        self.normals_from_file = bool(self.normals_from_file)
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.positions)
+
+    @property
+    def face_count(self) -> int:
+        return len(self.faces)
+
+    def face_normals(self) -> np.ndarray:
+        """Unit geometric normals of the faces (right-hand rule).
+
+        Returns
+        -------
+        normals : (m, 3) float64
+          Unit normals; exactly zero for zero-area faces.
+        """
+        return face_normals(self.positions, self.faces)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounding box of the vertex positions.
+
+        Returns
+        -------
+        lo, hi : (3,) float64
+          Componentwise minimum and maximum (both zero for a mesh without vertices).
+        """
+        if len(self.positions) == 0:
+            return np.zeros(3), np.zeros(3)
+        p = self.positions.astype(np.float64)
+        return p.min(axis=0), p.max(axis=0)
+
+    def copy(self) -> "MeshData":
+        return MeshData(self.positions.copy(), self.normals.copy(), self.faces.copy(),
+                        None if self.uvs is None else self.uvs.copy(), self.normals_from_file)
+
+
+# --------------------------------------------------------------------------------------------
+# Normals
+# --------------------------------------------------------------------------------------------
+
+def _face_geometry(positions, faces):
+    """Return (p0, p1, p2, cross, valid) for each face, float64; valid = non-zero-area & finite."""
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces).reshape(-1, 3).astype(np.intp, copy=False)
+    p0, p1, p2 = p[f[:, 0]], p[f[:, 1]], p[f[:, 2]]
+    e01, e02, e12 = p1 - p0, p2 - p0, p2 - p1
+    cross = np.cross(e01, e02)
+    with np.errstate(invalid="ignore", over="ignore"):
+        mag = np.linalg.norm(cross, axis=1)
+        longest2 = np.max(np.stack([np.einsum("ij,ij->i", e, e) for e in (e01, e02, e12)]),
+                          axis=0)
+        valid = np.isfinite(mag) & np.isfinite(longest2) & (mag > _DEGENERATE_REL * longest2)
+    return p0, p1, p2, cross, mag, valid
+
+
+def face_normals(positions, faces) -> np.ndarray:
+    """Unit geometric normals ``cross(p1 - p0, p2 - p0) / |...|`` of triangles.
+
+    Parameters
+    ----------
+    positions : (n, 3) float
+    faces : (m, 3) int
+
+    Returns
+    -------
+    normals : (m, 3) float64
+      Unit normals; exactly zero for zero-area (or non-finite) faces.
+    """
+    _, _, _, cross, mag, valid = _face_geometry(positions, faces)
+    out = np.zeros_like(cross)
+    out[valid] = cross[valid] / mag[valid, None]
+    return out
+
+
+def _corner_angles(p0, p1, p2):
+    """Interior angles (m, 3) at the three corners, via atan2(|a x b|, a . b)."""
+    def angle(a, b):
+        return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+    return np.stack([angle(p1 - p0, p2 - p0), angle(p2 - p1, p0 - p1), angle(p0 - p2, p1 - p2)],
+                    axis=1)
+
+
+def _check_weighting(weighting, source=None, field=None, allowed=WEIGHTINGS):
+    if weighting not in allowed:
+        hint = did_you_mean(str(weighting), allowed) if isinstance(weighting, str) else ""
+        raise InputError(source, field or "normals",
+                         f"must be one of {', '.join(repr(a) for a in allowed)} "
+                         f"(got {weighting!r}){hint}")
+
+
+def vertex_normals(positions, faces, weighting: str) -> np.ndarray:
+    """Per-vertex normals from the faces around each vertex.
+
+    Parameters
+    ----------
+    positions : (n, 3) float
+      Vertex positions.
+    faces : (m, 3) int
+      Counter-clockwise triangles (indices into ``positions``).
+    weighting : str
+      ``"uniform"``: normalised sum of the unit normals of the adjacent faces;
+      ``"area"``: normalised sum of the unnormalised cross products (area-weighted);
+      ``"angle"``: normalised sum of the unit face normals, each weighted by the face's interior
+      angle at the vertex.
+
+    Returns
+    -------
+    normals : (n, 3) float64
+      Unit normals.  Zero-area faces contribute nothing; a vertex whose sum is zero (no
+      non-degenerate adjacent face, adjacent normals that cancel) or not finite gets the zero
+      normal, which the renderer shades with ambient + emission only.
+    """
+    _check_weighting(weighting)
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces).reshape(-1, 3).astype(np.intp, copy=False)
+    n = len(p)
+    out = np.zeros((n, 3))
+    if len(f) == 0 or n == 0:
+        return out
+    p0, p1, p2, cross, mag, valid = _face_geometry(p, f)
+    unit = np.zeros_like(cross)
+    unit[valid] = cross[valid] / mag[valid, None]
+    if weighting == "uniform":
+        vec = np.repeat(unit[:, None, :], 3, axis=1)                    # (m, 3 corners, 3)
+        weight = np.repeat(valid.astype(np.float64)[:, None], 3, axis=1)
+    elif weighting == "area":
+        c = np.where(valid[:, None], cross, 0.0)
+        vec = np.repeat(c[:, None, :], 3, axis=1)
+        weight = np.repeat(np.where(valid, mag, 0.0)[:, None], 3, axis=1)
+    else:  # angle
+        with np.errstate(invalid="ignore"):
+            ang = _corner_angles(p0, p1, p2)
+        ang = np.where(valid[:, None] & np.isfinite(ang), ang, 0.0)    # (m, 3)
+        vec = unit[:, None, :] * ang[:, :, None]
+        weight = ang
+    idx = f.ravel()
+    vec = vec.reshape(-1, 3)
+    for c in range(3):
+        out[:, c] = np.bincount(idx, weights=vec[:, c], minlength=n)
+    total = np.bincount(idx, weights=weight.ravel(), minlength=n)     # sum of |contributions|
+    mag_v = np.linalg.norm(out, axis=1)
+    with np.errstate(invalid="ignore"):
+        good = np.isfinite(mag_v) & (mag_v > 1e-9 * total) & (mag_v > 0)
+    out[good] /= mag_v[good, None]
+    out[~good] = 0.0
+    return out
+
+
+def _weld_index(positions):
+    """Map every vertex to a representative of its bit-identical position: (inverse, count)."""
+    p = np.ascontiguousarray(np.asarray(positions, dtype=np.float32).reshape(-1, 3)
+                             + np.float32(0.0))                     # -0 -> +0
+    rows = p.view(np.dtype((np.void, 12))).reshape(-1)             # compare rows bitwise
+    _, inverse = np.unique(rows, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    return inverse, int(inverse.max()) + 1 if len(inverse) else 0
+
+
+def _normals_welded(positions, faces, weighting):
+    """vertex_normals on the position-welded mesh, scattered back to the original vertices."""
+    positions = np.asarray(positions, dtype=np.float32).reshape(-1, 3)
+    if len(positions) == 0:
+        return np.zeros((0, 3))
+    inverse, k = _weld_index(positions)
+    rep = np.zeros((k, 3), dtype=np.float32)
+    rep[inverse] = positions
+    welded = vertex_normals(rep, inverse[np.asarray(faces, dtype=np.intp).reshape(-1, 3)],
+                            weighting)
+    return welded[inverse]
+
+
+def prepare_mesh(mesh: MeshData, normals_mode: str, *, weld: bool = True,
+                 source=None, field=None) -> MeshData:
+    """Apply an object's ``normals`` choice and return a new mesh.
+
+    Parameters
+    ----------
+    mesh : MeshData
+    normals_mode : str
+      ``"file"``: keep the file's (or primitive's analytic) normals when
+      ``mesh.normals_from_file``, else compute ``"uniform"`` ones;
+      ``"uniform"`` / ``"angle"`` / ``"area"``: recompute with that weighting
+      (see :func:`vertex_normals`).
+    weld : bool
+      Recompute over vertices welded by bit-identical position (default), so split seams are
+      smoothed; False uses the index topology as it is.
+    source, field : str or None
+      Named in the :class:`InputError` for an unknown mode (field defaults to ``"normals"``).
+
+    Returns
+    -------
+    mesh : MeshData
+      A copy with float32 ``normals`` (n, 3); ``normals_from_file`` is True only when the file
+      normals were kept.
+    """
+    _check_weighting(normals_mode, source, field, allowed=NORMAL_MODES)
+    if normals_mode == "file" and mesh.normals_from_file:
+        return mesh.copy()
+    weighting = "uniform" if normals_mode == "file" else normals_mode
+    if weld:
+        normals = _normals_welded(mesh.positions, mesh.faces, weighting)
+    else:
+        normals = vertex_normals(mesh.positions, mesh.faces, weighting)
+    return MeshData(mesh.positions.copy(), normals.astype(np.float32), mesh.faces.copy(),
+                    None if mesh.uvs is None else mesh.uvs.copy(), False)
+
+
+# --------------------------------------------------------------------------------------------
+# Primitive parameters
+# --------------------------------------------------------------------------------------------
+
+def _name(prefix, key):
+    return f"{prefix}.{key}" if prefix else key
+
+
+def _fmt(v):
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        return str(int(v))
+    return repr(v) if isinstance(v, str) else str(v)
+
+
+def _as_int(v):
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, numbers.Integral):
+        return int(v)
+    if isinstance(v, numbers.Real) and math.isfinite(float(v)) and float(v).is_integer():
+        return int(v)
+    return None
+
+
+def _as_float(v):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+class _Params:
+    def __init__(self, kind, params, source, prefix):
+        self.kind, self.source, self.prefix = kind, source, prefix
+        self.values = dict(PRIMITIVE_DEFAULTS[kind])
+        allowed = list(self.values)
+        for key, value in params.items():
+            if key not in self.values:
+                raise InputError(source, _name(prefix, key),
+                                 f"unknown parameter for a {kind}"
+                                 f"{did_you_mean(str(key), allowed)}; "
+                                 f"allowed: {', '.join(allowed)}")
+            self.values[key] = value
+
+    def fail(self, key, what):
+        raise InputError(self.source, _name(self.prefix, key),
+                         f"must be {what} (got {_fmt(self.values[key])})")
+
+    def int(self, key, lo, hi=MAX_DIVISIONS):
+        v = _as_int(self.values[key])
+        if v is None or not lo <= v <= hi:
+            self.fail(key, f"an integer in [{lo}, {hi}]")
+        return v
+
+    def ints(self, key, count, lo, hi=MAX_DIVISIONS):
+        """An integer or `count` integers, each in [lo, hi]."""
+        raw = self.values[key]
+        what = f"an integer in [{lo}, {hi}] or {count} such integers"
+        if isinstance(raw, (list, tuple, np.ndarray)):
+            vals = [_as_int(x) for x in raw]
+            if len(vals) != count:
+                self.fail(key, what)
+        else:
+            vals = [_as_int(raw)] * count
+        if any(v is None or not lo <= v <= hi for v in vals):
+            self.fail(key, what)
+        return vals
+
+    def positive(self, key):
+        v = _as_float(self.values[key])
+        if v is None or not v > 0:
+            self.fail(key, "a finite number > 0")
+        return v
+
+    def positives(self, key, count):
+        raw = self.values[key]
+        what = f"a finite number > 0 or {count} such numbers"
+        if isinstance(raw, (list, tuple, np.ndarray)):
+            vals = [_as_float(x) for x in raw]
+            if len(vals) != count:
+                self.fail(key, what)
+        else:
+            vals = [_as_float(raw)] * count
+        if any(v is None or not v > 0 for v in vals):
+            self.fail(key, what)
+        return vals
+
+    def bool(self, key):
+        v = self.values[key]
+        if not isinstance(v, (bool, np.bool_)):
+            self.fail(key, "true or false")
+        return bool(v)
+
+    def cap(self, triangles, what):
+        if triangles > MAX_TRIANGLES:
+            raise InputError(self.source, self.prefix,
+                             f"a {self.kind} with these parameters has {triangles} triangles; "
+                             f"at most {MAX_TRIANGLES} are allowed (lower {what})")
+
+
+# --------------------------------------------------------------------------------------------
+# Primitive geometry
+# --------------------------------------------------------------------------------------------
+
+def _grid_faces(nu, nv, offset=0, flip=False):
+    """Triangles of an (nu+1) x (nv+1) vertex grid, vertex (i, j) at index offset + j*(nu+1) + i.
+
+    Quad (i, j) -> (a, b, c), (a, c, d) with a=(i,j), b=(i+1,j), c=(i+1,j+1), d=(i,j+1): the
+    geometric normal is along dP/du x dP/dv (reversed when flip).
+    """
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="xy")
+    a = (j * (nu + 1) + i).ravel() + offset
+    b, c, d = a + 1, a + nu + 2, a + nu + 1
+    faces = np.stack([np.stack([a, b, c], 1), np.stack([a, c, d], 1)], 1).reshape(-1, 3)
+    return faces[:, ::-1] if flip else faces
+
+
+def _circle(count):
+    """cos, sin of 2*pi*i/count for i = 0..count, the last entry bit-identical to the first."""
+    t = 2.0 * np.pi * np.arange(count) / count
+    c, s = np.cos(t), np.sin(t)
+    return np.append(c, c[0]), np.append(s, s[0])
+
+
+def _sphere(p: _Params) -> MeshData:
+    r = p.positive("radius")
+    seg = p.int("segments", 3)
+    rings = p.int("rings", 2)
+    p.cap(2 * seg * (rings - 1), "segments/rings")
+    cphi, sphi = _circle(seg)
+    theta = np.pi * np.arange(1, rings) / rings              # the rings between the poles
+    ct, st = np.cos(theta), np.sin(theta)
+    # vertex (i around, ring j): (sin t cos p, cos t, -sin t sin p); u = i / seg, v = j / rings
+    n_mid = np.stack([st[:, None] * cphi[None, :],
+                      np.broadcast_to(ct[:, None], (rings - 1, seg + 1)),
+                      -st[:, None] * sphi[None, :]], axis=-1).reshape(-1, 3)
+    u = np.arange(seg + 1) / seg
+    uv_mid = np.stack(np.meshgrid(u, np.arange(1, rings) / rings, indexing="xy"),
+                      axis=-1).reshape(-1, 2)
+    # one pole vertex per segment (u at the segment's middle), exactly on the axis
+    pole_u = (np.arange(seg) + 0.5) / seg
+    north = np.tile([0.0, 1.0, 0.0], (seg, 1))
+    south = np.tile([0.0, -1.0, 0.0], (seg, 1))
+    normals = np.concatenate([north, n_mid, south])
+    uvs = np.concatenate([np.stack([pole_u, np.zeros(seg)], 1), uv_mid,
+                          np.stack([pole_u, np.ones(seg)], 1)])
+    i = np.arange(seg)
+    first = seg                                               # first vertex of ring 1
+    last = seg + (rings - 2) * (seg + 1)                      # first vertex of ring rings - 1
+    south0 = seg + (rings - 1) * (seg + 1)
+    faces = [np.stack([first + i, first + i + 1, i], 1),                  # north cap
+             _grid_faces(seg, rings - 2, offset=first, flip=True),         # between the rings
+             np.stack([south0 + i, last + i + 1, last + i], 1)]           # south cap
+    return MeshData(normals * r, normals, np.concatenate(faces), uvs, True)
+
+
+def _plane(p: _Params) -> MeshData:
+    sx, sz = p.positives("size", 2)
+    nx, nz = p.ints("divisions", 2, 1)
+    p.cap(2 * nx * nz, "divisions")
+    x = sx * (np.arange(nx + 1) / nx - 0.5)
+    z = sz * (np.arange(nz + 1) / nz - 0.5)
+    X, Z = np.meshgrid(x, z, indexing="xy")
+    pos = np.stack([X, np.zeros_like(X), Z], axis=-1).reshape(-1, 3)
+    normals = np.tile([0.0, 1.0, 0.0], (len(pos), 1))
+    U, V = np.meshgrid(np.arange(nx + 1) / nx, np.arange(nz + 1) / nz, indexing="xy")
+    uv = np.stack([U, V], axis=-1).reshape(-1, 2)
+    # u along +x, v along +z: dP/du x dP/dv = x cross z = -y, so flip for +y
+    return MeshData(pos, normals, _grid_faces(nx, nz, flip=True), uv, True)
+
+
+# (normal axis, sign, tangent axis 1, tangent axis 2) with t1 x t2 = sign * normal axis
+_BOX_SIDES = ((0, +1, 1, 2), (0, -1, 2, 1), (1, +1, 2, 0), (1, -1, 0, 2), (2, +1, 0, 1),
+              (2, -1, 1, 0))
+
+
+def _box(p: _Params) -> MeshData:
+    size = p.positives("size", 3)
+    div = p.ints("divisions", 3, 1)
+    p.cap(4 * (div[1] * div[2] + div[0] * div[2] + div[0] * div[1]), "divisions")
+    # per-axis coordinates shared by all sides, so edges of adjacent sides coincide exactly
+    coords = [s * (np.arange(d + 1) / d - 0.5) for s, d in zip(size, div)]
+    pos, nrm, uvs, faces = [], [], [], []
+    offset = 0
+    for axis, sign, t1, t2 in _BOX_SIDES:
+        n1, n2 = div[t1], div[t2]
+        A, B = np.meshgrid(coords[t1], coords[t2], indexing="xy")
+        P = np.zeros(A.shape + (3,))
+        P[..., t1], P[..., t2] = A, B
+        P[..., axis] = coords[axis][-1] if sign > 0 else coords[axis][0]
+        N = np.zeros(3)
+        N[axis] = sign
+        U, V = np.meshgrid(np.arange(n1 + 1) / n1, np.arange(n2 + 1) / n2, indexing="xy")
+        pos.append(P.reshape(-1, 3))
+        nrm.append(np.tile(N, ((n1 + 1) * (n2 + 1), 1)))
+        uvs.append(np.stack([U, V], axis=-1).reshape(-1, 2))
+        faces.append(_grid_faces(n1, n2, offset))
+        offset += (n1 + 1) * (n2 + 1)
+    return MeshData(np.concatenate(pos), np.concatenate(nrm), np.concatenate(faces),
+                    np.concatenate(uvs), True)
+
+
+def _cylinder(p: _Params) -> MeshData:
+    r = p.positive("radius")
+    h = p.positive("height")
+    seg = p.int("segments", 3)
+    rings = p.int("rings", 1)
+    caps = p.bool("caps")
+    p.cap(2 * seg * rings + (2 * seg if caps else 0), "segments/rings")
+    c, s = _circle(seg)
+    y = h * (np.arange(rings + 1) / rings - 0.5)
+    y[0], y[-1] = -0.5 * h, 0.5 * h
+    # vertex (i around, j bottom to top): (r cos, y, -r sin); dP/du x dP/dv is outward
+    cc = np.broadcast_to(c[None, :], (rings + 1, seg + 1))
+    ss = np.broadcast_to(s[None, :], (rings + 1, seg + 1))
+    yy = np.broadcast_to(y[:, None], (rings + 1, seg + 1))
+    pos = [np.stack([r * cc, yy, -r * ss], axis=-1).reshape(-1, 3)]
+    nrm = [np.stack([cc, np.zeros_like(cc), -ss], axis=-1).reshape(-1, 3)]
+    U, V = np.meshgrid(np.arange(seg + 1) / seg, np.arange(rings + 1) / rings, indexing="xy")
+    uvs = [np.stack([U, V], axis=-1).reshape(-1, 2)]
+    faces = [_grid_faces(seg, rings)]
+    offset = len(pos[0])
+    if caps:
+        ring = np.stack([r * c[:seg], np.zeros(seg), -r * s[:seg]], axis=-1)
+        for yc, sign in ((y[-1], 1.0), (y[0], -1.0)):
+            P = np.concatenate([[[0.0, yc, 0.0]], ring + [0.0, yc, 0.0]])
+            pos.append(P)
+            nrm.append(np.tile([0.0, sign, 0.0], (seg + 1, 1)))
+            uvs.append(np.stack([0.5 + P[:, 0] / (2 * r), 0.5 + P[:, 2] / (2 * r)], axis=1))
+            k = np.arange(seg)
+            fan = np.stack([np.zeros(seg, dtype=int), 1 + k, 1 + (k + 1) % seg], axis=1)
+            faces.append((fan if sign > 0 else fan[:, ::-1]) + offset)   # +y fan is CCW from +y
+            offset += seg + 1
+    return MeshData(np.concatenate(pos), np.concatenate(nrm), np.concatenate(faces),
+                    np.concatenate(uvs), True)
+
+
+def _torus(p: _Params) -> MeshData:
+    R = p.positive("major_radius")
+    r = p.positive("minor_radius")
+    if not r < R:
+        raise InputError(p.source, _name(p.prefix, "minor_radius"),
+                         f"must be < major_radius = {_fmt(R)} (got {_fmt(r)})")
+    M = p.int("major_segments", 3)
+    N = p.int("minor_segments", 3)
+    p.cap(2 * M * N, "major_segments/minor_segments")
+    cp, sp = _circle(M)          # around the y axis
+    cq, sq = _circle(N)          # around the tube
+    # vertex (i around y, j around the tube):
+    #   n = (cos q cos p, sin q, -cos q sin p),  P = (R + r cos q)(cos p, 0, -sin p) + r sin q y
+    n = np.stack([cq[:, None] * cp[None, :],
+                  np.broadcast_to(sq[:, None], (N + 1, M + 1)),
+                  -cq[:, None] * sp[None, :]], axis=-1)
+    ring = np.stack([cp, np.zeros_like(cp), -sp], axis=-1)[None, :, :]       # (1, M+1, 3)
+    pos = R * ring + r * n
+    U, V = np.meshgrid(np.arange(M + 1) / M, np.arange(N + 1) / N, indexing="xy")
+    uv = np.stack([U, V], axis=-1).reshape(-1, 2)
+    return MeshData(pos.reshape(-1, 3), n.reshape(-1, 3), _grid_faces(M, N), uv, True)
+
+
+_BUILDERS = {"sphere": _sphere, "plane": _plane, "box": _box, "cylinder": _cylinder,
+             "torus": _torus}
+
+
+def make_primitive(kind: str, params: dict | None = None, *, source=None, field=None) -> MeshData:
+    """Build a primitive mesh with analytic normals.
+
+    Parameters
+    ----------
+    kind : str
+      ``"sphere"``: UV sphere at the origin; ``radius`` [1], ``segments`` [64] around (>= 3),
+      ``rings`` [32] pole to pole (>= 2).  u runs around from +x (0) to the duplicated seam (1),
+      v from the +y pole (0) to the -y pole (1); the seam column is duplicated and each pole
+      has one vertex per segment (u at the segment's middle), so no triangle is degenerate.
+      ``"plane"``: y = 0 facing +y; ``size`` [(2, 2)] (x, z extent), ``divisions`` [(1, 1)]
+      (nx, nz >= 1; one integer means both).  u along +x, v along +z.
+      ``"box"``: centred; ``size`` [(1, 1, 1)] (one number means a cube), ``divisions`` [1] per
+      edge (one integer, or one per axis).  Every side has its own vertices (hard normals).
+      ``"cylinder"``: along y, centred; ``radius`` [0.5], ``height`` [1], ``segments`` [64] (>= 3),
+      ``rings`` [1] along the height (>= 1), ``caps`` [True].  Side normals are radial; the caps
+      have their own vertices with +-y normals.
+      ``"torus"``: around the y axis; ``major_radius`` [1], ``minor_radius`` [0.25] (< major),
+      ``major_segments`` [64] (>= 3), ``minor_segments`` [32] (>= 3).
+      Counts are limited to [lo, 4096] and the mesh to 20 million triangles.
+    params : dict or None
+      Parameters as above; missing ones take their defaults.
+    source, field : str or None
+      The file and the field prefix (e.g. ``"objects[0].primitive"``) named in errors.
+
+    Returns
+    -------
+    mesh : MeshData
+      positions (n, 3) float32, normals (n, 3) float32 (analytic, unit), faces (m, 3) uint32
+      CCW from outside, uvs (n, 2) float32, ``normals_from_file=True``.
+
+    Raises
+    ------
+    InputError
+      Unknown kind or parameter (with a "did you mean"), a value out of range (naming the field
+      and the allowed range), or too many triangles.
+    """
+    if kind not in _BUILDERS:
+        hint = did_you_mean(str(kind), _BUILDERS) if isinstance(kind, str) else ""
+        raise InputError(source, _name(field, "kind"),
+                         f"unknown primitive {_fmt(kind)}{hint}; "
+                         f"allowed: {', '.join(_BUILDERS)}")
+    if params is None:
+        params = {}
+    if not isinstance(params, dict):
+        raise InputError(source, field, f"primitive parameters must be a table (got {params!r})")
+    return _BUILDERS[kind](_Params(kind, params, source, field))
+
+
+# --------------------------------------------------------------------------------------------
+# Mesh files
+# --------------------------------------------------------------------------------------------
+
+_COMMON_FORMATS = "obj, ply, stl, off, gltf, glb"
+
+
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
+def _normal_matrix(m3):
+    """Matrix taking normals through the linear part m3: inv(m3).T (cofactors if singular)."""
+    det = np.linalg.det(m3)
+    if abs(det) > 1e-300:
+        return np.linalg.inv(m3).T
+    return np.array([np.cross(m3[1], m3[2]), np.cross(m3[2], m3[0]), np.cross(m3[0], m3[1])])
+
+
+def _unitize(v):
+    """Unit rows of v (n, 3) float64 and a mask of the rows that were finite and non-zero."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        mag = np.linalg.norm(v, axis=1)
+        ok = np.isfinite(mag) & (mag > 0) & np.all(np.isfinite(v), axis=1)
+    out = np.zeros_like(v)
+    out[ok] = v[ok] / mag[ok, None]
+    return out, ok
+
+
+def load_mesh(path, *, source=None, field=None) -> MeshData:
+    """Load a triangle mesh file with trimesh (OBJ, PLY, STL, OFF, glTF/GLB, ...).
+
+    A file holding a scene (glTF/GLB, a multi-object OBJ) is flattened: every mesh instance is
+    transformed by its node's world matrix (normals by the inverse transpose, winding reversed for
+    mirroring transforms) and all are concatenated.  Points and lines are ignored.
+
+    Normals stored in the file (OBJ ``vn``, PLY ``nx ny nz``, glTF ``NORMAL``) are kept and
+    normalised; ``normals_from_file`` is True when any part of the file had them.  Vertices whose
+    file normal is zero, NaN or infinite, and the vertices of parts without normals, get
+    recomputed normals (``"uniform"`` weighting over the position-welded mesh).  Without file
+    normals the ``normals`` array holds ``"uniform"`` normals and ``normals_from_file`` is False.
+    UVs are kept when every part has finite ones (else ``uvs`` is None).  Vertices are not
+    merged (trimesh ``process=False``): an STL file gives three vertices per triangle.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    source, field : str or None
+      The scene file and the field (e.g. ``"objects[2].mesh"``) named in errors.
+
+    Returns
+    -------
+    mesh : MeshData
+      positions (n, 3) float32, normals (n, 3) float32, faces (m, 3) uint32, uvs (n, 2) float32
+      or None.
+
+    Raises
+    ------
+    InputError
+      File not found, not a file, unsupported format, unreadable (the reason on one line), no
+      triangles, non-finite vertex positions, or face indices out of range.
+    """
+    path = Path(os.fspath(path))
+
+    def fail(message):
+        raise InputError(source, field, message)
+
+    if not path.exists():
+        fail(f"mesh file not found: {path}")
+    if not path.is_file():
+        fail(f"mesh path is not a file: {path}")
+
+    import trimesh
+    from trimesh.exchange.load import mesh_formats
+
+    ext = path.name.lower().rsplit(".", 1)[-1] if "." in path.name else ""
+    if ext not in mesh_formats():
+        fail(f"unsupported mesh format '.{ext}' for {path} (supported: {_COMMON_FORMATS})")
+
+    logger = logging.getLogger("trimesh")
+    old_level = logger.level
+    logger.setLevel(logging.ERROR)   # trimesh logs tracebacks (e.g. without scipy) as warnings
+    try:
+        try:
+            scene = trimesh.load_scene(str(path), process=False)
+        except Exception as e:  # trimesh raises many kinds of errors for bad files
+            fail(f"cannot read mesh file {path}: {_one_line(f'{type(e).__name__}: {e}')}")
+
+        parts = []
+        for node in scene.graph.nodes_geometry:
+            matrix, name = scene.graph[node]
+            geom = scene.geometry.get(name)
+            if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
+                continue
+            v = np.asarray(geom.vertices, dtype=np.float64)
+            f = np.asarray(geom.faces, dtype=np.int64)
+            if f.ndim != 2 or f.shape[1] != 3:
+                fail(f"mesh file {path} has faces of shape {f.shape}, expected (m, 3)")
+            if f.min() < 0 or f.max() >= len(v):
+                fail(f"mesh file {path} has a face index out of range: indices must be in "
+                     f"[0, {len(v) - 1}] (got {int(f.min()) if f.min() < 0 else int(f.max())})")
+            # 'vertex_normals' is in trimesh's cache only when the loader passed normals read
+            # from the file (trimesh computes them lazily otherwise)
+            vn = None
+            if "vertex_normals" in geom._cache:
+                vn = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
+                if vn.shape != v.shape:
+                    vn = None
+            uv = None
+            visual_uv = getattr(getattr(geom, "visual", None), "uv", None)
+            if visual_uv is not None:
+                uv = np.asarray(visual_uv, dtype=np.float64)
+                if uv.shape != (len(v), 2):
+                    uv = None
+            matrix = np.asarray(matrix, dtype=np.float64)
+            if not np.allclose(matrix, np.eye(4), rtol=0, atol=0):
+                v = v @ matrix[:3, :3].T + matrix[:3, 3]
+                if vn is not None:
+                    vn = vn @ _normal_matrix(matrix[:3, :3]).T
+                if np.linalg.det(matrix[:3, :3]) < 0:
+                    f = f[:, ::-1]
+            parts.append((v, f, vn, uv))
+    finally:
+        logger.setLevel(old_level)
+
+    if not parts:
+        fail(f"mesh file contains no triangles: {path}")
+
+    counts = np.cumsum([0] + [len(v) for v, _, _, _ in parts])
+    positions = np.concatenate([v for v, _, _, _ in parts])
+    faces = np.concatenate([f + counts[k] for k, (_, f, _, _) in enumerate(parts)])
+    with np.errstate(over="ignore"):
+        pos32 = positions.astype(np.float32)
+    bad = ~np.all(np.isfinite(pos32), axis=1)
+    if bad.any():
+        count = int(bad.sum())
+        fail(f"mesh file {path} has {count} {'vertex' if count == 1 else 'vertices'} with "
+             f"non-finite positions (NaN, Inf or beyond float32), first: vertex "
+             f"{int(np.flatnonzero(bad)[0])}")
+
+    have_normals = any(vn is not None for _, _, vn, _ in parts)
+    normals = np.concatenate([vn if vn is not None else np.full_like(v, np.nan)
+                              for v, _, vn, _ in parts])
+    normals, ok = _unitize(normals)
+    if not ok.all():
+        recomputed = _normals_welded(pos32, faces, "uniform")
+        normals[~ok] = recomputed[~ok]
+
+    uvs = None
+    if all(uv is not None for _, _, _, uv in parts):
+        uvs = np.concatenate([uv for _, _, _, uv in parts])
+        if not np.all(np.isfinite(uvs.astype(np.float32))):
+            uvs = None
+
+    return MeshData(pos32, normals.astype(np.float32), faces.astype(np.uint32), uvs,
+                    have_normals)

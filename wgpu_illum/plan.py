@@ -1,0 +1,190 @@
+"""From a Scene to the arrays the GPU reads (and the reference re-reads): the frame plan.
+
+Everything here is CPU work in float64 that ends in the structured arrays of ``layout.py``:
+lights moved to eye space, per-object model-view and normal matrices, materials.  The renderer
+uploads these bytes; the image-level reference (``reference/image.py``) shades from the very same
+records, so both sides start from identical float32 inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import camera as cam
+from . import layout
+from .errors import InputError
+from .mesh import MeshData, load_mesh, make_primitive, prepare_mesh
+from .scene import DirectionalLight, Material, PointLight, Scene, SpotLight
+
+
+@dataclass
+class ObjectPlan:
+    index: int
+    name: str
+    mesh: MeshData                 # winding already reversed for mirrored transforms
+    mesh_key: tuple
+    shading: str
+    specular_model: str
+    model_view: np.ndarray         # (4, 4) float64
+    record: np.ndarray             # () Object record (float32 matrices as uploaded)
+
+    @property
+    def mv32(self) -> np.ndarray:
+        """The model-view as the GPU sees it (float32 values, row-major (4, 4))."""
+        return self.record["model_view"].T.astype(np.float64)
+
+    @property
+    def nm32(self) -> np.ndarray:
+        return self.record["normal_matrix"].T[:3, :3].astype(np.float64)
+
+
+@dataclass
+class FramePlan:
+    width: int
+    height: int
+    samples: int
+    background: tuple
+    view: np.ndarray               # (4, 4) float64 world -> eye
+    projection: np.ndarray         # (4, 4) float64
+    frame: np.ndarray              # () Frame record
+    lights: np.ndarray             # (k,) Light records
+    objects: list = field(default_factory=list)
+
+    @property
+    def light_kinds(self) -> set:
+        return {int(k) for k in self.lights["kind"]}
+
+
+class MeshCache:
+    """Prepared meshes by what defines them (file + mtime, or primitive + parameters)."""
+
+    def __init__(self):
+        self._meshes: dict = {}
+
+    def get(self, scene: Scene, i: int, obj, mirrored: bool) -> tuple[MeshData, tuple]:
+        src = scene.source or "<scene>"
+        if obj.mesh is not None:
+            path = scene.resolve_path(obj.mesh)
+            try:
+                stamp = path.stat().st_mtime_ns
+            except OSError:
+                stamp = None
+            base_key = ("file", str(path), stamp, obj.normals)
+        else:
+            base_key = ("primitive", obj.primitive.kind, _freeze(obj.primitive.params), obj.normals)
+        key = base_key + (mirrored,)
+        if key not in self._meshes:
+            if base_key not in self._meshes:
+                if obj.mesh is not None:
+                    raw = load_mesh(path, source=src, field=f"objects[{i}].mesh")
+                else:
+                    raw = make_primitive(obj.primitive.kind, obj.primitive.params, source=src,
+                                         field=f"objects[{i}].primitive")
+                self._meshes[base_key] = prepare_mesh(raw, obj.normals)
+            mesh = self._meshes[base_key]
+            if mirrored:
+                mesh = MeshData(mesh.positions, mesh.normals, np.ascontiguousarray(mesh.faces[:, [0, 2, 1]]),
+                                mesh.uvs, mesh.normals_from_file)
+            self._meshes[key] = mesh
+        return self._meshes[key], key
+
+    def __len__(self):
+        return len(self._meshes)
+
+
+def _freeze(v):
+    if isinstance(v, dict):
+        return tuple(sorted((k, _freeze(x)) for k, x in v.items()))
+    if isinstance(v, (list, tuple)):
+        return tuple(_freeze(x) for x in v)
+    return v
+
+
+def _rgb(v) -> np.ndarray:
+    return np.broadcast_to(np.asarray(v, dtype=np.float64), (3,))
+
+
+def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
+    """The scene's lights as eye-space Light records (see layout.STRUCTS['Light'])."""
+    recs = layout.zeros("Light", len(scene.lights))
+    r3 = view[:3, :3]
+    for i, light in enumerate(scene.lights):
+        rec = recs[i]
+        base = _rgb(light.color) * float(light.intensity)
+        rec["diffuse"] = base if light.diffuse is None else _rgb(light.diffuse)
+        rec["specular"] = base if light.specular is None else _rgb(light.specular)
+        rec["ambient"] = _rgb(light.ambient)
+        rec["attenuation"] = _rgb(light.attenuation)
+        rec["cos_cutoff"] = -1.0
+        if isinstance(light, DirectionalLight):
+            rec["kind"] = layout.LIGHT_DIRECTIONAL
+            d = r3 @ np.asarray(light.direction, dtype=np.float64)
+            rec["direction"] = -d / np.linalg.norm(d)      # towards the light
+            rec["attenuation"] = (1.0, 0.0, 0.0)
+        else:
+            rec["position"] = (view @ np.append(np.asarray(light.position, dtype=np.float64), 1.0))[:3]
+            rec["kind"] = layout.LIGHT_POINT
+            if isinstance(light, SpotLight) and float(light.cutoff) < 180.0:
+                d = r3 @ np.asarray(light.direction, dtype=np.float64)
+                rec["kind"] = layout.LIGHT_SPOT
+                rec["direction"] = d / np.linalg.norm(d)
+                # cos(theta_l) in float64 on the CPU: WGSL's cos may be off by 4.9e-4
+                rec["cos_cutoff"] = math.cos(math.radians(float(light.cutoff)))
+                rec["spot_exponent"] = float(light.exponent)
+    return recs
+
+
+def material_record(m: Material) -> np.ndarray:
+    rec = layout.zeros("Material")
+    rec["k_a"], rec["k_d"], rec["k_s"] = _rgb(m.k_a), _rgb(m.k_d), _rgb(m.k_s)
+    rec["emission"] = _rgb(m.emission)
+    rec["n_s"] = float(m.n_s)
+    rec["specular_model"] = layout.SPECULAR_PHONG if m.specular_model == "phong" else layout.SPECULAR_BLINN
+    return rec
+
+
+def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384) -> FramePlan:
+    """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work."""
+    scene.validate()
+    out = scene.output
+    src = scene.source or "<scene>"
+    for name in ("width", "height"):
+        if getattr(out, name) > max_texture:
+            raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
+                             f"texture size (got {getattr(out, name)})")
+    c = scene.camera
+    aspect = out.width / out.height
+    view = cam.look_at(c.eye, c.target, c.up)
+    if c.type == "orthographic":
+        proj = cam.orthographic(c.height, aspect, c.near, c.far)
+    else:
+        proj = cam.perspective(c.fov_y, aspect, c.near, c.far)
+    frame = layout.zeros("Frame")
+    frame["projection"] = proj.T
+    frame["ambient"] = _rgb(scene.ambient)
+    frame["num_lights"] = len(scene.lights)
+    frame["viewer"] = layout.VIEWER_INFINITE if scene.viewer == "infinite" else layout.VIEWER_LOCAL
+    plan = FramePlan(out.width, out.height, out.samples, tuple(out.background), view, proj, frame,
+                     light_records(scene, view))
+    for i, obj in enumerate(scene.objects):
+        t = obj.transform
+        model = cam.model_matrix(t.translate, t.rotate, t.scale)
+        mirrored = np.linalg.det(model[:3, :3]) < 0
+        mesh, key = meshes.get(scene, i, obj, bool(mirrored))
+        mv = view @ model                        # float64: large world coordinates cancel here
+        rec = layout.zeros("Object")
+        rec["model_view"] = mv.T
+        nm = np.eye(4)
+        nm[:3, :3] = cam.normal_matrix(mv)
+        rec["normal_matrix"] = nm.T
+        material = scene.materials[obj.material]
+        rec["material"] = material_record(material)
+        rec["object_id"] = i
+        rec["num_vertices"] = mesh.positions.shape[0]
+        rec["num_faces"] = mesh.faces.shape[0]
+        plan.objects.append(ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading,
+                                       material.specular_model, mv, rec))
+    return plan

@@ -1,0 +1,360 @@
+"""The renderer: a Scene in, a linear float32 RGBA NumPy image out.
+
+One :class:`Renderer` holds a GPU context and caches everything that survives a frame: shader
+modules and pipelines (by the feature set that defines their WGSL text), mesh buffers (by what
+defines the mesh), per-object uniform and colour buffers, render targets (by size, samples and
+format) and bind groups.  Moving a light or the camera re-uploads a few hundred bytes and reuses
+everything else.
+
+Passes of one frame::
+
+    compute  cs_shade_vertices   per Gouraud object: I at each vertex -> colour buffer
+    compute  cs_shade_faces      per flat object: I at each face centroid -> colour buffer
+    render   vs_/fs_phong | vs_/fs_gouraud | vs_/fs_flat, depth-tested, into rgba32float
+             (rgba16float with MSAA: rgba32float is not multisample-resolvable on lavapipe)
+    render   vs_/fs_visibility (on request) into rgba32uint: object, face, barycentrics
+    copy     textures -> buffers (rows padded to 256 bytes) -> NumPy
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import layout
+from .errors import InputError
+from .gpu import Context
+from .plan import FramePlan, MeshCache, ObjectPlan, make_plan
+from .scene import Scene
+
+COLOR_FORMAT = "rgba32float"
+MSAA_COLOR_FORMAT = "rgba16float"
+DEPTH_FORMAT = "depth32float"
+VIS_FORMAT = "rgba32uint"
+
+
+@dataclass
+class RenderResult:
+    color: np.ndarray                    # (H, W, 4) float32, linear RGBA, row 0 = top
+    depth: np.ndarray | None = None      # (H, W) float32 z-buffer value in [0, 1] (1 = background)
+    visibility: np.ndarray | None = None # (H, W, 4) uint32: object id + 1 (0 = background), face, b1, b2 bits
+    plan: FramePlan | None = None
+    timings: dict = field(default_factory=dict)
+
+    def barycentrics(self) -> np.ndarray:
+        """(H, W, 3) float32 barycentrics (b0, b1, b2) of the visibility buffer."""
+        b12 = self.visibility[..., 2:4].copy().view(np.float32)
+        return np.concatenate([1.0 - b12.sum(-1, keepdims=True), b12], axis=-1)
+
+
+def _shading_features(shading: str, specular_model: str, plan: FramePlan) -> set:
+    f = {f"SHADING_{shading.upper()}"}
+    kinds = plan.light_kinds
+    if len(plan.lights):
+        f.add("HAS_LIGHTS")
+    if layout.LIGHT_SPOT in kinds:
+        f.add("HAS_SPOT")
+    if layout.LIGHT_DIRECTIONAL in kinds:
+        f.add("HAS_DIRECTIONAL")
+    f.add("SPECULAR_PHONG" if specular_model == "phong" else "SPECULAR_BLINN")
+    return f
+
+
+class Renderer:
+    """Renders many frames on one device.
+
+    >>> r = Renderer()
+    >>> img = r.render(scene)                  # (H, W, 4) float32 linear RGBA
+    >>> res = r.render_frame(scene, depth=True, visibility=True)
+    """
+
+    def __init__(self, context: Context | None = None):
+        self.ctx = context or Context.default()
+        self.meshes = MeshCache()
+        self._mesh_buffers: dict = {}
+        self._object_slots: dict = {}
+        self._targets: dict = {}
+        self._frame_buf = None
+        self._light_buf = None
+        self._light_cap = 0
+        self._bind_groups: dict = {}
+        self.frames = 0
+
+    # -- public API --------------------------------------------------------------------------------
+    def render(self, scene: Scene, **kw) -> np.ndarray:
+        """Render ``scene``; returns (H, W, 4) float32 linear RGBA.  Options as render_frame."""
+        return self.render_frame(scene, **kw).color
+
+    def render_frame(self, scene: Scene, *, size: tuple[int, int] | None = None, samples: int | None = None,
+                     shading: str | None = None, depth: bool = False, visibility: bool = False) -> RenderResult:
+        """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides)."""
+        t0 = time.perf_counter()
+        if size is not None or samples is not None or shading is not None:
+            w, h = size if size is not None else (None, None)
+            scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
+        plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192))
+        t1 = time.perf_counter()
+        res = self._draw(plan, depth, visibility)
+        res.plan = plan
+        res.timings.update(prepare_s=t1 - t0, gpu_and_readback_s=time.perf_counter() - t1)
+        self.frames += 1
+        return res
+
+    def stats(self) -> dict:
+        """Cached GPU object counts (for leak checks)."""
+        return dict(self.ctx.counters, mesh_buffers=len(self._mesh_buffers), targets=len(self._targets),
+                    bind_groups=len(self._bind_groups), meshes=len(self.meshes), frames=self.frames)
+
+    # -- resources -----------------------------------------------------------------------------------
+    def _frame_buffers(self, plan: FramePlan):
+        wgpu = self.ctx.wgpu
+        if self._frame_buf is None:
+            self._frame_buf = self.ctx.buffer(size=layout.dtype("Frame").itemsize,
+                                              usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+        self.ctx.queue.write_buffer(self._frame_buf, 0, plan.frame.tobytes())
+        n = max(len(plan.lights), 1)
+        if n > self._light_cap:
+            cap = 1 << (n - 1).bit_length()
+            if self._light_buf is not None:
+                self._light_buf.destroy()
+                self._bind_groups.clear()
+            self._light_buf = self.ctx.buffer(size=cap * layout.dtype("Light").itemsize,
+                                              usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
+            self._light_cap = cap
+        if len(plan.lights):
+            self.ctx.queue.write_buffer(self._light_buf, 0, plan.lights.tobytes())
+
+    def _mesh_gpu(self, obj: ObjectPlan):
+        key = obj.mesh_key
+        if key not in self._mesh_buffers:
+            wgpu = self.ctx.wgpu
+            S = wgpu.BufferUsage
+            m = obj.mesh
+            self._mesh_buffers[key] = {
+                "positions": self.ctx.buffer(np.ascontiguousarray(m.positions, np.float32), S.STORAGE),
+                "normals": self.ctx.buffer(np.ascontiguousarray(m.normals, np.float32), S.STORAGE),
+                "indices": self.ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE | S.INDEX),
+                "n_indices": int(m.faces.size),
+            }
+        return self._mesh_buffers[key]
+
+    def _object_slot(self, obj: ObjectPlan):
+        """Per object index: its uniform buffer and, for Gouraud/flat, its colour buffer."""
+        wgpu = self.ctx.wgpu
+        S = wgpu.BufferUsage
+        slot = self._object_slots.get(obj.index)
+        if slot is None:
+            slot = {"uniform": self.ctx.buffer(size=layout.dtype("Object").itemsize, usage=S.UNIFORM | S.COPY_DST),
+                    "colors": None, "colors_n": 0}
+            self._object_slots[obj.index] = slot
+        n = obj.mesh.faces.shape[0] if obj.shading == "flat" else obj.mesh.positions.shape[0]
+        if obj.shading in ("flat", "gouraud") and slot["colors_n"] < n:
+            if slot["colors"] is not None:
+                slot["colors"].destroy()
+                self._bind_groups = {k: v for k, v in self._bind_groups.items() if k[1] != obj.index}
+            slot["colors"] = self.ctx.buffer(size=16 * n, usage=S.STORAGE)
+            slot["colors_n"] = n
+        self.ctx.queue.write_buffer(slot["uniform"], 0, obj.record.tobytes())
+        return slot
+
+    def _target(self, w: int, h: int, samples: int, want_vis: bool):
+        key = (w, h, samples, want_vis)
+        if key in self._targets:
+            return self._targets[key]
+        wgpu = self.ctx.wgpu
+        T = wgpu.TextureUsage
+        fmt = COLOR_FORMAT if samples == 1 else MSAA_COLOR_FORMAT
+        t = {"format": fmt}
+        t["color"] = self.ctx.device.create_texture(size=(w, h, 1), format=fmt, usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+        if samples > 1:
+            t["msaa"] = self.ctx.device.create_texture(size=(w, h, 1), format=fmt, sample_count=samples,
+                                                       usage=T.RENDER_ATTACHMENT)
+            t["msaa_depth"] = self.ctx.device.create_texture(size=(w, h, 1), format=DEPTH_FORMAT,
+                                                             sample_count=samples, usage=T.RENDER_ATTACHMENT)
+        t["depth"] = self.ctx.device.create_texture(size=(w, h, 1), format=DEPTH_FORMAT,
+                                                    usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+        if want_vis:
+            t["vis"] = self.ctx.device.create_texture(size=(w, h, 1), format=VIS_FORMAT,
+                                                      usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+        self.ctx.counters["textures"] += len([k for k in t if k != "format"])
+        # drop targets of other sizes (a renderer re-used at many sizes keeps only the current ones)
+        for k in [k for k in self._targets if k[:3] != key[:3]]:
+            for name, tex in self._targets.pop(k).items():
+                if name != "format":
+                    tex.destroy()
+        self._targets[key] = t
+        return t
+
+    # -- pipelines ----------------------------------------------------------------------------------
+    def _compute_pipeline(self, obj: ObjectPlan, plan: FramePlan):
+        feats = _shading_features(obj.shading, obj.specular_model, plan)
+        feats.add("NEEDS_NORMALS" if obj.shading == "gouraud" else "NEEDS_INDICES")
+        feats = frozenset(feats)
+        entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
+        module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
+        return self.ctx.pipeline((entry, feats), lambda: self.ctx.device.create_compute_pipeline(
+            layout="auto", compute={"module": module, "entry_point": entry})), feats
+
+    def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int):
+        if mode == "visibility":
+            feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
+        else:
+            feats = {f"SHADING_{mode.upper()}"}
+            if mode == "phong":
+                feats = _shading_features(mode, specular_model, plan) | {"NEEDS_NORMALS"}
+            elif mode == "flat":
+                feats.add("NEEDS_INDICES")
+            feats = frozenset(feats)
+        module, _ = self.ctx.shader("render_mesh.wgsl", feats)
+
+        def create():
+            return self.ctx.device.create_render_pipeline(
+                layout="auto",
+                vertex={"module": module, "entry_point": f"vs_{mode}", "buffers": []},
+                primitive={"topology": "triangle-list", "cull_mode": "none", "front_face": "ccw"},
+                depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"},
+                multisample={"count": samples},
+                fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}]},
+            )
+        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples), create), feats
+
+    def _bind(self, pipeline, group: int, key, entries_fn):
+        k = (id(pipeline), key, group)
+        if k not in self._bind_groups:
+            self._bind_groups[k] = self.ctx.device.create_bind_group(
+                layout=pipeline.get_bind_group_layout(group), entries=entries_fn())
+        return self._bind_groups[k]
+
+    def _frame_group(self, pipeline, feats):
+        def entries():
+            e = [{"binding": 0, "resource": {"buffer": self._frame_buf}}]
+            if "HAS_LIGHTS" in feats:
+                e.append({"binding": 1, "resource": {"buffer": self._light_buf}})
+            return e
+        return self._bind(pipeline, 0, ("frame", id(self._light_buf)), entries)
+
+    def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
+        def entries():
+            e = [{"binding": 0, "resource": {"buffer": slot["uniform"]}},
+                 {"binding": 1, "resource": {"buffer": mesh["positions"]}}]
+            if "NEEDS_NORMALS" in feats:
+                e.append({"binding": 2, "resource": {"buffer": mesh["normals"]}})
+            if "NEEDS_INDICES" in feats:
+                e.append({"binding": 3, "resource": {"buffer": mesh["indices"]}})
+            if with_colors:
+                e.append({"binding": 4, "resource": {"buffer": slot["colors"]}})
+            return e
+        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"])), entries)
+
+    # -- the frame ----------------------------------------------------------------------------------
+    def _draw(self, plan: FramePlan, want_depth: bool, want_vis: bool) -> RenderResult:
+        ctx = self.ctx
+        device = ctx.device
+        w, h, samples = plan.width, plan.height, plan.samples
+        self._frame_buffers(plan)
+        target = self._target(w, h, samples, want_vis or (want_depth and samples > 1))
+        fmt = target["format"]
+        encoder = device.create_command_encoder(label="wgpu-illum frame")
+
+        objs = []
+        for obj in plan.objects:
+            objs.append((obj, self._object_slot(obj), self._mesh_gpu(obj)))
+
+        # 1. per-vertex (Gouraud) and per-face (flat) shading in compute
+        compute = [(o, s, m) for o, s, m in objs if o.shading in ("gouraud", "flat")]
+        if compute:
+            cp = encoder.begin_compute_pass(label="shade vertices/faces")
+            for obj, slot, mesh in compute:
+                pipeline, feats = self._compute_pipeline(obj, plan)
+                cp.set_pipeline(pipeline)
+                cp.set_bind_group(0, self._frame_group(pipeline, feats))
+                cp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, True))
+                n = obj.mesh.positions.shape[0] if obj.shading == "gouraud" else obj.mesh.faces.shape[0]
+                cp.dispatch_workgroups((n + 63) // 64)
+            cp.end()
+
+        # 2. the shading render pass
+        bg = plan.background
+        color_att = {"clear_value": tuple(float(x) for x in bg), "load_op": "clear", "store_op": "store"}
+        if samples > 1:
+            color_att.update(view=target["msaa"].create_view(), resolve_target=target["color"].create_view(),
+                             store_op="discard")
+            depth_view = target["msaa_depth"].create_view()
+        else:
+            color_att["view"] = target["color"].create_view()
+            depth_view = target["depth"].create_view()
+        rp = encoder.begin_render_pass(
+            color_attachments=[color_att],
+            depth_stencil_attachment={"view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
+                                      "depth_store_op": "store"})
+        for obj, slot, mesh in objs:
+            pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples)
+            rp.set_pipeline(pipeline)
+            rp.set_bind_group(0, self._frame_group(pipeline, feats))
+            rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, obj.shading != "phong"))
+            if obj.shading == "flat":
+                rp.draw(mesh["n_indices"])
+            else:
+                rp.set_index_buffer(mesh["indices"], "uint32")
+                rp.draw_indexed(mesh["n_indices"])
+        rp.end()
+
+        # 3. visibility pass (also the depth source under MSAA)
+        if "vis" in target:
+            rp = encoder.begin_render_pass(
+                color_attachments=[{"view": target["vis"].create_view(), "clear_value": (0, 0, 0, 0),
+                                    "load_op": "clear", "store_op": "store"}],
+                depth_stencil_attachment={"view": target["depth"].create_view(), "depth_clear_value": 1.0,
+                                          "depth_load_op": "clear", "depth_store_op": "store"})
+            for obj, slot, mesh in objs:
+                pipeline, feats = self._render_pipeline("visibility", "", plan, VIS_FORMAT, 1)
+                rp.set_pipeline(pipeline)
+                rp.set_bind_group(0, self._frame_group(pipeline, feats))
+                rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, False))
+                rp.draw(mesh["n_indices"])
+            rp.end()
+        ctx.checked("submitting the frame", lambda: ctx.queue.submit([encoder.finish()]))
+
+        res = RenderResult(color=self._read_color(target["color"], fmt, w, h))
+        if want_depth:
+            res.depth = self._read_texture(target["depth"], w, h, 4, np.float32, aspect="depth-only")[..., 0]
+        if want_vis:
+            res.visibility = self._read_texture(target["vis"], w, h, 16, np.uint32)
+        return res
+
+    def _read_texture(self, tex, w, h, bpp, dtype, aspect="all"):
+        raw = self.ctx.checked("reading back a texture", lambda: self.ctx.queue.read_texture(
+            {"texture": tex, "mip_level": 0, "origin": (0, 0, 0), "aspect": aspect},
+            {"offset": 0, "bytes_per_row": _pad256(w * bpp), "rows_per_image": h}, (w, h, 1)))
+        a = np.frombuffer(raw, dtype=np.uint8).reshape(h, _pad256(w * bpp))[:, : w * bpp]
+        return np.ascontiguousarray(a).view(dtype).reshape(h, w, -1)
+
+    def _read_color(self, tex, fmt, w, h) -> np.ndarray:
+        if fmt == "rgba32float":
+            return self._read_texture(tex, w, h, 16, np.float32)
+        return self._read_texture(tex, w, h, 8, np.float16).astype(np.float32)
+
+
+def _pad256(n: int) -> int:
+    return (n + 255) // 256 * 256
+
+
+_default_renderer: Renderer | None = None
+
+
+def render(scene: Scene | str, **kw) -> np.ndarray:
+    """Render a Scene (or a scene file path) with a process-wide Renderer; (H, W, 4) float32 RGBA."""
+    global _default_renderer
+    if not isinstance(scene, Scene):
+        from .scene import load_scene
+        scene = load_scene(scene)
+    if _default_renderer is None:
+        _default_renderer = Renderer()
+    return _default_renderer.render(scene, **kw)
+
+
+def check_samples(samples: int, source="<api>"):
+    if samples not in (1, 4):
+        raise InputError(source, "samples", f"must be 1 or 4 (got {samples})")

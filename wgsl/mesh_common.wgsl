@@ -1,0 +1,40 @@
+// mesh_common.wgsl - group 1: one object's uniforms and mesh arrays, and fetch/transform helpers.
+// (shared: vertex and compute stages)
+//
+// Positions and normals are tight f32 triples (an array<vec3f> would have a 16-byte stride).
+#include "layout.wgsl"
+
+@group(1) @binding(0) var<uniform> object: Object;
+@group(1) @binding(1) var<storage, read> positions: array<f32>;
+#if NEEDS_NORMALS
+@group(1) @binding(2) var<storage, read> normals: array<f32>;
+#endif
+#if NEEDS_INDICES
+@group(1) @binding(3) var<storage, read> indices: array<u32>;
+#endif
+
+fn fetch_position(i: u32) -> vec3f {
+    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
+}
+
+#if NEEDS_NORMALS
+fn fetch_normal(i: u32) -> vec3f {
+    return vec3f(normals[3u * i], normals[3u * i + 1u], normals[3u * i + 2u]);
+}
+#endif
+
+// Object space -> eye space.  model_view is composed on the CPU in float64, so large world
+// coordinates cancel there and the shader only sees camera-relative values.
+fn eye_position(p: vec3f) -> vec3f {
+    return (object.model_view * vec4f(p, 1.0)).xyz;
+}
+
+// Normals by the inverse transpose of the model-view (non-uniform and mirroring scales).
+fn eye_normal(n: vec3f) -> vec3f {
+    return mat3x3f(object.normal_matrix[0].xyz, object.normal_matrix[1].xyz,
+                   object.normal_matrix[2].xyz) * n;
+}
+
+fn clip_position(p_eye: vec3f) -> vec4f {
+    return frame.projection * vec4f(p_eye, 1.0);
+}
