@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -20,11 +21,10 @@ from .scene import SHADING_MODES
 
 
 def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = text.lower().split("x")
-        w, h = int(w), int(h)
-    except ValueError:
+    m = re.fullmatch(r"([0-9]+)x([0-9]+)", text.strip().lower())
+    if not m:
         raise argparse.ArgumentTypeError(f"expected WxH, e.g. 800x600 (got {text!r})")
+    w, h = int(m.group(1)), int(m.group(2))
     if not (1 <= w <= 16384 and 1 <= h <= 16384):
         raise argparse.ArgumentTypeError(f"width and height must be in [1, 16384] (got {text!r})")
     return w, h
@@ -52,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def cmd_render(args) -> int:
     from .output import check_output_path, write_image
+    from .plan import MeshCache, make_plan
     from .renderer import Renderer
     from .scene import load_scene
 
@@ -60,8 +61,9 @@ def cmd_render(args) -> int:
     scene = load_scene(args.scene)
     w, h = args.size if args.size else (None, None)
     scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
-    scene.validate()
-    renderer = Renderer()
+    meshes = MeshCache()
+    make_plan(scene, meshes)                            # loads and checks every mesh before any GPU work
+    renderer = Renderer(meshes=meshes)
     t1 = time.perf_counter()
     res = renderer.render_frame(scene)
     t2 = time.perf_counter()

@@ -33,7 +33,7 @@ def check_output_path(path) -> str:
 def linear_to_srgb(x: np.ndarray) -> np.ndarray:
     """IEC 61966-2-1 sRGB encoding of linear values, clipped to [0, 1]."""
     x = np.clip(np.nan_to_num(np.asarray(x, dtype=np.float64), nan=0.0), 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+    return np.clip(np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055), 0.0, 1.0)
 
 
 def srgb_to_linear(x: np.ndarray) -> np.ndarray:
@@ -55,10 +55,14 @@ def write_image(path, rgba: np.ndarray) -> Path:
 
     path = Path(path)
     fmt = check_output_path(path)
+    rgba = np.asarray(rgba)
+    if rgba.ndim != 3 or rgba.shape[2] not in (1, 3, 4):
+        raise InputError(str(path), "image", f"must be an (H, W, 1|3|4) array (got shape {rgba.shape})")
     h, w = rgba.shape[:2]
     if fmt == "png":
         data, spec = to_png8(rgba), oiio.ImageSpec(w, h, rgba.shape[2], "uint8")
         spec.attribute("oiio:ColorSpace", "sRGB")
+        spec.attribute("oiio:UnassociatedAlpha", 1)     # our alpha is not premultiplied
     else:
         data, spec = np.ascontiguousarray(rgba, dtype=np.float32), oiio.ImageSpec(w, h, rgba.shape[2], "float")
         spec.attribute("compression", "zip")
@@ -66,7 +70,10 @@ def write_image(path, rgba: np.ndarray) -> Path:
     spec.channelnames = ("R", "G", "B", "A")[: rgba.shape[2]]
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
+        os.chmod(tmp, 0o666 & ~umask)                    # mkstemp makes 0600; outputs follow the umask
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
             raise OSError(f"{path}: cannot open for writing: {oiio.geterror()}")
@@ -90,7 +97,9 @@ def write_image(path, rgba: np.ndarray) -> Path:
 def read_image(path) -> np.ndarray:
     """Read an image as float32 (H, W, C) as stored (no colour conversion); for tests and tools."""
     import OpenImageIO as oiio
-    inp = oiio.ImageInput.open(str(path))
+    cfg = oiio.ImageSpec()
+    cfg.attribute("oiio:UnassociatedAlpha", 1)           # return PNG values as stored
+    inp = oiio.ImageInput.open(str(path), cfg)
     if inp is None:
         raise InputError(str(path), None, f"cannot read image: {oiio.geterror()}")
     try:

@@ -107,6 +107,14 @@ def _rgb(v) -> np.ndarray:
     return np.broadcast_to(np.asarray(v, dtype=np.float64), (3,))
 
 
+def cos_degrees(deg: float) -> float:
+    """cos of an angle in degrees, exact at 0, 60, 90, 120 and 180 (math.cos(math.radians(90)) is
+    6e-17, which would put a point on a 90-degree cone's rim outside the cone)."""
+    exact = {0.0: 1.0, 60.0: 0.5, 90.0: 0.0, 120.0: -0.5, 180.0: -1.0}
+    deg = float(deg)
+    return exact.get(deg, math.cos(math.radians(deg)))
+
+
 def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
     """The scene's lights as eye-space Light records (see layout.STRUCTS['Light'])."""
     recs = layout.zeros("Light", len(scene.lights))
@@ -132,7 +140,7 @@ def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
                 rec["kind"] = layout.LIGHT_SPOT
                 rec["direction"] = d / np.linalg.norm(d)
                 # cos(theta_l) in float64 on the CPU: WGSL's cos may be off by 4.9e-4
-                rec["cos_cutoff"] = math.cos(math.radians(float(light.cutoff)))
+                rec["cos_cutoff"] = cos_degrees(light.cutoff)
                 rec["spot_exponent"] = float(light.exponent)
     return recs
 

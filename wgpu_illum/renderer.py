@@ -70,9 +70,9 @@ class Renderer:
     >>> res = r.render_frame(scene, depth=True, visibility=True)
     """
 
-    def __init__(self, context: Context | None = None):
+    def __init__(self, context: Context | None = None, meshes: MeshCache | None = None):
         self.ctx = context or Context.default()
-        self.meshes = MeshCache()
+        self.meshes = meshes if meshes is not None else MeshCache()
         self._mesh_buffers: dict = {}
         self._object_slots: dict = {}
         self._targets: dict = {}

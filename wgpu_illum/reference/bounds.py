@@ -209,7 +209,7 @@ def shade_points_bounds(points, materials, lights, frame):
     all_mask = points["light"] == layout.ALL_LIGHTS
     if all_mask.any():
         b = shade_bounds(points["position"][all_mask], points["normal"][all_mask], mat[all_mask], frame, lights)
-        for k in out:
+        for k in ("total", "ambient", "diffuse", "specular", "ambiguous"):
             out[k][all_mask] = b[k]
     one = ~all_mask
     if one.any():

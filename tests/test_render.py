@@ -1,0 +1,184 @@
+"""Whole frames: each shading mode against the image-level reference (re-shading the GPU's own
+visibility buffer in float64), transforms, precision far from the origin, MSAA, depth."""
+
+import copy
+
+import numpy as np
+import pytest
+
+import wgpu_illum as wi
+from wgpu_illum import camera as cam
+from wgpu_illum.reference.image import edge_mask, reshade
+from wgpu_illum.scene import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive,
+                              Scene, SpotLight, Transform, load_scene)
+
+ASSETS = __import__("pathlib").Path(__file__).resolve().parents[1] / "assets"
+
+
+def make_scene(w=160, h=120, shading="phong"):
+    return Scene(
+        camera=Camera(eye=(0.5, 1.5, 5.0), target=(0, 0, 0), fov_y=45),
+        ambient=(0.05, 0.05, 0.05),
+        lights=[PointLight(position=(3, 4, 3), attenuation=(1, 0.05, 0.01), ambient=(0.05, 0.05, 0.05)),
+                SpotLight(position=(-2, 4, 2), direction=(0.4, -1, -0.4), cutoff=25, exponent=10,
+                          color=(0.3, 0.5, 1.0)),
+                DirectionalLight(direction=(0, -1, -1), intensity=0.2)],
+        materials={"default": Material(),
+                   "shiny": Material(k_a=(0.3, 0.05, 0.05), k_d=(0.8, 0.1, 0.1), k_s=(0.6, 0.6, 0.6), n_s=64,
+                                     specular_model="phong"),
+                   "blinn": Material(k_d=(0.2, 0.6, 0.3), k_s=(0.8, 0.8, 0.8), n_s=200, specular_model="blinn")},
+        objects=[Object(primitive=Primitive("sphere", {"segments": 32, "rings": 16}), material="shiny",
+                        shading=shading, transform=Transform(translate=(-1.2, 0, 0))),
+                 Object(primitive=Primitive("torus"), material="blinn", shading=shading,
+                        transform=Transform(translate=(1.2, 0, 0), rotate=(60, 0, 0), scale=(0.8, 0.6, 0.8))),
+                 Object(primitive=Primitive("plane", {"size": [8, 8], "divisions": [4, 4]}), shading=shading,
+                        transform=Transform(translate=(0, -1, 0)))],
+        output=Output(width=w, height=h, background=(0.1, 0.2, 0.3, 1.0)))
+
+
+def check_against_reference(res, perturb=0.0):
+    """Every covered pixel within the derived bound of the float64 re-shading of the GPU's own
+    visibility buffer (samples = 1: the visibility and shading passes cover identically, so no
+    pixel needs masking; edge pixels are counted).  Background pixels exact."""
+    ref, bound, covered = reshade(res.plan, res.visibility)
+    g = res.color[..., :3].astype(np.float64) * (1.0 + perturb)
+    err = np.abs(g - ref)
+    ratio = err / np.maximum(bound, 1e-300)
+    assert covered.sum() > 0
+    assert (ratio[covered] <= 1).all(), f"max err/bound {ratio[covered].max():.3g} over {(ratio[covered] > 1).sum()} values"
+    bg = np.asarray(res.plan.background[:3], np.float32)
+    assert (res.color[~covered][:, :3] == bg).all()
+    edges = edge_mask(res.visibility) & covered
+    return float(ratio[covered].max()), int(covered.sum()), int(edges.sum())
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
+def test_image_matches_reference(renderer, shading):
+    res = renderer.render_frame(make_scene(shading=shading), visibility=True)
+    assert np.isfinite(res.color).all()
+    worst, n_covered, n_edge = check_against_reference(res)
+    assert worst > 1e-3   # the bound is used, not vacuous
+    # and it can fail: a 0.1% error in every pixel is caught
+    with pytest.raises(AssertionError):
+        check_against_reference(res, perturb=1e-3)
+
+
+def test_infinite_viewer_and_mixed_modes(renderer):
+    s = make_scene()
+    s.viewer = "infinite"
+    s.objects[0].shading, s.objects[1].shading, s.objects[2].shading = "flat", "phong", "gouraud"
+    check_against_reference(renderer.render_frame(s, visibility=True))
+
+
+def test_default_scene_matches_reference(renderer):
+    s = load_scene(ASSETS / "scenes" / "default.toml").with_overrides(width=192, height=108)
+    check_against_reference(renderer.render_frame(s, visibility=True))
+
+
+def test_modes_differ_where_they_should(renderer):
+    imgs = {m: renderer.render(make_scene(shading=m)) for m in ("flat", "gouraud", "phong")}
+    d_fg = np.abs(imgs["flat"] - imgs["gouraud"]).mean()
+    d_gp = np.abs(imgs["gouraud"] - imgs["phong"]).mean()
+    assert d_fg > 1e-3 and d_gp > 1e-4 and d_fg > d_gp
+
+
+def test_mirrored_object_keeps_outward_normals_and_winding(renderer):
+    light = [PointLight(position=(0, 0, 5))]
+    for shading in ("phong", "gouraud", "flat"):
+        imgs = []
+        for sx in (1.0, -1.0):
+            s = Scene(camera=Camera(eye=(0, 0, 4)), lights=light,
+                      objects=[Object(primitive=Primitive("sphere", {"segments": 32, "rings": 16}), shading=shading,
+                                      transform=Transform(scale=(sx, 1.0, 1.0)))],
+                      output=Output(width=64, height=64))
+            res = renderer.render_frame(s, visibility=True)
+            check_against_reference(res)
+            imgs.append(res.color)
+        # the mirrored sphere is the same surface: lit the same (outward normals), centre bright
+        assert imgs[1][32, 32, 0] > 0.5
+        assert np.abs(imgs[0] - imgs[1]).mean() < 2e-3, shading
+
+
+def test_normal_matrix_is_the_inverse_transpose():
+    # ellipsoid x^2/a^2 + y^2/b^2 + z^2/c^2 = 1: the outward normal is (x/a^2, y/b^2, z/c^2)
+    from wgpu_illum.mesh import make_primitive
+    m = make_primitive("sphere", {"segments": 16, "rings": 8})
+    a, b, c = 2.0, 0.5, -1.5            # non-uniform and mirroring
+    model = cam.model_matrix((0, 0, 0), (0, 0, 0), (a, b, c))
+    p = m.positions.astype(float) @ model[:3, :3].T
+    n = m.normals.astype(float) @ cam.normal_matrix(model).T
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    expect = p / np.array([a * a, b * b, c * c])
+    expect /= np.linalg.norm(expect, axis=1, keepdims=True)
+    np.testing.assert_allclose(n, expect, atol=1e-6)
+
+
+def test_far_from_origin_keeps_precision(renderer):
+    base = make_scene(96, 72)
+    ref_img = renderer.render(base)
+    for offset in (1e3, 1e5):
+        s = copy.deepcopy(base)
+        o = np.array([offset, -offset, offset])
+        s.camera.eye = tuple(np.add(s.camera.eye, o))
+        s.camera.target = tuple(np.add(s.camera.target, o))
+        for l in s.lights:
+            if hasattr(l, "position"):
+                l.position = tuple(np.add(l.position, o))
+        for obj in s.objects:
+            obj.transform.translate = tuple(np.add(obj.transform.translate, o))
+        res = renderer.render_frame(s, visibility=True)
+        check_against_reference(res)
+        # eye-space shading: the image hardly changes (float64 composition cancels the offset)
+        diff = np.abs(res.color - ref_img)
+        assert np.median(diff) == 0.0 and (diff > 1e-3).mean() < 0.01, (offset, diff.max())
+
+
+def test_msaa_antialiases_edges_and_keeps_interiors(renderer):
+    s = make_scene(96, 72)
+    one = renderer.render_frame(s, visibility=True)
+    four = renderer.render_frame(s, samples=4)
+    interior = ~edge_mask(one.visibility) & (one.visibility[..., 0] > 0)
+    a, b = four.color[interior][:, :3], one.color[interior][:, :3]
+    assert (np.abs(a - b) <= 2.0 ** -10 * np.abs(b) + 2.0 ** -24).all()      # rgba16float rounding
+    # silhouette pixels take intermediate values between object and background
+    sil = edge_mask(one.visibility) & (one.visibility[..., 0] == 0)
+    bg = np.asarray(s.output.background[:3], np.float32)
+    mixed = np.abs(four.color[sil][:, :3] - bg).max(-1) > 1e-3
+    assert mixed.mean() > 0.2
+
+
+def test_depth_readback(renderer):
+    s = Scene(camera=Camera(eye=(0, 0, 4), near=0.5, far=20.0), lights=[PointLight()],
+              objects=[Object(primitive=Primitive("sphere", {"segments": 64, "rings": 32}))],
+              output=Output(width=64, height=64))
+    for samples in (1, 4):
+        res = renderer.render_frame(s, depth=True, samples=samples)
+        d = res.depth
+        assert d.shape == (64, 64) and d[0, 0] == 1.0
+        # nearest point z_eye = -3 -> z_ndc = far (z + near) / (z (near - far))... for WebGPU [0, 1]
+        z = -3.0
+        expect = (20.0 / (0.5 - 20.0) * z + 0.5 * 20.0 / (0.5 - 20.0)) / -z
+        assert d[32, 32] == pytest.approx(expect, abs=2e-3)
+        assert d[32, 32] < d[32, 50] < 1.0
+
+
+def test_deterministic_frames(renderer):
+    s = make_scene(64, 48)
+    a = renderer.render(s)
+    b = renderer.render(s)
+    assert a.tobytes() == b.tobytes()
+
+
+def test_api_render_and_empty_scene():
+    img = wi.render(Scene(output=Output(width=8, height=4, background=(0.25, 0.5, 0.75, 1.0))))
+    assert img.shape == (4, 8, 4) and img.dtype == np.float32
+    assert (img == np.float32([0.25, 0.5, 0.75, 1.0])).all()
+
+
+def test_scene_without_lights_is_emission_plus_ambient(renderer):
+    s = Scene(camera=Camera(eye=(0, 0, 4)), ambient=(0.5, 0.5, 0.5),
+              materials={"default": Material(k_a=(0.2, 0.4, 0.6), emission=(0.1, 0.0, 0.0))},
+              objects=[Object(primitive=Primitive("box"), shading=m) for m in ("phong",)],
+              output=Output(width=16, height=16))
+    img = renderer.render(s)
+    np.testing.assert_allclose(img[8, 8, :3], [0.2, 0.2, 0.3], rtol=1e-6)
