@@ -182,3 +182,18 @@ def test_scene_without_lights_is_emission_plus_ambient(renderer):
               output=Output(width=16, height=16))
     img = renderer.render(s)
     np.testing.assert_allclose(img[8, 8, :3], [0.2, 0.2, 0.3], rtol=1e-6)
+
+
+def test_degenerate_triangles_and_zero_normals_render_finite(renderer, tmp_path):
+    # a quad, a zero-area triangle and an isolated sliver; normals computed (uniform weighting):
+    # the vertex only touched by the zero-area face gets the zero normal -> ambient + emission
+    obj = tmp_path / "degenerate.obj"
+    obj.write_text("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nv 0 0 0\nv 0.5 0.5 0\nv 2 2 0\n"
+                   "f 1 2 3\nf 1 3 4\nf 5 6 7\nf 1 2 2\n")
+    s = Scene(camera=Camera(eye=(0, 0, 4)), ambient=(0.1, 0.1, 0.1), lights=[PointLight(position=(0, 0, 3))],
+              materials={"default": Material(k_s=(0.5, 0.5, 0.5), emission=(0.05, 0.0, 0.0))},
+              objects=[Object(mesh=str(obj), normals="uniform")], output=Output(width=48, height=48))
+    for shading in ("flat", "gouraud", "phong"):
+        res = renderer.render_frame(s, shading=shading, visibility=True)
+        assert np.isfinite(res.color).all()
+        check_against_reference(res)

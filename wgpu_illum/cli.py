@@ -47,7 +47,108 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="print only the output path")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
+    m = sub.add_parser("model-check", help="GPU model vs float64 twin on random shading points, per term")
+    m.add_argument("--points", type=int, default=100_000, help="points per viewer mode (default 100000)")
+    m.add_argument("--seed", type=int, default=0)
+    c = sub.add_parser("check", help="render a scene and compare every pixel with the float64 image reference")
+    c.add_argument("scene")
+    c.add_argument("--size", type=_size)
+    c.add_argument("--shading", choices=SHADING_MODES)
+    c.add_argument("--heatmap", help="write err/bound per pixel as a PNG heat map here (log scale: "
+                   "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
+    t = sub.add_parser("time", help="ms per frame (render + readback) per shading mode, median of N after warm-up")
+    t.add_argument("scene")
+    t.add_argument("--size", type=_size, default=(1024, 1024))
+    t.add_argument("--frames", type=int, default=10)
+    t.add_argument("--warmup", type=int, default=2)
+    t.add_argument("--shading", choices=SHADING_MODES, action="append",
+                   help="mode(s) to time (default: the scene as written, then each mode for every object)")
     return p
+
+
+def cmd_model_check(args) -> int:
+    from . import modelcheck
+    if args.points < 1:
+        raise InputError("<command line>", "--points", f"must be >= 1 (got {args.points})")
+    t0 = time.perf_counter()
+    results, nonfinite = modelcheck.run(args.points, args.seed)
+    print(modelcheck.format_table(results))
+    bad = sum(s.violations for stats in results.values() for s in stats)
+    print(f"\n{2 * args.points} points, {bad} over their bound, {nonfinite} NaN/Inf outputs "
+          f"({time.perf_counter() - t0:.1f} s); bounds: wgpu_illum/reference/bounds.py")
+    return 0 if bad == 0 and nonfinite == 0 else 1
+
+
+def cmd_check(args) -> int:
+    import numpy as np
+    from .output import write_image
+    from .reference.image import edge_mask, reshade
+    from .renderer import Renderer
+    from .scene import load_scene
+    if args.heatmap:
+        from .output import check_output_path
+        check_output_path(args.heatmap)
+    scene = load_scene(args.scene)
+    w, h = args.size if args.size else (None, None)
+    scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=1)
+    res = Renderer().render_frame(scene, visibility=True)
+    ref, bound, covered = reshade(res.plan, res.visibility)
+    err = np.abs(res.color[..., :3].astype(np.float64) - ref)
+    ratio = np.where(covered[..., None], err / np.maximum(bound, 1e-300), 0.0)
+    edges = edge_mask(res.visibility) & covered
+    print(f"{'object':24} {'shading':8} {'pixels':>8} {'max abs err':>12} {'max rel err':>12} {'max err/bound':>14} {'over':>5}")
+    worst_all = 0
+    for obj in res.plan.objects:
+        sel = res.visibility[..., 0] == obj.index + 1
+        if not sel.any():
+            continue
+        e, r, q = err[sel], np.abs(ref[sel]), ratio[sel]
+        rel = np.where(r > 1e-3 * r.max(), e / np.maximum(r, 1e-300), 0.0)
+        worst_all = max(worst_all, q.max())
+        print(f"{obj.name[:24]:24} {obj.shading:8} {int(sel.sum()):8d} {e.max():12.3e} {rel.max():12.3e} "
+              f"{q.max():14.4f} {int((q > 1).any(-1).sum()):5d}")
+    bg_bad = int((res.color[~covered][:, :3] != np.float32(res.plan.background[:3])).any(-1).sum())
+    print(f"covered {int(covered.sum())} px, of which {int(edges.sum())} on face/object edges; "
+          f"background pixels off: {bg_bad}")
+    if args.heatmap:
+        # log scale: err/bound 1e-4 (dark blue) .. 1 (red, the bound); above 1: white
+        q = ratio.max(-1)
+        t = np.clip((np.log10(np.maximum(q, 1e-12)) + 4.0) / 4.0, 0.0, 1.0)
+        ramp = np.array([[0.05, 0.05, 0.3], [0.0, 0.4, 1.0], [0.0, 0.9, 0.4], [1.0, 0.9, 0.0], [1.0, 0.1, 0.0]])
+        k = t * (len(ramp) - 1)
+        i0 = np.minimum(k.astype(int), len(ramp) - 2)
+        f = (k - i0)[..., None]
+        rgb = ramp[i0] * (1 - f) + ramp[i0 + 1] * f
+        rgb[q > 1] = 1.0
+        rgb[~covered] = 0.0
+        rgba = np.concatenate([rgb, np.ones(q.shape + (1,))], -1)
+        from .output import srgb_to_linear
+        rgba[..., :3] = srgb_to_linear(rgba[..., :3])
+        print(write_image(args.heatmap, rgba.astype(np.float32)))
+    return 0 if worst_all <= 1 and bg_bad == 0 else 1
+
+
+def cmd_time(args) -> int:
+    import numpy as np
+    from .renderer import Renderer
+    from .scene import load_scene
+    scene = load_scene(args.scene).with_overrides(width=args.size[0], height=args.size[1])
+    r = Renderer()
+    modes = args.shading or [None, "flat", "gouraud", "phong"]
+    print(f"{scene.output.width}x{scene.output.height}, {args.frames} frames after {args.warmup} warm-up, "
+          f"render + readback into NumPy, on {r.ctx.adapter.summary}")
+    print(f"{'shading':10} {'median ms':>10} {'min':>8} {'max':>8}")
+    for mode in modes:
+        s = scene.with_overrides(shading=mode) if mode else scene
+        for _ in range(args.warmup):
+            r.render(s)
+        ts = []
+        for _ in range(args.frames):
+            t0 = time.perf_counter()
+            r.render(s)
+            ts.append(1e3 * (time.perf_counter() - t0))
+        print(f"{mode or 'as written':10} {np.median(ts):10.1f} {min(ts):8.1f} {max(ts):8.1f}")
+    return 0
 
 
 def cmd_render(args) -> int:
@@ -96,7 +197,8 @@ def cmd_info(args) -> int:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return {"render": cmd_render, "info": cmd_info}[args.command](args)
+        return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
+                "time": cmd_time}[args.command](args)
     except InputError as e:
         print(f"wgpu-illum: error: {e}", file=sys.stderr)
         return 2

@@ -285,11 +285,13 @@ class Renderer:
         else:
             color_att["view"] = target["color"].create_view()
             depth_view = target["depth"].create_view()
+        # front to back (by eye-space depth of the object's origin): early depth test saves shading
+        draw_order = sorted(objs, key=lambda o: -o[0].model_view[2, 3])
         rp = encoder.begin_render_pass(
             color_attachments=[color_att],
             depth_stencil_attachment={"view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"})
-        for obj, slot, mesh in objs:
+        for obj, slot, mesh in draw_order:
             pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples)
             rp.set_pipeline(pipeline)
             rp.set_bind_group(0, self._frame_group(pipeline, feats))
