@@ -197,3 +197,16 @@ def test_degenerate_triangles_and_zero_normals_render_finite(renderer, tmp_path)
         res = renderer.render_frame(s, shading=shading, visibility=True)
         assert np.isfinite(res.color).all()
         check_against_reference(res)
+
+
+@pytest.mark.parametrize("viewer", ["local", "infinite"])
+def test_orthographic_camera(renderer, viewer):
+    s = make_scene(96, 72)
+    s.camera = Camera(type="orthographic", eye=(0, 2, 6), target=(0, 0, 0), height=4.0, near=0.1, far=20)
+    s.viewer = viewer
+    res = renderer.render_frame(s, visibility=True)
+    check_against_reference(res)
+    # an orthographic sphere's silhouette is a circle of the sphere's radius in view units
+    vis = res.visibility[..., 0] == 1
+    ys, xs = np.nonzero(vis)
+    assert (xs.max() - xs.min() + 1) == pytest.approx(72 / 4.0 * 2.0, abs=2.5)

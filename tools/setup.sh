@@ -7,8 +7,13 @@ PY="${PYTHON:-python3}"
 
 have_vulkan() {
     # the loader (libvulkan.so.1) and at least one ICD manifest
-    { ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; } || return 1
-    ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json 2>/dev/null | grep -q . || return 1
+    local libs icd
+    libs="$(ldconfig -p 2>/dev/null || true)"
+    case "$libs" in *libvulkan.so.1*) ;; *) return 1 ;; esac
+    for icd in /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json; do
+        [ -e "$icd" ] && return 0
+    done
+    return 1
 }
 
 apt_install() {

@@ -194,23 +194,19 @@ def cmd_info(args) -> int:
     return 0
 
 
+# exit status per error kind (README: "Exit statuses")
+EXIT_CODES = ((InputError, 2), (NoAdapterError, 3), (GPUError, 4), (OSError, 5))
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
                 "time": cmd_time}[args.command](args)
-    except InputError as e:
-        print(f"wgpu-illum: error: {e}", file=sys.stderr)
-        return 2
-    except NoAdapterError as e:
-        print(f"wgpu-illum: error: {e}", file=sys.stderr)
-        return 3
-    except GPUError as e:
-        print(f"wgpu-illum: error: {str(e).splitlines()[0]}", file=sys.stderr)
-        return 4
-    except OSError as e:
-        print(f"wgpu-illum: error: {e}", file=sys.stderr)
-        return 5
+    except (InputError, NoAdapterError, GPUError, OSError) as e:
+        status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
+        print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
+        return status
 
 
 if __name__ == "__main__":
