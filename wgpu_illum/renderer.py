@@ -33,6 +33,7 @@ COLOR_FORMAT = "rgba32float"
 MSAA_COLOR_FORMAT = "rgba16float"
 DEPTH_FORMAT = "depth32float"
 VIS_FORMAT = "rgba32uint"
+COLOR_FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
 
 
 @dataclass
@@ -49,8 +50,13 @@ class RenderResult:
         return np.concatenate([1.0 - b12.sum(-1, keepdims=True), b12], axis=-1)
 
 
-def _shading_features(shading: str, specular_model: str, plan: FramePlan) -> set:
+def _shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
+    """The WGSL features of one pass.  ``specialise=False`` gives the all-features variant (every
+    light kind, the specular model chosen per material at run time), for measuring what
+    specialisation gains."""
     f = {f"SHADING_{shading.upper()}"}
+    if not specialise:
+        return f | {"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"}
     kinds = plan.light_kinds
     if len(plan.lights):
         f.add("HAS_LIGHTS")
@@ -70,8 +76,9 @@ class Renderer:
     >>> res = r.render_frame(scene, depth=True, visibility=True)
     """
 
-    def __init__(self, context: Context | None = None, meshes: MeshCache | None = None):
+    def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True):
         self.ctx = context or Context.default()
+        self.specialise = specialise
         self.meshes = meshes if meshes is not None else MeshCache()
         self._mesh_buffers: dict = {}
         self._object_slots: dict = {}
@@ -88,15 +95,23 @@ class Renderer:
         return self.render_frame(scene, **kw).color
 
     def render_frame(self, scene: Scene, *, size: tuple[int, int] | None = None, samples: int | None = None,
-                     shading: str | None = None, depth: bool = False, visibility: bool = False) -> RenderResult:
-        """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides)."""
+                     shading: str | None = None, depth: bool = False, visibility: bool = False,
+                     color_format: str | None = None, gpu_timing: bool = False) -> RenderResult:
+        """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides).
+
+        color_format: the render target, "rgba32float" (default; with MSAA "rgba16float", since
+        rgba32float is not resolvable), "rgba16float" or "rgba8unorm" (linear, quantised to 1/255);
+        the result is float32 either way.  gpu_timing: per-pass GPU milliseconds in
+        ``timings["gpu_ms"]`` from timestamp queries, where the adapter has them."""
         t0 = time.perf_counter()
+        if color_format is not None and color_format not in COLOR_FORMATS:
+            raise InputError("<api>", "color_format", f"must be one of {', '.join(COLOR_FORMATS)} (got {color_format!r})")
         if size is not None or samples is not None or shading is not None:
             w, h = size if size is not None else (None, None)
             scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
         plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192))
         t1 = time.perf_counter()
-        res = self._draw(plan, depth, visibility)
+        res = self._draw(plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features)
         res.plan = plan
         res.timings.update(prepare_s=t1 - t0, gpu_and_readback_s=time.perf_counter() - t1)
         self.frames += 1
@@ -159,13 +174,15 @@ class Renderer:
         self.ctx.queue.write_buffer(slot["uniform"], 0, obj.record.tobytes())
         return slot
 
-    def _target(self, w: int, h: int, samples: int, want_vis: bool):
-        key = (w, h, samples, want_vis)
+    def _target(self, w: int, h: int, samples: int, want_vis: bool, color_format: str | None):
+        fmt = color_format or COLOR_FORMAT
+        if samples > 1 and fmt == "rgba32float":
+            fmt = MSAA_COLOR_FORMAT
+        key = (w, h, samples, want_vis, fmt)
         if key in self._targets:
             return self._targets[key]
         wgpu = self.ctx.wgpu
         T = wgpu.TextureUsage
-        fmt = COLOR_FORMAT if samples == 1 else MSAA_COLOR_FORMAT
         t = {"format": fmt}
         t["color"] = self.ctx.device.create_texture(size=(w, h, 1), format=fmt, usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
         if samples > 1:
@@ -180,7 +197,7 @@ class Renderer:
                                                       usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
         self.ctx.counters["textures"] += len([k for k in t if k != "format"])
         # drop targets of other sizes (a renderer re-used at many sizes keeps only the current ones)
-        for k in [k for k in self._targets if k[:3] != key[:3]]:
+        for k in [k for k in self._targets if k[:3] != key[:3] or k[4] != key[4]]:
             for name, tex in self._targets.pop(k).items():
                 if name != "format":
                     tex.destroy()
@@ -189,7 +206,7 @@ class Renderer:
 
     # -- pipelines ----------------------------------------------------------------------------------
     def _compute_pipeline(self, obj: ObjectPlan, plan: FramePlan):
-        feats = _shading_features(obj.shading, obj.specular_model, plan)
+        feats = _shading_features(obj.shading, obj.specular_model, plan, self.specialise)
         feats.add("NEEDS_NORMALS" if obj.shading == "gouraud" else "NEEDS_INDICES")
         feats = frozenset(feats)
         entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
@@ -203,7 +220,7 @@ class Renderer:
         else:
             feats = {f"SHADING_{mode.upper()}"}
             if mode == "phong":
-                feats = _shading_features(mode, specular_model, plan) | {"NEEDS_NORMALS"}
+                feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             feats = frozenset(feats)
@@ -249,14 +266,31 @@ class Renderer:
         return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"])), entries)
 
     # -- the frame ----------------------------------------------------------------------------------
-    def _draw(self, plan: FramePlan, want_depth: bool, want_vis: bool) -> RenderResult:
+    def _timestamps(self):
+        if getattr(self, "_query", None) is None:
+            S = self.ctx.wgpu.BufferUsage
+            self._query = (self.ctx.device.create_query_set(type="timestamp", count=6),
+                           self.ctx.buffer(size=48, usage=S.QUERY_RESOLVE | S.COPY_SRC))
+        return self._query
+
+    def _draw(self, plan: FramePlan, want_depth: bool, want_vis: bool, color_format=None,
+              timing: bool = False) -> RenderResult:
         ctx = self.ctx
         device = ctx.device
         w, h, samples = plan.width, plan.height, plan.samples
         self._frame_buffers(plan)
-        target = self._target(w, h, samples, want_vis or (want_depth and samples > 1))
+        target = self._target(w, h, samples, want_vis or (want_depth and samples > 1), color_format)
         fmt = target["format"]
         encoder = device.create_command_encoder(label="wgpu-illum frame")
+        qs = self._timestamps()[0] if timing else None
+        passes = []
+
+        def stamp(name):
+            if qs is None:
+                return None
+            k = len(passes)
+            passes.append(name)
+            return {"query_set": qs, "beginning_of_pass_write_index": 2 * k, "end_of_pass_write_index": 2 * k + 1}
 
         objs = []
         for obj in plan.objects:
@@ -265,7 +299,7 @@ class Renderer:
         # 1. per-vertex (Gouraud) and per-face (flat) shading in compute
         compute = [(o, s, m) for o, s, m in objs if o.shading in ("gouraud", "flat")]
         if compute:
-            cp = encoder.begin_compute_pass(label="shade vertices/faces")
+            cp = encoder.begin_compute_pass(label="shade vertices/faces", timestamp_writes=stamp("compute"))
             for obj, slot, mesh in compute:
                 pipeline, feats = self._compute_pipeline(obj, plan)
                 cp.set_pipeline(pipeline)
@@ -288,7 +322,7 @@ class Renderer:
         # front to back (by eye-space depth of the object's origin): early depth test saves shading
         draw_order = sorted(objs, key=lambda o: -o[0].model_view[2, 3])
         rp = encoder.begin_render_pass(
-            color_attachments=[color_att],
+            color_attachments=[color_att], timestamp_writes=stamp("render"),
             depth_stencil_attachment={"view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"})
         for obj, slot, mesh in draw_order:
@@ -307,7 +341,7 @@ class Renderer:
         if "vis" in target:
             rp = encoder.begin_render_pass(
                 color_attachments=[{"view": target["vis"].create_view(), "clear_value": (0, 0, 0, 0),
-                                    "load_op": "clear", "store_op": "store"}],
+                                    "load_op": "clear", "store_op": "store"}], timestamp_writes=stamp("visibility"),
                 depth_stencil_attachment={"view": target["depth"].create_view(), "depth_clear_value": 1.0,
                                           "depth_load_op": "clear", "depth_store_op": "store"})
             for obj, slot, mesh in objs:
@@ -317,9 +351,14 @@ class Renderer:
                 rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, False))
                 rp.draw(mesh["n_indices"])
             rp.end()
+        if qs is not None:
+            encoder.resolve_query_set(qs, 0, 2 * len(passes), self._query[1], 0)
         ctx.checked("submitting the frame", lambda: ctx.queue.submit([encoder.finish()]))
 
         res = RenderResult(color=self._read_color(target["color"], fmt, w, h))
+        if qs is not None:
+            t = np.frombuffer(ctx.read_buffer(self._query[1], 16 * len(passes)), dtype=np.uint64)
+            res.timings["gpu_ms"] = {n: float(t[2 * k + 1] - t[2 * k]) * 1e-6 for k, n in enumerate(passes)}
         if want_depth:
             res.depth = self._read_texture(target["depth"], w, h, 4, np.float32, aspect="depth-only")[..., 0]
         if want_vis:
@@ -336,6 +375,8 @@ class Renderer:
     def _read_color(self, tex, fmt, w, h) -> np.ndarray:
         if fmt == "rgba32float":
             return self._read_texture(tex, w, h, 16, np.float32)
+        if fmt == "rgba8unorm":
+            return self._read_texture(tex, w, h, 4, np.uint8).astype(np.float32) / np.float32(255.0)
         return self._read_texture(tex, w, h, 8, np.float16).astype(np.float32)
 
 
