@@ -6,7 +6,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 export XDG_RUNTIME_DIR ?= /tmp
 
-.PHONY: demo test setup clean
+.PHONY: demo test setup clean fuzz bench
 
 demo: $(STAMP)
 	@mkdir -p out
@@ -14,6 +14,14 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q
+
+# not part of the suite: long fuzzing (10^4+ cases) and the benchmark (with its optional peers)
+fuzz: $(STAMP)
+	$(VENV)/bin/python -m wgpu_illum.fuzz --cases 10000
+
+bench: $(STAMP)
+	$(VENV)/bin/pip install -q -e '.[bench]'
+	$(VENV)/bin/wgpu-illum bench
 
 setup: $(STAMP)
 
