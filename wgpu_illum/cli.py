@@ -56,6 +56,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--shading", choices=SHADING_MODES)
     c.add_argument("--heatmap", help="write err/bound per pixel as a PNG heat map here (log scale: "
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
+    k = sub.add_parser("conform", help="conformance report: terms, images, hard cases, precision vs distance")
+    k.add_argument("scenes", nargs="*", help="scene files to check (default: the built-in suite)")
+    k.add_argument("--suite", choices=("default", "hard", "all", "none"), default=None,
+                   help="built-in suite: default (feature scenes x shading modes), hard (hard cases), all; "
+                        "default: 'all' without scene files, 'none' with them")
+    k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
+    k.add_argument("--precision", action=argparse.BooleanOptionalAction, default=None,
+                   help="precision-vs-distance table and plot (default: on with the built-in suite)")
+    k.add_argument("--size", type=_size, help="image size of the built-in and given scenes")
+    k.add_argument("--out", default="out/conform", help="report folder (report.json, report.md, heatmaps/)")
     t = sub.add_parser("time", help="ms per frame (render + readback) per shading mode, median of N after warm-up")
     t.add_argument("scene")
     t.add_argument("--size", type=_size, default=(1024, 1024))
@@ -126,6 +136,56 @@ def cmd_check(args) -> int:
         rgba[..., :3] = srgb_to_linear(rgba[..., :3])
         print(write_image(args.heatmap, rgba.astype(np.float32)))
     return 0 if worst_all <= 1 and bg_bad == 0 else 1
+
+
+def cmd_conform(args) -> int:
+    import json
+    from pathlib import Path
+
+    from . import conformance as C
+    from . import hardcases, precision
+    from .renderer import Renderer
+    if args.points < 0:
+        raise InputError("<command line>", "--points", f"must be >= 0 (got {args.points})")
+    suite = args.suite or ("none" if args.scenes else "all")
+    out = Path(args.out)
+    cases = C.scene_cases(args.scenes, args.size)            # loads and validates before GPU work
+    if suite in ("default", "all"):
+        cases += C.default_suite(args.size or (128, 96))
+    log = lambda m: print(m, file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    renderer = Renderer()
+    out.mkdir(parents=True, exist_ok=True)
+    report = C.run(cases, out, points=args.points, renderer=renderer, progress=log)
+    if suite in ("hard", "all"):
+        results, _ = hardcases.run(out / "hard-meshes", renderer=renderer, progress=log)
+        report.extra["hard cases"] = hardcases.format_table(results)
+        report.extra["hard_cases"] = [dict(vars(r), ok=r.ok) for r in results]
+        n_bad = sum(not r.ok for r in results)
+        nonfinite = sum(r.nonfinite for r in results)
+        report.extra["hard case summary"] = (f"{len(results)} cases, {sum(r.values for r in results)} values, "
+                                             f"{nonfinite} NaN/Inf, {n_bad} failed; worst err/bound "
+                                             f"{max(r.worst_ratio for r in results):.3f} "
+                                             f"({max(results, key=lambda r: r.worst_ratio).name})")
+    if args.precision or (args.precision is None and suite in ("default", "all")):
+        rows = precision.run(renderer, progress=log)
+        report.extra["precision vs distance"] = precision.format_table(rows)
+        report.extra["precision"] = rows
+        png = precision.plot(rows, out / "precision.png")
+        report.extra["precision plot"] = png or "(matplotlib not installed: pip install matplotlib)"
+    hard_ok = all(r["ok"] for r in report.extra.get("hard_cases", []))
+    report.extra["result"] = "conforms" if report.ok and hard_ok else "BOUND VIOLATED"
+    C.write_report(report, out)
+    if report.terms:
+        print(C.format_terms(report))
+    if report.images:
+        print(C.format_images(report))
+    for k, v in report.extra.items():
+        if isinstance(v, str):
+            print(f"\n{k}: {v}" if "\n" not in v else f"\n{k}:\n{v}")
+    print(f"\n({time.perf_counter() - t0:.0f} s) report: {out / 'report.md'}, {out / 'report.json'}, "
+          f"heat maps in {out / 'heatmaps'}")
+    return 0 if report.ok and hard_ok else 1
 
 
 def cmd_time(args) -> int:
@@ -202,7 +262,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)

@@ -40,12 +40,15 @@ EPS = B.EPS
 INTERP_EPS = 2 * 9.5       # (3 + 4 + 2.5) eps, for the varying and for the barycentrics (see above)
 
 
-def vertex_stage(obj):
+def vertex_stage(obj, exact: bool = False):
     """Eye-space vertex positions and normals of an ObjectPlan, float64 from the float32 matrices
-    the GPU used, with the float32 transform's error per vertex.  Twin of eye_position/eye_normal
-    (wgsl/mesh_common.wgsl)."""
-    mv = obj.mv32
-    nm = obj.nm32
+    the GPU used (``exact``: from the float64 matrices, i.e. the true answer), with the float32
+    transform's error per vertex.  Twin of eye_position/eye_normal (wgsl/mesh_common.wgsl)."""
+    if exact:
+        from ..camera import normal_matrix
+        mv, nm = obj.model_view, normal_matrix(obj.model_view)
+    else:
+        mv, nm = obj.mv32, obj.nm32
     p = obj.mesh.positions.astype(np.float64)
     n = obj.mesh.normals.astype(np.float64)
     P = p @ mv[:3, :3].T + mv[:3, 3]
@@ -110,11 +113,12 @@ def edge_mask(visibility: np.ndarray) -> np.ndarray:
     return m
 
 
-def reshade(plan, visibility: np.ndarray):
+def reshade(plan, visibility: np.ndarray, exact: bool = False):
     """Reference image of ``plan`` at the coverage of ``visibility``.
 
     Returns (color (H, W, 3) float64, bound (H, W, 3) float64, covered (H, W) bool).  Background
-    pixels get the background colour and a zero bound."""
+    pixels get the background colour and a zero bound.  ``exact=True`` shades from the float64
+    model-view matrices (the true scene) instead of the float32 ones the GPU was given."""
     h, w = visibility.shape[:2]
     color = np.broadcast_to(np.asarray(plan.background[:3], dtype=np.float64), (h, w, 3)).copy()
     bound = np.zeros((h, w, 3))
@@ -128,7 +132,7 @@ def reshade(plan, visibility: np.ndarray):
         b12 = bary_all[sel]
         bary = np.concatenate([1.0 - b12.sum(-1, keepdims=True), b12], axis=-1)
         faces = obj.mesh.faces.astype(np.int64)
-        P, N, dP, dN = vertex_stage(obj)
+        P, N, dP, dN = vertex_stage(obj, exact)
         ys, xs = np.nonzero(sel)
         px, py = xs + 0.5, ys + 0.5
         grads = barycentric_gradients(plan, obj, fid, bary, P)
