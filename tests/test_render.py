@@ -210,3 +210,27 @@ def test_orthographic_camera(renderer, viewer):
     vis = res.visibility[..., 0] == 1
     ys, xs = np.nonzero(vis)
     assert (xs.max() - xs.min() + 1) == pytest.approx(72 / 4.0 * 2.0, abs=2.5)
+
+
+def test_light_culling_error_within_its_bound(renderer):
+    import math
+    s = make_scene(96, 72)
+    for k in range(24):
+        s.lights.append(PointLight(position=(8 * math.cos(k), 1 + 0.05 * k, 8 * math.sin(k)), intensity=0.3,
+                                   attenuation=(1, 0.5, 0.5)))
+    # a spotlight pointing away from everything: culled exactly (its cone misses every object)
+    s.lights.append(SpotLight(position=(0, 5, 0), direction=(0, 1, 0), cutoff=20))
+    exact = renderer.render_frame(s, visibility=True)
+    ref, bound, covered = reshade(exact.plan, exact.visibility)
+    for t in (0.0, 1e-3, 3e-2):
+        res = renderer.render_frame(s, light_cull=t, visibility=True)
+        assert (res.visibility == exact.visibility).all()
+        n = len(s.lights)
+        assert all(n - 1 in o.culled for o in res.plan.objects)         # the spot, whatever t
+        for o in res.plan.objects:
+            sel = res.visibility[..., 0] == o.index + 1
+            err = np.abs(res.color[..., :3] - ref)[sel]
+            assert (err <= bound[sel] + o.cull_error + 1e-7).all(), (t, o.name, err.max(), o.cull_error)
+        if t == 0.0:
+            assert all(o.cull_error == 0 for o in res.plan.objects)
+    assert any(o.culled for o in res.plan.objects if len(o.culled) > 1)

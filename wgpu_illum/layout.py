@@ -61,6 +61,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("normal_matrix", "mat4x4f"),
         ("material", "Material"),
         ("object_id", "u32"), ("num_vertices", "u32"), ("num_faces", "u32"), ("_pad0", "u32"),
+        # this object's lights when light culling is on (feature LIGHT_LIST): light_indices[offset ..]
+        ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

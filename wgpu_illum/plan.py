@@ -30,6 +30,8 @@ class ObjectPlan:
     specular_model: str
     model_view: np.ndarray         # (4, 4) float64
     record: np.ndarray             # () Object record (float32 matrices as uploaded)
+    culled: list = field(default_factory=list)       # light indices culled for this object
+    cull_error: float = 0.0        # upper bound of what the culled lights could have added
 
     @property
     def mv32(self) -> np.ndarray:
@@ -52,6 +54,8 @@ class FramePlan:
     frame: np.ndarray              # () Frame record
     lights: np.ndarray             # (k,) Light records
     objects: list = field(default_factory=list)
+    light_indices: np.ndarray | None = None   # (sum of counts,) uint32 when light culling is on
+    light_cull: float | None = None
 
     @property
     def light_kinds(self) -> set:
@@ -154,7 +158,53 @@ def material_record(m: Material) -> np.ndarray:
     return rec
 
 
-def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384) -> FramePlan:
+def bounding_sphere(mesh: MeshData, model_view: np.ndarray) -> tuple[np.ndarray, float]:
+    """Eye-space centre and radius of a sphere around the mesh's bounding box."""
+    lo, hi = mesh.bounds()
+    c = (model_view @ np.append((lo + hi) / 2.0, 1.0))[:3]
+    r = 0.5 * np.linalg.norm(hi - lo) * np.linalg.norm(model_view[:3, :3], 2)
+    return c, float(r)
+
+
+def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[list, list, float]:
+    """Which lights can reach ``obj`` by more than ``threshold`` (absolute, linear units).
+
+    A point or spot light's contribution anywhere on the object is at most
+    f_rad(d_min) (max k_d max I_diff + max k_s max I_spec + max k_a max I_amb), with d_min the
+    distance from the light to the object's bounding sphere (N.L, the specular base and f_ang are
+    <= 1).  A spotlight whose cone misses the bounding sphere (by a margin of 1e-4 rad against
+    rounding) contributes exactly 0.  Directional lights are kept.  Returns (kept, culled,
+    error bound = the sum of the culled lights' maxima)."""
+    c, r = bounding_sphere(obj.mesh, obj.model_view)
+    m = obj.record["material"]
+    kept, culled, err = [], [], 0.0
+    for i, l in enumerate(lights):
+        if int(l["kind"]) == layout.LIGHT_DIRECTIONAL:
+            kept.append(i)
+            continue
+        to = c - l["position"].astype(np.float64)
+        dist = float(np.linalg.norm(to))
+        if int(l["kind"]) == layout.LIGHT_SPOT and dist > r:
+            axis = l["direction"].astype(np.float64)
+            theta_c = math.acos(max(-1.0, min(1.0, float(np.dot(axis, to)) / dist / np.linalg.norm(axis))))
+            beta = math.asin(min(r / dist, 1.0))
+            if theta_c - beta > math.acos(max(-1.0, min(1.0, float(l["cos_cutoff"])))) + 1e-4:
+                culled.append(i)
+                continue
+        d = max(dist - r, 0.0)
+        a = l["attenuation"].astype(np.float64)
+        f = 1.0 / max(a[0] + a[1] * d + a[2] * d * d, 1e-6)
+        top = f * (float(m["k_d"].max()) * float(l["diffuse"].max()) + float(m["k_s"].max()) * float(l["specular"].max())
+                   + float(m["k_a"].max()) * float(l["ambient"].max()))
+        if top < threshold:
+            culled.append(i)
+            err += top
+        else:
+            kept.append(i)
+    return kept, culled, err
+
+
+def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_cull: float | None = None) -> FramePlan:
     """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work."""
     scene.validate()
     out = scene.output
@@ -195,4 +245,15 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384) -> Fram
         rec["num_faces"] = mesh.faces.shape[0]
         plan.objects.append(ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading,
                                        material.specular_model, mv, rec))
+    if light_cull is not None:
+        if not (light_cull >= 0 and math.isfinite(light_cull)):
+            raise InputError(src, "light_cull", f"must be a finite number >= 0 (got {light_cull})")
+        plan.light_cull = float(light_cull)
+        indices = []
+        for o in plan.objects:
+            kept, o.culled, o.cull_error = cull_lights(o, plan.lights, light_cull)
+            o.record["light_offset"] = len(indices)
+            o.record["light_count"] = len(kept)
+            indices += kept
+        plan.light_indices = np.asarray(indices + [0], dtype=np.uint32)
     return plan

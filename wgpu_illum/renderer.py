@@ -56,7 +56,8 @@ def _shading_features(shading: str, specular_model: str, plan: FramePlan, specia
     specialisation gains."""
     f = {f"SHADING_{shading.upper()}"}
     if not specialise:
-        return f | {"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"}
+        f |= {"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"}
+        return f | ({"LIGHT_LIST"} if plan.light_indices is not None else set())
     kinds = plan.light_kinds
     if len(plan.lights):
         f.add("HAS_LIGHTS")
@@ -65,6 +66,8 @@ def _shading_features(shading: str, specular_model: str, plan: FramePlan, specia
     if layout.LIGHT_DIRECTIONAL in kinds:
         f.add("HAS_DIRECTIONAL")
     f.add("SPECULAR_PHONG" if specular_model == "phong" else "SPECULAR_BLINN")
+    if plan.light_indices is not None and len(plan.lights):
+        f.add("LIGHT_LIST")
     return f
 
 
@@ -76,9 +79,13 @@ class Renderer:
     >>> res = r.render_frame(scene, depth=True, visibility=True)
     """
 
-    def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True):
+    def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True,
+                 light_cull: float | None = None):
         self.ctx = context or Context.default()
         self.specialise = specialise
+        self.light_cull = light_cull
+        self._index_buf = None
+        self._index_cap = 0
         self.meshes = meshes if meshes is not None else MeshCache()
         self._mesh_buffers: dict = {}
         self._object_slots: dict = {}
@@ -96,20 +103,25 @@ class Renderer:
 
     def render_frame(self, scene: Scene, *, size: tuple[int, int] | None = None, samples: int | None = None,
                      shading: str | None = None, depth: bool = False, visibility: bool = False,
-                     color_format: str | None = None, gpu_timing: bool = False) -> RenderResult:
+                     color_format: str | None = None, gpu_timing: bool = False,
+                     light_cull: float | None = None) -> RenderResult:
         """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides).
 
         color_format: the render target, "rgba32float" (default; with MSAA "rgba16float", since
         rgba32float is not resolvable), "rgba16float" or "rgba8unorm" (linear, quantised to 1/255);
         the result is float32 either way.  gpu_timing: per-pass GPU milliseconds in
-        ``timings["gpu_ms"]`` from timestamp queries, where the adapter has them."""
+        ``timings["gpu_ms"]`` from timestamp queries, where the adapter has them.
+        light_cull: drop, per object, the lights whose contribution anywhere on it is provably below
+        this (absolute, linear) value, and spotlights whose cone misses it; the error this adds is
+        at most ``plan.objects[i].cull_error`` (see plan.cull_lights).  None (default): exact."""
         t0 = time.perf_counter()
         if color_format is not None and color_format not in COLOR_FORMATS:
             raise InputError("<api>", "color_format", f"must be one of {', '.join(COLOR_FORMATS)} (got {color_format!r})")
         if size is not None or samples is not None or shading is not None:
             w, h = size if size is not None else (None, None)
             scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
-        plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192))
+        plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192),
+                         light_cull if light_cull is not None else self.light_cull)
         t1 = time.perf_counter()
         res = self._draw(plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features)
         res.plan = plan
@@ -140,6 +152,16 @@ class Renderer:
             self._light_cap = cap
         if len(plan.lights):
             self.ctx.queue.write_buffer(self._light_buf, 0, plan.lights.tobytes())
+        if plan.light_indices is not None:
+            n = len(plan.light_indices)
+            if n > self._index_cap:
+                cap = 1 << (n - 1).bit_length()
+                if self._index_buf is not None:
+                    self._index_buf.destroy()
+                    self._bind_groups.clear()
+                self._index_buf = self.ctx.buffer(size=4 * max(cap, 4), usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
+                self._index_cap = cap
+            self.ctx.queue.write_buffer(self._index_buf, 0, plan.light_indices.tobytes())
 
     def _mesh_gpu(self, obj: ObjectPlan):
         key = obj.mesh_key
@@ -249,8 +271,10 @@ class Renderer:
             e = [{"binding": 0, "resource": {"buffer": self._frame_buf}}]
             if "HAS_LIGHTS" in feats:
                 e.append({"binding": 1, "resource": {"buffer": self._light_buf}})
+            if "LIGHT_LIST" in feats:
+                e.append({"binding": 2, "resource": {"buffer": self._index_buf}})
             return e
-        return self._bind(pipeline, 0, ("frame", id(self._light_buf)), entries)
+        return self._bind(pipeline, 0, ("frame", id(self._light_buf), id(self._index_buf)), entries)
 
     def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
         def entries():

@@ -3,15 +3,23 @@
 //   I = emission + k_a I_a + sum_l re_direct(l)
 //
 // Needs the module-scope bindings `frame` and, when the scene has lights, `lights`
-// (declared by bindings_frame.wgsl).  Twin: shade() in wgpu_illum/reference/lighting.py.
+// (declared by bindings_frame.wgsl); with LIGHT_LIST (light culling) also `object` and
+// `light_indices`: the loop then visits only the object's own lights.
+// Twin: shade() in wgpu_illum/reference/lighting.py.
 
 #include "lighting.wgsl"
 
 fn shade(geometry: Geometry, material: Material) -> ReflectedLight {
     var result = ReflectedLight(ambient_emission(material, frame.ambient), vec3f(0.0), vec3f(0.0));
 #if HAS_LIGHTS
+#if LIGHT_LIST
+    for (var k = 0u; k < object.light_count; k++) {
+        let light = lights[light_indices[object.light_offset + k]];
+#else
     for (var i = 0u; i < frame.num_lights; i++) {
-        let r = re_direct(get_incident_light(lights[i], geometry.position), geometry, material);
+        let light = lights[i];
+#endif
+        let r = re_direct(get_incident_light(light, geometry.position), geometry, material);
         result.ambient += r.ambient;
         result.diffuse += r.diffuse;
         result.specular += r.specular;
