@@ -1,0 +1,115 @@
+"""Float64 twin of ``wgsl/textures.wgsl`` and ``wgsl/cs_mipmap.wgsl``.
+
+Same function names and argument order as the WGSL (a texture is a list of mip levels, each an
+(H, W, 4) float array, instead of a texture_2d).  Vectorised over the leading axes of ``uv``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+WRAP_MODES = {"repeat": 0, "clamp": 1, "mirror": 2}   # matches WRAP_* in wgsl/textures.wgsl
+UV_LIMIT = 4194304.0                                  # matches UV_LIMIT in wgsl/textures.wgsl
+
+
+def mip_count(w: int, h: int) -> int:
+    return int(np.floor(np.log2(max(w, h)))) + 1
+
+
+def level_size(w: int, h: int, k: int) -> tuple[int, int]:
+    return max(1, w >> k), max(1, h >> k)
+
+
+def overlap(i, lo, hi, d):
+    """Twin of ``overlap`` (wgsl/cs_mipmap.wgsl), in units of 1/d source texels."""
+    return max(min((i + 1) * d, hi) - max(i * d, lo), 0)
+
+
+def downsample(src: np.ndarray, dw: int, dh: int) -> np.ndarray:
+    """Twin of ``cs_downsample``: exact box filter of each destination texel's footprint
+    (integer overlaps; the sum divided once by the source area)."""
+    src = np.asarray(src, np.float64)
+    sh, sw = src.shape[:2]
+
+    def weights(n_src, n_dst):
+        m = np.zeros((n_dst, n_src))
+        for x in range(n_dst):
+            lo, hi = x * n_src, (x + 1) * n_src
+            for i in range(lo // n_dst, -(-hi // n_dst)):
+                m[x, i] = overlap(i, lo, hi, n_dst)
+        return m
+    return np.einsum("yj,jic,xi->yxc", weights(sh, dh), src, weights(sw, dw)) / (sw * sh)
+
+
+def mip_chain(level0: np.ndarray) -> list[np.ndarray]:
+    """All levels, each from the previous (as the GPU builds them)."""
+    h, w = level0.shape[:2]
+    levels = [np.asarray(level0, np.float64)]
+    for k in range(1, mip_count(w, h)):
+        dw, dh = level_size(w, h, k)
+        levels.append(downsample(levels[-1], dw, dh))
+    return levels
+
+
+def wrap_index(i, n, mode):
+    """Twin of ``wrap_index``."""
+    i = np.asarray(i, np.int64)
+    if mode == WRAP_MODES["clamp"]:
+        return np.clip(i, 0, n - 1)
+    if mode == WRAP_MODES["mirror"]:
+        k = np.mod(i, 2 * n)
+        return np.where(k >= n, 2 * n - 1 - k, k)
+    return np.mod(i, n)
+
+
+def texel(levels, level, ij, wrap):
+    """Twin of ``texel``: ij (..., 2) int."""
+    t = levels[level]
+    h, w = t.shape[:2]
+    return t[wrap_index(ij[..., 1], h, wrap[1]), wrap_index(ij[..., 0], w, wrap[0])]
+
+
+def sample_nearest(levels, level, uv, wrap):
+    """Twin of ``sample_nearest``."""
+    h, w = levels[level].shape[:2]
+    x = np.clip(np.asarray(uv, np.float64), -UV_LIMIT, UV_LIMIT) * np.array([w, h])
+    return texel(levels, level, np.floor(x).astype(np.int64), wrap)
+
+
+def sample_bilinear(levels, level, uv, wrap):
+    """Twin of ``sample_bilinear``."""
+    h, w = levels[level].shape[:2]
+    x = np.clip(np.asarray(uv, np.float64), -UV_LIMIT, UV_LIMIT) * np.array([w, h]) - 0.5
+    i = np.floor(x)
+    f = (x - i)[..., None, :]
+    ij = i.astype(np.int64)
+    t00 = texel(levels, level, ij, wrap)
+    t10 = texel(levels, level, ij + [1, 0], wrap)
+    t01 = texel(levels, level, ij + [0, 1], wrap)
+    t11 = texel(levels, level, ij + [1, 1], wrap)
+    fx, fy = f[..., 0], f[..., 1]
+    return (t00 * (1 - fx) + t10 * fx) * (1 - fy) + (t01 * (1 - fx) + t11 * fx) * fy
+
+
+def sample_trilinear(levels, lod, uv, wrap):
+    """Twin of ``sample_trilinear``."""
+    last = len(levels) - 1
+    lod = np.clip(np.asarray(lod, np.float64), 0.0, last)
+    l0 = np.floor(lod).astype(np.int64)
+    l1 = np.minimum(l0 + 1, last)
+    out = np.zeros(np.shape(uv)[:-1] + (levels[0].shape[2],))
+    for k in np.unique(np.concatenate([l0.ravel(), l1.ravel()])):
+        a = sample_bilinear(levels, int(k), uv, wrap)
+        w0 = np.where(l0 == k, 1.0 - (lod - l0), 0.0)
+        w1 = np.where(l1 == k, lod - l0, 0.0)
+        w1 = np.where((l1 == k) & (l0 == k), 0.0, w1)     # l0 == l1 at the last level: one weight 1
+        w0 = np.where((l1 == k) & (l0 == k), 1.0, w0)
+        out += (w0 + w1)[..., None] * a
+    return out
+
+
+def mip_lod(duv_dx, duv_dy, size):
+    """Twin of ``mip_lod``: log2(max(|d(uv)/dx * size|, |d(uv)/dy * size|))."""
+    size = np.asarray(size, np.float64)
+    rho = np.maximum(np.linalg.norm(np.asarray(duv_dx) * size, axis=-1), np.linalg.norm(np.asarray(duv_dy) * size, axis=-1))
+    return np.log2(np.maximum(rho, 1e-30))

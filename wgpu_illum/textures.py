@@ -1,0 +1,161 @@
+"""Texture images: loading (OpenImageIO), colour spaces, GPU upload with mip levels built on the GPU.
+
+Images are decoded to linear float on the CPU: 8- and 16-bit PNG/JPEG (and anything whose
+metadata says sRGB) through the IEC 61966-2-1 curve, EXR and HDR as stored (linear).  The size and
+channel count are checked from the header, before any pixel is decoded or memory allocated.  On
+the GPU a texture is rgba32float with a full mip chain, level k+1 made from level k by
+``cs_downsample`` (wgsl/cs_mipmap.wgsl); lookups filter explicitly (wgsl/textures.wgsl).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .reference import texture as tref
+
+COLORSPACES = ("auto", "srgb", "linear")
+LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
+
+
+def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384) -> np.ndarray:
+    """(H, W, 4) float32 linear RGBA.  InputError (naming ``source`` and ``field``) for a missing,
+    unreadable, truncated or oversized file, or an unsupported channel count."""
+    import OpenImageIO as oiio
+    from .output import srgb_to_linear
+    p = Path(path)
+    src = source or str(p)
+    if colorspace not in COLORSPACES:
+        raise InputError(src, field, f"colorspace must be one of {', '.join(COLORSPACES)} (got {colorspace!r})")
+    if not p.is_file():
+        raise InputError(src, field, f"image file not found: {p}")
+    cfg = oiio.ImageSpec()
+    cfg.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(p), cfg)
+    if inp is None:
+        err = oiio.geterror()                       # (reading it clears it)
+        raise InputError(src, field, f"cannot read image {p}: {err.splitlines()[0] if err else 'unknown format'}")
+    try:
+        spec = inp.spec()
+        w, h, nc = spec.width, spec.height, spec.nchannels
+        if not (1 <= w <= max_size and 1 <= h <= max_size):
+            raise InputError(src, field, f"image {p.name} is {w}x{h}; each side must be in [1, {max_size}] "
+                                         "(the device's maximum texture size)")
+        if nc not in (1, 2, 3, 4):
+            raise InputError(src, field, f"image {p.name} has {nc} channels; 1 (grey), 2 (grey+alpha), 3 (RGB) or 4 (RGBA) supported")
+        data = inp.read_image(0, 0, 0, nc, "float")
+        if data is None:
+            err = inp.geterror() or oiio.geterror()
+            raise InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
+        cs = str(spec.getattribute("oiio:ColorSpace") or "").lower()
+        is_int = spec.format.basetype in (oiio.UINT8, oiio.UINT16, oiio.INT8, oiio.INT16)
+    finally:
+        inp.close()
+    img = np.asarray(data, dtype=np.float64).reshape(h, w, nc)
+    if not np.isfinite(img).all():
+        raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")
+    if colorspace == "auto":
+        srgb = ("srgb" in cs) or (is_int and p.suffix.lower() not in LINEAR_EXTENSIONS and "lin" not in cs)
+    else:
+        srgb = colorspace == "srgb"
+    rgba = np.ones((h, w, 4))
+    if nc in (1, 2):
+        rgba[..., :3] = img[..., :1]
+        if nc == 2:
+            rgba[..., 3] = img[..., 1]
+    else:
+        rgba[..., :3] = img[..., :3]
+        if nc == 4:
+            rgba[..., 3] = img[..., 3]
+    if srgb:
+        rgba[..., :3] = srgb_to_linear(np.clip(rgba[..., :3], 0, 1))
+    return rgba.astype(np.float32)
+
+
+class GpuTexture:
+    """An rgba32float texture with mip levels (built on the GPU) and its CPU copy of level 0."""
+
+    def __init__(self, ctx, rgba: np.ndarray, mipmaps: bool = True, label: str = "texture"):
+        wgpu = ctx.wgpu
+        T = wgpu.TextureUsage
+        self.ctx = ctx
+        h, w = rgba.shape[:2]
+        self.size = (w, h)
+        self.levels = tref.mip_count(w, h) if mipmaps else 1
+        self.level0 = np.ascontiguousarray(rgba, dtype=np.float32)
+        self.texture = ctx.device.create_texture(size=(w, h, 1), format="rgba32float", mip_level_count=self.levels,
+                                                 usage=T.TEXTURE_BINDING | T.STORAGE_BINDING | T.COPY_DST | T.COPY_SRC,
+                                                 label=label)
+        ctx.counters["textures"] += 1
+        ctx.queue.write_texture({"texture": self.texture, "mip_level": 0, "origin": (0, 0, 0)}, self.level0.tobytes(),
+                                {"offset": 0, "bytes_per_row": 16 * w, "rows_per_image": h}, (w, h, 1))
+        if self.levels > 1:
+            self._build_mips()
+        self.view = self.texture.create_view()
+
+    def _build_mips(self):
+        ctx = self.ctx
+        module, _ = ctx.shader("cs_mipmap.wgsl", ())
+        pipeline = ctx.pipeline(("cs_downsample",), lambda: ctx.device.create_compute_pipeline(
+            layout="auto", compute={"module": module, "entry_point": "cs_downsample"}))
+        enc = ctx.device.create_command_encoder(label="mipmaps")
+        w, h = self.size
+        for k in range(1, self.levels):
+            src = self.texture.create_view(base_mip_level=k - 1, mip_level_count=1)
+            dst = self.texture.create_view(base_mip_level=k, mip_level_count=1)
+            bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
+                {"binding": 0, "resource": src}, {"binding": 1, "resource": dst}])
+            dw, dh = tref.level_size(w, h, k)
+            cp = enc.begin_compute_pass()
+            cp.set_pipeline(pipeline)
+            cp.set_bind_group(0, bg)
+            cp.dispatch_workgroups((dw + 7) // 8, (dh + 7) // 8)
+            cp.end()
+        ctx.checked("building mip levels", lambda: ctx.queue.submit([enc.finish()]))
+
+    def read_level(self, k: int) -> np.ndarray:
+        w, h = tref.level_size(*self.size, k)
+        bpr = (16 * w + 255) // 256 * 256
+        raw = self.ctx.queue.read_texture({"texture": self.texture, "mip_level": k, "origin": (0, 0, 0)},
+                                          {"offset": 0, "bytes_per_row": bpr, "rows_per_image": h}, (w, h, 1))
+        a = np.frombuffer(raw, np.uint8).reshape(h, bpr)[:, : 16 * w]
+        return np.ascontiguousarray(a).view(np.float32).reshape(h, w, 4)
+
+    def destroy(self):
+        self.texture.destroy()
+
+
+def sample_gpu(tex: GpuTexture, uv: np.ndarray, lod: np.ndarray | None = None, filter: str = "bilinear",
+               wrap=("repeat", "repeat")) -> np.ndarray:
+    """Run cs_sample_texture on (n, 2) uv (and (n,) lod for trilinear): (n, 4) float32."""
+    ctx = tex.ctx
+    S = ctx.wgpu.BufferUsage
+    n = len(uv)
+    q = np.zeros((n, 4), np.float32)
+    q[:, :2] = uv
+    if lod is not None:
+        q[:, 2] = lod
+    consts = {"WRAP_U": tref.WRAP_MODES[wrap[0]], "WRAP_V": tref.WRAP_MODES[wrap[1]],
+              "FILTER": {"nearest": 0, "bilinear": 1, "trilinear": 2}[filter]}
+    module, _ = ctx.shader("cs_sample_texture.wgsl", ())
+    key = ("cs_sample_texture", tuple(sorted(consts.items())))
+    pipeline = ctx.pipeline(key, lambda: ctx.device.create_compute_pipeline(
+        layout="auto", compute={"module": module, "entry_point": "cs_sample_texture", "constants": consts}))
+    qb = ctx.buffer(q, S.STORAGE)
+    ob = ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
+    bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
+        {"binding": 0, "resource": tex.view}, {"binding": 1, "resource": {"buffer": qb, "size": 16 * n}},
+        {"binding": 2, "resource": {"buffer": ob, "size": 16 * n}}])
+    enc = ctx.device.create_command_encoder()
+    cp = enc.begin_compute_pass()
+    cp.set_pipeline(pipeline)
+    cp.set_bind_group(0, bg)
+    cp.dispatch_workgroups((n + 63) // 64)
+    cp.end()
+    ctx.queue.submit([enc.finish()])
+    out = np.frombuffer(ctx.read_buffer(ob, 16 * n), np.float32).reshape(n, 4).copy()
+    qb.destroy()
+    ob.destroy()
+    return out

@@ -1,0 +1,37 @@
+// cs_mipmap.wgsl - one mip level from the previous one, on the GPU: an exact box filter over the
+// source footprint of each destination texel (2x2 texels for even sizes; up to 3x3 with
+// fractional weights for odd ones, so odd sizes do not shift the image).
+// Twin: downsample() in wgpu_illum/reference/texture.py.
+
+@group(0) @binding(0) var src: texture_2d<f32>;
+@group(0) @binding(1) var dst: texture_storage_2d<rgba32float, write>;
+
+// In units of 1/dsize source texels, destination texel x covers [x S, (x + 1) S) of the source
+// (S the source size) and source texel i covers [i D, (i + 1) D) (D the destination size): the
+// overlaps are integers, so the box weights are exact and the filter is a weighted sum divided
+// once by S_x S_y.
+fn overlap(i: u32, lo: u32, hi: u32, d: u32) -> u32 {
+    let a = max(i * d, lo);
+    let b = min((i + 1u) * d, hi);
+    return select(0u, b - a, b > a);
+}
+
+@compute @workgroup_size(8, 8)
+fn cs_downsample(@builtin(global_invocation_id) gid: vec3u) {
+    let dsize = textureDimensions(dst);
+    if gid.x >= dsize.x || gid.y >= dsize.y {
+        return;
+    }
+    let ssize = textureDimensions(src);
+    let lo = gid.xy * ssize;
+    let hi = (gid.xy + 1u) * ssize;
+    var acc = vec4f(0.0);
+    for (var j = lo.y / dsize.y; j * dsize.y < hi.y; j++) {
+        let wy = f32(overlap(j, lo.y, hi.y, dsize.y));
+        for (var i = lo.x / dsize.x; i * dsize.x < hi.x; i++) {
+            let wx = f32(overlap(i, lo.x, hi.x, dsize.x));
+            acc += (wx * wy) * textureLoad(src, vec2u(i, j), 0);
+        }
+    }
+    textureStore(dst, vec2i(gid.xy), acc / (f32(ssize.x) * f32(ssize.y)));
+}
