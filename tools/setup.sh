@@ -32,6 +32,14 @@ if ! have_vulkan; then
     apt_install mesa-vulkan-drivers libvulkan1
 fi
 
+# optional: Mesa's OSMesa for the check against OpenGL fixed-function lighting (its tests skip without)
+libs="$(ldconfig -p 2>/dev/null || true)"
+if [[ "$libs" != *libOSMesa.so* ]]; then
+    if [ "$(id -u)" = 0 ]; then
+        apt_install libosmesa6 || echo "setup: libosmesa6 not installed; the OpenGL comparison tests will skip" >&2
+    fi
+fi
+
 if [ ! -x .venv/bin/python ]; then
     if ! "$PY" -m venv .venv 2>/dev/null; then
         rm -rf .venv
@@ -41,5 +49,5 @@ if [ ! -x .venv/bin/python ]; then
     fi
 fi
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-.venv/bin/python -m pip install -q -e '.[test]'
+.venv/bin/python -m pip install -q -e '.[test,gl]'
 touch .venv/.installed

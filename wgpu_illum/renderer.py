@@ -43,6 +43,9 @@ class RenderResult:
     visibility: np.ndarray | None = None # (H, W, 4) uint32: object id + 1 (0 = background), face, b1, b2 bits
     plan: FramePlan | None = None
     timings: dict = field(default_factory=dict)
+    # on request: per object, the compute pass's intensities - (n_vertices, 4) for Gouraud,
+    # (n_faces, 4) for flat, None for Phong (evaluated per fragment)
+    vertex_colors: list | None = None
 
     def barycentrics(self) -> np.ndarray:
         """(H, W, 3) float32 barycentrics (b0, b1, b2) of the visibility buffer."""
@@ -104,7 +107,7 @@ class Renderer:
     def render_frame(self, scene: Scene, *, size: tuple[int, int] | None = None, samples: int | None = None,
                      shading: str | None = None, depth: bool = False, visibility: bool = False,
                      color_format: str | None = None, gpu_timing: bool = False,
-                     light_cull: float | None = None) -> RenderResult:
+                     light_cull: float | None = None, vertex_colors: bool = False) -> RenderResult:
         """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides).
 
         color_format: the render target, "rgba32float" (default; with MSAA "rgba16float", since
@@ -123,7 +126,8 @@ class Renderer:
         plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192),
                          light_cull if light_cull is not None else self.light_cull)
         t1 = time.perf_counter()
-        res = self._draw(plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features)
+        res = self._draw(plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features,
+                         vertex_colors)
         res.plan = plan
         res.timings.update(prepare_s=t1 - t0, gpu_and_readback_s=time.perf_counter() - t1)
         self.frames += 1
@@ -191,7 +195,7 @@ class Renderer:
             if slot["colors"] is not None:
                 slot["colors"].destroy()
                 self._bind_groups = {k: v for k, v in self._bind_groups.items() if k[1] != obj.index}
-            slot["colors"] = self.ctx.buffer(size=16 * n, usage=S.STORAGE)
+            slot["colors"] = self.ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
             slot["colors_n"] = n
         self.ctx.queue.write_buffer(slot["uniform"], 0, obj.record.tobytes())
         return slot
@@ -298,7 +302,7 @@ class Renderer:
         return self._query
 
     def _draw(self, plan: FramePlan, want_depth: bool, want_vis: bool, color_format=None,
-              timing: bool = False) -> RenderResult:
+              timing: bool = False, want_colors: bool = False) -> RenderResult:
         ctx = self.ctx
         device = ctx.device
         w, h, samples = plan.width, plan.height, plan.samples
@@ -387,6 +391,15 @@ class Renderer:
             res.depth = self._read_texture(target["depth"], w, h, 4, np.float32, aspect="depth-only")[..., 0]
         if want_vis:
             res.visibility = self._read_texture(target["vis"], w, h, 16, np.uint32)
+        if want_colors:
+            res.vertex_colors = []
+            for obj, slot, _ in objs:
+                if obj.shading == "phong":
+                    res.vertex_colors.append(None)
+                    continue
+                n = obj.mesh.positions.shape[0] if obj.shading == "gouraud" else obj.mesh.faces.shape[0]
+                raw = ctx.read_buffer(slot["colors"], 16 * n)
+                res.vertex_colors.append(np.frombuffer(raw, np.float32).reshape(n, 4).copy())
         return res
 
     def _read_texture(self, tex, w, h, bpp, dtype, aspect="all"):

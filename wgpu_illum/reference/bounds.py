@@ -81,6 +81,11 @@ def single_light_bounds(p, n, light, material, frame, dp=0.0, dn=0.0):
 
     Returns a dict of (…, 3) absolute bounds 'ambient' (the per-light ambient), 'diffuse',
     'specular', and the reference values with the same keys plus 'ambiguous' (…,) bool."""
+    with np.errstate(all="ignore"):      # inf * 0 at a light exactly on the point: bound inf, as meant
+        return _single_light_bounds(p, n, light, material, frame, dp, dn)
+
+
+def _single_light_bounds(p, n, light, material, frame, dp, dn):
     p, n = _f(p), _f(n)
     dp, dn = np.broadcast_to(_f(dp), p.shape[:-1]), np.broadcast_to(_f(dn), p.shape[:-1])
     viewer = int(frame["viewer"])
