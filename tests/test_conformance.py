@@ -117,3 +117,54 @@ def test_bit_identical_across_processes():
     outs = [subprocess.run([sys.executable, "-c", _RENDER, scene], capture_output=True, text=True, check=True,
                            env={**__import__("os").environ, "XDG_RUNTIME_DIR": "/tmp"}).stdout for _ in range(2)]
     assert outs[0] == outs[1] and len(outs[0].splitlines()) == 3
+
+
+# -- seeded property-based generation of hard inputs (hypothesis) -----------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from wgpu_illum import layout  # noqa: E402
+from wgpu_illum.points import shade_points_gpu  # noqa: E402
+from wgpu_illum.reference import bounds as B  # noqa: E402
+from wgpu_illum.reference import lighting as R  # noqa: E402
+
+finite = st.floats(-1e3, 1e3, allow_nan=False, width=32)
+vec = st.tuples(finite, finite, finite)
+tiny_or_big = st.sampled_from([0.0, 1e-30, 1e-7, 1e-3, 1.0, 1e3, 1e6])
+
+
+@settings(max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(p=vec, n=vec, light=vec, axis=vec, scale=tiny_or_big, n_s=st.sampled_from([0.0, 0.5, 1.0, 64.0, 128.0, 1e3, 1e4]),
+       exponent=st.sampled_from([0.0, 1.0, 129.0, 1000.0]), cutoff=st.sampled_from([0.0, 30.0, 90.0]),
+       kind=st.sampled_from([layout.LIGHT_POINT, layout.LIGHT_DIRECTIONAL, layout.LIGHT_SPOT]),
+       model=st.sampled_from([layout.SPECULAR_PHONG, layout.SPECULAR_BLINN]),
+       att=st.sampled_from([(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0.3, 0.7)]), viewer=st.sampled_from([0, 1]),
+       intensity=st.sampled_from([1e-6, 1.0, 1e6]))
+def test_property_hard_inputs_within_bounds(ctx, p, n, light, axis, scale, n_s, exponent, cutoff, kind, model, att,
+                                            viewer, intensity):
+    from wgpu_illum.plan import cos_degrees
+    pts = layout.zeros("ShadePoint", 2)
+    pts["position"] = [p, np.add(light, np.float32(scale) * np.array([0.6, 0.0, 0.8]))]    # also near the light
+    pts["normal"] = [n, np.multiply(n, scale)]
+    lights = layout.zeros("Light", 1)
+    lights["kind"] = kind
+    lights["position"] = light
+    a = np.asarray(axis, np.float64)
+    lights["direction"] = a / np.linalg.norm(a) if np.linalg.norm(a) > 0 else (0, 0, -1)
+    lights["cos_cutoff"] = cos_degrees(cutoff) if kind == layout.LIGHT_SPOT else -1.0
+    lights["spot_exponent"] = exponent
+    lights["diffuse"] = lights["specular"] = intensity
+    lights["ambient"] = 0.1 * intensity
+    lights["attenuation"] = att
+    mats = layout.zeros("Material", 1)
+    mats["k_a"], mats["k_d"], mats["k_s"], mats["n_s"], mats["specular_model"] = 0.2, 0.7, 0.5, n_s, model
+    frame = layout.zeros("Frame")
+    frame["num_lights"], frame["viewer"], frame["ambient"] = 1, viewer, 0.05
+    g = shade_points_gpu(pts, mats, lights, frame, ctx)
+    assert np.isfinite(g["total"]).all()
+    with np.errstate(all="ignore"):
+        r = R.shade_points(pts, mats, lights, frame)
+        b = B.shade_points_bounds(pts, mats, lights, frame)
+    for t in ("total", "ambient", "diffuse", "specular"):
+        assert (np.abs(g[t][:, :3] - r[t][:, :3]) <= b[t]).all(), t
