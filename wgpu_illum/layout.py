@@ -64,6 +64,16 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # this object's lights when light culling is on (feature LIGHT_LIST): light_indices[offset ..]
         ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
     ],
+    # An intermediate surface for two-part texture mapping (wgsl/uvmap.wgsl), in object space:
+    # an orthonormal frame (axis_u, axis_v, axis_w) at `center`; w is the cylinder's and sphere's
+    # axis and the plane's normal.  size: the surface's extent for one texture tile (plane and box:
+    # side; cylinder: height); radius: the cylinder's and sphere's radius, the box's half side.
+    "UvMapping": [
+        ("center", "vec3f"), ("size", "f32"),
+        ("axis_u", "vec3f"), ("surface", "u32"),
+        ("axis_v", "vec3f"), ("omap", "u32"),
+        ("axis_w", "vec3f"), ("radius", "f32"),
+    ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).
     "ShadePoint": [
