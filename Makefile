@@ -21,6 +21,7 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/pip install -q -e '.[bench]'
+	@dpkg -s libosmesa6 >/dev/null 2>&1 || apt-get install -y -qq libosmesa6 >/dev/null 2>&1 || echo "no libosmesa6: the Mesa GL peer is skipped"
 	$(VENV)/bin/wgpu-illum bench
 
 setup: $(STAMP)

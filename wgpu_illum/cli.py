@@ -73,6 +73,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--warmup", type=int, default=2)
     t.add_argument("--shading", choices=SHADING_MODES, action="append",
                    help="mode(s) to time (default: the scene as written, then each mode for every object)")
+    from . import bench
+    bench.register(sub)
     return p
 
 
@@ -261,6 +263,8 @@ EXIT_CODES = ((InputError, 2), (NoAdapterError, 3), (GPUError, 4), (OSError, 5))
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "bench":
+            return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
                 "time": cmd_time, "conform": cmd_conform}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:

@@ -1,0 +1,1255 @@
+"""``wgpu-illum bench``: speed against error, beside the peers, on one bench scene.
+
+    python -m wgpu_illum.bench                      # the bench scene with the peers (< 10 min on 2 cores)
+    python -m wgpu_illum.bench --sweep full         # every axis over its whole range (long)
+    python -m wgpu_illum.bench --axes shading=phong,gouraud lights=1,16,256 --peers none
+
+The bench scene (built in code, :func:`bench_scene`): 1024x1024, a sphere of 80,000 triangles on a
+ground plane, one point light with radial attenuation and one spotlight.  A frame is
+``Renderer.render_frame`` (render + readback into NumPy).
+
+For each configuration (shading mode, sphere density, resolution, number of lights, specular model,
+output format, MSAA samples, specialised or all-features pipelines):
+
+- wall time per frame: the median of ``--frames`` frames after ``--warmup`` frames, with the spread
+  (min, max, quartiles) in the JSON;
+- GPU time per pass, from timestamp queries (``render_frame(gpu_timing=True)``), the median of
+  ``--gpu-frames`` separate frames (so the query readback is not in the wall time);
+- error against the float64 twin at the same resolution (``reference.image.reshade`` of the
+  frame's own visibility buffer, on at most ``--ref-budget`` pixel-lights, a seeded random subset
+  of the covered pixels beyond that) and against the ground truth: a per-fragment Phong image of the
+  densest sphere, rendered ``--gt-ss`` x ``--gt-ss`` times larger and box-downsampled.  Errors are
+  on linear RGB clamped to [0, 1] (what a display shows; rgba8unorm clamps anyway), RMS and max
+  over the covered pixels; a separate frame (with the visibility pass) gives them.
+
+Then the peers, in interleaved rounds so that the machine's noise hits every contestant alike
+(``peers.py``): pygfx's MeshPhongMaterial, Mesa's fixed-function GL (Gouraud) on llvmpipe, the
+float64 NumPy reference, and the fill-rate floor (a constant-colour pass of the same geometry plus
+readback, raw wgpu, below).  The ratios against the issue's targets are printed either way.
+
+f16 shader arithmetic is not implemented by the renderer: the bench says so and does not fake it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import itertools
+import json
+import math
+import os
+import platform
+import re
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+SHADINGS = ("flat", "gouraud", "phong")
+FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
+SPECULARS = ("blinn", "phong")
+# sphere (segments, rings) per density label: 2 * segments * (rings - 1) triangles
+DENSITIES = {"1k": (32, 17), "4k": (64, 33), "16k": (128, 65), "80k": (200, 201), "320k": (400, 401),
+             "1.3M": (800, 801)}
+PLANE_DIVISIONS_80K = 32            # the ground plane's divisions per side at the 80k sphere (2048 triangles);
+                                    # scaled with the square root of the sphere's triangles (see plane_divisions)
+GT_MAX_SIDE = 8192                  # ground-truth supersampling is lowered to keep within this
+GT_MAX_PIXELS = 2 * 4096 * 4096     # ... and this many pixels
+F16_NOTE = ("f16 shader arithmetic: not implemented in the renderer (no f16 pipeline variant), so not "
+            "measured; rgba16float is measured as an output format")
+
+
+# ------------------------------------------------------------------------------------------------
+# The bench scene and its configurations
+# ------------------------------------------------------------------------------------------------
+
+def density_segments(density: str) -> tuple[int, int]:
+    """(segments, rings) of a density label ('80k') or of 'SEGxRINGS'."""
+    if density in DENSITIES:
+        return DENSITIES[density]
+    m = re.fullmatch(r"(\d+)x(\d+)", density)
+    if not m:
+        raise ValueError(f"density must be one of {', '.join(DENSITIES)} or SEGMENTSxRINGS (got {density!r})")
+    return int(m.group(1)), int(m.group(2))
+
+
+def sphere_triangles(density: str) -> int:
+    seg, rings = density_segments(density)
+    return 2 * seg * (rings - 1)
+
+
+def plane_divisions(density: str) -> int:
+    """Ground plane divisions per side: the mesh density axis refines the ground with the sphere
+    (32 x 32 quads at the 80k sphere), so that per-vertex shading of the ground improves with it."""
+    return max(2, round(PLANE_DIVISIONS_80K * math.sqrt(sphere_triangles(density) / 80_000)))
+
+
+def scene_triangles(density: str) -> int:
+    return sphere_triangles(density) + 2 * plane_divisions(density) ** 2
+
+
+def bench_scene(shading: str = "phong", density: str = "80k", size=(1024, 1024), lights: int = 2,
+                specular: str = "blinn", samples: int = 1):
+    """The bench scene: a red plastic sphere of ``density`` on a grey ground plane (divided in
+    :func:`plane_divisions` squares per side: 32 at the 80k sphere).
+
+    lights = 1: the point light (attenuation 1 + 0.05 d + 0.02 d^2); 2: plus the spotlight (the
+    bench scene); n > 2: plus n - 2 dim coloured point lights on a ring (total power kept)."""
+    import wgpu_illum as wi
+    seg, rings = density_segments(density)
+    nd = plane_divisions(density)
+    ls = [wi.PointLight(position=(2.5, 3.0, 2.5), color=(1.0, 0.95, 0.9), intensity=1.0,
+                        attenuation=(1.0, 0.05, 0.02))]
+    if lights >= 2:
+        ls.append(wi.SpotLight(position=(-2.5, 3.5, 1.5), direction=(1.7, -4.3, -1.4), color=(0.45, 0.6, 1.0),
+                               intensity=1.0, cutoff=22.0, exponent=8.0, attenuation=(1.0, 0.0, 0.01)))
+    extra = max(lights - 2, 0)
+    for i in range(extra):
+        a = 2 * math.pi * (i + 0.5) / extra
+        hue = (0.5 + 0.5 * math.cos(a), 0.5 + 0.5 * math.cos(a - 2.1), 0.5 + 0.5 * math.cos(a + 2.1))
+        ls.append(wi.PointLight(position=(4.0 * math.cos(a), 2.0 + 0.5 * math.sin(3 * a), 4.0 * math.sin(a)),
+                                color=hue, intensity=0.8 / extra, attenuation=(1.0, 0.1, 0.02)))
+    w, h = size
+    return wi.Scene(
+        camera=wi.Camera(eye=(0.0, 1.8, 4.6), target=(0.0, -0.35, 0.0), fov_y=45.0, near=0.1, far=50.0),
+        ambient=(0.05, 0.05, 0.06),
+        viewer="local",
+        lights=ls,
+        materials={
+            "sphere": wi.Material(k_a=(0.6, 0.1, 0.08), k_d=(0.7, 0.12, 0.1), k_s=(0.6, 0.6, 0.6), n_s=64.0,
+                                  specular_model=specular),
+            "ground": wi.Material(k_a=(0.5, 0.5, 0.5), k_d=(0.55, 0.55, 0.55), k_s=(0.25, 0.25, 0.25), n_s=16.0,
+                                  specular_model=specular),
+        },
+        objects=[
+            wi.Object(name="sphere", material="sphere", shading=shading,
+                      primitive=wi.Primitive("sphere", {"radius": 1.0, "segments": seg, "rings": rings})),
+            wi.Object(name="ground", material="ground", shading=shading,
+                      primitive=wi.Primitive("plane", {"size": (10.0, 10.0), "divisions": (nd, nd)}),
+                      transform=wi.Transform(translate=(0.0, -1.0, 0.0))),
+        ],
+        output=wi.Output(width=w, height=h, samples=samples, background=(0.0, 0.0, 0.0, 1.0)),
+    )
+
+
+@dataclass(frozen=True)
+class Config:
+    shading: str = "phong"
+    density: str = "80k"
+    width: int = 1024
+    height: int = 1024
+    lights: int = 2
+    specular: str = "blinn"
+    format: str = "rgba32float"
+    samples: int = 1
+    specialise: bool = True
+
+    def replace(self, **kw) -> "Config":
+        return dataclasses.replace(self, **kw)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.width, self.height
+
+    @property
+    def effective_format(self) -> str:
+        # the renderer resolves MSAA into rgba16float when rgba32float is asked (not resolvable on lavapipe)
+        return "rgba16float" if self.samples > 1 and self.format == "rgba32float" else self.format
+
+    def scene(self):
+        return bench_scene(self.shading, self.density, self.size, self.lights, self.specular, self.samples)
+
+    def name(self) -> str:
+        return (f"{self.shading}/{self.density}/{self.width}x{self.height}/L{self.lights}/{self.specular}/"
+                f"{self.format}/x{self.samples}" + ("" if self.specialise else "/all-features"))
+
+    def label(self, base: "Config") -> str:
+        """Short label: the shading mode and what differs from ``base``."""
+        parts = [self.shading]
+        if self.density != base.density:
+            parts.append(self.density)
+        if self.size != base.size:
+            parts.append(f"{self.width}x{self.height}")
+        if self.lights != base.lights:
+            parts.append(f"{self.lights} light{'s' if self.lights != 1 else ''}")
+        if self.specular != base.specular:
+            parts.append(f"spec {self.specular}")
+        if self.format != base.format:
+            parts.append({"rgba16float": "f16 out", "rgba8unorm": "8-bit out"}.get(self.format, self.format))
+        if self.samples != base.samples:
+            parts.append(f"MSAA{self.samples}")
+        if not self.specialise:
+            parts.append("all-features")
+        return " ".join(parts)
+
+    def varied(self, base: "Config") -> str:
+        """Which axis this configuration varies against base (for the plot's markers)."""
+        for axis in ("samples", "format", "lights", "specular", "size", "specialise"):
+            if axis == "size":
+                if self.size != base.size:
+                    return axis
+            elif getattr(self, axis) != getattr(base, axis):
+                return axis
+        return "density"
+
+
+AXES = ("shading", "density", "size", "lights", "specular", "format", "samples", "specialise")
+
+
+def parse_axes(items) -> dict:
+    """['shading=phong,gouraud', 'lights=1,8'] -> {'shading': ['phong', 'gouraud'], 'lights': [1, 8]}."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--axes: expected AXIS=V1,V2,... (got {item!r})")
+        name, _, vals = item.partition("=")
+        name = name.strip()
+        values = [v.strip() for v in vals.split(",") if v.strip()]
+        if name not in AXES:
+            raise ValueError(f"--axes: unknown axis {name!r} (axes: {', '.join(AXES)})")
+        if not values:
+            raise ValueError(f"--axes: {name} has no values")
+        conv = []
+        for v in values:
+            if name == "shading" and v not in SHADINGS:
+                raise ValueError(f"--axes: shading must be one of {', '.join(SHADINGS)} (got {v!r})")
+            if name == "density":
+                density_segments(v)
+            if name == "size":
+                v = _size(v)
+            if name == "lights":
+                v = int(v)
+                if not 0 <= v <= 256:
+                    raise ValueError(f"--axes: lights must be in [0, 256] (got {v})")
+            if name == "specular" and v not in SPECULARS:
+                raise ValueError(f"--axes: specular must be one of {', '.join(SPECULARS)} (got {v!r})")
+            if name == "format" and v not in FORMATS:
+                raise ValueError(f"--axes: format must be one of {', '.join(FORMATS)} (got {v!r})")
+            if name == "samples":
+                v = int(v)
+                if v not in (1, 4):
+                    raise ValueError(f"--axes: samples must be 1 or 4 (got {v})")
+            if name == "specialise":
+                if v.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError(f"--axes: specialise must be true or false (got {v!r})")
+                v = v.lower() in ("true", "1", "yes")
+            conv.append(v)
+        out[name] = conv
+    return out
+
+
+def product_configs(axes: dict, base: Config) -> list[Config]:
+    names = list(axes)
+    out = []
+    for combo in itertools.product(*(axes[n] for n in names)):
+        kw = {}
+        for n, v in zip(names, combo):
+            if n == "size":
+                kw["width"], kw["height"] = v
+            else:
+                kw[n] = v
+        out.append(base.replace(**kw))
+    return out
+
+
+def sweep_configs(name: str, base: Config) -> list[Config]:
+    """The named sweep around ``base`` (order kept, duplicates dropped)."""
+    cfgs: list[Config] = []
+    if name == "quick":
+        cfgs = [base.replace(shading=s) for s in SHADINGS]
+    elif name == "default":
+        for d in ("4k", "16k", base.density, "320k"):
+            cfgs += [base.replace(shading=s, density=d) for s in SHADINGS]
+        cfgs += [base.replace(shading=s, samples=4) for s in SHADINGS]
+        for s in ("gouraud", "phong"):
+            cfgs += [base.replace(shading=s, format=f) for f in ("rgba16float", "rgba8unorm")]
+            cfgs += [base.replace(shading=s, specular="phong")]
+            cfgs += [base.replace(shading=s, lights=n) for n in (1, 8, 32)]
+            cfgs += [base.replace(shading=s, width=w, height=w) for w in (512, 2048)]
+        cfgs += [base.replace(specialise=False)]
+    elif name == "full":
+        for d in DENSITIES:
+            cfgs += [base.replace(shading=s, density=d) for s in SHADINGS]
+        for s in SHADINGS:
+            cfgs += [base.replace(shading=s, width=w, height=h) for w, h in ((512, 512), (2048, 2048), (3840, 2160))]
+            cfgs += [base.replace(shading=s, lights=n) for n in (1, 4, 8, 16, 32, 64, 128, 256)]
+            cfgs += [base.replace(shading=s, specular="phong")]
+            cfgs += [base.replace(shading=s, format=f) for f in ("rgba16float", "rgba8unorm")]
+            cfgs += [base.replace(shading=s, samples=4)]
+            cfgs += [base.replace(shading=s, lights=1, specialise=False), base.replace(shading=s, specialise=False)]
+    else:
+        raise ValueError(f"unknown sweep {name!r}")
+    seen, out = set(), []
+    for c in cfgs:
+        if c not in seen:
+            seen.add(c)
+            out.append(c)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# Statistics and the Pareto front
+# ------------------------------------------------------------------------------------------------
+
+def summarize(ms) -> dict:
+    """Median, min, max, quartiles and count of a list of milliseconds."""
+    a = np.asarray(ms, dtype=np.float64)
+    if a.size == 0:
+        return {"median": None, "min": None, "max": None, "q1": None, "q3": None, "n": 0, "samples": []}
+    q1, med, q3 = np.percentile(a, [25, 50, 75])
+    return {"median": float(med), "min": float(a.min()), "max": float(a.max()), "q1": float(q1), "q3": float(q3),
+            "n": int(a.size), "samples": [round(float(x), 3) for x in a]}
+
+
+def pareto_front(points) -> list[bool]:
+    """For (x, y) points, both to be minimised: True where no other point is at least as good in
+    both and strictly better in one.  Points with a None/NaN/inf coordinate are never on it;
+    duplicates of a front point are all on it."""
+    pts = []
+    for p in points:
+        ok = p is not None and len(p) == 2 and all(v is not None and np.isfinite(v) for v in p)
+        pts.append((float(p[0]), float(p[1])) if ok else None)
+    out = []
+    for i, p in enumerate(pts):
+        if p is None:
+            out.append(False)
+            continue
+        dominated = any(q is not None and q[0] <= p[0] and q[1] <= p[1] and (q[0] < p[0] or q[1] < p[1])
+                        for j, q in enumerate(pts) if j != i)
+        out.append(not dominated)
+    return out
+
+
+def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None) -> dict:
+    """Interleaved timing: every round runs one frame of every contestant, so that slow phases of
+    a noisy machine hit all alike.  Returns name -> list of wall ms."""
+    for name, fn in contestants.items():
+        for _ in range(warmup):
+            fn()
+    gc.collect()
+    out = {n: [] for n in contestants}
+    for r in range(rounds):
+        for name, fn in contestants.items():
+            t0 = time.perf_counter()
+            fn()
+            out[name].append(1e3 * (time.perf_counter() - t0))
+        if progress:
+            progress(f"  round {r + 1}/{rounds}: " + ", ".join(f"{n} {v[-1]:.0f}" for n, v in out.items()) + " ms")
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# The fill-rate floor: a constant-colour pass of the same geometry, plus readback (raw wgpu)
+# ------------------------------------------------------------------------------------------------
+
+FLOOR_WGSL = """
+struct U { mvp: mat4x4f, color: vec4f }
+@group(0) @binding(0) var<uniform> u: U;
+
+@vertex
+fn vs_main(@location(0) p: vec3f) -> @builtin(position) vec4f {
+    return u.mvp * vec4f(p, 1.0);
+}
+
+@fragment
+fn fs_main() -> @location(0) vec4f {
+    return u.color;
+}
+"""
+
+
+class FillFloor:
+    """The cheapest frame of the same geometry: depth-tested, constant colour, the same target
+    format and the same readback into NumPy as the renderer.  Vertex + index buffers (the
+    conventional fast path), one uniform (MVP, colour) per object, front to back."""
+
+    def __init__(self, ctx, scene, color_format: str = "rgba32float"):
+        from .plan import MeshCache, make_plan
+        self.ctx = ctx
+        wgpu = ctx.wgpu
+        device = ctx.device
+        plan = make_plan(scene, MeshCache())
+        self.w, self.h = plan.width, plan.height
+        self.format = color_format
+        self.bpp = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}[color_format]
+        module = device.create_shader_module(code=FLOOR_WGSL, label="fill floor")
+        self.pipeline = device.create_render_pipeline(
+            layout="auto",
+            vertex={"module": module, "entry_point": "vs_main",
+                    "buffers": [{"array_stride": 12, "step_mode": "vertex",
+                                 "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
+            primitive={"topology": "triangle-list", "cull_mode": "none", "front_face": "ccw"},
+            depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"},
+            multisample={"count": 1},
+            fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": color_format}]},
+        )
+        B = wgpu.BufferUsage
+        self.draws = []
+        for obj in sorted(plan.objects, key=lambda o: -o.model_view[2, 3]):
+            mvp = (plan.projection @ obj.model_view).astype(np.float32)
+            u = np.zeros(20, np.float32)
+            u[:16] = mvp.T.ravel()                      # column-major for WGSL
+            u[16:] = (0.5, 0.5, 0.5, 1.0)
+            ubuf = device.create_buffer_with_data(data=u.tobytes(), usage=B.UNIFORM)
+            vbuf = device.create_buffer_with_data(data=np.ascontiguousarray(obj.mesh.positions, np.float32).tobytes(),
+                                                  usage=B.VERTEX)
+            ibuf = device.create_buffer_with_data(data=np.ascontiguousarray(obj.mesh.faces, np.uint32).tobytes(),
+                                                  usage=B.INDEX)
+            bg = device.create_bind_group(layout=self.pipeline.get_bind_group_layout(0),
+                                          entries=[{"binding": 0, "resource": {"buffer": ubuf}}])
+            self.draws.append((vbuf, ibuf, int(obj.mesh.faces.size), bg))
+        T = wgpu.TextureUsage
+        self.color = device.create_texture(size=(self.w, self.h, 1), format=color_format,
+                                           usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+        self.depth = device.create_texture(size=(self.w, self.h, 1), format="depth32float", usage=T.RENDER_ATTACHMENT)
+        self.query = None
+        if "timestamp-query" in ctx.features:
+            self.query = (device.create_query_set(type="timestamp", count=2),
+                          device.create_buffer(size=16, usage=B.QUERY_RESOLVE | B.COPY_SRC))
+
+    def frame(self, gpu_timing: bool = False):
+        device, queue = self.ctx.device, self.ctx.queue
+        enc = device.create_command_encoder(label="fill floor")
+        ts = None
+        if gpu_timing and self.query is not None:
+            ts = {"query_set": self.query[0], "beginning_of_pass_write_index": 0, "end_of_pass_write_index": 1}
+        rp = enc.begin_render_pass(
+            color_attachments=[{"view": self.color.create_view(), "clear_value": (0, 0, 0, 1), "load_op": "clear",
+                                "store_op": "store"}],
+            depth_stencil_attachment={"view": self.depth.create_view(), "depth_clear_value": 1.0,
+                                      "depth_load_op": "clear", "depth_store_op": "store"},
+            timestamp_writes=ts)
+        rp.set_pipeline(self.pipeline)
+        for vbuf, ibuf, n, bg in self.draws:
+            rp.set_bind_group(0, bg)
+            rp.set_vertex_buffer(0, vbuf)
+            rp.set_index_buffer(ibuf, "uint32")
+            rp.draw_indexed(n)
+        rp.end()
+        if ts is not None:
+            enc.resolve_query_set(self.query[0], 0, 2, self.query[1], 0)
+        queue.submit([enc.finish()])
+        row = (self.w * self.bpp + 255) // 256 * 256
+        raw = queue.read_texture({"texture": self.color, "mip_level": 0, "origin": (0, 0, 0)},
+                                 {"offset": 0, "bytes_per_row": row, "rows_per_image": self.h}, (self.w, self.h, 1))
+        a = np.frombuffer(raw, np.uint8).reshape(self.h, row)[:, : self.w * self.bpp]
+        dtype = {"rgba32float": np.float32, "rgba16float": np.float16, "rgba8unorm": np.uint8}[self.format]
+        img = np.ascontiguousarray(a).view(dtype).reshape(self.h, self.w, 4)
+        if self.format == "rgba8unorm":
+            img = img.astype(np.float32) / np.float32(255)
+        elif self.format == "rgba16float":
+            img = img.astype(np.float32)
+        gpu_ms = None
+        if ts is not None:
+            t = np.frombuffer(queue.read_buffer(self.query[1], 0, 16), dtype=np.uint64)
+            gpu_ms = float(t[1] - t[0]) * 1e-6
+        return img, gpu_ms
+
+
+# ------------------------------------------------------------------------------------------------
+# Errors
+# ------------------------------------------------------------------------------------------------
+
+def _clamp01(x):
+    return np.clip(x, 0.0, 1.0)
+
+
+def _err(a, b):
+    d = np.asarray(a, np.float64) - np.asarray(b, np.float64)
+    if d.size == 0:
+        return {"rms": None, "max": None, "pixels": 0}
+    return {"rms": float(np.sqrt(np.mean(d * d))), "max": float(np.abs(d).max()), "pixels": int(d.shape[0])}
+
+
+class GroundTruth:
+    """Per-fragment Phong of the densest sphere, k x k supersampled and box-downsampled; cached by
+    (size, lights, specular model)."""
+
+    def __init__(self, renderer, density: str, ss: int, progress=None):
+        self.renderer = renderer
+        self.density = density
+        self.ss = ss
+        self.progress = progress
+        self._cache = {}
+
+    def factor(self, w: int, h: int) -> int:
+        k = max(1, self.ss)
+        while k > 1 and (k * max(w, h) > GT_MAX_SIDE or k * k * w * h > GT_MAX_PIXELS):
+            k -= 1
+        return k
+
+    def get(self, cfg: Config):
+        key = (cfg.width, cfg.height, cfg.lights, cfg.specular)
+        if key not in self._cache:
+            w, h = cfg.size
+            k = self.factor(w, h)
+            t0 = time.perf_counter()
+            scene = bench_scene("phong", self.density, (k * w, k * h), cfg.lights, cfg.specular, 1)
+            res = self.renderer.render_frame(scene, depth=True, color_format="rgba32float")
+            col = res.color[..., :3].reshape(h, k, w, k, 3).mean(axis=(1, 3), dtype=np.float64)
+            cov = (res.depth < 1.0).reshape(h, k, w, k).any(axis=(1, 3))
+            del res
+            secs = time.perf_counter() - t0
+            self._cache[key] = {"color": _clamp01(col), "covered": cov, "ss": k, "seconds": secs,
+                                "density": self.density, "triangles": sphere_triangles(self.density)}
+            if self.progress:
+                self.progress(f"  ground truth {w}x{h} L{cfg.lights} {cfg.specular}: phong {self.density}, "
+                              f"{k}x{k} supersampled ({k * w}x{k * h}) in {secs:.1f} s")
+        return self._cache[key]
+
+
+def error_vs_gt(color, covered, gt) -> dict:
+    mask = covered | gt["covered"]
+    e = _err(_clamp01(color[..., :3][mask]), gt["color"][mask])
+    e["ss"] = gt["ss"]
+    return e
+
+
+def error_vs_reference(res, cfg: Config, budget: int, rng) -> dict:
+    """Error of a frame (rendered with visibility=True) against the float64 twin, on at most
+    ``budget`` pixel-lights (a random subset of the covered pixels; under MSAA without the
+    face/object edges, where the single-sample visibility does not describe the resolved pixel)."""
+    from .peers import numpy_reference
+    from .reference.image import edge_mask
+    vis = res.visibility
+    sel = vis[..., 0] > 0
+    n_covered = int(sel.sum())
+    if cfg.samples > 1:
+        sel &= ~edge_mask(vis)
+    idx = np.flatnonzero(sel)
+    m = max(1000, budget // max(cfg.lights, 1))
+    if idx.size > m:
+        idx = np.sort(rng.choice(idx, m, replace=False))
+        sel = np.zeros(sel.shape, bool)
+        sel.flat[idx] = True
+    vis2 = vis.copy()
+    vis2[..., 0][~sel] = 0
+    ref, bound, _, secs = numpy_reference(res.plan, vis2)
+    c = res.color[..., :3][sel].astype(np.float64)
+    r = ref[sel]
+    e = _err(_clamp01(c), _clamp01(r))
+    e.update(covered=n_covered, seconds=secs, sampled=bool(idx.size < n_covered))
+    if cfg.effective_format == "rgba32float" and idx.size:
+        e["max_err_over_bound"] = float((np.abs(c - r) / np.maximum(bound[sel], 1e-300)).max())
+    return e
+
+
+# ------------------------------------------------------------------------------------------------
+# The run
+# ------------------------------------------------------------------------------------------------
+
+class Bench:
+    """One device, and one Renderer per (specialise, size, samples, format): a Renderer keeps the
+    render targets of one size and format only, so configurations timed in interleaved rounds each
+    keep theirs (no re-allocation inside a timed frame)."""
+
+    def __init__(self, opts, log):
+        from .gpu import Context
+        from .renderer import Renderer
+        self.opts = opts
+        self.log = log
+        self.ctx = Context.default()
+        self._renderers = {}
+        self._Renderer = Renderer
+        self._scenes = {}
+        self.rng = np.random.default_rng(opts.seed)
+
+    def renderer(self, specialise: bool = True, key=None):
+        k = (specialise, key)
+        if k not in self._renderers:
+            self._renderers[k] = self._Renderer(self.ctx, specialise=specialise)
+        return self._renderers[k]
+
+    def renderer_for(self, cfg: Config):
+        return self.renderer(cfg.specialise, (cfg.size, cfg.samples, cfg.format))
+
+    def scene(self, cfg: Config):
+        if cfg not in self._scenes:
+            self._scenes[cfg] = cfg.scene()
+        return self._scenes[cfg]
+
+    def frame_fn(self, cfg: Config):
+        r = self.renderer_for(cfg)
+        scene = self.scene(cfg)
+        fmt = cfg.format
+        return lambda: r.render_frame(scene, color_format=fmt)
+
+    def time_all(self, cfgs, frames: int, warmup: int) -> dict:
+        """Wall ms per configuration, in interleaved rounds (one frame of each per round), so that
+        the machine's slow and fast phases spread over all of them."""
+        fns = {cfg: self.frame_fn(cfg) for cfg in cfgs}
+        t0 = time.perf_counter()
+        for cfg, fn in fns.items():
+            for _ in range(warmup):
+                fn()
+        self.log(f"warm-up: {warmup} frame(s) of each of {len(cfgs)} configurations in {time.perf_counter() - t0:.1f} s")
+        out = {cfg: [] for cfg in cfgs}
+        prep = {cfg: [] for cfg in cfgs}
+        for r in range(frames):
+            t1 = time.perf_counter()
+            gc.collect()
+            for cfg, fn in fns.items():
+                t = time.perf_counter()
+                res = fn()
+                out[cfg].append(1e3 * (time.perf_counter() - t))
+                prep[cfg].append(1e3 * res.timings.get("prepare_s", float("nan")))
+            self.log(f"timing round {r + 1}/{frames}: one frame of each configuration, {time.perf_counter() - t1:.1f} s")
+        return {cfg: (out[cfg], prep[cfg]) for cfg in cfgs}
+
+    def details(self, cfg: Config, ms, prep, gt: GroundTruth, errors: bool = True) -> dict:
+        """The record of one configuration: its wall times, then GPU times and errors from separate frames."""
+        o = self.opts
+        r = self.renderer_for(cfg)
+        scene = self.scene(cfg)
+        t0 = time.perf_counter()
+        rec = {"name": cfg.name(), "config": dataclasses.asdict(cfg), "effective_format": cfg.effective_format,
+               "sphere_triangles": sphere_triangles(cfg.density), "triangles": scene_triangles(cfg.density),
+               "wall_ms": summarize(ms), "prepare_ms": float(np.nanmedian(prep)) if prep else None}
+        gpu = []
+        for _ in range(o.gpu_frames):
+            res = r.render_frame(scene, color_format=cfg.format, gpu_timing=True)
+            if "gpu_ms" in res.timings:
+                gpu.append(res.timings["gpu_ms"])
+        if gpu:
+            passes = sorted({k for g in gpu for k in g})
+            rec["gpu_ms"] = {"total": float(np.median([sum(g.values()) for g in gpu])),
+                             "per_pass": {k: float(np.median([g.get(k, 0.0) for g in gpu])) for k in passes},
+                             "n": len(gpu)}
+        else:
+            rec["gpu_ms"] = None
+        if errors:
+            res = r.render_frame(scene, color_format=cfg.format, visibility=True)
+            rec["err_ref"] = error_vs_reference(res, cfg, o.ref_budget, self.rng)
+            rec["err_gt"] = error_vs_gt(res.color, res.visibility[..., 0] > 0, gt.get(cfg))
+            del res
+        rec["seconds"] = time.perf_counter() - t0
+        return rec
+
+
+def _fmt_e(x, width=8):
+    return f"{'-':>{width}}" if x is None else f"{x:{width}.1e}"
+
+
+def _fmt_ms(x, width=8):
+    return f"{'-':>{width}}" if x is None else (f"{x:{width}.1f}" if x < 1000 else f"{x:{width}.0f}")
+
+
+def format_table(records, base: Config) -> str:
+    head = (f"{'configuration':30} {'tris':>6} {'size':>9} {'L':>3} {'spec':5} {'format':11} {'AA':>2} | "
+            f"{'wall ms':>8} {'min-max':>15} {'GPU ms':>8} | {'ref RMS':>8} {'ref max':>8} | "
+            f"{'GT RMS':>8} {'GT max':>8} | P")
+    lines = [head, "-" * len(head)]
+    for rec in records:
+        c = Config(**rec["config"])
+        w = rec["wall_ms"]
+        g = rec.get("gpu_ms") or {}
+        er, eg = rec.get("err_ref") or {}, rec.get("err_gt") or {}
+        spread = f"{w['min']:.0f}-{w['max']:.0f}" if w["n"] else "-"
+        tris = rec["sphere_triangles"]
+        tris_s = f"{tris / 1e6:.1f}M" if tris >= 1e6 else f"{tris / 1e3:.0f}k"
+        lines.append(
+            f"{c.label(base)[:30]:30} {tris_s:>6} {f'{c.width}x{c.height}':>9} {c.lights:3d} {c.specular:5} "
+            f"{c.effective_format:11} {c.samples:2d} | {_fmt_ms(w['median'])} {spread:>15} {_fmt_ms(g.get('total'))} | "
+            f"{_fmt_e(er.get('rms'))} {_fmt_e(er.get('max'))} | {_fmt_e(eg.get('rms'))} {_fmt_e(eg.get('max'))} | "
+            f"{'*' if rec.get('pareto') else ''}")
+    return "\n".join(lines)
+
+
+def _ratio_line(what, ours_name, ours, peer_name, peer, target, better="faster"):
+    if ours is None or peer is None:
+        return f"{what}: not measured ({ours_name if ours is None else peer_name} missing)", None
+    ratio = peer / ours
+    met = ratio >= target
+    return (f"{what}: {ours_name} {ours:.1f} ms vs {peer_name} {peer:.1f} ms (medians) -> "
+            f"{ratio:.2f}x {'faster' if ratio >= 1 else 'slower (' + f'{1 / ratio:.2f}x' + ')'}; "
+            f"target >= {target}x: {'met' if met else 'MISSED'}", ratio)
+
+
+def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, errors: bool = True) -> dict:
+    """Head-to-head timing of ours against the peers on the bench scene, interleaved rounds."""
+    from . import peers
+    o = bench.opts
+    out = {"contestants": {}, "unavailable": {}, "errors": {}, "images": {}}
+    ours = {
+        "ours phong": base.replace(shading="phong"),
+        "ours gouraud": base.replace(shading="gouraud"),
+        "ours phong 1 light": base.replace(shading="phong", lights=1),
+        "ours phong 1 light all-features": base.replace(shading="phong", lights=1, specialise=False),
+    }
+    contestants = {}
+    meta = {}
+    for name, cfg in ours.items():
+        contestants[name] = bench.frame_fn(cfg)
+        meta[name] = {"config": dataclasses.asdict(cfg)}
+    floor = None
+    if "floor" in which:
+        floor = FillFloor(bench.ctx, base.scene(), base.format)
+        contestants["fill floor"] = lambda: floor.frame()
+        meta["fill floor"] = {"what": f"constant colour, same geometry, depth-tested, {base.format}, + readback"}
+    scene_phong = bench.scene(base.replace(shading="phong"))
+    scene_gouraud = bench.scene(base.replace(shading="gouraud"))
+    peer_objs = {}
+    side = {}      # informative contestants, timed apart (briefly) after the interleaved rounds
+    if "pygfx" in which:
+        for key, kw in (("pygfx", {"pixel_scale": 1, "ppaa": "none"}), ("pygfx (defaults)", {"pixel_scale": 2, "ppaa": "default"})):
+            try:
+                p = peers.PygfxPeer(scene_phong, **kw)
+                peer_objs[key] = p
+                (contestants if key == "pygfx" else side)[key] = p.frame
+                meta[key] = {"settings": p.settings, "adapter": p.adapter,
+                             "what": "MeshPhongMaterial, PointLight + SpotLight, offscreen, draw + readback (uint8)"}
+            except peers.PeerUnavailable as e:
+                out["unavailable"][key] = str(e)
+                log(f"peer {key}: unavailable - {e}")
+                break
+            except Exception as e:   # noqa: BLE001 - a broken peer must not stop the bench
+                out["unavailable"][key] = f"failed: {type(e).__name__}: {e}"
+                log(f"peer {key}: failed - {type(e).__name__}: {e}")
+                break
+    if "gl" in which:
+        try:
+            p = peers.MesaGLPeer(scene_gouraud)
+            peer_objs["Mesa GL"] = p
+            contestants["Mesa GL"] = p.frame
+            meta["Mesa GL"] = {"renderer": p.renderer_name, "version": p.version,
+                               "what": "fixed-function glLight/glMaterial, GL_SMOOTH, client vertex arrays, glReadPixels (uint8)"}
+        except peers.PeerUnavailable as e:
+            out["unavailable"]["Mesa GL"] = str(e)
+            log(f"peer Mesa GL: unavailable - {e}")
+        except Exception as e:   # noqa: BLE001
+            out["unavailable"]["Mesa GL"] = f"failed: {type(e).__name__}: {e}"
+            log(f"peer Mesa GL: failed - {type(e).__name__}: {e}")
+    log(f"head to head: {', '.join(contestants)}; {o.rounds} interleaved rounds after {o.warmup} warm-up")
+    times = head_to_head(contestants, o.rounds, o.warmup, progress=log if o.verbose else None)
+    for name, fn in side.items():
+        n = min(3, o.rounds)
+        log(f"{name}: {n} frames after 1 warm-up (informative, not interleaved)")
+        times[name] = head_to_head({name: fn}, n, min(1, o.warmup))[name]
+    for name, ms in times.items():
+        out["contestants"][name] = dict(meta.get(name, {}), wall_ms=summarize(ms))
+    if floor is not None and "timestamp-query" in bench.ctx.features:
+        g = [floor.frame(gpu_timing=True)[1] for _ in range(o.gpu_frames)]
+        out["contestants"]["fill floor"]["gpu_ms"] = float(np.median(g))
+
+    # images and errors of the peers whose model is ours
+    gt_base = gt.get(base) if errors else None
+    if errors and "Mesa GL" in peer_objs:
+        gl_img = peer_objs["Mesa GL"].frame().astype(np.float32) / np.float32(255)
+        res = bench.renderer_for(base.replace(shading="gouraud")).render_frame(scene_gouraud, visibility=True)
+        cov = res.visibility[..., 0] > 0
+        out["errors"]["Mesa GL"] = {"vs_gt": error_vs_gt(gl_img, cov, gt_base),
+                                    "vs_ours_gouraud": _err(gl_img[..., :3][cov], _clamp01(res.color[..., :3][cov]))}
+        out["images"]["Mesa GL (Gouraud)"] = gl_img[..., :3]
+        out["images"]["ours Gouraud"] = _clamp01(res.color[..., :3])
+    if errors and "pygfx" in peer_objs:
+        out["images"]["pygfx (its own light model)"] = peer_objs["pygfx"].frame()[..., :3]
+    if errors and "numpy" in which:
+        res = bench.renderer_for(base.replace(shading="phong")).render_frame(scene_phong, visibility=True)
+        ref, bound, cov, secs = peers.numpy_reference(res.plan, res.visibility)
+        c = res.color[..., :3].astype(np.float64)
+        out["contestants"]["NumPy float64 reference"] = {
+            "what": "reference.image.reshade of the visibility buffer (phong, every covered pixel), 1 run",
+            "wall_ms": summarize([1e3 * secs]), "pixels": int(cov.sum())}
+        out["errors"]["NumPy float64 reference"] = {"vs_gt": error_vs_gt(ref, cov, gt_base),
+                                                    "ours_phong_vs_it": _err(_clamp01(c[cov]), _clamp01(ref[cov]))}
+        out["images"]["ours Phong"] = _clamp01(c)
+        out["images"]["ground truth (Phong, SS)"] = gt_base["color"]
+    for p in peer_objs.values():
+        p.close()
+    return out
+
+
+def peer_ratios(peer_out: dict) -> tuple[list, dict]:
+    c = peer_out["contestants"]
+
+    def med(name):
+        return c[name]["wall_ms"]["median"] if name in c and c[name]["wall_ms"]["n"] else None
+
+    lines, ratios = [], {}
+    s, r = _ratio_line("Phong vs pygfx (same pixel count)", "ours phong", med("ours phong"), "pygfx", med("pygfx"), 3.0)
+    lines.append(s)
+    ratios["phong_vs_pygfx"] = r
+    if med("pygfx (defaults)") is not None:
+        s, r = _ratio_line("Phong vs pygfx defaults (2x2 SSAA + DDAA)", "ours phong", med("ours phong"),
+                           "pygfx (defaults)", med("pygfx (defaults)"), 3.0)
+        lines.append(s + "  [informative: pygfx shades 4x the pixels]")
+        ratios["phong_vs_pygfx_defaults"] = r
+    s, r = _ratio_line("Gouraud vs Mesa GL fixed-function", "ours gouraud", med("ours gouraud"), "Mesa GL",
+                       med("Mesa GL"), 1.5)
+    lines.append(s)
+    ratios["gouraud_vs_mesa_gl"] = r
+    ours1, fl = med("ours phong 1 light"), med("fill floor")
+    if ours1 is not None and fl is not None:
+        q = ours1 / fl
+        lines.append(f"1-light Phong vs fill-rate floor (constant colour + readback): {ours1:.1f} ms vs {fl:.1f} ms "
+                     f"-> {q:.2f}x the floor; target <= 2x: {'met' if q <= 2 else 'MISSED'}")
+        ratios["phong1_over_fill_floor"] = q
+    else:
+        lines.append("1-light Phong vs fill-rate floor: not measured")
+        ratios["phong1_over_fill_floor"] = None
+    spec, allf = med("ours phong 1 light"), med("ours phong 1 light all-features")
+    if spec is not None and allf is not None:
+        g = allf / spec
+        lines.append(f"specialisation gain, 1 point light, Phong: all-features {allf:.1f} ms vs specialised {spec:.1f} ms "
+                     f"-> {g:.2f}x ({100 * (1 - spec / allf):+.1f} % time saved)")
+        ratios["specialisation_gain"] = g
+    npr = med("NumPy float64 reference")
+    if npr is not None and med("ours phong") is not None:
+        ratios["numpy_reference_over_ours_phong"] = npr / med("ours phong")
+        lines.append(f"NumPy float64 reference (reshade, 1 run): {npr / 1e3:.2f} s per frame = "
+                     f"{npr / med('ours phong'):.0f}x our Phong frame")
+    return lines, ratios
+
+
+# ------------------------------------------------------------------------------------------------
+# The plot
+# ------------------------------------------------------------------------------------------------
+
+COLORS = {"flat": "tab:orange", "gouraud": "tab:green", "phong": "tab:blue"}
+MARKERS = {"density": "o", "samples": "s", "format": "D", "lights": "^", "specular": "v", "size": "P",
+           "specialise": "X"}
+MARKER_TEXT = {"density": "sphere density", "samples": "MSAA 4", "format": "output format", "lights": "lights",
+               "specular": "specular model", "size": "resolution", "specialise": "all-features pipeline"}
+
+
+def same_image(cfg: Config, base: Config) -> bool:
+    """True when ``cfg`` renders the bench image itself (same lights, specular model and size), so
+    that its errors and times compete on one Pareto front; the other axes are cost scaling."""
+    return (cfg.lights, cfg.specular, cfg.size) == (base.lights, base.specular, base.size)
+
+
+def _place_labels(ax, items, fontsize=7.5, avoid=()):
+    """Annotate points without overlaps: each label takes the first of a few offsets around its
+    point whose box overlaps no label placed before (and stays inside the axes); else the last."""
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    placed = [a.get_window_extent(renderer) for a in avoid]
+    axbox = ax.get_window_extent(renderer)
+    offsets = [(5, 4), (5, -11), (-5, 4), (-5, -11), (6, 14), (6, -21), (-6, 14), (-6, -21), (12, -4), (-12, -4),
+               (8, 25), (8, -32), (-8, 25), (-8, -32)]
+    for x, y, text, bold in sorted(items, key=lambda t: (not t[3], t[1])):
+        best = None
+        for dx, dy in offsets:
+            ann = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
+                              ha="left" if dx >= 0 else "right", fontweight="bold" if bold else "normal",
+                              color="black" if bold else "0.25", zorder=4)
+            bb = ann.get_window_extent(renderer).expanded(1.02, 1.08)
+            inside = axbox.x0 <= bb.x0 and bb.x1 <= axbox.x1 and axbox.y0 <= bb.y0 and bb.y1 <= axbox.y1
+            if inside and not any(bb.overlaps(o) for o in placed):
+                best = (ann, bb)
+                break
+            ann.remove()
+        if best is None:
+            ann = ax.annotate(text, (x, y), xytext=(5, 4), textcoords="offset points", fontsize=fontsize - 1,
+                              color="0.45", zorder=4)
+            best = (ann, ann.get_window_extent(renderer))
+        placed.append(best[1])
+
+
+def plot(result: dict, path: str) -> str:
+    """Speed vs error (two panels: against the ground truth, against the float64 twin), the Pareto
+    front of the bench image's configurations marked; and two scaling panels (lights, pixels)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    base = Config(**result["base"])
+    recs = result["configs"]
+    peers_c = (result.get("peers") or {}).get("contestants", {})
+    peer_err = (result.get("peers") or {}).get("errors", {})
+    fig = plt.figure(figsize=(21, 9.5), dpi=100)
+    gs = fig.add_gridspec(2, 3, width_ratios=(1.0, 1.0, 0.62), hspace=0.32, wspace=0.18)
+    ax_gt, ax_ref = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[:, 1])
+    ax_l, ax_p = fig.add_subplot(gs[0, 2]), fig.add_subplot(gs[1, 2])
+    fig.canvas.draw()
+
+    def logfmt(ax):
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+
+    group = [r for r in recs if same_image(Config(**r["config"]), base)]
+    panels = ((ax_gt, "err_gt", "RMS error vs ground truth (per-fragment Phong, densest sphere, supersampled)",
+               "the error a user sees: tessellation, aliasing, shading, format"),
+              (ax_ref, "err_ref", "RMS error vs the float64 twin at the same resolution and coverage",
+               "shading arithmetic and output format only"))
+    for ax, key, xlabel, title in panels:
+        pts, labels, styles = [], [], []
+        for rec in group:
+            c = Config(**rec["config"])
+            pts.append(((rec.get(key) or {}).get("rms"), rec["wall_ms"]["median"]))
+            labels.append(c.label(base))
+            styles.append((COLORS.get(c.shading, "k"), MARKERS[c.varied(base)]))
+        if key == "err_gt":       # peers whose image is our model's
+            for name, col, marker in (("Mesa GL", "black", "*"), ("NumPy float64 reference", "tab:purple", "h")):
+                if name in peer_err and name in peers_c:
+                    pts.append((peer_err[name]["vs_gt"]["rms"], peers_c[name]["wall_ms"]["median"]))
+                    labels.append(name + (" Gouraud" if name == "Mesa GL" else ""))
+                    styles.append((col, marker))
+        xs = [p[0] for p in pts if p[0] is not None and p[0] > 0]
+        zero_x = min(xs) / 3 if xs else 1e-9          # an exact 0 error is drawn at the left edge
+        pts = [((p[0] if p[0] is None or p[0] > 0 else zero_x), p[1]) for p in pts]
+        front = pareto_front(pts)
+        items = []
+        for (x, y), lab, (col, mk), f in zip(pts, labels, styles, front):
+            if x is None:
+                continue
+            ax.scatter([x], [y], c=col, marker=mk, s=160 if mk == "*" else 60, zorder=3,
+                       edgecolors="crimson" if f else "none", linewidths=2.2 if f else 0)
+            items.append((x, y, lab, f))
+        fp = sorted((p for p, f in zip(pts, front) if f), key=lambda p: p[0])
+        if fp:
+            sx, sy = [fp[0][0]], [fp[0][1]]
+            for x, y in fp[1:]:
+                sx += [x, x]
+                sy += [sy[-1], y]
+            ax.plot(sx, sy, color="crimson", lw=1.8, alpha=0.7, zorder=2)
+        line_labels = []
+        for name, ls in (("pygfx", "--"), ("pygfx (defaults)", ":"), ("fill floor", "-.")):
+            if name in peers_c and peers_c[name]["wall_ms"]["n"]:
+                y = peers_c[name]["wall_ms"]["median"]
+                ax.axhline(y, color="0.45", ls=ls, lw=1.2, zorder=1)
+                txt = {"pygfx": "pygfx MeshPhong, same pixels (time only: its own light model)",
+                       "pygfx (defaults)": "pygfx MeshPhong, its defaults: 2x2 SSAA + DDAA (time only)",
+                       "fill floor": "fill-rate floor: constant colour, same geometry, + readback"}[name]
+                line_labels.append(ax.annotate(
+                    f"{txt}: {y:.0f} ms", (0.99, y), xycoords=("axes fraction", "data"), xytext=(0, 3),
+                    textcoords="offset points", fontsize=8, color="0.3", ha="right", zorder=2,
+                    bbox={"fc": "white", "ec": "none", "alpha": 0.75, "pad": 0.5}))
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        logfmt(ax)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.0e}".replace("e-0", "e-")))
+        ax.xaxis.set_minor_formatter(FuncFormatter(
+            lambda v, _: f"{v:.0e}".replace("e-0", "e-") if f"{v:.0e}"[0] in "25" else ""))
+        ax.tick_params(axis="x", which="minor", labelsize=7.5)
+        ax.set_xlabel(xlabel + " (log)")
+        ax.set_ylabel("wall ms per frame: render + readback into NumPy, median (log)")
+        ax.grid(True, which="both", alpha=0.25)
+        ax.set_title(title + "; Pareto front in red", fontsize=10)
+        ax.autoscale_view()
+        fig.canvas.draw()
+        _place_labels(ax, items, avoid=line_labels)
+
+    # scaling panels: one axis at a time, the others at the base
+    def scaling(ax, axis, xval, xlabel):
+        xs_all = set()
+        for shading in SHADINGS:
+            rows = []
+            for r in recs:
+                c = Config(**r["config"])
+                others = dataclasses.replace(c, **{k: getattr(base, k) for k in axis})
+                if c.shading == shading and others == base.replace(shading=shading):
+                    rows.append((xval(c), r["wall_ms"]["median"], (r.get("gpu_ms") or {}).get("total")))
+            rows.sort()
+            if len(rows) >= 2:
+                xs_all.update(x for x, _, _ in rows)
+                ax.plot([x for x, _, _ in rows], [y for _, y, _ in rows], "o-", color=COLORS[shading], label=shading)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        logfmt(ax)
+        if xs_all:
+            ax.set_xticks(sorted(xs_all))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel(xlabel, fontsize=9)
+        ax.set_ylabel("wall ms, median", fontsize=9)
+        ax.grid(True, which="both", alpha=0.25)
+        if ax.get_lines():
+            ax.legend(fontsize=8, loc="upper left")
+        else:
+            ax.text(0.5, 0.5, "not in this sweep", transform=ax.transAxes, ha="center", color="0.5")
+    scaling(ax_l, ("lights",), lambda c: c.lights, "number of lights (base scene otherwise)")
+    ax_l.set_title("cost scaling", fontsize=10)
+    scaling(ax_p, ("width", "height"), lambda c: c.width * c.height / 1e6, "megapixels (base scene otherwise)")
+
+    handles = [Line2D([], [], color=c, marker="o", ls="none", label=s) for s, c in COLORS.items()]
+    handles += [Line2D([], [], color="0.4", marker=m, ls="none", label=f"varied: {MARKER_TEXT[k]}")
+                for k, m in MARKERS.items() if k not in ("lights", "specular", "size")]
+    handles += [Line2D([], [], color="black", marker="*", ls="none", markersize=11, label="Mesa GL fixed-function (Gouraud)"),
+                Line2D([], [], color="tab:purple", marker="h", ls="none", label="NumPy float64 reference"),
+                Line2D([], [], color="crimson", lw=1.8, marker="o", mfc="none", mec="crimson",
+                       label="Pareto front (red ring: on it)")]
+    fig.legend(handles=handles, loc="lower center", ncol=6, fontsize=9, frameon=False)
+    m = result["meta"]
+    fig.suptitle(f"wgpu-illum bench on {m['adapter']}: the bench image ({base.width}x{base.height}, sphere {base.density} "
+                 f"triangles on a ground plane, {base.lights} lights, {base.specular}) per shading mode, density, format, "
+                 f"MSAA; {m['frames']} frames per point in interleaved rounds after {m['warmup']} warm-up, medians",
+                 fontsize=11)
+    fig.subplots_adjust(left=0.045, right=0.99, top=0.92, bottom=0.13)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_peer_images(images: dict, path: str) -> str | None:
+    """The peers' images side by side (sRGB-encoded for the screen), for a look."""
+    if not images:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .output import linear_to_srgb
+    n = len(images)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 4.0), dpi=100)
+    axes = np.atleast_1d(axes)
+    for ax, (name, img) in zip(axes, images.items()):
+        img = np.asarray(img)
+        shown = img if img.dtype == np.uint8 else linear_to_srgb(np.clip(img, 0, 1))
+        ax.imshow(shown)
+        ax.set_title(name, fontsize=9)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------------------------
+# The command
+# ------------------------------------------------------------------------------------------------
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"([0-9]+)x([0-9]+)", str(text).strip().lower())
+    if not m:
+        raise ValueError(f"expected WxH, e.g. 1024x1024 (got {text!r})")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise ValueError(f"width and height must be in [1, 16384] (got {text!r})")
+    return w, h
+
+
+def _arg_size(text):
+    try:
+        return _size(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+PEERS = ("pygfx", "gl", "numpy", "floor")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sweep", choices=("quick", "default", "full"), default="default",
+                   help="quick: the bench point in each shading mode; default: densities x modes and one-axis "
+                        "variations (< 10 min with the peers); full: every axis over its range (long)")
+    p.add_argument("--axes", nargs="+", metavar="AXIS=V1,V2",
+                   help=f"instead of --sweep, the product of these axes around the base ({', '.join(AXES)}); "
+                        "e.g. shading=phong,gouraud lights=1,16,256 size=512x512,2048x2048 format=rgba8unorm")
+    p.add_argument("--size", type=_arg_size, default=(1024, 1024), help="base resolution WxH (default 1024x1024)")
+    p.add_argument("--density", default="80k", help=f"base sphere density: {', '.join(DENSITIES)} or SEGxRINGS (default 80k)")
+    p.add_argument("--frames", type=int, default=9, help="timed frames per configuration (default 9)")
+    p.add_argument("--warmup", type=int, default=2, help="warm-up frames before timing (default 2)")
+    p.add_argument("--gpu-frames", type=int, default=3, help="separate frames with GPU timestamp queries (default 3)")
+    p.add_argument("--rounds", type=int, default=None, help="interleaved rounds of the peer comparison (default: --frames)")
+    p.add_argument("--gt-ss", type=int, default=4, help="ground truth supersampling per axis (default 4)")
+    p.add_argument("--gt-density", default="320k", help="ground truth sphere density (default 320k, or the densest swept)")
+    p.add_argument("--ref-budget", type=int, default=1_000_000,
+                   help="pixel-lights re-shaded in float64 per configuration (default 1M; a seeded random subset "
+                        "of the covered pixels beyond)")
+    p.add_argument("--no-errors", action="store_true", help="time only")
+    p.add_argument("--peers", default="all", help=f"comma list of {', '.join(PEERS)}, or all / none (default all)")
+    p.add_argument("--no-peers", action="store_const", const="none", dest="peers", help="same as --peers none")
+    p.add_argument("--json", default="out/bench.json", help="JSON output (default out/bench.json)")
+    p.add_argument("--plot", default="out/bench.png", help="speed-vs-error plot, PNG (default out/bench.png)")
+    p.add_argument("--no-plot", action="store_const", const="", dest="plot", help="no plot")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--verbose", action="store_true", help="print every peer round")
+    p.add_argument("--replot", metavar="JSON", help="only redraw the plot (--plot) from a bench JSON")
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add the ``bench`` sub-command to the ``wgpu-illum`` parser (``func=run_cli``)."""
+    p = subparsers.add_parser("bench", help="speed vs error per configuration, beside pygfx, Mesa GL and the NumPy "
+                                            "reference; table, JSON and plot")
+    add_arguments(p)
+    p.set_defaults(func=run_cli)
+    return p
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="wgpu-illum bench", description=__doc__.split("\n\n")[0])
+    add_arguments(p)
+    p.set_defaults(func=run_cli)
+    return p
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    return x
+
+
+def run(opts, log=None) -> dict:
+    """Run the bench described by ``opts`` (the parsed arguments); returns the JSON-able result."""
+    t_start = time.perf_counter()
+    log = log or (lambda s: print(s, file=sys.stderr, flush=True))
+    if opts.rounds is None:
+        opts.rounds = opts.frames
+    for name in ("frames", "rounds", "gpu_frames", "warmup"):
+        if getattr(opts, name) < (1 if name in ("frames", "rounds") else 0):
+            raise ValueError(f"--{name.replace('_', '-')} must be >= {1 if name in ('frames', 'rounds') else 0}")
+    density_segments(opts.density)
+    density_segments(opts.gt_density)
+    which = set(PEERS) if opts.peers == "all" else (set() if opts.peers in ("none", "") else
+                                                    {x.strip() for x in opts.peers.split(",") if x.strip()})
+    unknown = which - set(PEERS)
+    if unknown:
+        raise ValueError(f"--peers: unknown {', '.join(sorted(unknown))} (known: {', '.join(PEERS)}, all, none)")
+    base = Config(width=opts.size[0], height=opts.size[1], density=opts.density)
+    cfgs = product_configs(parse_axes(opts.axes), base) if opts.axes else sweep_configs(opts.sweep, base)
+    gt_density = max([opts.gt_density] + [c.density for c in cfgs], key=sphere_triangles)
+
+    bench = Bench(opts, log)
+    adapter = bench.ctx.adapter.summary
+    f16 = "shader-f16" in bench.ctx.adapter.features
+    log(f"wgpu-illum bench on {adapter}: {len(cfgs)} configurations, {opts.frames} frames after {opts.warmup} warm-up"
+        f"{'' if which else ', no peers'}")
+    gt = GroundTruth(bench.renderer(True, "ground truth"), gt_density, opts.gt_ss, progress=log)
+    timed = bench.time_all(cfgs, opts.frames, opts.warmup)
+    records = []
+    for i, cfg in enumerate(cfgs):
+        rec = bench.details(cfg, *timed[cfg], gt, errors=not opts.no_errors)
+        records.append(rec)
+        w = rec["wall_ms"]
+        g = rec.get("gpu_ms") or {}
+        er, eg = rec.get("err_ref") or {}, rec.get("err_gt") or {}
+        log(f"[{i + 1:2d}/{len(cfgs)}] {cfg.name():58} {w['median']:8.1f} ms (min {w['min']:.1f}, max {w['max']:.1f}, "
+            f"n={w['n']}), GPU {_fmt_ms(g.get('total'), 0)} ms, err ref {_fmt_e(er.get('rms'), 0)}, "
+            f"GT {_fmt_e(eg.get('rms'), 0)}  ({rec['seconds']:.1f} s)")
+    peer_out = None
+    if which:
+        peer_out = run_peers(bench, base, which, gt, log, errors=not opts.no_errors)
+    ratio_lines, ratios = peer_ratios(peer_out) if peer_out else ([], {})
+
+    # Pareto flags (ours, time vs GT error) for the table and JSON
+    if not opts.no_errors:
+        for key, flag in (("err_gt", "pareto"), ("err_ref", "pareto_ref")):
+            front = pareto_front([((r.get(key) or {}).get("rms"), r["wall_ms"]["median"]) for r in records])
+            for r, f in zip(records, front):
+                r[flag] = f
+
+    images = peer_out.pop("images", {}) if peer_out else {}
+    result = {
+        "meta": {"adapter": adapter, "features": sorted(bench.ctx.features), "adapter_has_shader_f16": f16,
+                 "f16": F16_NOTE, "python": platform.python_version(), "machine": platform.machine(),
+                 "cpus": os.cpu_count(), "frames": opts.frames, "warmup": opts.warmup, "gpu_frames": opts.gpu_frames,
+                 "rounds": opts.rounds, "sweep": None if opts.axes else opts.sweep, "axes": opts.axes,
+                 "gt": {"density": gt_density, "triangles": sphere_triangles(gt_density), "ss": opts.gt_ss,
+                        "max_side": GT_MAX_SIDE, "max_pixels": GT_MAX_PIXELS},
+                 "ref_budget_pixel_lights": opts.ref_budget,
+                 "error_domain": "linear RGB clamped to [0, 1]; RMS over channels of the covered pixels",
+                 "frame": "Renderer.render_frame: render + readback into NumPy (float32)",
+                 "scene": "bench_scene(): sphere (density axis) + ground plane refined with it (2048 triangles at "
+                          "80k), point light with attenuation + spotlight (n > 2: extra dim point lights), viewer local",
+                 "time": time.strftime("%Y-%m-%d %H:%M:%S")},
+        "base": dataclasses.asdict(base),
+        "configs": records,
+        "peers": peer_out,
+        "ratios": ratios,
+    }
+
+    # the report
+    out = sys.stdout
+    print(f"\nwgpu-illum bench on {adapter} ({os.cpu_count()} CPUs)", file=out)
+    print(f"scene: sphere (tris column) on a ground plane refined with it (2048 triangles at 80k), point light with "
+          f"attenuation + spotlight; "
+          f"frame = render + readback into NumPy", file=out)
+    print(f"wall ms: median of {opts.frames} frames after {opts.warmup} warm-up, min-max spread; GPU ms: timestamp "
+          f"queries, median of {opts.gpu_frames} separate frames", file=out)
+    if not opts.no_errors:
+        gts = sorted({(k[0], k[1], v["ss"]) for k, v in gt._cache.items()})
+        print(f"errors on linear RGB clamped to [0, 1], RMS and max over covered pixels: ref = vs the float64 twin "
+              f"(reshade of the frame's visibility buffer, <= {opts.ref_budget:,} pixel-lights sampled); "
+              f"GT = vs per-fragment Phong of the {gt_density} sphere, supersampled "
+              + ", ".join(f"{k}x{k} at {w}x{h}" for w, h, k in gts), file=out)
+    print(f"{F16_NOTE} (adapter shader-f16: {'yes' if f16 else 'no'})", file=out)
+    print(file=out)
+    print(format_table(records, base), file=out)
+    if not opts.no_errors:
+        print("P: on the Pareto front of wall time vs GT error (no configuration both faster and more accurate)",
+              file=out)
+    if peer_out:
+        print(f"\npeers on the bench scene ({base.width}x{base.height}, {base.density} sphere), {opts.rounds} "
+              f"interleaved rounds after {opts.warmup} warm-up:", file=out)
+        print(f"{'contestant':34} {'median ms':>10} {'min':>8} {'max':>8} {'IQR':>14}  {'GPU ms':>7}", file=out)
+        for name, c in peer_out["contestants"].items():
+            w = c["wall_ms"]
+            gpu = c.get("gpu_ms")
+            print(f"{name:34} {_fmt_ms(w['median'], 10)} {_fmt_ms(w['min'])} {_fmt_ms(w['max'])} "
+                  f"{w['q1']:6.1f}-{w['q3']:<7.1f}  {_fmt_ms(gpu, 7) if gpu is not None else '':>7}", file=out)
+        for name, why in peer_out["unavailable"].items():
+            print(f"{name:34} unavailable: {why}", file=out)
+        for name, e in peer_out["errors"].items():
+            parts = [f"{k} RMS {v['rms']:.2e} max {v['max']:.2e}" for k, v in e.items() if v and v.get("rms") is not None]
+            print(f"error of {name}: " + "; ".join(parts), file=out)
+        print("\nratios (same run):", file=out)
+        for line in ratio_lines:
+            print("  " + line, file=out)
+    total = time.perf_counter() - t_start
+    result["meta"]["total_s"] = total
+    if opts.json:
+        Path(opts.json).parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(str(opts.json) + ".tmp")
+        tmp.write_text(json.dumps(_jsonable(result), indent=1))
+        os.replace(tmp, opts.json)
+        print(f"\njson: {opts.json}", file=out)
+    if opts.plot:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            print("plot: matplotlib not installed (pip install matplotlib); no plot", file=out)
+        else:
+            if not opts.no_errors:
+                print(f"plot: {plot(_jsonable(result), opts.plot)}", file=out)
+            if images:
+                ip = str(Path(opts.plot).with_name(Path(opts.plot).stem + "_peers.png"))
+                print(f"peer images: {plot_peer_images(images, ip)}", file=out)
+    print(f"total {total:.0f} s", file=out)
+    return result
+
+
+def run_cli(args) -> int:
+    if getattr(args, "replot", None):
+        result = json.loads(Path(args.replot).read_text())
+        print(plot(result, args.plot or "out/bench.png"))
+        return 0
+    try:
+        run(args)
+    except ValueError as e:
+        print(f"wgpu-illum: error: bench: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from .errors import GPUError, InputError, NoAdapterError
+    try:
+        return args.func(args)
+    except InputError as e:
+        print(f"wgpu-illum: error: {e}", file=sys.stderr)
+        return 2
+    except NoAdapterError as e:
+        print(f"wgpu-illum: error: {e}", file=sys.stderr)
+        return 3
+    except GPUError as e:
+        print(f"wgpu-illum: error: {e}", file=sys.stderr)
+        return 4
+
+
+if __name__ == "__main__":
+    sys.exit(main())
