@@ -54,16 +54,6 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("ambient", "vec3f"), ("num_lights", "u32"),
         ("viewer", "u32"), ("_pad0", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
     ],
-    # Per object: model-view (object -> eye) and the normal matrix, the inverse transpose of the
-    # model-view's upper 3x3, stored as the first three columns of a mat4x4f.
-    "Object": [
-        ("model_view", "mat4x4f"),
-        ("normal_matrix", "mat4x4f"),
-        ("material", "Material"),
-        ("object_id", "u32"), ("num_vertices", "u32"), ("num_faces", "u32"), ("_pad0", "u32"),
-        # this object's lights when light culling is on (feature LIGHT_LIST): light_indices[offset ..]
-        ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
-    ],
     # An intermediate surface for two-part texture mapping (wgsl/uvmap.wgsl), in object space:
     # an orthonormal frame (axis_u, axis_v, axis_w) at `center`; w is the cylinder's and sphere's
     # axis and the plane's normal.  size: the surface's extent for one texture tile (plane and box:
@@ -73,6 +63,20 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("axis_u", "vec3f"), ("surface", "u32"),
         ("axis_v", "vec3f"), ("omap", "u32"),
         ("axis_w", "vec3f"), ("radius", "f32"),
+    ],
+    # Per object: model-view (object -> eye) and the normal matrix, the inverse transpose of the
+    # model-view's upper 3x3, stored as the first three columns of a mat4x4f.
+    "Object": [
+        ("model_view", "mat4x4f"),
+        ("normal_matrix", "mat4x4f"),
+        ("material", "Material"),
+        ("object_id", "u32"), ("num_vertices", "u32"), ("num_faces", "u32"), ("_pad0", "u32"),
+        # this object's lights when light culling is on (feature LIGHT_LIST): light_indices[offset ..]
+        ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
+        # base-colour texture (feature HAS_TEXTURE): wrap modes (WRAP_* of textures.wgsl) and, for
+        # UV_INTERMEDIATE, the intermediate surface (object space)
+        ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("_pad3", "u32"), ("_pad4", "u32"),
+        ("uvmap", "UvMapping"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

@@ -20,14 +20,72 @@ Conventions
   vertices at bit-identical positions first, so seams that a file or a primitive splits for UVs
   or hard edges (the sphere's seam and poles, the faces of an STL file, the sides of a box) are
   smoothed over; pass ``weld=False`` to work on the index topology as it is.
+
+Malformed meshes
+----------------
+Every mesh is checked on the CPU, before anything reaches the GPU.  What :func:`load_mesh` (and,
+for counts, :func:`make_primitive`) does with each kind of bad input:
+
+=================================  ===============================================================
+input                              outcome
+=================================  ===============================================================
+file missing / a folder / a FIFO,  rejected: ``mesh file not found: P`` / ``mesh path is not a
+device or socket / unreadable      file: P`` (``(a FIFO)``...) / ``cannot access mesh file P: REASON``
+file larger than 1 GiB             rejected from its size, before reading: ``mesh file P is too
+                                   large: N bytes (at most 1073741824)``
+unknown extension                  rejected: ``unsupported mesh format '.x' for P``
+unparsable (truncated, garbage,    rejected: ``cannot read mesh file P: ERROR`` (trimesh's error on
+lying header counts)               one line); a file that parses to nothing is "no triangles"; a
+                                   header declaring more faces than the file holds reads those
+                                   that are there (nothing is allocated from the declared counts)
+no faces (empty file, only         rejected: ``mesh file contains no triangles: P``
+points or lines)
+NaN / Inf vertex, or one beyond    rejected: ``mesh file P has N vertices with non-finite positions
+float32 (> 3.4e38)                 (NaN, Inf or beyond float32), first: vertex K`` (PLY, OFF:
+                                   also when no face uses it; trimesh's OBJ reader drops vertices
+                                   that no face uses)
+face index out of range or         rejected: ``... has a face index out of range: indices must be
+negative                           in [0, n-1] (got K)`` (PLY, OFF); for OBJ trimesh's own error:
+                                   ``cannot read mesh file P: IndexError: ...``
+more vertices than a 32-bit index  rejected from the counts, before the arrays are concatenated:
+can address (> 4294967295)         ``... has N vertices; a 32-bit index addresses at most
+                                   4294967295``
+more than MAX_VERTICES vertices    rejected from the counts: ``... has N vertices/triangles; at most
+or MAX_TRIANGLES triangles         4194240 are allowed``.  4194240 = 65535 x 64: one compute
+(4194240 each)                     workgroup of 64 per vertex or face within WebGPU's guaranteed
+                                   65535 workgroups per dispatch, and every per-vertex or per-face
+                                   buffer (16 bytes per item at most) within its guaranteed
+                                   128 MiB storage binding
+zero-area (degenerate, collinear   kept; zero face normal, contributes nothing to vertex normals;
+or repeated-index) faces           a vertex with only such faces gets the zero normal (ambient +
+                                   emission only); the rasteriser draws nothing for them
+duplicate vertices                 kept as they are (``process=False``); recomputed normals weld
+                                   bit-identical positions first, so they shade smoothly
+duplicate faces                    kept (drawn twice, to the same depth and colour)
+non-manifold edges, inconsistent   kept; faces are drawn two-sided (no culling); face normals
+winding                            follow each face's own winding, and vertex normals that cancel
+                                   become zero (ambient + emission only)
+polygons (quads, n-gons)           triangulated by trimesh (fans)
+no normals in the file             vertex normals recomputed (``"uniform"`` weighting over the
+                                   position-welded mesh), ``normals_from_file`` False
+zero / NaN / Inf file normals      recomputed for those vertices only; the others are normalised
+unreferenced vertices              kept (and must be finite); zero normal if no face uses them
+no UVs (or non-finite UVs)         ``uvs`` is None (no shading model here needs them)
+=================================  ===============================================================
+
+Primitives never produce any of these; their parameters are range-checked (``[lo, 4096]``
+segments, at most MAX_TRIANGLES triangles) before any array is built.
 """
 
 from __future__ import annotations
 
+import errno
 import logging
 import math
 import numbers
 import os
+import stat
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +95,9 @@ from .errors import InputError, did_you_mean
 
 __all__ = [
     "MeshData",
+    "check_mesh_size",
+    "MAX_VERTICES",
+    "MAX_INDEX",
     "make_primitive",
     "load_mesh",
     "vertex_normals",
@@ -48,8 +109,16 @@ __all__ = [
     "MAX_TRIANGLES",
 ]
 
-#: The most triangles one primitive may have.
-MAX_TRIANGLES = 20_000_000
+#: The most triangles (and, MAX_VERTICES, vertices) one mesh may have: 65535 x 64, so that the
+#: per-vertex / per-face compute dispatch (workgroups of 64) stays within WebGPU's guaranteed
+#: 65535 workgroups per dimension, and every per-item buffer (at most 16 bytes per vertex or face)
+#: within the guaranteed 128 MiB storage-buffer binding.
+MAX_TRIANGLES = 65535 * 64
+MAX_VERTICES = 65535 * 64
+#: The largest vertex count a 32-bit index buffer can address.
+MAX_INDEX = 2**32 - 1
+#: Mesh files larger than this are refused from their size, before reading.
+MAX_MESH_FILE_BYTES = 2**30
 #: The largest ``segments`` / ``rings`` / ``divisions`` value a primitive accepts.
 MAX_DIVISIONS = 4096
 #: Vertex-normal weightings of :func:`vertex_normals`.
@@ -337,12 +406,52 @@ def _name(prefix, key):
     return f"{prefix}.{key}" if prefix else key
 
 
-def _fmt(v):
+def _fmt(v, limit: int = 80):
+    """A value for "(got ...)": one printable line of at most ``limit`` characters."""
     if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
-        return str(int(v))
-    return repr(v) if isinstance(v, str) else str(v)
+        text = "[" + ", ".join(_fmt(x, limit) for x in list(v)[:limit]) + "]"
+    elif isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        text = str(int(v))
+    elif isinstance(v, numbers.Integral) and not isinstance(v, bool) and abs(int(v)) >= 10**30:
+        text = ("-" if v < 0 else "") + "a very large integer"
+    elif isinstance(v, str):
+        text = repr(v)
+    else:
+        text = str(v)
+        if not text.isprintable():
+            text = repr(text)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _show(path) -> str:
+    """A path for a message: as it is when printable, else escaped (repr)."""
+    text = os.fspath(path) if isinstance(path, os.PathLike) else str(path)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if not text.isprintable():
+        text = repr(text)
+    return text if len(text) <= 160 else f"{text[:90]}...{text[-60:]}"
+
+
+def check_mesh_size(n_vertices: int, n_faces: int, *, source=None, field=None, what: str = "mesh") -> None:
+    """Refuse a mesh by its counts, before its arrays are built.
+
+    Raises
+    ------
+    InputError
+      More vertices than a 32-bit index addresses (``MAX_INDEX``), or more than ``MAX_VERTICES``
+      vertices or ``MAX_TRIANGLES`` triangles.
+    """
+    n_vertices, n_faces = int(n_vertices), int(n_faces)
+    if n_vertices > MAX_INDEX:
+        raise InputError(source, field, f"{what} has {n_vertices} vertices; a 32-bit index "
+                         f"addresses at most {MAX_INDEX}")
+    if n_vertices > MAX_VERTICES:
+        raise InputError(source, field, f"{what} has {n_vertices} vertices; at most {MAX_VERTICES} "
+                         f"are allowed")
+    if n_faces > MAX_TRIANGLES:
+        raise InputError(source, field, f"{what} has {n_faces} triangles; at most {MAX_TRIANGLES} "
+                         f"are allowed")
 
 
 def _as_int(v):
@@ -358,7 +467,10 @@ def _as_int(v):
 def _as_float(v):
     if isinstance(v, bool) or not isinstance(v, numbers.Real):
         return None
-    v = float(v)
+    try:
+        v = float(v)
+    except OverflowError:                 # an integer beyond float range
+        return None
     return v if math.isfinite(v) else None
 
 
@@ -614,7 +726,8 @@ def make_primitive(kind: str, params: dict | None = None, *, source=None, field=
       have their own vertices with +-y normals.
       ``"torus"``: around the y axis; ``major_radius`` [1], ``minor_radius`` [0.25] (< major),
       ``major_segments`` [64] (>= 3), ``minor_segments`` [32] (>= 3).
-      Counts are limited to [lo, 4096] and the mesh to 20 million triangles.
+      Counts are limited to [lo, 4096] and the mesh to MAX_TRIANGLES (4194240) triangles and
+      MAX_VERTICES vertices.
     params : dict or None
       Parameters as above; missing ones take their defaults.
     source, field : str or None
@@ -641,7 +754,9 @@ def make_primitive(kind: str, params: dict | None = None, *, source=None, field=
         params = {}
     if not isinstance(params, dict):
         raise InputError(source, field, f"primitive parameters must be a table (got {params!r})")
-    return _BUILDERS[kind](_Params(kind, params, source, field))
+    mesh = _BUILDERS[kind](_Params(kind, params, source, field))
+    check_mesh_size(mesh.vertex_count, mesh.face_count, source=source, field=field, what=f"a {kind}")
+    return mesh
 
 
 # --------------------------------------------------------------------------------------------
@@ -707,30 +822,48 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
       triangles, non-finite vertex positions, or face indices out of range.
     """
     path = Path(os.fspath(path))
+    shown = _show(path)
 
     def fail(message):
         raise InputError(source, field, message)
 
-    if not path.exists():
-        fail(f"mesh file not found: {path}")
-    if not path.is_file():
-        fail(f"mesh path is not a file: {path}")
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        fail(f"mesh file not found: {shown}")
+    except (OSError, ValueError) as e:        # too long, a loop of links, no permission, a NUL
+        reason = getattr(e, "strerror", None) or str(e)
+        if getattr(e, "errno", None) in (errno.ENOTDIR, errno.ELOOP):
+            fail(f"mesh file not found: {shown} ({_one_line(reason)})")
+        fail(f"cannot access mesh file {shown}: {_one_line(reason)}")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("" if stat.S_ISDIR(st.st_mode) else " (a FIFO)" if stat.S_ISFIFO(st.st_mode)
+                else " (a device)" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                else " (a socket)" if stat.S_ISSOCK(st.st_mode) else "")
+        fail(f"mesh path is not a file{kind}: {shown}")
+    if st.st_size > MAX_MESH_FILE_BYTES:
+        fail(f"mesh file {shown} is too large: {st.st_size} bytes (at most {MAX_MESH_FILE_BYTES})")
 
     import trimesh
     from trimesh.exchange.load import mesh_formats
 
     ext = path.name.lower().rsplit(".", 1)[-1] if "." in path.name else ""
     if ext not in mesh_formats():
-        fail(f"unsupported mesh format '.{ext}' for {path} (supported: {_COMMON_FORMATS})")
+        fail(f"unsupported mesh format {_fmt('.' + ext)} for {shown} (supported: {_COMMON_FORMATS})")
 
     logger = logging.getLogger("trimesh")
     old_level = logger.level
     logger.setLevel(logging.ERROR)   # trimesh logs tracebacks (e.g. without scipy) as warnings
+    n_vertices = n_faces = 0
     try:
         try:
-            scene = trimesh.load_scene(str(path), process=False)
+            # trimesh's parsers cast and divide freely (e.g. float64 -> float32 overflow): their
+            # warnings would break the one-line error contract; what matters is checked below
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                warnings.simplefilter("ignore")
+                scene = trimesh.load_scene(str(path), process=False)
         except Exception as e:  # trimesh raises many kinds of errors for bad files
-            fail(f"cannot read mesh file {path}: {_one_line(f'{type(e).__name__}: {e}')}")
+            fail(f"cannot read mesh file {shown}: {_one_line(f'{type(e).__name__}: {e}')}")
 
         parts = []
         for node in scene.graph.nodes_geometry:
@@ -738,12 +871,15 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
             geom = scene.geometry.get(name)
             if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
                 continue
+            n_vertices += len(geom.vertices)
+            n_faces += len(geom.faces)
+            check_mesh_size(n_vertices, n_faces, source=source, field=field, what=f"mesh file {shown}")
             v = np.asarray(geom.vertices, dtype=np.float64)
             f = np.asarray(geom.faces, dtype=np.int64)
             if f.ndim != 2 or f.shape[1] != 3:
-                fail(f"mesh file {path} has faces of shape {f.shape}, expected (m, 3)")
+                fail(f"mesh file {shown} has faces of shape {f.shape}, expected (m, 3)")
             if f.min() < 0 or f.max() >= len(v):
-                fail(f"mesh file {path} has a face index out of range: indices must be in "
+                fail(f"mesh file {shown} has a face index out of range: indices must be in "
                      f"[0, {len(v) - 1}] (got {int(f.min()) if f.min() < 0 else int(f.max())})")
             # 'vertex_normals' is in trimesh's cache only when the loader passed normals read
             # from the file (trimesh computes them lazily otherwise)
@@ -759,10 +895,13 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
                 if uv.shape != (len(v), 2):
                     uv = None
             matrix = np.asarray(matrix, dtype=np.float64)
+            if not np.all(np.isfinite(matrix)):
+                fail(f"mesh file {shown} has a node transform that is not finite")
             if not np.allclose(matrix, np.eye(4), rtol=0, atol=0):
-                v = v @ matrix[:3, :3].T + matrix[:3, 3]
-                if vn is not None:
-                    vn = vn @ _normal_matrix(matrix[:3, :3]).T
+                with np.errstate(all="ignore"):
+                    v = v @ matrix[:3, :3].T + matrix[:3, 3]
+                    if vn is not None:
+                        vn = vn @ _normal_matrix(matrix[:3, :3]).T
                 if np.linalg.det(matrix[:3, :3]) < 0:
                     f = f[:, ::-1]
             parts.append((v, f, vn, uv))
@@ -770,7 +909,7 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
         logger.setLevel(old_level)
 
     if not parts:
-        fail(f"mesh file contains no triangles: {path}")
+        fail(f"mesh file contains no triangles: {shown}")
 
     counts = np.cumsum([0] + [len(v) for v, _, _, _ in parts])
     positions = np.concatenate([v for v, _, _, _ in parts])
@@ -780,14 +919,15 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
     bad = ~np.all(np.isfinite(pos32), axis=1)
     if bad.any():
         count = int(bad.sum())
-        fail(f"mesh file {path} has {count} {'vertex' if count == 1 else 'vertices'} with "
+        fail(f"mesh file {shown} has {count} {'vertex' if count == 1 else 'vertices'} with "
              f"non-finite positions (NaN, Inf or beyond float32), first: vertex "
              f"{int(np.flatnonzero(bad)[0])}")
 
     have_normals = any(vn is not None for _, _, vn, _ in parts)
-    normals = np.concatenate([vn if vn is not None else np.full_like(v, np.nan)
-                              for v, _, vn, _ in parts])
-    normals, ok = _unitize(normals)
+    with np.errstate(all="ignore"):
+        normals = np.concatenate([vn if vn is not None else np.full_like(v, np.nan)
+                                  for v, _, vn, _ in parts])
+        normals, ok = _unitize(normals)
     if not ok.all():
         recomputed = _normals_welded(pos32, faces, "uniform")
         normals[~ok] = recomputed[~ok]
@@ -795,7 +935,9 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
     uvs = None
     if all(uv is not None for _, _, _, uv in parts):
         uvs = np.concatenate([uv for _, _, _, uv in parts])
-        if not np.all(np.isfinite(uvs.astype(np.float32))):
+        with np.errstate(all="ignore"):
+            finite_uvs = np.all(np.isfinite(uvs.astype(np.float32)))
+        if not finite_uvs:
             uvs = None
 
     return MeshData(pos32, normals.astype(np.float32), faces.astype(np.uint32), uvs,

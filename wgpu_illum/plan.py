@@ -31,6 +31,8 @@ class ObjectPlan:
     model_view: np.ndarray         # (4, 4) float64
     record: np.ndarray             # () Object record (float32 matrices as uploaded)
     culled: list = field(default_factory=list)       # light indices culled for this object
+    auto_predicted: float | None = None   # shading = "auto": the predicted Gouraud error (auto.py)
+    texture: dict | None = None    # base-colour map: key, image, filter, modulate, uv ("mesh" | "intermediate")
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
 
     @property
@@ -94,6 +96,27 @@ class MeshCache:
                                 mesh.uvs, mesh.normals_from_file)
             self._meshes[key] = mesh
         return self._meshes[key], key
+
+    def image(self, scene: Scene, field: str, t) -> tuple[tuple, np.ndarray]:
+        """A texture image (linear float32 RGBA), loaded once per file, mtime and colour space."""
+        from .textures import load_image
+        path = scene.resolve_path(t.path, field=field)
+        try:
+            stamp = path.stat().st_mtime_ns
+        except OSError:
+            stamp = None
+        key = ("image", str(path), stamp, t.colorspace)
+        if key not in self._meshes:
+            self._meshes[key] = load_image(path, t.colorspace, source=scene.source or "<scene>", field=field)
+        return key, self._meshes[key]
+
+    def spread(self, key, mesh) -> tuple[float, float]:
+        """auto.edge_spread of a prepared mesh, cached with it."""
+        k = ("spread",) + key
+        if k not in self._meshes:
+            from .auto import edge_spread
+            self._meshes[k] = edge_spread(mesh)
+        return self._meshes[k]
 
     def __len__(self):
         return len(self._meshes)
@@ -204,6 +227,31 @@ def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[
     return kept, culled, err
 
 
+def uvmap_record(t, mesh: MeshData) -> tuple[str, np.ndarray]:
+    """("mesh" | "intermediate", UvMapping record) of a Texture on a mesh.  mapping = "mesh" on a
+    mesh without uvs falls back to a spherical mapping (centroid O-mapping) around the mesh's
+    bounding-box centre."""
+    from .reference.uvmap import OMAPS, SURFACES
+    rec = layout.zeros("UvMapping")
+    mapping, omap, center, axis, up, size, radius = t.mapping, t.omap, t.center, t.axis, t.up, t.size, t.radius
+    if mapping == "mesh":
+        if mesh.uvs is not None:
+            return "mesh", rec
+        lo, hi = mesh.bounds()
+        mapping, omap, center = "spherical", "centroid", tuple((lo + hi) / 2)
+        axis, up, radius = (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), float(max(np.linalg.norm(hi - lo) / 2, 1e-6))
+    w = np.asarray(axis, np.float64)
+    w /= np.linalg.norm(w)
+    u = np.asarray(up, np.float64)
+    u = u - np.dot(u, w) * w
+    u /= np.linalg.norm(u)
+    rec["center"], rec["axis_u"], rec["axis_v"], rec["axis_w"] = center, u, np.cross(w, u), w
+    rec["size"], rec["radius"] = float(size), float(radius)
+    rec["surface"] = SURFACES[{"planar": "plane", "cylindrical": "cylinder", "spherical": "sphere", "box": "box"}[mapping]]
+    rec["omap"] = OMAPS[omap]
+    return "intermediate", rec
+
+
 def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_cull: float | None = None) -> FramePlan:
     """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work."""
     scene.validate()
@@ -240,11 +288,27 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
         rec["normal_matrix"] = nm.T
         material = scene.materials[obj.material]
         rec["material"] = material_record(material)
+        shading = obj.shading
         rec["object_id"] = i
         rec["num_vertices"] = mesh.positions.shape[0]
         rec["num_faces"] = mesh.faces.shape[0]
-        plan.objects.append(ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading,
-                                       material.specular_model, mv, rec))
+        op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, shading, material.specular_model, mv, rec)
+        t = getattr(material, "texture", None)
+        if t is not None:
+            from .reference.texture import WRAP_MODES
+            ikey, img = meshes.image(scene, f"materials.{obj.material}.texture.path", t)
+            uv, uvrec = uvmap_record(t, mesh)
+            rec["uvmap"] = uvrec
+            rec["tex_wrap_u"], rec["tex_wrap_v"] = WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]
+            op.texture = {"key": ikey, "image": img, "filter": t.filter, "modulate": t.modulate, "uv": uv,
+                          "wrap": (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]])}
+        if shading == "auto":
+            from .auto import DEFAULT_BUDGET, choose
+            budget = getattr(scene, "auto_error", None)
+            op.shading, op.auto_predicted = choose(op, plan.lights, plan.frame,
+                                                   DEFAULT_BUDGET if budget is None else float(budget),
+                                                   meshes.spread(key, mesh))
+        plan.objects.append(op)
     if light_cull is not None:
         if not (light_cull >= 0 and math.isfinite(light_cull)):
             raise InputError(src, "light_cull", f"must be a finite number >= 0 (got {light_cull})")

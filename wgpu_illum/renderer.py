@@ -74,6 +74,18 @@ def _shading_features(shading: str, specular_model: str, plan: FramePlan, specia
     return f
 
 
+def _texture_features(obj: ObjectPlan) -> set:
+    """The WGSL features of an object's base-colour texture (none without one)."""
+    t = obj.texture
+    if t is None:
+        return set()
+    f = {"HAS_TEXTURE", "NEEDS_NORMALS", "UV_MESH" if t["uv"] == "mesh" else "UV_INTERMEDIATE",
+         {"nearest": "TEX_NEAREST", "linear": "TEX_BILINEAR", "trilinear": "TEX_TRILINEAR"}[t["filter"]]}
+    if t["modulate"] == "kd+ka":
+        f.add("TEX_MODULATE_KA")
+    return f
+
+
 class Renderer:
     """Renders many frames on one device.
 
@@ -97,6 +109,7 @@ class Renderer:
         self._light_buf = None
         self._light_cap = 0
         self._bind_groups: dict = {}
+        self._textures: dict = {}
         self.frames = 0
 
     # -- public API --------------------------------------------------------------------------------
@@ -178,6 +191,7 @@ class Renderer:
                 "normals": self.ctx.buffer(np.ascontiguousarray(m.normals, np.float32), S.STORAGE),
                 "indices": self.ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE | S.INDEX),
                 "n_indices": int(m.faces.size),
+                "uvs": None if m.uvs is None else self.ctx.buffer(np.ascontiguousarray(m.uvs, np.float32), S.STORAGE),
             }
         return self._mesh_buffers[key]
 
@@ -191,6 +205,8 @@ class Renderer:
                     "colors": None, "colors_n": 0}
             self._object_slots[obj.index] = slot
         n = obj.mesh.faces.shape[0] if obj.shading == "flat" else obj.mesh.positions.shape[0]
+        if obj.texture is not None:
+            n *= 3                       # SPLIT_TERMS: ambient, diffuse, specular apart
         if obj.shading in ("flat", "gouraud") and slot["colors_n"] < n:
             if slot["colors"] is not None:
                 slot["colors"].destroy()
@@ -234,13 +250,15 @@ class Renderer:
     def _compute_pipeline(self, obj: ObjectPlan, plan: FramePlan):
         feats = _shading_features(obj.shading, obj.specular_model, plan, self.specialise)
         feats.add("NEEDS_NORMALS" if obj.shading == "gouraud" else "NEEDS_INDICES")
+        if obj.texture is not None:
+            feats.add("SPLIT_TERMS")
         feats = frozenset(feats)
         entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
         module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
         return self.ctx.pipeline((entry, feats), lambda: self.ctx.device.create_compute_pipeline(
             layout="auto", compute={"module": module, "entry_point": entry})), feats
 
-    def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int):
+    def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None):
         if mode == "visibility":
             feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
         else:
@@ -249,6 +267,8 @@ class Renderer:
                 feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
+            if obj is not None:
+                feats |= _texture_features(obj)
             feats = frozenset(feats)
         module, _ = self.ctx.shader("render_mesh.wgsl", feats)
 
@@ -280,7 +300,16 @@ class Renderer:
             return e
         return self._bind(pipeline, 0, ("frame", id(self._light_buf), id(self._index_buf)), entries)
 
+    def _texture_gpu(self, obj: ObjectPlan):
+        from .textures import GpuTexture
+        key = obj.texture["key"]
+        if key not in self._textures:
+            self._textures[key] = GpuTexture(self.ctx, obj.texture["image"], mipmaps=True, label=str(key[1]))
+        return self._textures[key]
+
     def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
+        tex = self._texture_gpu(obj) if "HAS_TEXTURE" in feats else None
+
         def entries():
             e = [{"binding": 0, "resource": {"buffer": slot["uniform"]}},
                  {"binding": 1, "resource": {"buffer": mesh["positions"]}}]
@@ -290,8 +319,12 @@ class Renderer:
                 e.append({"binding": 3, "resource": {"buffer": mesh["indices"]}})
             if with_colors:
                 e.append({"binding": 4, "resource": {"buffer": slot["colors"]}})
+            if "UV_MESH" in feats:
+                e.append({"binding": 5, "resource": {"buffer": mesh["uvs"]}})
+            if tex is not None:
+                e.append({"binding": 6, "resource": tex.view})
             return e
-        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"])), entries)
+        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex)), entries)
 
     # -- the frame ----------------------------------------------------------------------------------
     def _timestamps(self):
@@ -354,7 +387,7 @@ class Renderer:
             depth_stencil_attachment={"view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"})
         for obj, slot, mesh in draw_order:
-            pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples)
+            pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples, obj)
             rp.set_pipeline(pipeline)
             rp.set_bind_group(0, self._frame_group(pipeline, feats))
             rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, obj.shading != "phong"))
@@ -398,8 +431,9 @@ class Renderer:
                     res.vertex_colors.append(None)
                     continue
                 n = obj.mesh.positions.shape[0] if obj.shading == "gouraud" else obj.mesh.faces.shape[0]
-                raw = ctx.read_buffer(slot["colors"], 16 * n)
-                res.vertex_colors.append(np.frombuffer(raw, np.float32).reshape(n, 4).copy())
+                raw = ctx.read_buffer(slot["colors"], 16 * n * (3 if obj.texture is not None else 1))
+                shape = (n, 3, 4) if obj.texture is not None else (n, 4)   # SPLIT_TERMS: ambient, diffuse, specular
+                res.vertex_colors.append(np.frombuffer(raw, np.float32, count=int(np.prod(shape))).reshape(shape).copy())
         return res
 
     def _read_texture(self, tex, w, h, bpp, dtype, aspect="all"):

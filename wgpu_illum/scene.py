@@ -9,6 +9,38 @@ The same scene can be written as a file (see docs/scene-format.md) or built in P
                   objects=[Object(primitive=Primitive("sphere"), material="red")])
 
 All colours are linear RGB.  Angles are in degrees.  Lengths are in scene units.
+
+Hostile input
+-------------
+Loading never runs code from the file (TOML / JSON only: no pickle, no eval) and every problem is
+an :class:`~wgpu_illum.errors.InputError` with a one-line message.  Besides the ranges of each
+field (see :func:`validate_scene`), the loader enforces:
+
+* the scene file must be a regular file (not a folder, a FIFO or a device: those are refused
+  without reading, so a FIFO cannot block the loader) of at most ``MAX_SCENE_BYTES`` (16 MiB);
+* at most ``MAX_NESTING`` (32) levels of arrays and tables (a legitimate scene needs 5);
+* at most ``MAX_LIGHTS`` (1024) lights and ``MAX_OBJECTS`` (4096) objects;
+* a mesh path must be a non-empty string without NUL characters that the file system can encode;
+* positions (``camera.eye``, ``camera.target``, light ``position``, ``transform.translate``) have
+  components in [-1e30, 1e30], ``transform.scale`` components magnitudes in [1e-30, 1e30], and
+  directions (light ``direction``, ``camera.up``, ``target - eye``) lengths in [1e-30, 1e30]: the
+  plan composes them in float64 and the GPU reads float32, so larger values would overflow and a
+  shorter direction would normalise to NaN; likewise ``camera.near`` / ``far`` in [-1e30, 1e30],
+  ``camera.height`` (orthographic) in [1e-30, 1e30], ``camera.fov_y`` >= 1e-30 degrees and
+  attenuation coefficients <= 1e30;
+* colours (light ``color`` / ``ambient`` / ``diffuse`` / ``specular``, material ``k_a`` / ``k_d`` /
+  ``k_s`` / ``emission``, the global ``ambient``, ``output.background``) have components <= 1e9 and
+  a light's ``intensity`` is <= 1e9, so that every term of the model (at most 1e9 x 1e18 x 1e6 for
+  the attenuation floor, summed over 1024 lights) stays finite in float32.
+
+Restricted mode (``load_scene(path, restrict_paths=True)``, for services that render scenes they
+did not write): every file the scene refers to must resolve - after ``~``, ``..`` and symbolic
+links - to a path inside the scene file's folder (``base_dir``; the current folder for a scene built
+in code); anything else, absolute paths included, is refused with ``objects[i].mesh: path outside
+the scene folder not allowed in restricted mode: ...``.  The flag is not a field of the file (a
+file cannot switch it off); it is kept on the Scene as ``restrict_paths`` and applied by
+:meth:`Scene.resolve_path` and by validation.  The check runs when the scene is validated and again
+when a path is resolved; a file swapped for a link between that check and the read is not caught.
 """
 
 from __future__ import annotations
@@ -21,6 +53,7 @@ import math
 import numbers
 import os
 import re
+import stat
 import tomllib
 import types
 import typing
@@ -33,7 +66,12 @@ from .errors import InputError, did_you_mean
 
 Vec3 = tuple[float, float, float]
 
-SHADING_MODES = ("flat", "gouraud", "phong")
+SHADING_MODES = ("flat", "gouraud", "phong", "auto")     # auto: Gouraud or Phong per object (auto.py)
+TEXTURE_FILTERS = ("nearest", "linear", "trilinear")
+TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
+TEXTURE_MODULATES = ("kd", "kd+ka")
+UV_MAPPINGS = ("mesh", "planar", "cylindrical", "spherical", "box")
+UV_OMAPS = ("object_normal", "surface_normal", "centroid")
 SPECULAR_MODELS = ("phong", "blinn")
 NORMAL_MODES = ("file", "uniform", "angle", "area")
 PRIMITIVE_KINDS = ("sphere", "plane", "box", "cylinder", "torus")
@@ -88,6 +126,30 @@ Light = Union[PointLight, DirectionalLight, SpotLight]
 
 
 @dataclass
+class Texture:
+    """A base-colour map: multiplies k_d (and k_a with modulate = "kd+ka") per fragment.
+
+    mapping "mesh" uses the mesh's uvs (a mesh without uvs falls back to "spherical" around its
+    bounding box centre); the others generate uvs on the GPU from an intermediate surface (plane,
+    cylinder, sphere, box) with its frame (center, axis = its w axis: the cylinder's and sphere's
+    axis, the plane's normal; up: the u axis is made from it), size (one texture tile: the plane's
+    and box's side, the cylinder's height) and radius (cylinder, sphere, and the box's half side),
+    and the O-mapping omap that picks the surface point."""
+    path: str | Path = ""
+    colorspace: Literal["auto", "srgb", "linear"] = "auto"
+    filter: Literal["nearest", "linear", "trilinear"] = "trilinear"
+    wrap: list[str] = field(default_factory=lambda: ["repeat", "repeat"])   # [u, v]
+    modulate: Literal["kd", "kd+ka"] = "kd+ka"
+    mapping: Literal["mesh", "planar", "cylindrical", "spherical", "box"] = "mesh"
+    omap: Literal["object_normal", "surface_normal", "centroid"] = "surface_normal"
+    center: Vec3 = (0.0, 0.0, 0.0)
+    axis: Vec3 = (0.0, 1.0, 0.0)
+    up: Vec3 = (0.0, 0.0, 1.0)
+    size: float = 1.0
+    radius: float = 1.0
+
+
+@dataclass
 class Material:
     k_a: Vec3 = (0.2, 0.2, 0.2)
     k_d: Vec3 = (0.8, 0.8, 0.8)
@@ -95,6 +157,7 @@ class Material:
     n_s: float = 32.0                     # shininess, [0, 10000]
     emission: Vec3 = (0.0, 0.0, 0.0)
     specular_model: Literal["phong", "blinn"] = "blinn"
+    texture: Texture | None = None       # base-colour map (see Texture)
 
 
 @dataclass
@@ -126,7 +189,7 @@ class Object:
     mesh: str | Path | None = None        # a file trimesh reads; relative paths resolve against the scene file
     primitive: Primitive | None = None    # exactly one of mesh / primitive
     material: str = "default"
-    shading: Literal["flat", "gouraud", "phong"] = "phong"
+    shading: Literal["flat", "gouraud", "phong", "auto"] = "phong"
     normals: Literal["file", "uniform", "angle", "area"] = "file"
     transform: Transform = field(default_factory=Transform)
     name: str | None = None
@@ -146,23 +209,43 @@ class Scene:
     lights: list = field(default_factory=list)
     ambient: Vec3 = (0.0, 0.0, 0.0)       # global ambient I_a
     viewer: Literal["local", "infinite"] = "local"
+    auto_error: float | None = None       # shading = "auto": Gouraud where its predicted error <= this (default 1/255)
     materials: dict = field(default_factory=lambda: {"default": Material()})
     objects: list = field(default_factory=list)
     output: Output = field(default_factory=Output)
     source: str | None = None             # the file it came from (for messages); None when built in code
     base_dir: Path | None = None          # relative mesh paths resolve against this
+    restrict_paths: bool = False          # refuse paths that resolve outside base_dir (not a file field)
 
     def validate(self) -> None:
         """Check every range (see :func:`validate_scene`); raises :class:`InputError`."""
         validate_scene(self)
 
-    def resolve_path(self, p: str | os.PathLike) -> Path:
+    def resolve_path(self, p: str | os.PathLike, field: str | None = None) -> Path:
         """``p`` as a path: absolute paths (and ``~``) as given, relative ones against ``base_dir``
-        (the scene file's folder), or the current directory when ``base_dir`` is None."""
-        path = Path(p).expanduser()
-        if path.is_absolute():
+        (the scene file's folder), or the current directory when ``base_dir`` is None.
+
+        With ``restrict_paths`` on, a path that resolves (after ``~``, ``..`` and symbolic links)
+        outside that folder raises :class:`InputError` naming ``field`` (e.g. ``objects[0].mesh``);
+        the path returned is then the resolved one.  ``~user`` for a user that does not exist is
+        left as it is (a relative path)."""
+        path = Path(p)
+        try:
+            path = path.expanduser()
+        except RuntimeError:              # "~nosuchuser/...": no home directory to expand to
+            pass
+        folder = self.base_dir if self.base_dir is not None else Path.cwd()
+        if not path.is_absolute():
+            path = folder / path
+        if not self.restrict_paths:
             return path
-        return (self.base_dir if self.base_dir is not None else Path.cwd()) / path
+        real, root = Path(os.path.realpath(path)), Path(os.path.realpath(folder))
+        if not real.is_relative_to(root):
+            raise InputError(self.source or "<scene>", field,
+                             f"path outside the scene folder not allowed in restricted mode: "
+                             f"{_fmt(os.fspath(p), 200)} resolves to {_fmt(str(real), 200)}, outside "
+                             f"{_fmt(str(root), 200)}")
+        return real
 
     def with_overrides(self, width: int | None = None, height: int | None = None,
                        shading: str | None = None, samples: int | None = None) -> "Scene":
@@ -262,7 +345,7 @@ def _to_float(v) -> float:
 # ------------------------------------------------------------------------------------------------
 
 # Fields that are not part of the file format.
-_NOT_IN_FILE = {"Scene": ("source", "base_dir")}
+_NOT_IN_FILE = {"Scene": ("source", "base_dir", "restrict_paths")}
 
 # Fields whose annotation is a bare container: what the file holds in them.
 _FIELD_TYPES = {
@@ -465,21 +548,48 @@ class _Reader:
         return out
 
 
+MAX_NESTING = 32
+
+
+def _check_nesting(data, source: str, limit: int = MAX_NESTING) -> None:
+    """InputError when arrays and tables nest more than ``limit`` levels (walked without
+    recursion, so any depth the parser produced is safe to check)."""
+    stack = [(data, 0, "")]
+    while stack:
+        node, depth, path = stack.pop()
+        if isinstance(node, Mapping):
+            items = ((_join(path, _key(k)), v) for k, v in node.items())
+        elif isinstance(node, (list, tuple)):
+            items = ((f"{path}[{i}]", v) for i, v in enumerate(node))
+        else:
+            continue
+        if depth >= limit:
+            shown = path if len(path) <= 60 else path[:57] + "..."
+            raise InputError(source, shown or None, f"nested too deeply: at most {limit} levels of "
+                             f"arrays and tables are allowed")
+        for p, v in items:
+            if isinstance(v, (Mapping, list, tuple)):
+                stack.append((v, depth + 1, p))
+
+
 def scene_from_dict(data: Mapping, source: str = "<scene>", base_dir: str | os.PathLike | None = None,
-                    *, validate: bool = False) -> Scene:
+                    *, validate: bool = False, restrict_paths: bool = False) -> Scene:
     """Build a :class:`Scene` from plain data as read from a TOML or JSON scene file.
 
     The layout is that of the dataclasses (see docs/scene-format.md).  Unknown fields and values of
     the wrong type raise :class:`InputError` naming ``source`` and the dotted field path.  Ranges
     are checked by :func:`validate_scene` (here only when ``validate`` is true).  If no material
-    named ``"default"`` is defined, ``Material()`` is added under that name.
+    named ``"default"`` is defined, ``Material()`` is added under that name.  ``restrict_paths``:
+    see :meth:`Scene.resolve_path` (restricted mode).
     """
     reader = _Reader(source)
-    scene = reader.dataclass(reader.table(data, "", "a table at the top level"), Scene, "")
+    _check_nesting(reader.table(data, "", "a table at the top level"), source)
+    scene = reader.dataclass(data, Scene, "")
     if "default" not in scene.materials:
         scene.materials["default"] = Material()
     scene.source = source
     scene.base_dir = Path(base_dir) if base_dir is not None else None
+    scene.restrict_paths = bool(restrict_paths)
     if validate:
         validate_scene(scene)
     return scene
@@ -496,6 +606,13 @@ _TOML_AT_END = re.compile(r"^(?P<msg>.*?)\s*\(at end of document\)\s*$", re.S)
 
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
+
+
+def _value_error(e: ValueError) -> str:
+    m = re.search(r"Exceeds the limit \((\d+) digits\)", str(e))
+    if m:
+        return f"an integer literal has more than {m.group(1)} digits"
+    return _one_line(e)
 
 
 def _json_object(pairs):
@@ -530,7 +647,7 @@ def _parse(text: str, suffix: str, source: str):
         except RecursionError:
             raise InputError(source, None, "TOML syntax error: nested too deeply") from None
         except ValueError as e:           # e.g. an integer literal with too many digits
-            raise InputError(source, None, f"TOML error: {_one_line(e)}") from None
+            raise InputError(source, None, f"TOML error: {_value_error(e)}") from None
     try:
         return json.loads(text, object_pairs_hook=_json_object)
     except json.JSONDecodeError as e:
@@ -541,15 +658,59 @@ def _parse(text: str, suffix: str, source: str):
     except RecursionError:
         raise InputError(source, None, "JSON syntax error: nested too deeply") from None
     except ValueError as e:               # e.g. an integer literal with too many digits
-        raise InputError(source, None, f"JSON error: {_one_line(e)}") from None
+        raise InputError(source, None, f"JSON error: {_value_error(e)}") from None
 
 
-def load_scene(path: str | os.PathLike, *, validate: bool = True) -> Scene:
+MAX_SCENE_BYTES = 16 * 2**20
+
+
+def _read_scene_bytes(path: Path, source: str) -> bytes:
+    """The file's bytes: a regular file of at most MAX_SCENE_BYTES.  Opened non-blocking, so a
+    FIFO is refused instead of waited on; a folder, device or socket is refused before reading."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise InputError(source, None, "file not found") from None
+    except IsADirectoryError:
+        raise InputError(source, None, "is a directory, not a scene file") from None
+    except (OSError, ValueError) as e:          # ValueError: a NUL in the name
+        raise InputError(source, None, f"cannot read: {_one_line(getattr(e, 'strerror', None) or e)}") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise InputError(source, None, "is a directory, not a scene file")
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a device" if stat.S_ISCHR(st.st_mode)
+                    or stat.S_ISBLK(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode) else "special")
+            raise InputError(source, None, f"not a regular file ({kind})")
+        if st.st_size > MAX_SCENE_BYTES:
+            raise InputError(source, None, f"file too large: {st.st_size} bytes (at most "
+                             f"{MAX_SCENE_BYTES} bytes)")
+        chunks, size = [], 0
+        while size <= MAX_SCENE_BYTES:
+            chunk = os.read(fd, min(1 << 20, MAX_SCENE_BYTES + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        if size > MAX_SCENE_BYTES:
+            raise InputError(source, None, f"file too large: more than {MAX_SCENE_BYTES} bytes")
+        return b"".join(chunks)
+    except OSError as e:
+        raise InputError(source, None, f"cannot read: {_one_line(e.strerror or e)}") from None
+    finally:
+        os.close(fd)
+
+
+def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths: bool = False) -> Scene:
     """Read a scene file (``.toml`` or ``.json``, by extension) into a :class:`Scene`.
 
-    Every problem with the file (missing, unreadable, not UTF-8, a syntax error, an unknown field,
-    a wrong type and, when ``validate`` is true, a value out of range) raises :class:`InputError`
-    whose message is one line naming the file and the field.
+    Every problem with the file (missing, not a regular file, larger than 16 MiB, unreadable, not
+    UTF-8, a syntax error, nested too deeply, an unknown field, a wrong type and, when ``validate``
+    is true, a value out of range) raises :class:`InputError` whose message is one line naming the
+    file and the field.  ``restrict_paths``: refuse mesh paths that resolve outside the scene
+    file's folder (see the module docstring, "Restricted mode").
     """
     path = Path(path)
     source = str(path)
@@ -557,14 +718,7 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True) -> Scene:
     if suffix not in _SUFFIXES:
         what = f"'{path.suffix}'" if path.suffix else "(no extension)"
         raise InputError(source, None, f"unsupported scene format {what} (use .toml or .json)")
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(source, None, "file not found") from None
-    except IsADirectoryError:
-        raise InputError(source, None, "is a directory, not a scene file") from None
-    except OSError as e:
-        raise InputError(source, None, f"cannot read: {_one_line(e.strerror or e)}") from None
+    raw = _read_scene_bytes(path, source)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
@@ -575,7 +729,8 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True) -> Scene:
     data = _parse(text, suffix, source)
     if not isinstance(data, dict):
         raise InputError(source, None, f"expected a table at the top level (got {_fmt(data)})")
-    return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate)
+    return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate,
+                           restrict_paths=restrict_paths)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -622,6 +777,11 @@ def scene_to_dict(scene: Scene) -> dict:
 # ------------------------------------------------------------------------------------------------
 
 MAX_IMAGE_SIZE = 16384
+MAX_COORDINATE = 1e30
+MIN_LENGTH = 1e-30
+MAX_RADIANCE = 1e9
+MAX_LIGHTS = 1024
+MAX_OBJECTS = 4096
 MAX_SHININESS = 10000.0
 MAX_SPOT_EXPONENT = 1000.0
 MSAA_SAMPLES = (1, 4)
@@ -629,8 +789,9 @@ CAMERA_TYPES = ("perspective", "orthographic")
 
 
 class _Validator:
-    def __init__(self, source: str):
+    def __init__(self, source: str, scene: "Scene | None" = None):
         self.source = source
+        self.scene_ = scene
 
     def fail(self, path: str, message: str):
         raise InputError(self.source, path or None, message)
@@ -670,6 +831,8 @@ class _Validator:
         c = self.vector(value, n, path, what)
         if any(x < 0 for x in c):
             self.fail(path, f"must be >= 0 (got {_fmt(c)})")
+        if any(x > MAX_RADIANCE for x in c):
+            self.fail(path, f"components must be <= {_fmt_num(MAX_RADIANCE)} (got {_fmt(c)})")
         return c
 
     def nonneg(self, value, path: str) -> float:
@@ -690,6 +853,23 @@ class _Validator:
             self.fail(path, f"must be non-zero (got {_fmt(v)})")
         return v
 
+    def coordinates(self, v: tuple, path: str) -> tuple:
+        """A position: every component in [-MAX_COORDINATE, MAX_COORDINATE] (composed with the
+        camera in float64, it must still fit the GPU's float32)."""
+        if any(abs(x) > MAX_COORDINATE for x in v):
+            self.fail(path, f"components must be in [-{_fmt_num(MAX_COORDINATE)}, {_fmt_num(MAX_COORDINATE)}] "
+                      f"(got {_fmt(v)})")
+        return v
+
+    def length(self, v: tuple, path: str, what: str = "length") -> float:
+        """A direction: its length in [MIN_LENGTH, MAX_COORDINATE] (normalised in float64, a shorter
+        or longer vector would underflow or overflow to a NaN direction)."""
+        n = math.hypot(*v)
+        if not MIN_LENGTH <= n <= MAX_COORDINATE:
+            self.fail(path, f"{what} must be in [{_fmt_num(MIN_LENGTH)}, {_fmt_num(MAX_COORDINATE)}] "
+                      f"(got {_fmt(v)}, {what} {n:.3g})")
+        return n
+
     def choice(self, value, choices, path: str):
         if not isinstance(value, str) or value not in choices:
             hint = did_you_mean(value, choices) if isinstance(value, str) else ""
@@ -701,10 +881,16 @@ class _Validator:
         self.instance(scene, Scene, "")
         self.colour(scene.ambient, "ambient")
         self.choice(scene.viewer, VIEWER_MODES, "viewer")
+        if scene.auto_error is not None:
+            e = self.number(scene.auto_error, "auto_error")
+            if not (e >= 0):
+                self.fail("auto_error", f"must be >= 0 (got {_fmt(scene.auto_error)})")
         self.camera(scene.camera, "camera")
         self.output(scene.output, "output")
         if not isinstance(scene.lights, (list, tuple)):
             self.fail("lights", f"expected a list of lights (got {_fmt(scene.lights)})")
+        if len(scene.lights) > MAX_LIGHTS:
+            self.fail("lights", f"at most {MAX_LIGHTS} lights are allowed (got {len(scene.lights)})")
         for i, light in enumerate(scene.lights):
             self.light(light, f"lights[{i}]")
         if not isinstance(scene.materials, Mapping):
@@ -715,6 +901,8 @@ class _Validator:
             self.material(material, f"materials.{_key(name)}")
         if not isinstance(scene.objects, (list, tuple)):
             self.fail("objects", f"expected a list of objects (got {_fmt(scene.objects)})")
+        if len(scene.objects) > MAX_OBJECTS:
+            self.fail("objects", f"at most {MAX_OBJECTS} objects are allowed (got {len(scene.objects)})")
         for i, obj in enumerate(scene.objects):
             self.object(obj, f"objects[{i}]", scene.materials)
 
@@ -740,13 +928,26 @@ class _Validator:
         if cam.type == "perspective":
             if not 0 < fov_y < 180:
                 self.fail(f"{path}.fov_y", f"must be in (0, 180) degrees (got {_fmt(cam.fov_y)})")
+            if fov_y < MIN_LENGTH:
+                self.fail(f"{path}.fov_y", f"must be in [{_fmt_num(MIN_LENGTH)}, 180) degrees (got {_fmt(cam.fov_y)})")
             if near <= 0:
                 self.fail(f"{path}.near", f"must be > 0 for a perspective camera (got {_fmt(cam.near)})")
         else:
             if height <= 0:
                 self.fail(f"{path}.height", f"must be > 0 for an orthographic camera (got {_fmt(cam.height)})")
+            if not MIN_LENGTH <= height <= MAX_COORDINATE:
+                self.fail(f"{path}.height", f"must be in [{_fmt_num(MIN_LENGTH)}, {_fmt_num(MAX_COORDINATE)}] "
+                          f"(got {_fmt(cam.height)})")
+        for name, value in (("near", near), ("far", far)):
+            if abs(value) > MAX_COORDINATE:
+                self.fail(f"{path}.{name}", f"must be in [-{_fmt_num(MAX_COORDINATE)}, {_fmt_num(MAX_COORDINATE)}] "
+                          f"(got {_fmt(value)})")
         if not far > near:
             self.fail(f"{path}.far", f"must be > near (got far {_fmt(cam.far)}, near {_fmt(cam.near)})")
+        self.coordinates(eye, f"{path}.eye")
+        self.coordinates(target, f"{path}.target")
+        self.length(d, f"{path}.target", "distance from the eye")
+        self.length(up, f"{path}.up")
 
     def output(self, out: Output, path: str):
         self.instance(out, Output, path)
@@ -763,7 +964,8 @@ class _Validator:
         if light.type != tag:
             self.fail(f"{path}.type", f"must be {tag!r} for a {type(light).__name__} (got {_fmt(light.type)})")
         self.colour(light.color, f"{path}.color")
-        self.nonneg(light.intensity, f"{path}.intensity")
+        if self.nonneg(light.intensity, f"{path}.intensity") > MAX_RADIANCE:
+            self.fail(f"{path}.intensity", f"must be <= {_fmt_num(MAX_RADIANCE)} (got {_fmt(light.intensity)})")
         self.colour(light.ambient, f"{path}.ambient")
         for name in ("diffuse", "specular"):
             if getattr(light, name) is not None:
@@ -772,10 +974,12 @@ class _Validator:
         if any(a < 0 for a in att) or not sum(att) > 0:
             self.fail(f"{path}.attenuation",
                       f"a0, a1, a2 must be >= 0 with a0 + a1 + a2 > 0 (got {_fmt(att)})")
+        if any(a > MAX_COORDINATE for a in att):
+            self.fail(f"{path}.attenuation", f"a0, a1, a2 must be <= {_fmt_num(MAX_COORDINATE)} (got {_fmt(att)})")
         if isinstance(light, (PointLight, SpotLight)):
-            self.vector(light.position, 3, f"{path}.position")
+            self.coordinates(self.vector(light.position, 3, f"{path}.position"), f"{path}.position")
         if isinstance(light, (DirectionalLight, SpotLight)):
-            self.nonzero(light.direction, f"{path}.direction")
+            self.length(self.nonzero(light.direction, f"{path}.direction"), f"{path}.direction")
         if isinstance(light, SpotLight):
             cutoff = self.number(light.cutoff, f"{path}.cutoff")
             if not (0 <= cutoff <= 90 or cutoff == 180):
@@ -789,6 +993,33 @@ class _Validator:
             self.colour(getattr(m, name), f"{path}.{name}")
         self.in_range(m.n_s, f"{path}.n_s", 0, MAX_SHININESS)
         self.choice(m.specular_model, SPECULAR_MODELS, f"{path}.specular_model")
+        if m.texture is not None:
+            self.texture(m.texture, f"{path}.texture")
+
+    def texture(self, t: Texture, path: str):
+        self.instance(t, Texture, path)
+        self.file_path(t.path, f"{path}.path")
+        self.choice(t.colorspace, ("auto", "srgb", "linear"), f"{path}.colorspace")
+        self.choice(t.filter, TEXTURE_FILTERS, f"{path}.filter")
+        if not isinstance(t.wrap, (tuple, list)) or len(t.wrap) != 2:
+            self.fail(f"{path}.wrap", f"expected 2 wrap modes [u, v], each one of {_fmt_choices(TEXTURE_WRAPS)} (got {_fmt(t.wrap)})")
+        for k, w in enumerate(t.wrap):
+            self.choice(w, TEXTURE_WRAPS, f"{path}.wrap[{k}]")
+        self.choice(t.modulate, TEXTURE_MODULATES, f"{path}.modulate")
+        self.choice(t.mapping, UV_MAPPINGS, f"{path}.mapping")
+        self.choice(t.omap, UV_OMAPS, f"{path}.omap")
+        self.coordinates(self.vector(t.center, 3, f"{path}.center"), f"{path}.center")
+        a = self.nonzero(t.axis, f"{path}.axis")
+        u = self.nonzero(t.up, f"{path}.up")
+        self.length(a, f"{path}.axis")
+        self.length(u, f"{path}.up")
+        cross = (a[1] * u[2] - a[2] * u[1], a[2] * u[0] - a[0] * u[2], a[0] * u[1] - a[1] * u[0])
+        if math.hypot(*cross) <= 1e-6 * math.hypot(*a) * math.hypot(*u):
+            self.fail(f"{path}.up", f"must not be parallel to axis (got up {_fmt(t.up)}, axis {_fmt(t.axis)})")
+        for name in ("size", "radius"):
+            v = self.number(getattr(t, name), f"{path}.{name}")
+            if not (v > 0):
+                self.fail(f"{path}.{name}", f"must be > 0 (got {_fmt(getattr(t, name))})")
 
     def object(self, obj: Object, path: str, materials: Mapping):
         self.instance(obj, Object, path)
@@ -798,8 +1029,7 @@ class _Validator:
             got = "neither" if obj.mesh is None else "both"
             self.fail(path, f"exactly one of mesh / primitive must be given (got {got})")
         if obj.mesh is not None:
-            if not isinstance(obj.mesh, (str, os.PathLike)) or not os.fspath(obj.mesh):
-                self.fail(f"{path}.mesh", f"expected a non-empty file path (got {_fmt(obj.mesh)})")
+            self.file_path(obj.mesh, f"{path}.mesh")
         else:
             self.primitive(obj.primitive, f"{path}.primitive")
         if not isinstance(obj.material, str) or obj.material not in materials:
@@ -810,6 +1040,25 @@ class _Validator:
         self.choice(obj.shading, SHADING_MODES, f"{path}.shading")
         self.choice(obj.normals, NORMAL_MODES, f"{path}.normals")
         self.transform(obj.transform, f"{path}.transform")
+
+    def file_path(self, value, path: str):
+        """A path the scene refers to: a non-empty str / PathLike without NUL that the file system
+        can encode; in restricted mode, inside the scene's folder."""
+        if not isinstance(value, (str, os.PathLike)):
+            self.fail(path, f"expected a non-empty file path (got {_fmt(value)})")
+        text = os.fspath(value)
+        if not isinstance(text, str) or not text:
+            self.fail(path, f"expected a non-empty file path (got {_fmt(value)})")
+        if "\0" in text:
+            self.fail(path, f"a file path must not contain a NUL character (got {_fmt(text)})")
+        try:
+            os.fsencode(text)
+        except UnicodeEncodeError:
+            self.fail(path, f"not a valid file name: it cannot be encoded for the file system "
+                      f"(got {_fmt(text)})")
+        scene = self.scene_
+        if scene is not None and getattr(scene, "restrict_paths", False):
+            scene.resolve_path(text, field=path)
 
     def primitive(self, prim: Primitive, path: str):
         self.instance(prim, Primitive, path)
@@ -831,11 +1080,15 @@ class _Validator:
 
     def transform(self, t: Transform, path: str):
         self.instance(t, Transform, path)
-        self.vector(t.translate, 3, f"{path}.translate")
+        translate = self.vector(t.translate, 3, f"{path}.translate")
         self.vector(t.rotate, 3, f"{path}.rotate", "3 numbers [x, y, z] (degrees)")
         scale = self.vector(t.scale, 3, f"{path}.scale")
         if any(s == 0 for s in scale):
             self.fail(f"{path}.scale", f"components must be non-zero; negative ones mirror (got {_fmt(scale)})")
+        if not all(MIN_LENGTH <= abs(s) <= MAX_COORDINATE for s in scale):
+            self.fail(f"{path}.scale", f"components must have a magnitude in [{_fmt_num(MIN_LENGTH)}, "
+                      f"{_fmt_num(MAX_COORDINATE)}]; negative ones mirror (got {_fmt(scale)})")
+        self.coordinates(translate, f"{path}.translate")
 
 
 def validate_scene(scene: Scene) -> None:
@@ -846,4 +1099,4 @@ def validate_scene(scene: Scene) -> None:
     ``materials.red.n_s``) and the message gives the allowed range and the value found.
     """
     source = getattr(scene, "source", None) or "<scene>"
-    _Validator(source).scene(scene)
+    _Validator(source, scene if isinstance(scene, Scene) else None).scene(scene)

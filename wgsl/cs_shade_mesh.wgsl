@@ -6,6 +6,26 @@
 
 @group(1) @binding(4) var<storage, read_write> colors: array<vec4f>;
 
+// Without a texture: I.  With one (SPLIT_TERMS): the terms apart, emission left out, so the render
+// pass can modulate the ambient and diffuse parts per fragment (render_mesh.wgsl: combine_split).
+fn shading_material() -> Material {
+    var m = object.material;
+#if SPLIT_TERMS
+    m.emission = vec3f(0.0);
+#endif
+    return m;
+}
+
+fn store_shading(k: u32, r: ReflectedLight) {
+#if SPLIT_TERMS
+    colors[3u * k] = vec4f(r.ambient, 1.0);
+    colors[3u * k + 1u] = vec4f(r.diffuse, 1.0);
+    colors[3u * k + 2u] = vec4f(r.specular, 1.0);
+#else
+    colors[k] = vec4f(reflected_sum(r), 1.0);
+#endif
+}
+
 #if SHADING_GOURAUD
 // Gouraud: I at each vertex, from its (file or averaged) vertex normal.
 @compute @workgroup_size(64)
@@ -16,7 +36,7 @@ fn cs_shade_vertices(@builtin(global_invocation_id) gid: vec3u) {
     }
     let p = eye_position(fetch_position(i));
     let geometry = make_geometry(frame.viewer, p, eye_normal(fetch_normal(i)));
-    colors[i] = vec4f(reflected_sum(shade(geometry, object.material)), 1.0);
+    store_shading(i, shade(geometry, shading_material()));
 }
 #endif
 
@@ -34,6 +54,6 @@ fn cs_shade_faces(@builtin(global_invocation_id) gid: vec3u) {
     let c = eye_position(fetch_position(indices[3u * f + 2u]));
     let centroid = (a + b + c) / 3.0;
     let geometry = make_geometry(frame.viewer, centroid, cross(b - a, c - a));
-    colors[f] = vec4f(reflected_sum(shade(geometry, object.material)), 1.0);
+    store_shading(f, shade(geometry, shading_material()));
 }
 #endif

@@ -13,6 +13,21 @@
 @group(1) @binding(3) var<storage, read> indices: array<u32>;
 #endif
 
+#if UV_MESH
+@group(1) @binding(5) var<storage, read> uvs: array<f32>;
+
+fn fetch_uv(i: u32) -> vec2f {
+    return vec2f(uvs[2u * i], uvs[2u * i + 1u]);
+}
+#endif
+#if HAS_TEXTURE
+@group(1) @binding(6) var base_texture: texture_2d<f32>;
+#include "textures.wgsl"
+#endif
+#if UV_INTERMEDIATE
+#include "uvmap.wgsl"
+#endif
+
 fn fetch_position(i: u32) -> vec3f {
     return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
 }

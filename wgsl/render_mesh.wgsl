@@ -6,43 +6,123 @@
 
 #if SHADING_PHONG
 #include "light_loop.wgsl"
+#if HAS_TEXTURE
+#include "texture_fragment.wgsl"
+#endif
 
 struct PhongVarying {
     @builtin(position) clip: vec4f,
     @location(0) position: vec3f,     // eye space
     @location(1) normal: vec3f,       // eye space, not normalised (renormalised per fragment)
+#if HAS_TEXTURE
+    @location(2) uv: vec2f,           // mesh uvs (UV_MESH)
+    @location(3) p_obj: vec3f,        // object space, for intermediate-surface mapping and the lod
+    @location(4) n_obj: vec3f,
+#endif
 }
 
 @vertex
 fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
     let p = eye_position(fetch_position(i));
-    return PhongVarying(clip_position(p), p, eye_normal(fetch_normal(i)));
+    var out: PhongVarying;
+    out.clip = clip_position(p);
+    out.position = p;
+    out.normal = eye_normal(fetch_normal(i));
+#if HAS_TEXTURE
+    out.p_obj = fetch_position(i);
+    out.n_obj = fetch_normal(i);
+    out.uv = vertex_uv(i);
+#endif
+    return out;
 }
 
 // Phong shading: the model per fragment, with the interpolated normal renormalised.
 @fragment
 fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let geometry = make_geometry(frame.viewer, in.position, in.normal);
-    return vec4f(reflected_sum(shade(geometry, object.material)), 1.0);
+    var material = object.material;
+#if HAS_TEXTURE
+    let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
+    material = textured_material(material, tex.rgb);
+#endif
+    return vec4f(reflected_sum(shade(geometry, material)), 1.0);
 }
 #endif
 
+#if HAS_TEXTURE
+#if !SHADING_PHONG
+#include "texture_fragment.wgsl"
+#endif
+fn vertex_uv(i: u32) -> vec2f {
+#if UV_MESH
+    return fetch_uv(i);
+#else
+    return vec2f(0.0);
+#endif
+}
+
+// uv of a fragment: the interpolated mesh uv, or the intermediate surface's, computed here per
+// fragment from the interpolated object-space position and normal (so nothing is interpolated
+// across a cylinder's or sphere's seam or a box's face change).
+fn fragment_uv(uv: vec2f, p_obj: vec3f, n_obj: vec3f) -> vec2f {
+#if UV_INTERMEDIATE
+    return intermediate_uv(object.uvmap, p_obj, n_obj);
+#else
+    return uv;
+#endif
+}
+
+// Gouraud and flat with a texture: the compute pass stored the terms apart (SPLIT_TERMS) so the
+// texture can modulate k_a and k_d per fragment: I = emission + t_a A + t D + S.
+fn combine_split(amb: vec3f, dif: vec3f, spe: vec3f, tex: vec3f) -> vec4f {
+#if TEX_MODULATE_KA
+    let a = amb * tex;
+#else
+    let a = amb;
+#endif
+    return vec4f(object.material.emission + a + dif * tex + spe, 1.0);
+}
+#endif
 #if SHADING_GOURAUD
 @group(1) @binding(4) var<storage, read> colors: array<vec4f>;
 
 struct GouraudVarying {
     @builtin(position) clip: vec4f,
     @location(0) color: vec4f,        // I from cs_shade_vertices, interpolated by the rasteriser
+#if HAS_TEXTURE
+    @location(1) diffuse: vec3f,      // SPLIT_TERMS: color holds A (no emission), these D and S
+    @location(2) specular: vec3f,
+    @location(3) uv: vec2f,
+    @location(4) p_obj: vec3f,
+    @location(5) n_obj: vec3f,
+#endif
 }
 
 @vertex
 fn vs_gouraud(@builtin(vertex_index) i: u32) -> GouraudVarying {
-    return GouraudVarying(clip_position(eye_position(fetch_position(i))), colors[i]);
+    var out: GouraudVarying;
+    out.clip = clip_position(eye_position(fetch_position(i)));
+#if HAS_TEXTURE
+    out.color = colors[3u * i];
+    out.diffuse = colors[3u * i + 1u].xyz;
+    out.specular = colors[3u * i + 2u].xyz;
+    out.uv = vertex_uv(i);
+    out.p_obj = fetch_position(i);
+    out.n_obj = fetch_normal(i);
+#else
+    out.color = colors[i];
+#endif
+    return out;
 }
 
 @fragment
 fn fs_gouraud(in: GouraudVarying) -> @location(0) vec4f {
+#if HAS_TEXTURE
+    let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
+    return combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+#else
     return in.color;
+#endif
 }
 #endif
 
@@ -52,18 +132,43 @@ fn fs_gouraud(in: GouraudVarying) -> @location(0) vec4f {
 struct FlatVarying {
     @builtin(position) clip: vec4f,
     @location(0) @interpolate(flat) color: vec4f,   // I of the face, from cs_shade_faces
+#if HAS_TEXTURE
+    @location(1) @interpolate(flat) diffuse: vec3f,
+    @location(2) @interpolate(flat) specular: vec3f,
+    @location(3) uv: vec2f,
+    @location(4) p_obj: vec3f,
+    @location(5) n_obj: vec3f,
+#endif
 }
 
 // Non-indexed draw: vertex k is corner k % 3 of face k / 3.
 @vertex
 fn vs_flat(@builtin(vertex_index) k: u32) -> FlatVarying {
-    let p = eye_position(fetch_position(indices[k]));
-    return FlatVarying(clip_position(p), colors[k / 3u]);
+    let i = indices[k];
+    var out: FlatVarying;
+    out.clip = clip_position(eye_position(fetch_position(i)));
+    let f = k / 3u;
+#if HAS_TEXTURE
+    out.color = colors[3u * f];
+    out.diffuse = colors[3u * f + 1u].xyz;
+    out.specular = colors[3u * f + 2u].xyz;
+    out.uv = vertex_uv(i);
+    out.p_obj = fetch_position(i);
+    out.n_obj = fetch_normal(i);
+#else
+    out.color = colors[f];
+#endif
+    return out;
 }
 
 @fragment
 fn fs_flat(in: FlatVarying) -> @location(0) vec4f {
+#if HAS_TEXTURE
+    let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
+    return combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+#else
     return in.color;
+#endif
 }
 #endif
 

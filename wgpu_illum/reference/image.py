@@ -137,6 +137,11 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
         px, py = xs + 0.5, ys + 0.5
         grads = barycentric_gradients(plan, obj, fid, bary, P)
         material = obj.record["material"]
+        if obj.texture is not None:
+            c, b = _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys)
+            color[sel] = c
+            bound[sel] = b
+            continue
         if obj.shading == "phong":
             p, pmax = interpolate(P, faces, fid, bary)
             n, nmax = interpolate(N, faces, fid, bary)
@@ -172,3 +177,221 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
         color[sel] = c
         bound[sel] = b
     return color, bound, covered
+
+
+# -- textured objects --------------------------------------------------------------------------------
+#
+# The texture modulates k_d (and k_a): the model is linear in both, so with A, D, S the ambient
+# (without emission), diffuse and specular sums of the untextured material,
+#     I = emission + t_a A + t D + S,   t = the texel colour, t_a = t or 1 (modulate "kd").
+# That is what the GPU computes for Gouraud and flat (SPLIT_TERMS) and, up to rounding, for Phong
+# (which shades with the modulated material).  The texel colour's own bound dt covers: the
+# lookup's arithmetic (8 eps of the texel magnitude), the uv's error (the lookup evaluated at
+# uv +- duv), and the level of detail: WGSL derivatives may be coarse or fine, so the lod is any of
+# the four combinations of the 2x2 quad's differences, and the lookup may take any value between.
+
+def bary_at(plan, obj, fid, P, qx, qy):
+    """Perspective-correct barycentrics (q, 3) of triangles ``fid`` at window points (qx, qy),
+    inside the triangle or not (the quad's helper pixels extrapolate the same way)."""
+    tri = P[obj.mesh.faces[fid].astype(np.int64)]
+    clip = tri @ plan.projection[:3, :3].T + plan.projection[:3, 3]
+    w = tri @ plan.projection[3, :3] + plan.projection[3, 3]
+    x = (clip[..., 0] / w + 1) * 0.5 * plan.width
+    y = (1 - clip[..., 1] / w) * 0.5 * plan.height
+    a = np.stack([x, y], -1)
+    v0, v1, v2 = a[:, 0], a[:, 1], a[:, 2]
+    area2 = (v1[:, 0] - v0[:, 0]) * (v2[:, 1] - v0[:, 1]) - (v1[:, 1] - v0[:, 1]) * (v2[:, 0] - v0[:, 0])
+    area2 = np.where(np.abs(area2) > 1e-300, area2, 1e-300)
+
+    def e(p, q):
+        return ((q[:, 0] - p[:, 0]) * (qy - p[:, 1]) - (q[:, 1] - p[:, 1]) * (qx - p[:, 0])) / area2
+    alpha = np.stack([e(v1, v2), e(v2, v0), e(v0, v1)], -1)
+    qv = alpha / w
+    with np.errstate(all="ignore"):
+        return qv / qv.sum(-1, keepdims=True)
+
+
+def _uv_of(obj, fid, lam):
+    """uv (q, 2) and object-space position (q, 3) at barycentrics ``lam`` (twin of vertex_uv /
+    fragment_uv in wgsl/render_mesh.wgsl)."""
+    from . import uvmap
+    faces = obj.mesh.faces[fid].astype(np.int64)
+    p = np.einsum("qi,qik->qk", lam, obj.mesh.positions.astype(np.float64)[faces])
+    if obj.texture["uv"] == "mesh":
+        return np.einsum("qi,qik->qk", lam, obj.mesh.uvs.astype(np.float64)[faces]), p
+    n = np.einsum("qi,qik->qk", lam, obj.mesh.normals.astype(np.float64)[faces])
+    return uvmap.intermediate_uv(obj.record["uvmap"], p, n), p
+
+
+def _lods(obj, fid, P, plan, xs, ys, size):
+    """The four lod candidates (q, 4) of each pixel's 2x2 quad (twin of texture_lod)."""
+    from . import uvmap
+    x0, y0 = (xs // 2) * 2 + 0.5, (ys // 2) * 2 + 0.5
+    corner = {}
+    for dx in (0, 1):
+        for dy in (0, 1):
+            corner[dx, dy] = _uv_of(obj, fid, bary_at(plan, obj, fid, P, x0 + dx, y0 + dy))
+    own_x = (xs % 2).astype(int)
+    own_y = (ys % 2).astype(int)
+    m = obj.record["uvmap"]
+    wrapmap = obj.texture["uv"] == "intermediate" and int(m["surface"]) in (uvmap.SURFACES["cylinder"], uvmap.SURFACES["sphere"])
+    boxmap = obj.texture["uv"] == "intermediate" and int(m["surface"]) == uvmap.SURFACES["box"]
+
+    def d(a, b, k):
+        v = corner[a][k] - corner[b][k]
+        return v
+
+    def pick(rowsel, fine_for_own):
+        return None
+    cands = []
+    for xrow in ("own", "top"):
+        for ycol in ("own", "left"):
+            ry = np.where(xrow == "own", own_y, 0)
+            cx = np.where(ycol == "own", own_x, 0)
+            uv = {k: np.where((ry == 1)[:, None], corner[(k, 1)][0], corner[(k, 0)][0]) for k in (0, 1)}
+            pxo = {k: np.where((ry == 1)[:, None], corner[(k, 1)][1], corner[(k, 0)][1]) for k in (0, 1)}
+            uvy = {k: np.where((cx == 1)[:, None], corner[(1, k)][0], corner[(0, k)][0]) for k in (0, 1)}
+            pyo = {k: np.where((cx == 1)[:, None], corner[(1, k)][1], corner[(0, k)][1]) for k in (0, 1)}
+            ddx = uv[1] - uv[0]
+            ddy = uvy[1] - uvy[0]
+            if wrapmap:
+                f = lambda u: np.mod(u + 0.5, 1.0)
+                dx2 = f(uv[1][:, 0]) - f(uv[0][:, 0])
+                dy2 = f(uvy[1][:, 0]) - f(uvy[0][:, 0])
+                ddx[:, 0] = np.where(np.abs(dx2) < np.abs(ddx[:, 0]), dx2, ddx[:, 0])
+                ddy[:, 0] = np.where(np.abs(dy2) < np.abs(ddy[:, 0]), dy2, ddy[:, 0])
+            if boxmap:
+                k = np.asarray(size, np.float64) / float(m["size"])
+                rho = np.maximum(np.linalg.norm(pxo[1] - pxo[0], axis=-1), np.linalg.norm(pyo[1] - pyo[0], axis=-1)) * k.max()
+                cands.append(np.log2(np.maximum(rho, 1e-30)))
+            else:
+                from .texture import mip_lod
+                cands.append(mip_lod(ddx, ddy, size))
+    return np.stack(cands, -1)
+
+
+def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
+    """(t (q, 3), dt (q,)): the reference texel colour of each pixel and its bound."""
+    from . import texture as T
+    from .texture import mip_chain
+    tex = obj.texture
+    key = ("chain",) + tuple(tex["key"])
+    chain = _CHAINS.get(key)
+    if chain is None:
+        chain = _CHAINS[key] = mip_chain(tex["image"].astype(np.float64))
+    h, w = chain[0].shape[:2]
+    wrap = tex["wrap"]
+    uv, pobj = _uv_of(obj, fid, bary)
+    # uv's error: interpolation of the mesh uvs (or of position and normal for intermediate
+    # mappings, propagated by finite differences), plus atan2/acos's allowance for cylinder/sphere
+    faces = obj.mesh.faces.astype(np.int64)
+    if tex["uv"] == "mesh":
+        duv = interpolation_allowance(obj.mesh.uvs.astype(np.float64), faces, fid, grads, px, py) + 4 * EPS * np.abs(uv).max(-1)
+    else:
+        from . import uvmap
+        dp = interpolation_allowance(obj.mesh.positions.astype(np.float64), faces, fid, grads, px, py)
+        n = np.einsum("qi,qik->qk", bary, obj.mesh.normals.astype(np.float64)[faces[fid]])
+        dn = interpolation_allowance(obj.mesh.normals.astype(np.float64), faces, fid, grads, px, py)
+        duv = np.zeros(len(uv))
+        m = obj.record["uvmap"]
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = 1.0
+            for sgn in (-1, 1):
+                dd = np.abs(uvmap.intermediate_uv(m, pobj + sgn * (dp + 8 * EPS * np.abs(pobj).max(-1))[:, None] * e, n) - uv)
+                dd2 = np.abs(uvmap.intermediate_uv(m, pobj, n + sgn * (dn + 8 * EPS)[:, None] * e) - uv)
+                dd = np.minimum(dd, np.abs(1 - dd))
+                dd2 = np.minimum(dd2, np.abs(1 - dd2))
+                duv = np.maximum(duv, np.maximum(dd, dd2).max(-1) * 4)
+        if int(m["surface"]) in (uvmap.SURFACES["cylinder"], uvmap.SURFACES["sphere"]):
+            duv += 4096 * EPS            # atan2 (2048 eps in u) and acos (4096 ULP / pi in v)
+        duv += 64 * EPS * (1 + np.abs(uv).max(-1))
+
+    def look(uvq, lod):
+        if tex["filter"] == "nearest":
+            return T.sample_nearest(chain, 0, uvq, wrap)
+        if tex["filter"] == "linear":
+            return T.sample_bilinear(chain, 0, uvq, wrap)
+        return T.sample_trilinear(chain, lod, uvq, wrap)
+
+    lod = np.zeros(len(uv))
+    lods = None
+    if tex["filter"] == "trilinear":
+        lods = _lods(obj, fid, P, plan, xs, ys, (w, h))
+        lod = np.nan_to_num(np.median(lods, -1), nan=0.0)
+    t = look(uv, lod)[:, :3]
+    dt = np.zeros(len(uv))
+    for du in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)):
+        dt = np.maximum(dt, np.abs(look(uv + duv[:, None] * np.array(du, float), lod)[:, :3] - t).max(-1))
+    if lods is not None:
+        lo, hi = np.nan_to_num(lods.min(-1), nan=0.0), np.nan_to_num(lods.max(-1), nan=len(chain))
+        lo -= 64 * EPS * (1 + np.abs(lo))
+        hi += 64 * EPS * (1 + np.abs(hi))
+        probes = [lo, hi] + [np.clip(np.full_like(lo, k), lo, hi) for k in range(len(chain))]
+        for l in probes:
+            dt = np.maximum(dt, np.abs(look(uv, l)[:, :3] - t).max(-1))
+    dt += 8 * EPS * np.abs(chain[0]).max() + 1e-30
+    return t, dt
+
+
+_CHAINS: dict = {}
+
+
+def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
+    """Colour and bound of a textured object's pixels (see the section comment)."""
+    faces = obj.mesh.faces.astype(np.int64)
+    material = obj.record["material"].copy()
+    emission = material["emission"].astype(np.float64).copy()
+    material["emission"] = 0.0
+    t, dt = _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads)
+    ka_mod = obj.texture["modulate"] == "kd+ka"
+    if obj.shading == "phong":
+        p, _ = interpolate(P, faces, fid, bary)
+        n, _ = interpolate(N, faces, fid, bary)
+        dp_v, _ = interpolate(dP[:, None], faces, fid, bary)
+        dn_v, _ = interpolate(dN[:, None], faces, fid, bary)
+        nn = np.maximum(np.linalg.norm(n, axis=-1), 1e-300)
+        dp = dp_v[:, 0] + interpolation_allowance(P, faces, fid, grads, px, py)
+        dn = (dn_v[:, 0] + interpolation_allowance(N, faces, fid, grads, px, py)) / nn
+        g = ref.make_geometry(plan.frame["viewer"], p, n)
+        r = ref.shade(g, material, plan.frame, plan.lights)
+        A, D, S = r.ambient, r.diffuse, r.specular
+        bb = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)
+        bA, bD, bS = bb["ambient"], bb["diffuse"], bb["specular"]
+        extra = 0.0
+    else:
+        if obj.shading == "gouraud":
+            g = ref.make_geometry(plan.frame["viewer"], P, N)
+            nn = np.maximum(np.linalg.norm(N, axis=-1), 1e-300)
+            bb = B.shade_bounds(P, N, material, plan.frame, plan.lights, dP, dN / nn)
+            r = ref.shade(g, material, plan.frame, plan.lights)
+            terms = []
+            for val, bnd in ((r.ambient, bb["ambient"]), (r.diffuse, bb["diffuse"]), (r.specular, bb["specular"])):
+                v, _ = interpolate(val, faces, fid, bary)
+                bv, _ = interpolate(bnd, faces, fid, bary)
+                terms.append((v, bv + interpolation_allowance(val, faces, fid, grads, px, py)[:, None]))
+        else:
+            a, b_, c = (P[faces[:, k]] for k in range(3))
+            centroid = (a + b_ + c) / 3.0
+            fn = np.cross(b_ - a, c - a)
+            e1, e2 = np.linalg.norm(b_ - a, axis=-1), np.linalg.norm(c - a, axis=-1)
+            dpv = np.max(dP[faces], axis=1)
+            fnn = np.maximum(np.linalg.norm(fn, axis=-1), 1e-300)
+            dn = (2 * dpv * (e1 + e2) + 6 * EPS * e1 * e2) / fnn
+            dp = dpv + 3 * EPS * np.linalg.norm(centroid, axis=-1)
+            g = ref.make_geometry(plan.frame["viewer"], centroid, fn)
+            r = ref.shade(g, material, plan.frame, plan.lights)
+            bb = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)
+            terms = [(r.ambient[fid], bb["ambient"][fid]), (r.diffuse[fid], bb["diffuse"][fid]),
+                     (r.specular[fid], bb["specular"][fid])]
+        (A, bA), (D, bD), (S, bS) = terms
+        extra = 0.0
+    ta = t if ka_mod else 1.0
+    color = emission + ta * A + t * D + S
+    mag = np.abs(emission) + np.abs(A) + np.abs(D) + np.abs(S)
+    # the terms' bounds scaled by the texel (<= max texel), its own error times what it multiplies,
+    # and the fragment's 3 products and 3 sums
+    tmax = np.maximum(t, 0) + dt[:, None]
+    bound = (tmax if ka_mod else 1.0) * bA + tmax * bD + bS + dt[:, None] * ((np.abs(A) if ka_mod else 0.0) + np.abs(D)) \
+        + 8 * EPS * mag * (1 + tmax) + extra
+    return color, bound

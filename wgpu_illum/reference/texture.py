@@ -38,7 +38,8 @@ def downsample(src: np.ndarray, dw: int, dh: int) -> np.ndarray:
             for i in range(lo // n_dst, -(-hi // n_dst)):
                 m[x, i] = overlap(i, lo, hi, n_dst)
         return m
-    return np.einsum("yj,jic,xi->yxc", weights(sh, dh), src, weights(sw, dw)) / (sw * sh)
+    wy, wx = weights(sh, dh), weights(sw, dw)
+    return np.einsum("yj,jxc->yxc", wy, np.einsum("jic,xi->jxc", src, wx, optimize=True), optimize=True) / (sw * sh)
 
 
 def mip_chain(level0: np.ndarray) -> list[np.ndarray]:

@@ -1,0 +1,51 @@
+"""Makes the project's own small texture images in assets/textures (run once; the files are committed).
+
+    python tools/make_assets.py
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def checker(n=256, squares=8):
+    """An sRGB-coloured checker with a hue ramp and a thin grid: shows orientation, seams and mips."""
+    y, x = np.mgrid[0:n, 0:n] / n
+    c = ((np.floor(x * squares) + np.floor(y * squares)) % 2)[..., None]
+    ramp = np.stack([0.3 + 0.6 * x, 0.25 + 0.5 * y, 0.9 - 0.6 * x], -1)
+    img = ramp * (0.35 + 0.65 * c)
+    grid = ((x * squares) % 1 < 0.04) | ((y * squares) % 1 < 0.04)
+    img[grid] = (0.95, 0.95, 0.9)
+    img[(x < 0.12) & (y < 0.12)] = (0.9, 0.1, 0.1)          # a red corner: u = v = 0
+    return img
+
+
+def bricks(w=256, h=128):
+    y, x = np.mgrid[0:h, 0:w]
+    row = y // 16
+    xo = (x + (row % 2) * 16) % 32
+    mortar = (y % 16 < 2) | (xo < 2)
+    rng = np.random.default_rng(1)
+    tint = rng.uniform(0.8, 1.1, (h // 16 + 1, w // 32 + 2))[row, (x + (row % 2) * 16) // 32]
+    img = np.stack([0.62 * tint, 0.28 * tint, 0.2 * tint], -1)
+    img[mortar] = (0.75, 0.74, 0.7)
+    return img
+
+
+def main():
+    import OpenImageIO as oiio
+    out = ROOT / "assets" / "textures"
+    out.mkdir(parents=True, exist_ok=True)
+    for name, img in (("checker.png", checker()), ("bricks.png", bricks())):
+        data = np.round(np.clip(img, 0, 1) * 255).astype(np.uint8)     # stored as sRGB code values
+        o = oiio.ImageOutput.create(str(out / name))
+        o.open(str(out / name), oiio.ImageSpec(data.shape[1], data.shape[0], 3, "uint8"))
+        o.write_image(data)
+        o.close()
+        print(out / name)
+
+
+if __name__ == "__main__":
+    main()
