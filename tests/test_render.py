@@ -234,3 +234,21 @@ def test_light_culling_error_within_its_bound(renderer):
         if t == 0.0:
             assert all(o.cull_error == 0 for o in res.plan.objects)
     assert any(o.culled for o in res.plan.objects if len(o.culled) > 1)
+
+
+def test_auto_shading_meets_its_budget(renderer):
+    from wgpu_illum import auto
+    rows = auto.validate(renderer, budgets=(auto.DEFAULT_BUDGET, 0.02), segments=(24, 192), shininess=(5.0, 200.0))
+    assert all(r["met"] for r in rows), auto.format_table(rows)
+    assert any(r["choice"] == "gouraud" for r in rows) and any(r["choice"] == "phong" for r in rows)
+    # in a scene: a coarse shiny sphere goes Phong, a dense matte one Gouraud
+    s = Scene(camera=Camera(eye=(0, 0, 6)), lights=[PointLight(position=(2, 2, 4))], auto_error=0.02,
+              materials={"shiny": Material(k_s=(0.8, 0.8, 0.8), n_s=200), "matte": Material(k_s=(0, 0, 0))},
+              objects=[Object(primitive=Primitive("sphere", {"segments": 16, "rings": 8}), material="shiny",
+                              shading="auto", transform=Transform(translate=(-1.2, 0, 0))),
+                       Object(primitive=Primitive("sphere", {"segments": 192, "rings": 96}), material="matte",
+                              shading="auto", transform=Transform(translate=(1.2, 0, 0)))],
+              output=Output(width=64, height=32))
+    res = renderer.render_frame(s)
+    assert [o.shading for o in res.plan.objects] == ["phong", "gouraud"]
+    assert res.plan.objects[1].auto_predicted <= 0.02 < res.plan.objects[0].auto_predicted

@@ -102,7 +102,8 @@ def choose(obj, lights, frame, budget: float, spread=None) -> tuple[str, float]:
     return ("gouraud" if e <= budget else "phong"), e
 
 
-def validate(renderer=None, budgets=(DEFAULT_BUDGET, 0.02), progress=None) -> list[dict]:
+def validate(renderer=None, budgets=(DEFAULT_BUDGET, 0.02), progress=None, segments=(12, 24, 48, 96, 192),
+             shininess=(5.0, 30.0, 200.0)) -> list[dict]:
     """Measured max |Gouraud - Phong| (over pixels both cover) against the prediction, on spheres
     of several tessellations and shininesses; returns rows with the choice and whether it met the
     budget."""
@@ -111,8 +112,8 @@ def validate(renderer=None, budgets=(DEFAULT_BUDGET, 0.02), progress=None) -> li
     from .scene import Camera, Material, Object, Output, PointLight, Primitive, Scene
     renderer = renderer or Renderer()
     rows = []
-    for seg in (12, 24, 48, 96, 192):
-        for n_s in (5.0, 30.0, 200.0):
+    for seg in segments:
+        for n_s in shininess:
             s = Scene(camera=Camera(eye=(0, 0.4, 3.2)), lights=[PointLight(position=(2, 2.5, 3))],
                       materials={"default": Material(k_d=(0.7, 0.5, 0.4), k_s=(0.5, 0.5, 0.5), n_s=n_s)},
                       objects=[Object(primitive=Primitive("sphere", {"segments": seg, "rings": seg // 2}))],

@@ -45,6 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--shading", choices=SHADING_MODES, help="override every object's shading mode")
     r.add_argument("--samples", type=int, choices=(1, 4), help="MSAA samples")
     r.add_argument("--quiet", action="store_true", help="print only the output path")
+    r.add_argument("--restrict-paths", action="store_true",
+                   help="refuse mesh and texture paths that resolve outside the scene file's folder "
+                        "(for services rendering scenes they did not write)")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
     m = sub.add_parser("model-check", help="GPU model vs float64 twin on random shading points, per term")
@@ -221,7 +224,7 @@ def cmd_render(args) -> int:
 
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
     w, h = args.size if args.size else (None, None)
     scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
     meshes = MeshCache()
