@@ -265,6 +265,15 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
         for shading in ("flat", "gouraud", "phong"):
             s = _base_scene(w, h, lights, mat, shading, **extra)
             cases.append(ImageCase(f"{fname.replace(' ', '-').replace(',', '')}-{shading}", fname, s, note))
+    # maps: the texture example (mesh uvs, cylindrical, box and planar mappings; trilinear)
+    from pathlib import Path
+    from .scene import load_scene
+    tex_scene = Path(__file__).resolve().parents[1] / "assets" / "scenes" / "textures.toml"
+    if tex_scene.is_file():
+        base = load_scene(tex_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h)
+        for shading in ("flat", "gouraud", "phong"):
+            cases.append(ImageCase(f"texture-maps-{shading}", "texture map", base.with_overrides(shading=shading),
+                                   "base-colour texture: mesh uvs, cylindrical, box, planar; trilinear"))
     return cases
 
 
