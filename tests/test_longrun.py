@@ -185,8 +185,6 @@ def test_validation_error_in_a_frame_is_a_gpu_error_and_the_device_survives(ctx)
     assert np.array_equal(r.render(scene), good)
 
 
-@pytest.mark.xfail(strict=True, reason="renderer.py creates texture views (and buffers, bind groups) "
-                   "outside Context.checked: wgpu's own GPUValidationError escapes instead of a GPUError")
 def test_destroyed_render_target_is_a_gpu_error(ctx):
     from wgpu_illum.renderer import Renderer
     r = Renderer(ctx)
@@ -223,8 +221,6 @@ def _in_subprocess(body: str) -> subprocess.CompletedProcess:
                           env={**os.environ, "XDG_RUNTIME_DIR": "/tmp", "RUST_BACKTRACE": "0"})
 
 
-@pytest.mark.xfail(strict=True, reason="device loss: wgpu-py 0.32 raises its own GPUValidationError "
-                   "('Parent device is lost') from queue.write_buffer, outside Context.checked")
 def test_device_loss_is_a_gpu_error():
     proc = _in_subprocess("r.ctx.device.destroy()\n")
     assert "RESULT GPUError" in proc.stdout and "lost" in proc.stdout.lower(), (proc.returncode, proc.stdout, proc.stderr[-500:])

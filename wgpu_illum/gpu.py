@@ -13,7 +13,7 @@ import threading
 
 import numpy as np
 
-from .errors import GPUError, NoAdapterError
+from .errors import GPUError, NoAdapterError, WgpuIllumError
 from .shaders import ShaderSource, assemble
 
 INSTALL_HINT = ("no GPU adapter found: install a Vulkan driver, e.g. on Debian/Ubuntu "
@@ -62,11 +62,12 @@ class Context:
         self._modules: dict = {}
         self._pipelines: dict = {}
         self.counters = {"shader_modules": 0, "pipelines": 0, "buffers": 0, "textures": 0}
+        self.lost: str | None = None     # set once the device is known to be lost
 
     @classmethod
     def default(cls) -> "Context":
         with cls._lock:
-            if cls._default is None:
+            if cls._default is None or cls._default.lost:
                 cls._default = cls()
             return cls._default
 
@@ -105,10 +106,17 @@ class Context:
     def checked(self, what: str, fn, src: ShaderSource | None = None):
         """Run ``fn``; turn a wgpu error into a GPUError that says what was being done (and, for a
         shader error, which WGSL file and line)."""
+        if self.lost:
+            raise GPUError(f"GPU device lost (before {what}): {self.lost}")
         try:
             return fn()
+        except WgpuIllumError:
+            raise
         except Exception as e:   # wgpu.GPUValidationError and friends
             msg = str(e)
+            if "device is lost" in msg.lower():
+                self.lost = " ".join(msg.split())
+                raise GPUError(f"GPU device lost while {what}; restart the process") from e
             if src is not None:
                 msg = _relocate(msg, src)
             raise GPUError(f"GPU error while {what}: {msg}") from e

@@ -139,8 +139,16 @@ class Renderer:
         plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192),
                          light_cull if light_cull is not None else self.light_cull)
         t1 = time.perf_counter()
-        res = self._draw(plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features,
-                         vertex_colors)
+        # refuse, before allocating, a frame whose targets the device cannot hold
+        px = plan.width * plan.height
+        need = px * (16 if plan.samples == 1 else 8 * plan.samples + 8)
+        limit = int(self.ctx.limits.get("max-buffer-size", 1 << 30))
+        if need > limit:
+            raise InputError(scene.source or "<scene>", "output",
+                             f"a {plan.width}x{plan.height} frame with {plan.samples} sample(s) needs {need >> 20} MiB of "
+                             f"render target; this device allows {limit >> 20} MiB (lower the size)")
+        res = self.ctx.checked(f"drawing a {plan.width}x{plan.height} frame", lambda: self._draw(
+            plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features, vertex_colors))
         res.plan = plan
         res.timings.update(prepare_s=t1 - t0, gpu_and_readback_s=time.perf_counter() - t1)
         self.frames += 1
@@ -210,7 +218,9 @@ class Renderer:
         if obj.shading in ("flat", "gouraud") and slot["colors_n"] < n:
             if slot["colors"] is not None:
                 slot["colors"].destroy()
-                self._bind_groups = {k: v for k, v in self._bind_groups.items() if k[1] != obj.index}
+                # drop this object's bind groups (they reference the old buffer)
+                self._bind_groups = {k: v for k, v in self._bind_groups.items()
+                                     if not (k[1][0] == "object" and k[1][1] == obj.index)}
             slot["colors"] = self.ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
             slot["colors_n"] = n
         self.ctx.queue.write_buffer(slot["uniform"], 0, obj.record.tobytes())
