@@ -253,19 +253,29 @@ def test_output_never_nan_or_inf_on_extremes(ctx):
 _FN = re.compile(r"^fn\s+(\w+)\s*\(([^)]*)\)", re.M)
 
 
-@pytest.mark.parametrize("wgsl_file", ["lighting.wgsl", "light_loop.wgsl"])
+def _twin_module(wgsl_file):
+    from wgpu_illum.reference import texture, uvmap
+    return {"lighting.wgsl": ref, "light_loop.wgsl": ref, "textures.wgsl": texture, "uvmap.wgsl": uvmap}[wgsl_file]
+
+
+@pytest.mark.parametrize("wgsl_file", ["lighting.wgsl", "light_loop.wgsl", "textures.wgsl", "uvmap.wgsl"])
 def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
     src = read_source(wgsl_file)
     fns = _FN.findall(src)
     assert fns
+    twin = _twin_module(wgsl_file)
     for name, args in fns:
-        assert hasattr(ref, name), f"reference/lighting.py lacks {name} (twin of wgsl/{wgsl_file})"
+        if (wgsl_file, name) == ("textures.wgsl", "level_size"):
+            continue            # the twin's level_size(w, h, k) works on sizes: a texture is a list there
+        assert hasattr(twin, name), f"{twin.__name__} lacks {name} (twin of wgsl/{wgsl_file})"
         wgsl_args = [a.split(":")[0].strip() for a in args.split(",") if a.strip()]
-        py_args = list(inspect.signature(getattr(ref, name)).parameters)
+        # a texture_2d argument `t` is the list of mip levels `levels` in the twin
+        wgsl_args = ["levels" if a == "t" else a for a in wgsl_args]
+        py_args = list(inspect.signature(getattr(twin, name)).parameters)
         if name == "shade":          # the WGSL reads frame and lights from bindings
             assert py_args[:2] == wgsl_args and py_args[2:] == ["frame", "lights"]
         elif name == "get_directional_light":
             assert py_args[0] == wgsl_args[0]
         else:
             assert py_args == wgsl_args, f"{name}: WGSL ({wgsl_args}) vs NumPy ({py_args})"
-        assert name in (getattr(ref, name).__doc__ or ""), f"{name}: docstring must name its WGSL twin"
+        assert name in (getattr(twin, name).__doc__ or ""), f"{name}: docstring must name its WGSL twin"

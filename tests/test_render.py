@@ -116,16 +116,9 @@ def test_normal_matrix_is_the_inverse_transpose():
 def test_far_from_origin_keeps_precision(renderer):
     base = make_scene(96, 72)
     ref_img = renderer.render(base)
+    from wgpu_illum.precision import translated
     for offset in (1e3, 1e5):
-        s = copy.deepcopy(base)
-        o = np.array([offset, -offset, offset])
-        s.camera.eye = tuple(np.add(s.camera.eye, o))
-        s.camera.target = tuple(np.add(s.camera.target, o))
-        for l in s.lights:
-            if hasattr(l, "position"):
-                l.position = tuple(np.add(l.position, o))
-        for obj in s.objects:
-            obj.transform.translate = tuple(np.add(obj.transform.translate, o))
+        s = translated(base, np.array([offset, -offset, offset]))
         res = renderer.render_frame(s, visibility=True)
         check_against_reference(res)
         # eye-space shading: the image hardly changes (float64 composition cancels the offset)

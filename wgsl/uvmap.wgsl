@@ -27,8 +27,8 @@ fn to_local(m: UvMapping, v: vec3f) -> vec3f {
     return vec3f(dot(v, m.axis_u), dot(v, m.axis_v), dot(v, m.axis_w));
 }
 
-// The largest t >= 0 with |o.xy + t d.xy| = r (2D: the cylinder), or -1 if there is none.
-fn ray_circle(o: vec2f, d: vec2f, r: f32) -> f32 {
+// The largest t >= 0 with |o + t d| = r (a sphere), or -1 if there is none.
+fn ray_sphere(o: vec3f, d: vec3f, r: f32) -> f32 {
     let a = dot(d, d);
     let b = dot(o, d);
     let c = dot(o, o) - r * r;
@@ -40,17 +40,9 @@ fn ray_circle(o: vec2f, d: vec2f, r: f32) -> f32 {
     return select(-1.0, t, t >= 0.0);
 }
 
-// The same for a sphere.
-fn ray_sphere(o: vec3f, d: vec3f, r: f32) -> f32 {
-    let a = dot(d, d);
-    let b = dot(o, d);
-    let c = dot(o, o) - r * r;
-    let disc = b * b - a * c;
-    if !(a > 0.0) || disc < 0.0 {
-        return -1.0;
-    }
-    let t = (-b + sqrt(disc)) / a;
-    return select(-1.0, t, t >= 0.0);
+// The same in the plane: a cylinder around w.
+fn ray_circle(o: vec2f, d: vec2f, r: f32) -> f32 {
+    return ray_sphere(vec3f(o, 0.0), vec3f(d, 0.0), r);
 }
 
 // The box face of a local direction: 0..5 = +u, -u, +v, -v, +w, -w (ties: w over v over u, as

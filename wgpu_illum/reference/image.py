@@ -113,6 +113,33 @@ def edge_mask(visibility: np.ndarray) -> np.ndarray:
     return m
 
 
+def phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py):
+    """Fragment inputs of Phong shading: interpolated P and N with their errors (dp absolute, dn
+    relative to |N|): the vertex transform's, interpolated, plus the interpolation allowance."""
+    p, _ = interpolate(P, faces, fid, bary)
+    n, _ = interpolate(N, faces, fid, bary)
+    dp_v, _ = interpolate(dP[:, None], faces, fid, bary)
+    dn_v, _ = interpolate(dN[:, None], faces, fid, bary)
+    nn = np.maximum(np.linalg.norm(n, axis=-1), 1e-300)
+    dp = dp_v[:, 0] + interpolation_allowance(P, faces, fid, grads, px, py)
+    dn = (dn_v[:, 0] + interpolation_allowance(N, faces, fid, grads, px, py)) / nn
+    return p, n, dp, dn
+
+
+def flat_inputs(P, dP, faces):
+    """Per face: centroid, geometric normal (unnormalised, twin of cs_shade_faces) and their errors:
+    the cross product of edges whose ends carry dP, plus its own rounding."""
+    a, b, c = (P[faces[:, k]] for k in range(3))
+    centroid = (a + b + c) / 3.0
+    fn = np.cross(b - a, c - a)
+    e1, e2 = np.linalg.norm(b - a, axis=-1), np.linalg.norm(c - a, axis=-1)
+    dpv = np.max(dP[faces], axis=1)
+    fnn = np.maximum(np.linalg.norm(fn, axis=-1), 1e-300)
+    dn = (2 * dpv * (e1 + e2) + 6 * EPS * e1 * e2) / fnn
+    dp = dpv + 3 * EPS * np.linalg.norm(centroid, axis=-1)
+    return centroid, fn, dp, dn
+
+
 def reshade(plan, visibility: np.ndarray, exact: bool = False):
     """Reference image of ``plan`` at the coverage of ``visibility``.
 
@@ -143,13 +170,7 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             bound[sel] = b
             continue
         if obj.shading == "phong":
-            p, pmax = interpolate(P, faces, fid, bary)
-            n, nmax = interpolate(N, faces, fid, bary)
-            dp_v, _ = interpolate(dP[:, None], faces, fid, bary)
-            dn_v, _ = interpolate(dN[:, None], faces, fid, bary)
-            nn = np.maximum(np.linalg.norm(n, axis=-1), 1e-300)
-            dp = dp_v[:, 0] + interpolation_allowance(P, faces, fid, grads, px, py)
-            dn = (dn_v[:, 0] + interpolation_allowance(N, faces, fid, grads, px, py)) / nn
+            p, n, dp, dn = phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py)
             g = ref.make_geometry(plan.frame["viewer"], p, n)
             c = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
             b = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)["total"]
@@ -162,14 +183,7 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             bi, _ = interpolate(bv, faces, fid, bary)
             b = bi + interpolation_allowance(cv, faces, fid, grads, px, py)[:, None]
         else:   # flat
-            a, bb, cc = (P[faces[:, k]] for k in range(3))
-            centroid = (a + bb + cc) / 3.0
-            fn = np.cross(bb - a, cc - a)
-            e1, e2 = np.linalg.norm(bb - a, axis=-1), np.linalg.norm(cc - a, axis=-1)
-            dpv = np.max(dP[faces], axis=1)
-            fnn = np.maximum(np.linalg.norm(fn, axis=-1), 1e-300)
-            dn = (2 * dpv * (e1 + e2) + 6 * EPS * e1 * e2) / fnn
-            dp = dpv + 3 * EPS * np.linalg.norm(centroid, axis=-1)
+            centroid, fn, dp, dn = flat_inputs(P, dP, faces)
             g = ref.make_geometry(plan.frame["viewer"], centroid, fn)
             cf = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
             bf = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)["total"]
@@ -346,13 +360,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
     t, dt = _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads)
     ka_mod = obj.texture["modulate"] == "kd+ka"
     if obj.shading == "phong":
-        p, _ = interpolate(P, faces, fid, bary)
-        n, _ = interpolate(N, faces, fid, bary)
-        dp_v, _ = interpolate(dP[:, None], faces, fid, bary)
-        dn_v, _ = interpolate(dN[:, None], faces, fid, bary)
-        nn = np.maximum(np.linalg.norm(n, axis=-1), 1e-300)
-        dp = dp_v[:, 0] + interpolation_allowance(P, faces, fid, grads, px, py)
-        dn = (dn_v[:, 0] + interpolation_allowance(N, faces, fid, grads, px, py)) / nn
+        p, n, dp, dn = phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py)
         g = ref.make_geometry(plan.frame["viewer"], p, n)
         r = ref.shade(g, material, plan.frame, plan.lights)
         A, D, S = r.ambient, r.diffuse, r.specular
@@ -371,14 +379,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
                 bv, _ = interpolate(bnd, faces, fid, bary)
                 terms.append((v, bv + interpolation_allowance(val, faces, fid, grads, px, py)[:, None]))
         else:
-            a, b_, c = (P[faces[:, k]] for k in range(3))
-            centroid = (a + b_ + c) / 3.0
-            fn = np.cross(b_ - a, c - a)
-            e1, e2 = np.linalg.norm(b_ - a, axis=-1), np.linalg.norm(c - a, axis=-1)
-            dpv = np.max(dP[faces], axis=1)
-            fnn = np.maximum(np.linalg.norm(fn, axis=-1), 1e-300)
-            dn = (2 * dpv * (e1 + e2) + 6 * EPS * e1 * e2) / fnn
-            dp = dpv + 3 * EPS * np.linalg.norm(centroid, axis=-1)
+            centroid, fn, dp, dn = flat_inputs(P, dP, faces)
             g = ref.make_geometry(plan.frame["viewer"], centroid, fn)
             r = ref.shade(g, material, plan.frame, plan.lights)
             bb = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)

@@ -21,8 +21,8 @@ def to_local(m, v):
     return np.stack([v @ _f(m["axis_u"]), v @ _f(m["axis_v"]), v @ _f(m["axis_w"])], -1)
 
 
-def ray_circle(o, d, r):
-    """Twin of ``ray_circle``: the largest t >= 0 with |o + t d| = r, else -1."""
+def ray_sphere(o, d, r):
+    """Twin of ``ray_sphere``: the largest t >= 0 with |o + t d| = r, else -1 (any dimension)."""
     a = np.sum(d * d, -1)
     b = np.sum(o * d, -1)
     c = np.sum(o * o, -1) - r * r
@@ -33,7 +33,9 @@ def ray_circle(o, d, r):
     return np.where(ok, t, -1.0)
 
 
-ray_sphere = ray_circle   # the same formula in 3D (twin of ray_sphere)
+def ray_circle(o, d, r):
+    """Twin of ``ray_circle``: ray_sphere in the plane."""
+    return ray_sphere(o, d, r)
 
 
 def box_face(q):
