@@ -251,13 +251,7 @@ def _lods(obj, fid, P, plan, xs, ys, size):
     wrapmap = obj.texture["uv"] == "intermediate" and int(m["surface"]) in (uvmap.SURFACES["cylinder"], uvmap.SURFACES["sphere"])
     boxmap = obj.texture["uv"] == "intermediate" and int(m["surface"]) == uvmap.SURFACES["box"]
 
-    def d(a, b, k):
-        v = corner[a][k] - corner[b][k]
-        return v
-
-    def pick(rowsel, fine_for_own):
-        return None
-    cands = []
+    cands = []                    # (fine x, fine y), (fine x, coarse y), (coarse x, fine y), (coarse x, coarse y)
     for xrow in ("own", "top"):
         for ycol in ("own", "left"):
             ry = np.where(xrow == "own", own_y, 0)
@@ -332,7 +326,9 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
     lods = None
     if tex["filter"] == "trilinear":
         lods = _lods(obj, fid, P, plan, xs, ys, (w, h))
-        lod = np.nan_to_num(np.median(lods, -1), nan=0.0)
+        # the reference value at fine derivatives (candidate 0: what lavapipe computes, measured:
+        # max error 2e-5 against 0.02 for the coarse ones); the bound spans all four
+        lod = np.nan_to_num(lods[..., 0], nan=0.0)
     t = look(uv, lod)[:, :3]
     dt = np.zeros(len(uv))
     for du in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)):
