@@ -111,10 +111,6 @@ def test_writers_round_trip():
     assert len(deep) > 200_000
 
 
-@pytest.mark.xfail(strict=True, raises=Exception,
-                   reason="a valid output size whose colour target exceeds the device's buffer limit "
-                   "(16384 x 16384 x 16 B = 4 GiB > 2 GiB on lavapipe) escapes as wgpu's GPUValidationError "
-                   "from create_texture (renderer._target is outside Context.checked) - a traceback")
 def test_largest_valid_output_size_fails_cleanly(ctx, tmp_path, capsys):
     from wgpu_illum import cli
     scene = tmp_path / "s.toml"

@@ -871,7 +871,8 @@ def _time_limit(seconds: float):
 
     old = signal.signal(signal.SIGALRM, on_alarm)
     signal.setitimer(signal.ITIMER_REAL, seconds)
-    faulthandler.dump_traceback_later(3 * seconds + 5, exit=True)
+    # (to the real stderr: a captured sys.stderr, as under pytest's capsys, has no file descriptor)
+    faulthandler.dump_traceback_later(3 * seconds + 5, exit=True, file=sys.__stderr__)
     try:
         yield
     finally:
