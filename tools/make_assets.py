@@ -34,6 +34,23 @@ def bricks(w=256, h=128):
     return img
 
 
+def sky(w=256, h=128):
+    """A linear HDR lat-long sky: blue gradient, a warm sun (values > 1), a checkered ground."""
+    j, i = np.mgrid[0:h, 0:w]
+    u, v = (i + 0.5) / w, (j + 0.5) / h
+    theta = v * np.pi                                # 0 up
+    phi = (u - 0.5) * 2 * np.pi                      # 0 towards -z
+    img = np.zeros((h, w, 3))
+    up = np.cos(theta)
+    img[:] = np.stack([0.25 + 0.3 * (1 - up), 0.45 + 0.25 * (1 - up), 0.9 - 0.1 * (1 - up)], -1) * (up > 0)[..., None]
+    ground = up <= 0
+    chk = ((np.floor(phi / (np.pi / 8)) + np.floor(theta / (np.pi / 16))) % 2)
+    img[ground] = (np.stack([0.25 + 0.2 * chk, 0.2 + 0.15 * chk, 0.15 + 0.1 * chk], -1))[ground]
+    sun = np.exp(-((theta - 0.7) ** 2 + (phi - 0.9) ** 2) / 0.004)
+    img += sun[..., None] * np.array([8.0, 7.0, 5.0])
+    return img
+
+
 def main():
     import OpenImageIO as oiio
     out = ROOT / "assets" / "textures"
@@ -45,6 +62,14 @@ def main():
         o.write_image(data)
         o.close()
         print(out / name)
+    img = sky().astype(np.float32)                 # linear, HDR: EXR
+    o = oiio.ImageOutput.create(str(out / "sky.exr"))
+    spec = oiio.ImageSpec(img.shape[1], img.shape[0], 3, "half")
+    spec.attribute("compression", "zip")
+    o.open(str(out / "sky.exr"), spec)
+    o.write_image(img)
+    o.close()
+    print(out / "sky.exr")
 
 
 if __name__ == "__main__":

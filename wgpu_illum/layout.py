@@ -53,6 +53,9 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("projection", "mat4x4f"),
         ("ambient", "vec3f"), ("num_lights", "u32"),
         ("viewer", "u32"), ("_pad0", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
+        # eye -> world rotation (the view's inverse, upper 3x3 in a mat4x4f): environment lookups
+        # are in world space
+        ("eye_to_world", "mat4x4f"),
     ],
     # An intermediate surface for two-part texture mapping (wgsl/uvmap.wgsl), in object space:
     # an orthonormal frame (axis_u, axis_v, axis_w) at `center`; w is the cylinder's and sphere's
@@ -77,6 +80,9 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # UV_INTERMEDIATE, the intermediate surface (object space)
         ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("_pad3", "u32"), ("_pad4", "u32"),
         ("uvmap", "UvMapping"),
+        # environment map (feature HAS_ENV): ENV_* combine mode, reflectivity, refraction ratio
+        # (0: reflection)
+        ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("_pad5", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

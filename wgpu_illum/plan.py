@@ -33,6 +33,7 @@ class ObjectPlan:
     culled: list = field(default_factory=list)       # light indices culled for this object
     auto_predicted: float | None = None   # shading = "auto": the predicted Gouraud error (auto.py)
     texture: dict | None = None    # base-colour map: key, image, filter, modulate, uv ("mesh" | "intermediate")
+    env: dict | None = None        # cube environment map: key, faces | equirect, size
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
 
     @property
@@ -270,6 +271,9 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
         proj = cam.perspective(c.fov_y, aspect, c.near, c.far)
     frame = layout.zeros("Frame")
     frame["projection"] = proj.T
+    e2w = np.eye(4)
+    e2w[:3, :3] = view[:3, :3].T                  # the inverse of the view's rotation
+    frame["eye_to_world"] = e2w.T
     frame["ambient"] = _rgb(scene.ambient)
     frame["num_lights"] = len(scene.lights)
     frame["viewer"] = layout.VIEWER_INFINITE if scene.viewer == "infinite" else layout.VIEWER_LOCAL
@@ -302,6 +306,20 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
             rec["tex_wrap_u"], rec["tex_wrap_v"] = WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]
             op.texture = {"key": ikey, "image": img, "filter": t.filter, "modulate": t.modulate, "uv": uv,
                           "wrap": (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]])}
+        e = getattr(material, "env", None)
+        if e is not None:
+            from .reference.cubemap import ENV_COMBINES
+            from .textures import load_cube
+            if op.shading != "phong":
+                raise InputError(src, f"objects[{i}].shading", "an environment map needs shading = 'phong' "
+                                 f"(per-vertex reflections smear it; material '{obj.material}') (got {op.shading!r})")
+            ck = ("cubefile", f"materials.{obj.material}.env")
+            ekey, faces, eq = load_cube(e, scene, f"materials.{obj.material}.env", max_texture)
+            rec["env_combine"] = ENV_COMBINES[e.combine]
+            rec["env_reflectivity"] = float(e.reflectivity)
+            rec["env_refraction"] = float(e.refraction)
+            op.env = {"key": ekey, "faces": faces, "equirect": eq, "size": int(e.size)}
+            del ck
         if shading == "auto":
             from .auto import DEFAULT_BUDGET, choose
             budget = getattr(scene, "auto_error", None)

@@ -279,6 +279,8 @@ class Renderer:
                 feats.add("NEEDS_INDICES")
             if obj is not None:
                 feats |= _texture_features(obj)
+                if obj.env is not None and mode == "phong":
+                    feats.add("HAS_ENV")
             feats = frozenset(feats)
         module, _ = self.ctx.shader("render_mesh.wgsl", feats)
 
@@ -317,8 +319,17 @@ class Renderer:
             self._textures[key] = GpuTexture(self.ctx, obj.texture["image"], mipmaps=True, label=str(key[1]))
         return self._textures[key]
 
+    def _cube_gpu(self, obj: ObjectPlan):
+        from .textures import GpuCube
+        key = obj.env["key"]
+        if key not in self._textures:
+            e = obj.env
+            self._textures[key] = GpuCube(self.ctx, faces=e["faces"], equirect=e["equirect"], size=e["size"])
+        return self._textures[key]
+
     def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
         tex = self._texture_gpu(obj) if "HAS_TEXTURE" in feats else None
+        cube = self._cube_gpu(obj) if "HAS_ENV" in feats else None
 
         def entries():
             e = [{"binding": 0, "resource": {"buffer": slot["uniform"]}},
@@ -333,8 +344,10 @@ class Renderer:
                 e.append({"binding": 5, "resource": {"buffer": mesh["uvs"]}})
             if tex is not None:
                 e.append({"binding": 6, "resource": tex.view})
+            if cube is not None:
+                e.append({"binding": 7, "resource": cube.view})
             return e
-        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex)), entries)
+        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube)), entries)
 
     # -- the frame ----------------------------------------------------------------------------------
     def _timestamps(self):

@@ -150,6 +150,22 @@ class Texture:
 
 
 @dataclass
+class EnvMap:
+    """A cube environment (reflection) map, looked up per fragment with R = reflect(-V, N) in world
+    space (or the refracted ray when refraction > 0: the index ratio eta), combined with the local
+    model by multiply (mix(I, I env, r)), mix (mix(I, env, r)) or add (I + r env), r = reflectivity.
+    Give six square faces (+X, -X, +Y, -Y, +Z, -Z) or one equirectangular image (converted to a
+    cube of `size` on the GPU).  Phong shading only (a per-vertex reflection would smear it)."""
+    faces: list[str] = field(default_factory=list)
+    equirect: str | Path | None = None
+    size: int = 256
+    colorspace: Literal["auto", "srgb", "linear"] = "auto"
+    combine: Literal["multiply", "mix", "add"] = "mix"
+    reflectivity: float = 1.0
+    refraction: float = 0.0
+
+
+@dataclass
 class Material:
     k_a: Vec3 = (0.2, 0.2, 0.2)
     k_d: Vec3 = (0.8, 0.8, 0.8)
@@ -158,6 +174,7 @@ class Material:
     emission: Vec3 = (0.0, 0.0, 0.0)
     specular_model: Literal["phong", "blinn"] = "blinn"
     texture: Texture | None = None       # base-colour map (see Texture)
+    env: EnvMap | None = None            # cube environment map (see EnvMap)
 
 
 @dataclass
@@ -995,6 +1012,25 @@ class _Validator:
         self.choice(m.specular_model, SPECULAR_MODELS, f"{path}.specular_model")
         if m.texture is not None:
             self.texture(m.texture, f"{path}.texture")
+        if m.env is not None:
+            e, ep = m.env, f"{path}.env"
+            self.instance(e, EnvMap, ep)
+            if bool(e.faces) == (e.equirect is not None):
+                self.fail(ep, "give exactly one of faces (6 images) / equirect (got "
+                          f"{'both' if e.faces else 'neither'})")
+            if e.faces:
+                if len(e.faces) != 6:
+                    self.fail(f"{ep}.faces", f"must list 6 images +X, -X, +Y, -Y, +Z, -Z (got {len(e.faces)})")
+                for k, f in enumerate(e.faces):
+                    self.file_path(f, f"{ep}.faces[{k}]")
+            else:
+                self.file_path(e.equirect, f"{ep}.equirect")
+            if not isinstance(e.size, int) or isinstance(e.size, bool) or not 1 <= e.size <= 4096:
+                self.fail(f"{ep}.size", f"must be an integer in [1, 4096] (got {_fmt(e.size)})")
+            self.choice(e.colorspace, ("auto", "srgb", "linear"), f"{ep}.colorspace")
+            self.choice(e.combine, ("multiply", "mix", "add"), f"{ep}.combine")
+            self.in_range(e.reflectivity, f"{ep}.reflectivity", 0, 1)
+            self.in_range(e.refraction, f"{ep}.refraction", 0, 10)
 
     def texture(self, t: Texture, path: str):
         self.instance(t, Texture, path)

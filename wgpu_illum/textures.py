@@ -159,3 +159,77 @@ def sample_gpu(tex: GpuTexture, uv: np.ndarray, lod: np.ndarray | None = None, f
     qb.destroy()
     ob.destroy()
     return out
+
+
+class GpuCube:
+    """A cube map as a 6-layer rgba32float texture_2d_array (+X, -X, +Y, -Y, +Z, -Z), from six
+    square face images of one size or from an equirectangular image converted on the GPU
+    (wgsl/cs_equirect_to_cube.wgsl)."""
+
+    def __init__(self, ctx, faces: np.ndarray | None = None, equirect: np.ndarray | None = None, size: int = 256):
+        T = ctx.wgpu.TextureUsage
+        self.ctx = ctx
+        n = faces.shape[1] if faces is not None else int(size)
+        self.n = n
+        self.texture = ctx.device.create_texture(size=(n, n, 6), format="rgba32float",
+                                                 usage=T.TEXTURE_BINDING | T.STORAGE_BINDING | T.COPY_DST | T.COPY_SRC,
+                                                 label="cube map")
+        ctx.counters["textures"] += 1
+        if faces is not None:
+            data = np.ascontiguousarray(faces, np.float32)
+            ctx.queue.write_texture({"texture": self.texture, "mip_level": 0, "origin": (0, 0, 0)}, data.tobytes(),
+                                    {"offset": 0, "bytes_per_row": 16 * n, "rows_per_image": n}, (n, n, 6))
+        else:
+            self._from_equirect(np.ascontiguousarray(equirect, np.float32))
+        self.view = self.texture.create_view(dimension="2d-array")
+
+    def _from_equirect(self, img):
+        ctx = self.ctx
+        h, w = img.shape[:2]
+        src = ctx.device.create_texture(size=(w, h, 1), format="rgba32float",
+                                        usage=ctx.wgpu.TextureUsage.TEXTURE_BINDING | ctx.wgpu.TextureUsage.COPY_DST)
+        ctx.queue.write_texture({"texture": src, "mip_level": 0, "origin": (0, 0, 0)}, img.tobytes(),
+                                {"offset": 0, "bytes_per_row": 16 * w, "rows_per_image": h}, (w, h, 1))
+        module, _ = ctx.shader("cs_equirect_to_cube.wgsl", ())
+        pipeline = ctx.pipeline(("cs_equirect_to_cube",), lambda: ctx.device.create_compute_pipeline(
+            layout="auto", compute={"module": module, "entry_point": "cs_equirect_to_cube"}))
+        bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
+            {"binding": 0, "resource": src.create_view()},
+            {"binding": 1, "resource": self.texture.create_view(dimension="2d-array")}])
+        enc = ctx.device.create_command_encoder(label="equirect to cube")
+        cp = enc.begin_compute_pass()
+        cp.set_pipeline(pipeline)
+        cp.set_bind_group(0, bg)
+        cp.dispatch_workgroups((self.n + 7) // 8, (self.n + 7) // 8, 6)
+        cp.end()
+        ctx.checked("converting an equirectangular image to a cube map", lambda: ctx.queue.submit([enc.finish()]))
+        src.destroy()
+
+    def read(self) -> np.ndarray:
+        n = self.n
+        bpr = (16 * n + 255) // 256 * 256
+        raw = self.ctx.queue.read_texture({"texture": self.texture, "mip_level": 0, "origin": (0, 0, 0)},
+                                          {"offset": 0, "bytes_per_row": bpr, "rows_per_image": n}, (n, n, 6))
+        a = np.frombuffer(raw, np.uint8).reshape(6, n, bpr)[:, :, : 16 * n]
+        return np.ascontiguousarray(a).view(np.float32).reshape(6, n, n, 4)
+
+
+def load_cube(env, scene, field: str, max_size: int = 16384):
+    """(key, faces (6, n, n, 4) | None, equirect (h, w, 4) | None) of an EnvMap, checked before GPU work."""
+    src = scene.source or "<scene>"
+    if env.faces:
+        if len(env.faces) != 6:
+            raise InputError(src, f"{field}.faces", f"must list 6 images +X, -X, +Y, -Y, +Z, -Z (got {len(env.faces)})")
+        imgs = []
+        for k, f in enumerate(env.faces):
+            p = scene.resolve_path(f, field=f"{field}.faces[{k}]")
+            imgs.append(load_image(p, env.colorspace, source=src, field=f"{field}.faces[{k}]", max_size=max_size))
+        shapes = {im.shape[:2] for im in imgs}
+        if len(shapes) != 1 or imgs[0].shape[0] != imgs[0].shape[1]:
+            raise InputError(src, f"{field}.faces", "cube faces must be square and all the same size "
+                             f"(got {', '.join(f'{s[1]}x{s[0]}' for s in (im.shape[:2] for im in imgs))})")
+        key = ("cube",) + tuple(str(scene.resolve_path(f)) for f in env.faces) + (env.colorspace,)
+        return key, np.stack(imgs), None
+    p = scene.resolve_path(env.equirect, field=f"{field}.equirect")
+    img = load_image(p, env.colorspace, source=src, field=f"{field}.equirect", max_size=max_size)
+    return ("equirect", str(p), env.colorspace, int(env.size)), None, img

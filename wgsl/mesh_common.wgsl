@@ -27,6 +27,10 @@ fn fetch_uv(i: u32) -> vec2f {
 #if UV_INTERMEDIATE
 #include "uvmap.wgsl"
 #endif
+#if HAS_ENV
+@group(1) @binding(7) var env_map: texture_2d_array<f32>;
+#include "cubemap.wgsl"
+#endif
 
 fn fetch_position(i: u32) -> vec3f {
     return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);

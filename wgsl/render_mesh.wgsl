@@ -45,7 +45,13 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
     material = textured_material(material, tex.rgb);
 #endif
-    return vec4f(reflected_sum(shade(geometry, material)), 1.0);
+    var color = reflected_sum(shade(geometry, material));
+#if HAS_ENV
+    let e2w = mat3x3f(frame.eye_to_world[0].xyz, frame.eye_to_world[1].xyz, frame.eye_to_world[2].xyz);
+    let env = sample_cube(env_map, env_direction(geometry.view, geometry.normal, object.env_refraction, e2w));
+    color = env_combine(color, env.rgb, object.env_combine, object.env_reflectivity);
+#endif
+    return vec4f(color, 1.0);
 }
 #endif
 

@@ -174,6 +174,8 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             g = ref.make_geometry(plan.frame["viewer"], p, n)
             c = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
             b = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)["total"]
+            if obj.env is not None:
+                c, b = apply_env(plan, obj, g, p, dp, dn, c, b)
         elif obj.shading == "gouraud":
             g = ref.make_geometry(plan.frame["viewer"], P, N)
             cv = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
@@ -385,10 +387,66 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
         extra = 0.0
     ta = t if ka_mod else 1.0
     color = emission + ta * A + t * D + S
+    env_geometry = g if obj.shading == "phong" else None
     mag = np.abs(emission) + np.abs(A) + np.abs(D) + np.abs(S)
     # the terms' bounds scaled by the texel (<= max texel), its own error times what it multiplies,
     # and the fragment's 3 products and 3 sums
     tmax = np.maximum(t, 0) + dt[:, None]
     bound = (tmax if ka_mod else 1.0) * bA + tmax * bD + bS + dt[:, None] * ((np.abs(A) if ka_mod else 0.0) + np.abs(D)) \
         + 8 * EPS * mag * (1 + tmax) + extra
+    if obj.env is not None and env_geometry is not None:
+        color, bound = apply_env(plan, obj, env_geometry, p, dp, dn, color, bound)
     return color, bound
+
+
+# -- environment maps ---------------------------------------------------------------------------------
+
+_CUBES: dict = {}
+
+
+def cube_of(obj) -> tuple[np.ndarray, np.ndarray | None]:
+    """The (6, n, n, 4) cube map an object's environment uses and, for one converted from an
+    equirectangular image (by the twin of cs_equirect_to_cube), the per-texel bound of the GPU's
+    conversion (else None: the faces are uploaded exactly)."""
+    from .cubemap import equirect_to_cube
+    e = obj.env
+    key = tuple(e["key"])
+    if key not in _CUBES:
+        _CUBES[key] = (np.asarray(e["faces"], np.float64), None) if e["faces"] is not None else \
+            equirect_to_cube(e["equirect"], e["size"], with_bound=True)
+    return _CUBES[key]
+
+
+def apply_env(plan, obj, g, p, dp, dn, c, b):
+    """Twin of the HAS_ENV lines of fs_phong: c combined with the environment along R, and the
+    bound: the lookup's spread over the direction's error (reflection doubles N's error; V carries
+    P's), evaluated by the twin at perturbed directions, through the combine mode."""
+    from . import cubemap as CM
+    rec = obj.record
+    cube, cube_bound = cube_of(obj)
+    e2w = plan.frame["eye_to_world"].T[:3, :3].astype(np.float64)
+    eta = float(rec["env_refraction"])
+    d = CM.env_direction(g.view, g.normal, eta, e2w)
+    env = CM.sample_cube(cube, d)[..., :3]
+    pn = np.maximum(np.linalg.norm(p, axis=-1), 1e-300)
+    dd = (2 * (10 * EPS + dn) + 2 * (11 * EPS + 2 * dp / pn)) * (1 + 4 * eta) + 16 * EPS
+    spread = np.zeros(len(d))
+    dn_ = np.linalg.norm(d, axis=-1, keepdims=True)
+    for k in range(3):
+        for sgn in (-1, 1):
+            e = np.zeros(3)
+            e[k] = sgn
+            alt = CM.sample_cube(cube, d + (dd[:, None] * dn_) * e)[..., :3]
+            spread = np.maximum(spread, np.abs(alt - env).max(-1))
+    denv = (2 * spread + 8 * EPS * np.abs(cube).max())[:, None]
+    if cube_bound is not None:            # the GPU's conversion from the equirectangular image
+        denv = denv + CM.sample_cube(cube_bound, d)[..., :1]
+    mode, r = int(rec["env_combine"]), float(rec["env_reflectivity"])
+    out = CM.env_combine(c, env, mode, r)
+    if mode == CM.ENV_COMBINES["mix"]:
+        bound = b * (1 - r) + denv * r
+    elif mode == CM.ENV_COMBINES["add"]:
+        bound = b + denv * r
+    else:
+        bound = b * (1 - r + (np.abs(env) + denv) * r) + np.abs(c) * denv * r
+    return out, bound + 4 * EPS * (np.abs(out) + np.abs(c) + np.abs(env))

@@ -1,0 +1,47 @@
+// cs_equirect_to_cube.wgsl - an equirectangular (lat-long) image to the six faces of a cube map,
+// on the GPU.  u = atan2(x, -z) / 2pi + 1/2 (longitude, 0 at -z), v = acos(y) / pi (latitude, 0
+// up); bilinear, u wrapping, v clamped.  Twin: equirect_to_cube in wgpu_illum/reference/cubemap.py.
+
+@group(0) @binding(0) var src: texture_2d<f32>;
+@group(0) @binding(1) var dst: texture_storage_2d_array<rgba32float, write>;
+
+const INV_TWO_PI: f32 = 0.15915494309189535;
+const INV_PI: f32 = 0.3183098861837907;
+
+fn face_direction(face: u32, s: f32, t: f32) -> vec3f {
+    switch face {
+        case 0u: { return vec3f(1.0, -t, -s); }
+        case 1u: { return vec3f(-1.0, -t, s); }
+        case 2u: { return vec3f(s, 1.0, t); }
+        case 3u: { return vec3f(s, -1.0, -t); }
+        case 4u: { return vec3f(s, -t, 1.0); }
+        default: { return vec3f(-s, -t, -1.0); }
+    }
+}
+
+fn src_texel(ij: vec2i) -> vec4f {
+    let size = vec2i(textureDimensions(src));
+    let x = ((ij.x % size.x) + size.x) % size.x;
+    return textureLoad(src, vec2i(x, clamp(ij.y, 0, size.y - 1)), 0);
+}
+
+@compute @workgroup_size(8, 8)
+fn cs_equirect_to_cube(@builtin(global_invocation_id) gid: vec3u) {
+    let n = textureDimensions(dst).x;
+    if gid.x >= n || gid.y >= n {
+        return;
+    }
+    let s = (f32(gid.x) + 0.5) / f32(n) * 2.0 - 1.0;
+    let t = (f32(gid.y) + 0.5) / f32(n) * 2.0 - 1.0;
+    let d = normalize(face_direction(gid.z, s, t));
+    let u = atan2(d.x, -d.z) * INV_TWO_PI + 0.5;
+    let v = acos(clamp(d.y, -1.0, 1.0)) * INV_PI;
+    let size = vec2f(textureDimensions(src));
+    let x = vec2f(u, v) * size - 0.5;
+    let i = floor(x);
+    let f = x - i;
+    let ij = vec2i(i);
+    let c = mix(mix(src_texel(ij), src_texel(ij + vec2i(1, 0)), f.x),
+                mix(src_texel(ij + vec2i(0, 1)), src_texel(ij + vec2i(1, 1)), f.x), f.y);
+    textureStore(dst, vec2i(gid.xy), gid.z, c);
+}
