@@ -254,11 +254,13 @@ _FN = re.compile(r"^fn\s+(\w+)\s*\(([^)]*)\)", re.M)
 
 
 def _twin_module(wgsl_file):
-    from wgpu_illum.reference import texture, uvmap
-    return {"lighting.wgsl": ref, "light_loop.wgsl": ref, "textures.wgsl": texture, "uvmap.wgsl": uvmap}[wgsl_file]
+    from wgpu_illum.reference import bump, cubemap, texture, uvmap
+    return {"lighting.wgsl": ref, "light_loop.wgsl": ref, "textures.wgsl": texture, "uvmap.wgsl": uvmap,
+            "cubemap.wgsl": cubemap, "bump.wgsl": bump}[wgsl_file]
 
 
-@pytest.mark.parametrize("wgsl_file", ["lighting.wgsl", "light_loop.wgsl", "textures.wgsl", "uvmap.wgsl"])
+@pytest.mark.parametrize("wgsl_file", ["lighting.wgsl", "light_loop.wgsl", "textures.wgsl", "uvmap.wgsl", "cubemap.wgsl",
+                                       "bump.wgsl"])
 def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
     src = read_source(wgsl_file)
     fns = _FN.findall(src)

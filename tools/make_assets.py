@@ -51,6 +51,14 @@ def sky(w=256, h=128):
     return img
 
 
+def bumps(w=256, h=128):
+    """A height map (linear, in [0, 1]): rounded studs on a grid."""
+    y, x = np.mgrid[0:h, 0:w]
+    cx, cy = (x % 32) - 15.5, (y % 32) - 15.5
+    r2 = (cx * cx + cy * cy) / 100.0
+    return np.clip(1.0 - r2, 0, 1) ** 0.5
+
+
 def main():
     import OpenImageIO as oiio
     out = ROOT / "assets" / "textures"
@@ -62,6 +70,12 @@ def main():
         o.write_image(data)
         o.close()
         print(out / name)
+    hb = bumps().astype(np.float32)[..., None]
+    o = oiio.ImageOutput.create(str(out / "studs.exr"))
+    o.open(str(out / "studs.exr"), oiio.ImageSpec(hb.shape[1], hb.shape[0], 1, "half"))
+    o.write_image(hb)
+    o.close()
+    print(out / "studs.exr")
     img = sky().astype(np.float32)                 # linear, HDR: EXR
     o = oiio.ImageOutput.create(str(out / "sky.exr"))
     spec = oiio.ImageSpec(img.shape[1], img.shape[0], 3, "half")

@@ -274,6 +274,11 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
         for shading in ("flat", "gouraud", "phong"):
             cases.append(ImageCase(f"texture-maps-{shading}", "texture map", base.with_overrides(shading=shading),
                                    "base-colour texture: mesh uvs, cylindrical, box, planar; trilinear"))
+    bump_scene = tex_scene.with_name("bump.toml")
+    if bump_scene.is_file():
+        cases.append(ImageCase("bump-map-phong", "bump map",
+                               load_scene(bump_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h),
+                               "height map, Blinn's perturbation, tangent frames from uvs"))
     env_scene = tex_scene.with_name("envmap.toml")
     if env_scene.is_file():
         cases.append(ImageCase("environment-map-phong", "environment map",

@@ -82,7 +82,7 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("uvmap", "UvMapping"),
         # environment map (feature HAS_ENV): ENV_* combine mode, reflectivity, refraction ratio
         # (0: reflection)
-        ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("_pad5", "u32"),
+        ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("bump_scale", "f32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

@@ -942,3 +942,31 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
 
     return MeshData(pos32, normals.astype(np.float32), faces.astype(np.uint32), uvs,
                     have_normals)
+
+
+def surface_derivatives(mesh: "MeshData") -> tuple[np.ndarray, np.ndarray]:
+    """Per-vertex dP/du and dP/dv (n, 3) float64 from uvs and positions: each triangle's exact
+    Jacobian of position along its uvs, summed over the triangles around a vertex weighted by
+    their uv area (the bump mapping frame; triangles with a degenerate uv map contribute nothing).
+    Requires uvs."""
+    p = mesh.positions.astype(np.float64)
+    uv = mesh.uvs.astype(np.float64)
+    f = mesh.faces.astype(np.int64)
+    e1, e2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
+    d1, d2 = uv[f[:, 1]] - uv[f[:, 0]], uv[f[:, 2]] - uv[f[:, 0]]
+    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    ok = np.abs(det) > 1e-20
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
+    pu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * inv
+    pv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
+    w = np.abs(det)[:, None] * ok[:, None]
+    out_u = np.zeros_like(p)
+    out_v = np.zeros_like(p)
+    for k in range(3):
+        np.add.at(out_u, f[:, k], pu * w)
+        np.add.at(out_v, f[:, k], pv * w)
+    wsum = np.zeros(len(p))
+    for k in range(3):
+        np.add.at(wsum, f[:, k], w[:, 0])
+    wsum = np.where(wsum > 0, wsum, 1.0)[:, None]
+    return out_u / wsum, out_v / wsum

@@ -34,6 +34,7 @@ class ObjectPlan:
     auto_predicted: float | None = None   # shading = "auto": the predicted Gouraud error (auto.py)
     texture: dict | None = None    # base-colour map: key, image, filter, modulate, uv ("mesh" | "intermediate")
     env: dict | None = None        # cube environment map: key, faces | equirect, size
+    bump: dict | None = None       # bump / normal map: key, image, kind
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
 
     @property
@@ -306,6 +307,18 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
             rec["tex_wrap_u"], rec["tex_wrap_v"] = WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]
             op.texture = {"key": ikey, "image": img, "filter": t.filter, "modulate": t.modulate, "uv": uv,
                           "wrap": (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]])}
+        bm = getattr(material, "bump", None)
+        if bm is not None:
+            bfield = f"materials.{obj.material}.bump"
+            if op.shading != "phong":
+                raise InputError(src, f"objects[{i}].shading", "a bump or normal map needs shading = 'phong' "
+                                 f"(a per-vertex normal perturbation is lost; material '{obj.material}') (got {op.shading!r})")
+            if mesh.uvs is None:
+                raise InputError(src, f"objects[{i}].mesh", f"{bfield} needs mesh uvs to build the tangent "
+                                 "frame, and this mesh has none")
+            bkey, bimg = meshes.image(scene, f"{bfield}.path", bm)
+            rec["bump_scale"] = float(bm.scale)
+            op.bump = {"key": bkey, "image": bimg, "kind": bm.kind}
         e = getattr(material, "env", None)
         if e is not None:
             from .reference.cubemap import ENV_COMBINES

@@ -200,7 +200,13 @@ class Renderer:
                 "indices": self.ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE | S.INDEX),
                 "n_indices": int(m.faces.size),
                 "uvs": None if m.uvs is None else self.ctx.buffer(np.ascontiguousarray(m.uvs, np.float32), S.STORAGE),
+                "derivs": None,
             }
+        if obj.bump is not None and self._mesh_buffers[key]["derivs"] is None:
+            from .mesh import surface_derivatives
+            pu, pv = surface_derivatives(obj.mesh)
+            d = np.concatenate([pu, pv], 1).astype(np.float32)
+            self._mesh_buffers[key]["derivs"] = self.ctx.buffer(np.ascontiguousarray(d), self.ctx.wgpu.BufferUsage.STORAGE)
         return self._mesh_buffers[key]
 
     def _object_slot(self, obj: ObjectPlan):
@@ -281,6 +287,8 @@ class Renderer:
                 feats |= _texture_features(obj)
                 if obj.env is not None and mode == "phong":
                     feats.add("HAS_ENV")
+                if obj.bump is not None and mode == "phong":
+                    feats |= {"HAS_BUMP", "UV_MESH"} | ({"BUMP_NORMAL_MAP"} if obj.bump["kind"] == "normal" else set())
             feats = frozenset(feats)
         module, _ = self.ctx.shader("render_mesh.wgsl", feats)
 
@@ -327,8 +335,16 @@ class Renderer:
             self._textures[key] = GpuCube(self.ctx, faces=e["faces"], equirect=e["equirect"], size=e["size"])
         return self._textures[key]
 
+    def _bump_gpu(self, obj: ObjectPlan):
+        from .textures import GpuTexture
+        key = ("bump",) + tuple(obj.bump["key"])
+        if key not in self._textures:
+            self._textures[key] = GpuTexture(self.ctx, obj.bump["image"], mipmaps=False, label="bump map")
+        return self._textures[key]
+
     def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
         tex = self._texture_gpu(obj) if "HAS_TEXTURE" in feats else None
+        bump = self._bump_gpu(obj) if "HAS_BUMP" in feats else None
         cube = self._cube_gpu(obj) if "HAS_ENV" in feats else None
 
         def entries():
@@ -346,8 +362,12 @@ class Renderer:
                 e.append({"binding": 6, "resource": tex.view})
             if cube is not None:
                 e.append({"binding": 7, "resource": cube.view})
+            if bump is not None:
+                e.append({"binding": 8, "resource": {"buffer": mesh["derivs"]}})
+                e.append({"binding": 9, "resource": bump.view})
             return e
-        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube)), entries)
+        return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube),
+                                        id(bump)), entries)
 
     # -- the frame ----------------------------------------------------------------------------------
     def _timestamps(self):

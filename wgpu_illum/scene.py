@@ -150,6 +150,19 @@ class Texture:
 
 
 @dataclass
+class BumpMap:
+    """A bump map (Blinn 1978): a height map h(u, v) perturbs the shading normal,
+    N' = N + scale (h_u (N x P_v) - h_v (N x P_u)) / |N|, with P_u, P_v the surface's derivatives
+    along the mesh uvs (per-vertex tangent frames from uvs and positions, not screen-space
+    derivatives); or a tangent-space normal map (kind = "normal": N' = T n_x + B n_y + N n_z,
+    n = 2 rgb - 1).  Needs mesh uvs; Phong shading only (a per-vertex perturbation is lost)."""
+    path: str | Path = ""
+    kind: Literal["height", "normal"] = "height"
+    scale: float = 1.0
+    colorspace: Literal["auto", "srgb", "linear"] = "linear"
+
+
+@dataclass
 class EnvMap:
     """A cube environment (reflection) map, looked up per fragment with R = reflect(-V, N) in world
     space (or the refracted ray when refraction > 0: the index ratio eta), combined with the local
@@ -175,6 +188,7 @@ class Material:
     specular_model: Literal["phong", "blinn"] = "blinn"
     texture: Texture | None = None       # base-colour map (see Texture)
     env: EnvMap | None = None            # cube environment map (see EnvMap)
+    bump: BumpMap | None = None          # bump or normal map (see BumpMap)
 
 
 @dataclass
@@ -1012,6 +1026,13 @@ class _Validator:
         self.choice(m.specular_model, SPECULAR_MODELS, f"{path}.specular_model")
         if m.texture is not None:
             self.texture(m.texture, f"{path}.texture")
+        if m.bump is not None:
+            bp = f"{path}.bump"
+            self.instance(m.bump, BumpMap, bp)
+            self.file_path(m.bump.path, f"{bp}.path")
+            self.choice(m.bump.kind, ("height", "normal"), f"{bp}.kind")
+            self.in_range(m.bump.scale, f"{bp}.scale", -1e6, 1e6)
+            self.choice(m.bump.colorspace, ("auto", "srgb", "linear"), f"{bp}.colorspace")
         if m.env is not None:
             e, ep = m.env, f"{path}.env"
             self.instance(e, EnvMap, ep)

@@ -22,10 +22,35 @@ fn fetch_uv(i: u32) -> vec2f {
 #endif
 #if HAS_TEXTURE
 @group(1) @binding(6) var base_texture: texture_2d<f32>;
+#endif
+#if HAS_TEXTURE
 #include "textures.wgsl"
+#else
+#if HAS_BUMP
+#include "textures.wgsl"
+#endif
 #endif
 #if UV_INTERMEDIATE
 #include "uvmap.wgsl"
+#endif
+#if HAS_BUMP
+// per-vertex surface derivatives dP/du, dP/dv (object space), tight f32 sextuples
+@group(1) @binding(8) var<storage, read> derivs: array<f32>;
+@group(1) @binding(9) var bump_texture: texture_2d<f32>;
+
+fn fetch_pu(i: u32) -> vec3f {
+    return vec3f(derivs[6u * i], derivs[6u * i + 1u], derivs[6u * i + 2u]);
+}
+
+fn fetch_pv(i: u32) -> vec3f {
+    return vec3f(derivs[6u * i + 3u], derivs[6u * i + 4u], derivs[6u * i + 5u]);
+}
+
+// Tangent vectors move with the surface: by the model-view itself, not the normal matrix.
+fn eye_vector(v: vec3f) -> vec3f {
+    return (object.model_view * vec4f(v, 0.0)).xyz;
+}
+#include "bump.wgsl"
 #endif
 #if HAS_ENV
 @group(1) @binding(7) var env_map: texture_2d_array<f32>;

@@ -19,6 +19,11 @@ struct PhongVarying {
     @location(3) p_obj: vec3f,        // object space, for intermediate-surface mapping and the lod
     @location(4) n_obj: vec3f,
 #endif
+#if HAS_BUMP
+    @location(5) bump_uv: vec2f,      // mesh uvs
+    @location(6) pu: vec3f,           // eye-space dP/du, dP/dv
+    @location(7) pv: vec3f,
+#endif
 }
 
 @vertex
@@ -33,13 +38,29 @@ fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
     out.n_obj = fetch_normal(i);
     out.uv = vertex_uv(i);
 #endif
+#if HAS_BUMP
+    out.bump_uv = fetch_uv(i);
+    out.pu = eye_vector(fetch_pu(i));
+    out.pv = eye_vector(fetch_pv(i));
+#endif
     return out;
 }
 
 // Phong shading: the model per fragment, with the interpolated normal renormalised.
 @fragment
 fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
+#if HAS_BUMP
+#if BUMP_NORMAL_MAP
+    let rgb = sample_bilinear(bump_texture, 0, in.bump_uv, vec2u(WRAP_REPEAT, WRAP_REPEAT)).rgb;
+    let shading_normal = normal_map_normal(in.normal, in.pu, in.pv, rgb, object.bump_scale);
+#else
+    let grad = height_gradient(bump_texture, in.bump_uv);
+    let shading_normal = bump_normal(in.normal, in.pu, in.pv, grad, object.bump_scale);
+#endif
+    let geometry = make_geometry(frame.viewer, in.position, shading_normal);
+#else
     let geometry = make_geometry(frame.viewer, in.position, in.normal);
+#endif
     var material = object.material;
 #if HAS_TEXTURE
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);

@@ -126,6 +126,59 @@ def phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py):
     return p, n, dp, dn
 
 
+def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
+    """The shading normal of a bump- or normal-mapped Phong pixel (twin of the HAS_BUMP lines of
+    fs_phong) and its relative error: the interpolated frame's allowance, the lookups' arithmetic
+    and the uv's interpolation error through the height gradient, by perturbation."""
+    from ..mesh import surface_derivatives
+    from . import bump as BM
+    from .texture import sample_bilinear
+    key = ("bumpchain",) + tuple(obj.bump["key"])
+    levels = _CHAINS.get(key)
+    if levels is None:
+        levels = _CHAINS[key] = [obj.bump["image"].astype(np.float64)]
+    dkey = ("derivs",) + tuple(obj.mesh_key)
+    d = _CHAINS.get(dkey)
+    if d is None:
+        pu0, pv0 = surface_derivatives(obj.mesh)
+        d = _CHAINS[dkey] = (pu0.astype(np.float32).astype(np.float64), pv0.astype(np.float32).astype(np.float64))
+    mv = obj.mv32[:3, :3]
+    PU, PV = d[0] @ mv.T, d[1] @ mv.T
+    pu, _ = interpolate(PU, faces, fid, bary)
+    pv, _ = interpolate(PV, faces, fid, bary)
+    uv, _ = interpolate(obj.mesh.uvs.astype(np.float64), faces, fid, bary)
+    scale = float(obj.record["bump_scale"])
+
+    def normal_at(uvq, nq, puq, pvq):
+        if obj.bump["kind"] == "normal":
+            return BM.normal_map_normal(nq, puq, pvq, sample_bilinear(levels, 0, uvq, BM.REPEAT)[..., :3], scale)
+        return BM.bump_normal(nq, puq, pvq, BM.height_gradient(levels, uvq), scale)
+    nb = normal_at(uv, n, pu, pv)
+    duv = interpolation_allowance(obj.mesh.uvs.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
+    dpu = interpolation_allowance(PU, faces, fid, grads, px, py) + 16 * EPS * np.linalg.norm(pu, axis=-1)
+    dpv = interpolation_allowance(PV, faces, fid, grads, px, py) + 16 * EPS * np.linalg.norm(pv, axis=-1)
+    nbn = np.maximum(np.linalg.norm(nb, axis=-1), 1e-300)
+    spread = np.zeros(len(nb))
+    nn = np.linalg.norm(n, axis=-1, keepdims=True)
+    for k in range(3):
+        for sgn in (-1, 1):
+            e3 = np.zeros(3)
+            e3[k] = sgn
+            e2 = np.zeros(2)
+            e2[min(k, 1)] = sgn
+            alts = (normal_at(uv + duv[:, None] * e2, n, pu, pv), normal_at(uv, n + (dn[:, None] * nn) * e3, pu, pv),
+                    normal_at(uv, n, pu + dpu[:, None] * e3, pv), normal_at(uv, n, pu, pv + dpv[:, None] * e3))
+            for a in alts:
+                spread = np.maximum(spread, np.linalg.norm(a - nb, axis=-1))
+    # the lookups' arithmetic (16 eps of the texel magnitude, through the gradient's size factor)
+    h, w = levels[0].shape[:2]
+    if obj.bump["kind"] == "normal":          # the texel enters once, as 2 rgb - 1
+        arith = 16 * EPS * (2 * np.abs(levels[0]).max() + 1) * (abs(scale) + 1) * np.ones(len(nb))
+    else:
+        arith = 16 * EPS * np.abs(levels[0]).max() * max(w, h) * abs(scale) * (np.linalg.norm(pu, axis=-1) + np.linalg.norm(pv, axis=-1))
+    return nb, (2 * spread + arith) / nbn + 16 * EPS
+
+
 def flat_inputs(P, dP, faces):
     """Per face: centroid, geometric normal (unnormalised, twin of cs_shade_faces) and their errors:
     the cross product of edges whose ends carry dP, plus its own rounding."""
@@ -171,6 +224,8 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             continue
         if obj.shading == "phong":
             p, n, dp, dn = phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py)
+            if obj.bump is not None:
+                n, dn = bumped(obj, n, dn, faces, fid, bary, grads, px, py)
             g = ref.make_geometry(plan.frame["viewer"], p, n)
             c = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
             b = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)["total"]
@@ -359,6 +414,8 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
     ka_mod = obj.texture["modulate"] == "kd+ka"
     if obj.shading == "phong":
         p, n, dp, dn = phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py)
+        if obj.bump is not None:
+            n, dn = bumped(obj, n, dn, faces, fid, bary, grads, px, py)
         g = ref.make_geometry(plan.frame["viewer"], p, n)
         r = ref.shade(g, material, plan.frame, plan.lights)
         A, D, S = r.ambient, r.diffuse, r.specular
