@@ -279,6 +279,13 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
         cases.append(ImageCase("bump-map-phong", "bump map",
                                load_scene(bump_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h),
                                "height map, Blinn's perturbation, tangent frames from uvs"))
+    disp_scene = tex_scene.with_name("displacement.toml")
+    if disp_scene.is_file():
+        for shading in ("phong",):       # (the bump-mapped sphere beside it is Phong-only)
+            cases.append(ImageCase(f"displacement-{shading}", "displacement map",
+                                   load_scene(disp_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h,
+                                                                         shading=shading),
+                                   "GPU subdivision level 3, crack-free; bump map beside it"))
     env_scene = tex_scene.with_name("envmap.toml")
     if env_scene.is_file():
         cases.append(ImageCase("environment-map-phong", "environment map",

@@ -35,6 +35,7 @@ class ObjectPlan:
     texture: dict | None = None    # base-colour map: key, image, filter, modulate, uv ("mesh" | "intermediate")
     env: dict | None = None        # cube environment map: key, faces | equirect, size
     bump: dict | None = None       # bump / normal map: key, image, kind
+    displace: dict | None = None   # displacement map: key, image, scale, level (applied by the renderer)
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
 
     @property
@@ -307,6 +308,18 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
             rec["tex_wrap_u"], rec["tex_wrap_v"] = WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]
             op.texture = {"key": ikey, "image": img, "filter": t.filter, "modulate": t.modulate, "uv": uv,
                           "wrap": (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]])}
+        dm = getattr(obj, "displacement", None)
+        if dm is not None:
+            if mesh.uvs is None:
+                raise InputError(src, f"objects[{i}].displacement", "a displacement map needs mesh uvs, "
+                                 "and this mesh has none")
+            n = 1 << int(dm.level)
+            from .mesh import MAX_TRIANGLES
+            if mesh.faces.shape[0] * n * n > MAX_TRIANGLES:
+                raise InputError(src, f"objects[{i}].displacement.level", f"{mesh.faces.shape[0]} triangles x 4^{dm.level} "
+                                 f"= {mesh.faces.shape[0] * n * n} exceeds {MAX_TRIANGLES} (lower the level)")
+            dkey, dimg = meshes.image(scene, f"objects[{i}].displacement.path", dm)
+            op.displace = {"key": dkey, "image": dimg, "scale": float(dm.scale), "level": int(dm.level)}
         bm = getattr(material, "bump", None)
         if bm is not None:
             bfield = f"materials.{obj.material}.bump"

@@ -110,6 +110,7 @@ class Renderer:
         self._light_cap = 0
         self._bind_groups: dict = {}
         self._textures: dict = {}
+        self._displaced: dict = {}
         self.frames = 0
 
     # -- public API --------------------------------------------------------------------------------
@@ -138,6 +139,9 @@ class Renderer:
             scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
         plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192),
                          light_cull if light_cull is not None else self.light_cull)
+        for obj in plan.objects:
+            if obj.displace is not None:
+                self._apply_displacement(obj)
         t1 = time.perf_counter()
         # refuse, before allocating, a frame whose targets the device cannot hold
         px = plan.width * plan.height
@@ -334,6 +338,60 @@ class Renderer:
             e = obj.env
             self._textures[key] = GpuCube(self.ctx, faces=e["faces"], equirect=e["equirect"], size=e["size"])
         return self._textures[key]
+
+    def _apply_displacement(self, obj: ObjectPlan):
+        """Replace obj.mesh by its displaced subdivision, made on the GPU (cs_displace) once per
+        mesh, map, scale and level, and read back so the references see the GPU's own geometry."""
+        from .mesh import MeshData, surface_derivatives
+        from .reference.displace import subdivision_pattern
+        from .textures import GpuTexture
+        d = obj.displace
+        key = obj.mesh_key + ("displaced", d["key"], d["scale"], d["level"])
+        if key not in self._displaced:
+            ctx = self.ctx
+            S = ctx.wgpu.BufferUsage
+            m = obj.mesh
+            n = 1 << d["level"]
+            pts, tris = subdivision_pattern(n)
+            per = len(pts)
+            nf = m.faces.shape[0]
+            pu, pv = surface_derivatives(m)
+            params = np.zeros(4, np.uint32)
+            params[0], params[1] = n, nf
+            params = params.view(np.float32)
+            params[2] = d["scale"]
+            tex = GpuTexture(ctx, d["image"], mipmaps=False, label="displacement")
+            bufs = [ctx.buffer(params, S.UNIFORM)] + [ctx.buffer(np.ascontiguousarray(a, np.float32), S.STORAGE)
+                                                     for a in (m.positions, m.normals, m.uvs, np.concatenate([pu, pv], 1))]
+            bufs.append(ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE))
+            out = ctx.buffer(size=32 * nf * per, usage=S.STORAGE | S.COPY_SRC)
+            module, _ = ctx.shader("cs_displace.wgsl", ())
+            pipe = ctx.pipeline(("cs_displace",), lambda: ctx.device.create_compute_pipeline(
+                layout="auto", compute={"module": module, "entry_point": "cs_displace"}))
+            entries = [{"binding": k, "resource": {"buffer": b}} for k, b in enumerate(bufs)]
+            entries += [{"binding": 6, "resource": tex.view}, {"binding": 7, "resource": {"buffer": out}}]
+            bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=entries)
+            enc = ctx.device.create_command_encoder(label="displacement")
+            cp = enc.begin_compute_pass()
+            cp.set_pipeline(pipe)
+            cp.set_bind_group(0, bg)
+            groups = (nf * per + 63) // 64
+            cp.dispatch_workgroups(min(groups, 65535), 1, 1) if groups <= 65535 else None
+            cp.end()
+            if groups > 65535:
+                raise InputError("<scene>", "displacement.level", f"{nf * per} displaced vertices exceed one dispatch "
+                                 f"(65535 x 64); lower the level")
+            ctx.checked("displacing a mesh", lambda: ctx.queue.submit([enc.finish()]))
+            v = np.frombuffer(ctx.read_buffer(out), np.float32).reshape(nf * per, 8).copy()
+            for b in bufs + [out]:
+                b.destroy()
+            tex.destroy()
+            faces = (np.arange(nf)[:, None, None] * per + tris[None]).reshape(-1, 3).astype(np.uint32)
+            self._displaced[key] = MeshData(v[:, :3], v[:, 3:6], faces, v[:, 6:8], True)
+        mesh = self._displaced[key]
+        obj.mesh, obj.mesh_key = mesh, key
+        obj.record["num_vertices"] = mesh.positions.shape[0]
+        obj.record["num_faces"] = mesh.faces.shape[0]
 
     def _bump_gpu(self, obj: ObjectPlan):
         from .textures import GpuTexture

@@ -216,6 +216,19 @@ class Transform:
 
 
 @dataclass
+class Displacement:
+    """Displacement mapping: every triangle is subdivided into 4^level triangles on the GPU (a
+    compute pass), the new vertices move along the interpolated normal by scale * h(uv) (h: the
+    height map's red channel, bilinear), and the normals are recomputed from the displaced
+    surface.  Shared edges subdivide identically (no cracks); the silhouette changes, unlike a
+    bump map.  Needs mesh uvs; renders with any shading mode."""
+    path: str | Path = ""
+    scale: float = 0.1
+    level: int = 3
+    colorspace: Literal["auto", "srgb", "linear"] = "linear"
+
+
+@dataclass
 class Object:
     mesh: str | Path | None = None        # a file trimesh reads; relative paths resolve against the scene file
     primitive: Primitive | None = None    # exactly one of mesh / primitive
@@ -224,6 +237,7 @@ class Object:
     normals: Literal["file", "uniform", "angle", "area"] = "file"
     transform: Transform = field(default_factory=Transform)
     name: str | None = None
+    displacement: Displacement | None = None   # displacement map (see Displacement)
 
 
 @dataclass
@@ -1095,6 +1109,15 @@ class _Validator:
             self.fail(f"{path}.material", f"no material named {_fmt(obj.material)} "
                       f"(defined: {defined})" + hint)
         self.choice(obj.shading, SHADING_MODES, f"{path}.shading")
+        if obj.displacement is not None:
+            dp = f"{path}.displacement"
+            self.instance(obj.displacement, Displacement, dp)
+            self.file_path(obj.displacement.path, f"{dp}.path")
+            self.in_range(obj.displacement.scale, f"{dp}.scale", -1e6, 1e6)
+            lv = obj.displacement.level
+            if not isinstance(lv, int) or isinstance(lv, bool) or not 0 <= lv <= 6:
+                self.fail(f"{dp}.level", f"must be an integer in [0, 6] (got {_fmt(lv)})")
+            self.choice(obj.displacement.colorspace, ("auto", "srgb", "linear"), f"{dp}.colorspace")
         self.choice(obj.normals, NORMAL_MODES, f"{path}.normals")
         self.transform(obj.transform, f"{path}.transform")
 

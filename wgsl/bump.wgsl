@@ -7,6 +7,9 @@
 // normal map gives N' = T n_x + B n_y + N n_z, n = 2 rgb - 1, with T = P_u made orthogonal to N
 // and B = s (N x T).  Twin: wgpu_illum/reference/bump.py.
 
+#include "lighting.wgsl"
+#include "textures.wgsl"
+
 fn height_gradient(t: texture_2d<f32>, uv: vec2f) -> vec2f {
     let size = vec2f(textureDimensions(t, 0));
     let du = vec2f(1.0 / size.x, 0.0);
