@@ -59,6 +59,16 @@ def bumps(w=256, h=128):
     return np.clip(1.0 - r2, 0, 1) ** 0.5
 
 
+def lightmap(n=128):
+    """A light map on [0, 1]^2 (linear): three soft pools of light on a dim floor, as a
+    Quake-style baked illumination would leave them."""
+    y, x = (np.mgrid[0:n, 0:n] + 0.5) / n
+    img = np.full((n, n, 3), 0.12)
+    for cx, cy, col in ((0.3, 0.3, (1.0, 0.85, 0.6)), (0.72, 0.4, (0.5, 0.7, 1.0)), (0.5, 0.78, (1.0, 0.6, 0.5))):
+        img += np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / 0.012)[..., None] * np.array(col) * 1.2
+    return img
+
+
 def main():
     import OpenImageIO as oiio
     out = ROOT / "assets" / "textures"
@@ -76,6 +86,12 @@ def main():
     o.write_image(hb)
     o.close()
     print(out / "studs.exr")
+    lm = lightmap().astype(np.float32)
+    o = oiio.ImageOutput.create(str(out / "lightmap.exr"))
+    o.open(str(out / "lightmap.exr"), oiio.ImageSpec(lm.shape[1], lm.shape[0], 3, "half"))
+    o.write_image(lm)
+    o.close()
+    print(out / "lightmap.exr")
     img = sky().astype(np.float32)                 # linear, HDR: EXR
     o = oiio.ImageOutput.create(str(out / "sky.exr"))
     spec = oiio.ImageSpec(img.shape[1], img.shape[0], 3, "half")

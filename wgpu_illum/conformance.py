@@ -286,6 +286,13 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
                                    load_scene(disp_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h,
                                                                          shading=shading),
                                    "GPU subdivision level 3, crack-free; bump map beside it"))
+    lm_scene = tex_scene.with_name("lightmap.toml")
+    if lm_scene.is_file():
+        for shading in ("flat", "gouraud", "phong"):
+            cases.append(ImageCase(f"light-map-{shading}", "light map",
+                                   load_scene(lm_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h,
+                                                                       shading=shading),
+                                   "xatlas uv2, dilation; multiply (texture x light map) and add"))
     env_scene = tex_scene.with_name("envmap.toml")
     if env_scene.is_file():
         cases.append(ImageCase("environment-map-phong", "environment map",

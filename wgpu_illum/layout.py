@@ -83,6 +83,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # environment map (feature HAS_ENV): ENV_* combine mode, reflectivity, refraction ratio
         # (0: reflection)
         ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("bump_scale", "f32"),
+        # light map (feature HAS_LIGHTMAP): 0 multiply, 1 add; intensity
+        ("lightmap_mode", "u32"), ("lightmap_intensity", "f32"), ("_pad6", "u32"), ("_pad7", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

@@ -205,6 +205,7 @@ class Renderer:
                 "n_indices": int(m.faces.size),
                 "uvs": None if m.uvs is None else self.ctx.buffer(np.ascontiguousarray(m.uvs, np.float32), S.STORAGE),
                 "derivs": None,
+                "uvs2": None if m.uvs2 is None else self.ctx.buffer(np.ascontiguousarray(m.uvs2, np.float32), S.STORAGE),
             }
         if obj.bump is not None and self._mesh_buffers[key]["derivs"] is None:
             from .mesh import surface_derivatives
@@ -291,6 +292,8 @@ class Renderer:
                 feats |= _texture_features(obj)
                 if obj.env is not None and mode == "phong":
                     feats.add("HAS_ENV")
+                if obj.lightmap is not None:
+                    feats.add("HAS_LIGHTMAP")
                 if obj.bump is not None and mode == "phong":
                     feats |= {"HAS_BUMP", "UV_MESH"} | ({"BUMP_NORMAL_MAP"} if obj.bump["kind"] == "normal" else set())
             feats = frozenset(feats)
@@ -393,6 +396,13 @@ class Renderer:
         obj.record["num_vertices"] = mesh.positions.shape[0]
         obj.record["num_faces"] = mesh.faces.shape[0]
 
+    def _lightmap_gpu(self, obj: ObjectPlan):
+        from .textures import GpuTexture
+        key = ("lightmap",) + tuple(obj.lightmap["key"])
+        if key not in self._textures:
+            self._textures[key] = GpuTexture(self.ctx, obj.lightmap["image"], mipmaps=False, label="light map")
+        return self._textures[key]
+
     def _bump_gpu(self, obj: ObjectPlan):
         from .textures import GpuTexture
         key = ("bump",) + tuple(obj.bump["key"])
@@ -403,6 +413,7 @@ class Renderer:
     def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
         tex = self._texture_gpu(obj) if "HAS_TEXTURE" in feats else None
         bump = self._bump_gpu(obj) if "HAS_BUMP" in feats else None
+        lmap = self._lightmap_gpu(obj) if "HAS_LIGHTMAP" in feats else None
         cube = self._cube_gpu(obj) if "HAS_ENV" in feats else None
 
         def entries():
@@ -423,9 +434,12 @@ class Renderer:
             if bump is not None:
                 e.append({"binding": 8, "resource": {"buffer": mesh["derivs"]}})
                 e.append({"binding": 9, "resource": bump.view})
+            if lmap is not None:
+                e.append({"binding": 10, "resource": {"buffer": mesh["uvs2"]}})
+                e.append({"binding": 11, "resource": lmap.view})
             return e
         return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube),
-                                        id(bump)), entries)
+                                        id(bump), id(lmap)), entries)
 
     # -- the frame ----------------------------------------------------------------------------------
     def _timestamps(self):

@@ -163,6 +163,21 @@ class BumpMap:
 
 
 @dataclass
+class LightMap:
+    """A light (illumination) map, as in Quake: baked light on a second uv set (the mesh's, or one
+    generated with xatlas), looked up bilinearly per fragment in every shading mode.  mode
+    "multiply": I' = I x intensity L (the shaded result times the map: texture x light map when
+    the material's lighting is just its texture); "add": I' = I + intensity k_d L (baked light
+    reflected by k_d; the base texture, if any, is not applied to it).  The map is dilated by `margin` texels around the charts so
+    their edges do not bleed."""
+    path: str | Path = ""
+    mode: Literal["multiply", "add"] = "multiply"
+    intensity: float = 1.0
+    colorspace: Literal["auto", "srgb", "linear"] = "auto"
+    margin: int = 2
+
+
+@dataclass
 class EnvMap:
     """A cube environment (reflection) map, looked up per fragment with R = reflect(-V, N) in world
     space (or the refracted ray when refraction > 0: the index ratio eta), combined with the local
@@ -189,6 +204,7 @@ class Material:
     texture: Texture | None = None       # base-colour map (see Texture)
     env: EnvMap | None = None            # cube environment map (see EnvMap)
     bump: BumpMap | None = None          # bump or normal map (see BumpMap)
+    lightmap: LightMap | None = None     # light map (see LightMap)
 
 
 @dataclass
@@ -1040,6 +1056,16 @@ class _Validator:
         self.choice(m.specular_model, SPECULAR_MODELS, f"{path}.specular_model")
         if m.texture is not None:
             self.texture(m.texture, f"{path}.texture")
+        if m.lightmap is not None:
+            lp = f"{path}.lightmap"
+            self.instance(m.lightmap, LightMap, lp)
+            self.file_path(m.lightmap.path, f"{lp}.path")
+            self.choice(m.lightmap.mode, ("multiply", "add"), f"{lp}.mode")
+            self.in_range(m.lightmap.intensity, f"{lp}.intensity", 0, 1e6)
+            self.choice(m.lightmap.colorspace, ("auto", "srgb", "linear"), f"{lp}.colorspace")
+            mg = m.lightmap.margin
+            if not isinstance(mg, int) or isinstance(mg, bool) or not 0 <= mg <= 64:
+                self.fail(f"{lp}.margin", f"must be an integer in [0, 64] (got {_fmt(mg)})")
         if m.bump is not None:
             bp = f"{path}.bump"
             self.instance(m.bump, BumpMap, bp)

@@ -52,6 +52,25 @@ fn eye_vector(v: vec3f) -> vec3f {
 }
 #include "bump.wgsl"
 #endif
+#if HAS_LIGHTMAP
+@group(1) @binding(10) var<storage, read> uvs2: array<f32>;
+@group(1) @binding(11) var lightmap_texture: texture_2d<f32>;
+#include "textures.wgsl"
+
+fn fetch_uv2(i: u32) -> vec2f {
+    return vec2f(uvs2[2u * i], uvs2[2u * i + 1u]);
+}
+
+// Light map (fragment): "multiply" I x intensity L, "add" I + intensity k_d L.
+// Bilinear on level 0, clamped; the map was dilated around its charts on the CPU.
+fn apply_lightmap(color: vec3f, base: vec3f, uv2: vec2f) -> vec3f {
+    let l = sample_bilinear(lightmap_texture, 0, uv2, vec2u(WRAP_CLAMP, WRAP_CLAMP)).rgb * object.lightmap_intensity;
+    if object.lightmap_mode == 0u {
+        return color * l;
+    }
+    return color + base * l;
+}
+#endif
 #if HAS_ENV
 @group(1) @binding(7) var env_map: texture_2d_array<f32>;
 #include "cubemap.wgsl"

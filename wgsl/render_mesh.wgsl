@@ -24,6 +24,9 @@ struct PhongVarying {
     @location(6) pu: vec3f,           // eye-space dP/du, dP/dv
     @location(7) pv: vec3f,
 #endif
+#if HAS_LIGHTMAP
+    @location(8) uv2: vec2f,          // light-map uvs
+#endif
 }
 
 @vertex
@@ -42,6 +45,9 @@ fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
     out.bump_uv = fetch_uv(i);
     out.pu = eye_vector(fetch_pu(i));
     out.pv = eye_vector(fetch_pv(i));
+#endif
+#if HAS_LIGHTMAP
+    out.uv2 = fetch_uv2(i);
 #endif
     return out;
 }
@@ -71,6 +77,9 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let e2w = mat3x3f(frame.eye_to_world[0].xyz, frame.eye_to_world[1].xyz, frame.eye_to_world[2].xyz);
     let env = sample_cube(env_map, env_direction(geometry.view, geometry.normal, object.env_refraction, e2w));
     color = env_combine(color, env.rgb, object.env_combine, object.env_reflectivity);
+#endif
+#if HAS_LIGHTMAP
+    color = apply_lightmap(color, object.material.k_d, in.uv2);
 #endif
     return vec4f(color, 1.0);
 }
@@ -123,6 +132,9 @@ struct GouraudVarying {
     @location(4) p_obj: vec3f,
     @location(5) n_obj: vec3f,
 #endif
+#if HAS_LIGHTMAP
+    @location(6) uv2: vec2f,
+#endif
 }
 
 @vertex
@@ -139,6 +151,9 @@ fn vs_gouraud(@builtin(vertex_index) i: u32) -> GouraudVarying {
 #else
     out.color = colors[i];
 #endif
+#if HAS_LIGHTMAP
+    out.uv2 = fetch_uv2(i);
+#endif
     return out;
 }
 
@@ -146,9 +161,17 @@ fn vs_gouraud(@builtin(vertex_index) i: u32) -> GouraudVarying {
 fn fs_gouraud(in: GouraudVarying) -> @location(0) vec4f {
 #if HAS_TEXTURE
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
-    return combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+    var c = combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+#if HAS_LIGHTMAP
+    c = vec4f(apply_lightmap(c.xyz, object.material.k_d, in.uv2), 1.0);
+#endif
+    return c;
+#else
+#if HAS_LIGHTMAP
+    return vec4f(apply_lightmap(in.color.xyz, object.material.k_d, in.uv2), 1.0);
 #else
     return in.color;
+#endif
 #endif
 }
 #endif
@@ -165,6 +188,9 @@ struct FlatVarying {
     @location(3) uv: vec2f,
     @location(4) p_obj: vec3f,
     @location(5) n_obj: vec3f,
+#endif
+#if HAS_LIGHTMAP
+    @location(6) uv2: vec2f,
 #endif
 }
 
@@ -185,6 +211,9 @@ fn vs_flat(@builtin(vertex_index) k: u32) -> FlatVarying {
 #else
     out.color = colors[f];
 #endif
+#if HAS_LIGHTMAP
+    out.uv2 = fetch_uv2(i);
+#endif
     return out;
 }
 
@@ -192,9 +221,17 @@ fn vs_flat(@builtin(vertex_index) k: u32) -> FlatVarying {
 fn fs_flat(in: FlatVarying) -> @location(0) vec4f {
 #if HAS_TEXTURE
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
-    return combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+    var c = combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+#if HAS_LIGHTMAP
+    c = vec4f(apply_lightmap(c.xyz, object.material.k_d, in.uv2), 1.0);
+#endif
+    return c;
+#else
+#if HAS_LIGHTMAP
+    return vec4f(apply_lightmap(in.color.xyz, object.material.k_d, in.uv2), 1.0);
 #else
     return in.color;
+#endif
 #endif
 }
 #endif

@@ -219,6 +219,8 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
         material = obj.record["material"]
         if obj.texture is not None:
             c, b = _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys)
+            if obj.lightmap is not None:
+                c, b = apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan)
             color[sel] = c
             bound[sel] = b
             continue
@@ -245,6 +247,8 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             cf = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
             bf = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)["total"]
             c, b = cf[fid], bf[fid]
+        if obj.lightmap is not None:
+            c, b = apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan)
         color[sel] = c
         bound[sel] = b
     return color, bound, covered
@@ -507,3 +511,32 @@ def apply_env(plan, obj, g, p, dp, dn, c, b):
     else:
         bound = b * (1 - r + (np.abs(env) + denv) * r) + np.abs(c) * denv * r
     return out, bound + 4 * EPS * (np.abs(out) + np.abs(c) + np.abs(env))
+
+
+# -- light maps ---------------------------------------------------------------------------------------
+
+def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
+    """Twin of apply_lightmap (wgsl/mesh_common.wgsl): the light map at the interpolated uv2, and
+    the bound through the mode: the uv2's interpolation error by perturbation of the lookup, and
+    the bilinear arithmetic."""
+    from .texture import WRAP_MODES, sample_bilinear
+    faces = obj.mesh.faces.astype(np.int64)
+    levels = [obj.lightmap["image"].astype(np.float64)]
+    uv2, _ = interpolate(obj.mesh.uvs2.astype(np.float64), faces, fid, bary)
+    duv = interpolation_allowance(obj.mesh.uvs2.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
+    wrap = (WRAP_MODES["clamp"], WRAP_MODES["clamp"])
+    inten = float(obj.record["lightmap_intensity"])
+    L = sample_bilinear(levels, 0, uv2, wrap)[:, :3]
+    spread = np.zeros(len(L))
+    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        spread = np.maximum(spread, np.abs(sample_bilinear(levels, 0, uv2 + duv[:, None] * np.array(d, float), wrap)[:, :3] - L).max(-1))
+    dL = (2 * spread + 8 * EPS * np.abs(levels[0]).max())[:, None] * inten
+    L = L * inten
+    if obj.lightmap["mode"] == "multiply":
+        out = c * L
+        bnd = b * (np.abs(L) + dL) + np.abs(c) * dL
+    else:
+        base = obj.record["material"]["k_d"].astype(np.float64)
+        out = c + base * L
+        bnd = b + base * dL
+    return out, bnd + 4 * EPS * (np.abs(out) + np.abs(c))
