@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 import wgpu_illum as wi
-from wgpu_illum.scene import BumpMap, EnvMap, Texture
+from wgpu_illum.scene import BumpMap, Displacement, EnvMap, LightMap, Texture
 
 ROOT = Path(__file__).resolve().parents[1]
 TEX = ROOT / "assets" / "textures"
@@ -32,6 +32,12 @@ def variants():
     s = copy.deepcopy(base)
     s.materials["red_plastic"].bump = BumpMap(path=str(TEX / "studs.exr"), scale=0.004)
     out["bump map (sphere)"] = s
+    s = copy.deepcopy(base)
+    s.objects[1].displacement = Displacement(path=str(TEX / "studs.exr"), scale=0.08, level=3)
+    out["displacement map (sphere, level 3: 147k triangles)"] = s
+    s = copy.deepcopy(base)
+    s.materials["default"].lightmap = LightMap(path=str(TEX / "lightmap.exr"))
+    out["light map (ground, xatlas uv2)"] = s
     return out
 
 
