@@ -100,3 +100,26 @@ def test_cube_faces_must_match(tmp_path, face_paths):
               objects=[Object(primitive=Primitive("sphere"))])
     with pytest.raises(InputError, match="square and all the same size"):
         make_plan(s, MeshCache())
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+def test_cross_layouts(renderer, tmp_path, vertical):
+    from wgpu_illum.textures import cross_to_faces, faces_to_cross
+    rng = np.random.default_rng(1)
+    faces = rng.uniform(0, 1, (6, 8, 8, 4)).astype(np.float32)
+    faces[..., 3] = 1
+    cross = faces_to_cross(faces, vertical)
+    np.testing.assert_array_equal(cross_to_faces(cross), faces)
+    write_image(tmp_path / "cross.exr", cross)
+    s = Scene(camera=Camera(eye=(0, 0, 4)), materials={"default": Material(k_a=(0, 0, 0), k_d=(0, 0, 0),
+                                                                           env=EnvMap(cross=str(tmp_path / "cross.exr")))},
+              objects=[Object(primitive=Primitive("sphere", {"segments": 48, "rings": 24}))], output=Output(width=64, height=64))
+    res = renderer.render_frame(s, visibility=True)
+    np.testing.assert_array_equal(res.plan.objects[0].env["faces"], faces)
+    ref, bound, covered = reshade(res.plan, res.visibility)
+    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    write_image(tmp_path / "bad.exr", np.ones((8, 10, 4), np.float32))
+    from wgpu_illum.plan import MeshCache, make_plan
+    s.materials["default"].env = EnvMap(cross=str(tmp_path / "bad.exr"))
+    with pytest.raises(InputError, match="a cube cross must be 4:3"):
+        make_plan(s, MeshCache())

@@ -186,6 +186,7 @@ class EnvMap:
     cube of `size` on the GPU).  Phong shading only (a per-vertex reflection would smear it)."""
     faces: list[str] = field(default_factory=list)
     equirect: str | Path | None = None
+    cross: str | Path | None = None       # a horizontal (4:3) or vertical (3:4) cross of the six faces
     size: int = 256
     colorspace: Literal["auto", "srgb", "linear"] = "auto"
     combine: Literal["multiply", "mix", "add"] = "mix"
@@ -1076,16 +1077,20 @@ class _Validator:
         if m.env is not None:
             e, ep = m.env, f"{path}.env"
             self.instance(e, EnvMap, ep)
-            if bool(e.faces) == (e.equirect is not None):
-                self.fail(ep, "give exactly one of faces (6 images) / equirect (got "
-                          f"{'both' if e.faces else 'neither'})")
+            given = [k for k, v in (("faces", bool(e.faces)), ("equirect", e.equirect is not None),
+                                    ("cross", e.cross is not None)) if v]
+            if len(given) != 1:
+                self.fail(ep, "give exactly one of faces (6 images) / equirect / cross "
+                          f"(got {', '.join(given) if given else 'none'})")
             if e.faces:
                 if len(e.faces) != 6:
                     self.fail(f"{ep}.faces", f"must list 6 images +X, -X, +Y, -Y, +Z, -Z (got {len(e.faces)})")
                 for k, f in enumerate(e.faces):
                     self.file_path(f, f"{ep}.faces[{k}]")
-            else:
+            elif e.equirect is not None:
                 self.file_path(e.equirect, f"{ep}.equirect")
+            else:
+                self.file_path(e.cross, f"{ep}.cross")
             if not isinstance(e.size, int) or isinstance(e.size, bool) or not 1 <= e.size <= 4096:
                 self.fail(f"{ep}.size", f"must be an integer in [1, 4096] (got {_fmt(e.size)})")
             self.choice(e.colorspace, ("auto", "srgb", "linear"), f"{ep}.colorspace")

@@ -214,6 +214,40 @@ class GpuCube:
         return np.ascontiguousarray(a).view(np.float32).reshape(6, n, n, 4)
 
 
+# Cross layouts, in face-size cells (column, row); each cell holds the face as the face table
+# sees it (s right, t down), except the vertical cross's -Z, stored rotated by 180 degrees.
+CROSS_H = {0: (2, 1), 1: (0, 1), 2: (1, 0), 3: (1, 2), 4: (1, 1), 5: (3, 1)}      # 4 x 3 cells
+CROSS_V = {0: (2, 1), 1: (0, 1), 2: (1, 0), 3: (1, 2), 4: (1, 1), 5: (1, 3)}      # 3 x 4 cells
+
+
+def cross_to_faces(img: np.ndarray, source=None, field=None) -> np.ndarray:
+    """(6, n, n, 4) faces of a horizontal (4:3) or vertical (3:4) cross image."""
+    h, w = img.shape[:2]
+    if w * 3 == h * 4 and w % 4 == 0:
+        n, layout_, vertical = w // 4, CROSS_H, False
+    elif h * 3 == w * 4 and w % 3 == 0:
+        n, layout_, vertical = w // 3, CROSS_V, True
+    else:
+        raise InputError(source, field, f"a cube cross must be 4:3 (horizontal) or 3:4 (vertical) with square "
+                         f"cells (got {w}x{h})")
+    faces = np.stack([img[r * n:(r + 1) * n, c * n:(c + 1) * n] for c, r in (layout_[k] for k in range(6))])
+    if vertical:
+        faces[5] = faces[5][::-1, ::-1]
+    return faces
+
+
+def faces_to_cross(faces: np.ndarray, vertical: bool = False) -> np.ndarray:
+    """The inverse of cross_to_faces (empty cells black): for tests and tools."""
+    n = faces.shape[1]
+    lay = CROSS_V if vertical else CROSS_H
+    w, h = (3 * n, 4 * n) if vertical else (4 * n, 3 * n)
+    out = np.zeros((h, w, faces.shape[3]), faces.dtype)
+    for k, (c, r) in lay.items():
+        f = faces[k][::-1, ::-1] if (vertical and k == 5) else faces[k]
+        out[r * n:(r + 1) * n, c * n:(c + 1) * n] = f
+    return out
+
+
 def load_cube(env, scene, field: str, max_size: int = 16384):
     """(key, faces (6, n, n, 4) | None, equirect (h, w, 4) | None) of an EnvMap, checked before GPU work."""
     src = scene.source or "<scene>"
@@ -230,6 +264,10 @@ def load_cube(env, scene, field: str, max_size: int = 16384):
                              f"(got {', '.join(f'{s[1]}x{s[0]}' for s in (im.shape[:2] for im in imgs))})")
         key = ("cube",) + tuple(str(scene.resolve_path(f)) for f in env.faces) + (env.colorspace,)
         return key, np.stack(imgs), None
+    if getattr(env, "cross", None) is not None:
+        p = scene.resolve_path(env.cross, field=f"{field}.cross")
+        img = load_image(p, env.colorspace, source=src, field=f"{field}.cross", max_size=max_size)
+        return ("cross", str(p), env.colorspace), cross_to_faces(img, src, f"{field}.cross"), None
     p = scene.resolve_path(env.equirect, field=f"{field}.equirect")
     img = load_image(p, env.colorspace, source=src, field=f"{field}.equirect", max_size=max_size)
     return ("equirect", str(p), env.colorspace, int(env.size)), None, img
