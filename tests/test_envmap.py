@@ -123,3 +123,19 @@ def test_cross_layouts(renderer, tmp_path, vertical):
     s.materials["default"].env = EnvMap(cross=str(tmp_path / "bad.exr"))
     with pytest.raises(InputError, match="a cube cross must be 4:3"):
         make_plan(s, MeshCache())
+
+
+def test_environment_background(renderer):
+    s = load_scene(ROOT / "assets" / "scenes" / "envmap.toml").with_overrides(width=120, height=68)
+    assert s.background_env is not None
+    res = renderer.render_frame(s, visibility=True)
+    ref, bound, covered = reshade(res.plan, res.visibility)
+    bg = ~covered
+    assert bg.sum() > 1000
+    assert (np.abs(res.color[..., :3] - ref)[bg] <= bound[bg]).all()
+    assert res.color[bg][:, :3].std(0).max() > 0.05          # the sky and its horizon, not a flat colour
+    # orthographic: every background pixel looks along -z of the eye
+    s.camera.type, s.camera.height = "orthographic", 4.0
+    res = renderer.render_frame(s, visibility=True)
+    ref, bound, covered = reshade(res.plan, res.visibility)
+    assert (np.abs(res.color[..., :3] - ref)[~covered] <= bound[~covered]).all()

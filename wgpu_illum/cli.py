@@ -122,7 +122,10 @@ def cmd_check(args) -> int:
         worst_all = max(worst_all, q.max())
         print(f"{obj.name[:24]:24} {obj.shading:8} {int(sel.sum()):8d} {e.max():12.3e} {rel.max():12.3e} "
               f"{q.max():14.4f} {int((q > 1).any(-1).sum()):5d}")
-    bg_bad = int((res.color[~covered][:, :3] != np.float32(res.plan.background[:3])).any(-1).sum())
+    if res.plan.background_env is not None:       # the environment as background: against its twin
+        bg_bad = int((err[~covered] > bound[~covered]).any(-1).sum())
+    else:
+        bg_bad = int((res.color[~covered][:, :3] != np.float32(res.plan.background[:3])).any(-1).sum())
     print(f"covered {int(covered.sum())} px, of which {int(edges.sum())} on face/object edges; "
           f"background pixels off: {bg_bad}")
     if args.heatmap:

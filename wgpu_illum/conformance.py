@@ -203,7 +203,7 @@ def image_report(renderer, case: ImageCase, heatmap_dir: Path | None = None) -> 
     g = res.color[..., :3].astype(np.float64)
     fig = figures(g[full], ref[full], bound[full])
     # FLIP over the whole frame (partial and background pixels as rendered in both images)
-    ref_img = np.where(covered[..., None], ref, g)
+    ref_img = np.where(covered[..., None], ref, ref if res.plan.background_env is not None else g)
     fig.flip = flip_mean(ref_img, g)
     if fig.flip is not None:
         fig.flip_tol = max(flip_mean(ref_img, ref_img + bound * covered[..., None]),

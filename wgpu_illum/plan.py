@@ -62,6 +62,7 @@ class FramePlan:
     objects: list = field(default_factory=list)
     light_indices: np.ndarray | None = None   # (sum of counts,) uint32 when light culling is on
     light_cull: float | None = None
+    background_env: dict | None = None        # the environment drawn as the background
 
     @property
     def light_kinds(self) -> set:
@@ -382,6 +383,10 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
                                                    DEFAULT_BUDGET if budget is None else float(budget),
                                                    meshes.spread(key, mesh))
         plan.objects.append(op)
+    if getattr(scene, "background_env", None) is not None:
+        from .textures import load_cube
+        bkey, bfaces, beq = load_cube(scene.background_env, scene, "background_env", max_texture)
+        plan.background_env = {"key": bkey, "faces": bfaces, "equirect": beq, "size": int(scene.background_env.size)}
     if light_cull is not None:
         if not (light_cull >= 0 and math.isfinite(light_cull)):
             raise InputError(src, "light_cull", f"must be a finite number >= 0 (got {light_cull})")

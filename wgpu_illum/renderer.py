@@ -334,13 +334,30 @@ class Renderer:
             self._textures[key] = GpuTexture(self.ctx, obj.texture["image"], mipmaps=True, label=str(key[1]))
         return self._textures[key]
 
-    def _cube_gpu(self, obj: ObjectPlan):
+    def _cube_gpu(self, obj: ObjectPlan | None = None, env: dict | None = None):
         from .textures import GpuCube
-        key = obj.env["key"]
+        e = env if env is not None else obj.env
+        key = e["key"]
         if key not in self._textures:
-            e = obj.env
             self._textures[key] = GpuCube(self.ctx, faces=e["faces"], equirect=e["equirect"], size=e["size"])
         return self._textures[key]
+
+    def _draw_background(self, rp, plan: FramePlan, fmt: str, samples: int):
+        """The environment as the background: a full-screen triangle, no depth write."""
+        ctx = self.ctx
+        module, _ = ctx.shader("render_background.wgsl", ())
+        pipeline = ctx.pipeline(("render_background", fmt, samples), lambda: ctx.device.create_render_pipeline(
+            layout="auto", vertex={"module": module, "entry_point": "vs_background", "buffers": []},
+            primitive={"topology": "triangle-list", "cull_mode": "none"},
+            depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": False, "depth_compare": "always"},
+            multisample={"count": samples},
+            fragment={"module": module, "entry_point": "fs_background", "targets": [{"format": fmt}]}))
+        cube = self._cube_gpu(env=plan.background_env)
+        bg = self._bind(pipeline, 0, ("background", id(cube)), lambda: [
+            {"binding": 0, "resource": {"buffer": self._frame_buf}}, {"binding": 1, "resource": cube.view}])
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, bg)
+        rp.draw(3)
 
     def _apply_displacement(self, obj: ObjectPlan):
         """Replace obj.mesh by its displaced subdivision, made on the GPU (cs_displace) once per
@@ -501,6 +518,8 @@ class Renderer:
             color_attachments=[color_att], timestamp_writes=stamp("render"),
             depth_stencil_attachment={"view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"})
+        if plan.background_env is not None:
+            self._draw_background(rp, plan, fmt, samples)
         for obj, slot, mesh in draw_order:
             pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples, obj)
             rp.set_pipeline(pipeline)

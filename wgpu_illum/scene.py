@@ -272,6 +272,7 @@ class Scene:
     ambient: Vec3 = (0.0, 0.0, 0.0)       # global ambient I_a
     viewer: Literal["local", "infinite"] = "local"
     auto_error: float | None = None       # shading = "auto": Gouraud where its predicted error <= this (default 1/255)
+    background_env: EnvMap | None = None  # draw this cube environment as the background (combine/reflectivity unused)
     materials: dict = field(default_factory=lambda: {"default": Material()})
     objects: list = field(default_factory=list)
     output: Output = field(default_factory=Output)
@@ -943,6 +944,8 @@ class _Validator:
         self.instance(scene, Scene, "")
         self.colour(scene.ambient, "ambient")
         self.choice(scene.viewer, VIEWER_MODES, "viewer")
+        if scene.background_env is not None:
+            self.envmap(scene.background_env, "background_env")
         if scene.auto_error is not None:
             e = self.number(scene.auto_error, "auto_error")
             if not (e >= 0):
@@ -1075,7 +1078,10 @@ class _Validator:
             self.in_range(m.bump.scale, f"{bp}.scale", -1e6, 1e6)
             self.choice(m.bump.colorspace, ("auto", "srgb", "linear"), f"{bp}.colorspace")
         if m.env is not None:
-            e, ep = m.env, f"{path}.env"
+            self.envmap(m.env, f"{path}.env")
+
+    def envmap(self, e, ep: str):
+        if True:
             self.instance(e, EnvMap, ep)
             given = [k for k, v in (("faces", bool(e.faces)), ("equirect", e.equirect is not None),
                                     ("cross", e.cross is not None)) if v]

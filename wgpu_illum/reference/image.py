@@ -203,6 +203,10 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
     color = np.broadcast_to(np.asarray(plan.background[:3], dtype=np.float64), (h, w, 3)).copy()
     bound = np.zeros((h, w, 3))
     covered = visibility[..., 0] > 0
+    if plan.background_env is not None:
+        c, b = background(plan, ~covered)
+        color[~covered] = c
+        bound[~covered] = b
     bary_all = visibility[..., 2:4].copy().view(np.float32).astype(np.float64)
     for obj in plan.objects:
         sel = visibility[..., 0] == obj.index + 1
@@ -540,3 +544,40 @@ def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
         out = c + base * L
         bnd = b + base * dL
     return out, bnd + 4 * EPS * (np.abs(out) + np.abs(c))
+
+
+def background(plan, sel):
+    """Twin of fs_background (wgsl/render_background.wgsl) at the pixels ``sel``: the cube map
+    along each pixel centre's world ray; the bound from the ray's float32 rounding (perturbation)
+    plus, for an equirect cube, the conversion's own bound."""
+    from . import cubemap as CM
+    from .cubemap import equirect_to_cube
+    e = plan.background_env
+    key = ("bg",) + tuple(e["key"])
+    if key not in _CUBES:
+        _CUBES[key] = (np.asarray(e["faces"], np.float64), None) if e["faces"] is not None else \
+            equirect_to_cube(e["equirect"], e["size"], with_bound=True)
+    cube, cube_bound = _CUBES[key]
+    ys, xs = np.nonzero(sel)
+    ndc_x = (xs + 0.5) / plan.width * 2 - 1
+    ndc_y = 1 - (ys + 0.5) / plan.height * 2
+    p32 = plan.frame["projection"].T.astype(np.float64)
+    if p32[3, 3] != 0:
+        d = np.broadcast_to([0.0, 0.0, -1.0], (len(xs), 3)).copy()
+    else:
+        d = np.stack([ndc_x / p32[0, 0], ndc_y / p32[1, 1], -np.ones_like(ndc_x)], -1)
+    e2w = plan.frame["eye_to_world"].T[:3, :3].astype(np.float64)
+    dw = d @ e2w.T
+    c = CM.sample_cube(cube, dw)[..., :3]
+    spread = np.zeros(len(c))
+    dd = 16 * EPS * (1 + np.abs(d).max(-1)) + 4 * EPS * (np.abs(ndc_x) + np.abs(ndc_y))   # the interpolated ndc too
+    nrm = np.linalg.norm(dw, axis=-1, keepdims=True)
+    for k in range(3):
+        for sgn in (-1, 1):
+            u = np.zeros(3)
+            u[k] = sgn
+            spread = np.maximum(spread, np.abs(CM.sample_cube(cube, dw + dd[:, None] * nrm * u)[..., :3] - c).max(-1))
+    b = (2 * spread + 8 * EPS * np.abs(cube).max())[:, None] + 4 * EPS * np.abs(c)
+    if cube_bound is not None:
+        b = b + CM.sample_cube(cube_bound, dw)[..., :1]
+    return c, b
