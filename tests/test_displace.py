@@ -90,3 +90,16 @@ def test_example_scene(renderer):
     res = renderer.render_frame(s, visibility=True)
     ref, bound, covered = reshade(res.plan, res.visibility)
     assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+
+
+def test_adaptive_level_follows_the_view(renderer):
+    levels = []
+    for dist in (2.5, 8.0, 30.0):
+        s = _scene()
+        s.camera.eye = (0, 0.4, dist)
+        s.objects[0].displacement = Displacement(path=STUDS, scale=0.08, level=5, adaptive=True, tolerance=2.0)
+        res = renderer.render_frame(s, visibility=True)
+        levels.append(res.plan.objects[0].displace["level"])
+        ref, bound, covered = reshade(res.plan, res.visibility)
+        assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    assert levels[0] > levels[1] >= levels[2] and levels[0] <= 5

@@ -98,7 +98,7 @@ class MeshCache:
             mesh = self._meshes[base_key]
             if mirrored:
                 mesh = MeshData(mesh.positions, mesh.normals, np.ascontiguousarray(mesh.faces[:, [0, 2, 1]]),
-                                mesh.uvs, mesh.normals_from_file)
+                                mesh.uvs, mesh.normals_from_file, mesh.uvs2)
             self._meshes[key] = mesh
         return self._meshes[key], key
 
@@ -249,6 +249,23 @@ def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[
     return kept, culled, err
 
 
+def adaptive_level(mesh: MeshData, mv: np.ndarray, proj: np.ndarray, w: int, h: int, tol: float, max_level: int) -> int:
+    """The smallest subdivision level (<= max_level) at which every edge of the mesh, split into
+    2^level, projects to at most ``tol`` pixels in this view (edges behind the eye count as
+    their length at the near plane's scale).  One level per object keeps shared edges identical."""
+    p = mesh.positions.astype(np.float64) @ mv[:3, :3].T + mv[:3, 3]
+    clip = p @ proj[:3, :3].T + proj[:3, 3]
+    wc = np.maximum(p @ proj[3, :3] + proj[3, 3], 1e-6) if proj[3, 2] != 0 else np.ones(len(p))
+    win = np.stack([clip[:, 0] / wc * 0.5 * w, clip[:, 1] / wc * 0.5 * h], -1)
+    f = mesh.faces.astype(np.int64)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    longest = float(np.linalg.norm(win[e[:, 0]] - win[e[:, 1]], axis=1).max()) if len(e) else 0.0
+    level = 0
+    while level < max_level and longest / (1 << level) > tol:
+        level += 1
+    return level
+
+
 def uvmap_record(t, mesh: MeshData) -> tuple[str, np.ndarray]:
     """("mesh" | "intermediate", UvMapping record) of a Texture on a mesh.  mapping = "mesh" on a
     mesh without uvs falls back to a spherical mapping (centroid O-mapping) around the mesh's
@@ -349,7 +366,10 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
                 raise InputError(src, f"objects[{i}].displacement.level", f"{mesh.faces.shape[0]} triangles x 4^{dm.level} "
                                  f"= {mesh.faces.shape[0] * n * n} exceeds {MAX_TRIANGLES} (lower the level)")
             dkey, dimg = meshes.image(scene, f"objects[{i}].displacement.path", dm)
-            op.displace = {"key": dkey, "image": dimg, "scale": float(dm.scale), "level": int(dm.level)}
+            level = int(dm.level)
+            if dm.adaptive:
+                level = adaptive_level(mesh, mv, proj, out.width, out.height, float(dm.tolerance), level)
+            op.displace = {"key": dkey, "image": dimg, "scale": float(dm.scale), "level": level}
         bm = getattr(material, "bump", None)
         if bm is not None:
             bfield = f"materials.{obj.material}.bump"

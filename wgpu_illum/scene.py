@@ -241,7 +241,9 @@ class Displacement:
     bump map.  Needs mesh uvs; renders with any shading mode."""
     path: str | Path = ""
     scale: float = 0.1
-    level: int = 3
+    level: int = 3                        # 0..6 (with adaptive: the largest level allowed)
+    adaptive: bool = False                # the smallest level whose edges project below `tolerance`
+    tolerance: float = 2.0                # pixels, for adaptive
     colorspace: Literal["auto", "srgb", "linear"] = "linear"
 
 
@@ -1154,6 +1156,11 @@ class _Validator:
             lv = obj.displacement.level
             if not isinstance(lv, int) or isinstance(lv, bool) or not 0 <= lv <= 6:
                 self.fail(f"{dp}.level", f"must be an integer in [0, 6] (got {_fmt(lv)})")
+            if not isinstance(obj.displacement.adaptive, bool):
+                self.fail(f"{dp}.adaptive", f"expected true or false (got {_fmt(obj.displacement.adaptive)})")
+            tol = self.number(obj.displacement.tolerance, f"{dp}.tolerance")
+            if not tol > 0:
+                self.fail(f"{dp}.tolerance", f"must be > 0 pixels (got {_fmt(obj.displacement.tolerance)})")
             self.choice(obj.displacement.colorspace, ("auto", "srgb", "linear"), f"{dp}.colorspace")
         self.choice(obj.normals, NORMAL_MODES, f"{path}.normals")
         self.transform(obj.transform, f"{path}.transform")
