@@ -95,3 +95,35 @@ def test_load_image_colour_spaces_and_errors(tmp_path):
         assert "s.toml: materials.m.texture:" in str(e.value) and needle in str(e.value)
     with pytest.raises(InputError, match=r"each side must be in \[1, 4\]"):
         load_image(tmp_path / "a.png", max_size=4)                       # refused from the header
+
+
+def test_bad_images_get_clear_errors(tmp_path):
+    """Truncated or corrupt EXR/HDR/PNG, unsupported channel counts, oversized headers: one
+    InputError naming the file and field, before any pixel reaches the GPU."""
+    import OpenImageIO as oiio
+    from wgpu_illum.output import write_image
+    img = np.random.default_rng(0).uniform(0, 1, (32, 32, 4)).astype(np.float32)
+    write_image(tmp_path / "ok.exr", img)
+    data = (tmp_path / "ok.exr").read_bytes()
+    (tmp_path / "trunc.exr").write_bytes(data[: len(data) // 2])
+    write_image(tmp_path / "ok.png", img)
+    png = (tmp_path / "ok.png").read_bytes()
+    (tmp_path / "trunc.png").write_bytes(png[: len(png) // 2])
+    out = oiio.ImageOutput.create(str(tmp_path / "ok.hdr"))
+    out.open(str(tmp_path / "ok.hdr"), oiio.ImageSpec(32, 32, 3, "float"))
+    out.write_image(img[..., :3])
+    out.close()
+    (tmp_path / "trunc.hdr").write_bytes((tmp_path / "ok.hdr").read_bytes()[:200])
+    five = tmp_path / "five.exr"
+    out = oiio.ImageOutput.create(str(five))
+    out.open(str(five), oiio.ImageSpec(4, 4, 5, "float"))
+    out.write_image(np.zeros((4, 4, 5), np.float32))
+    out.close()
+    assert load_image(tmp_path / "ok.hdr").shape == (32, 32, 4)
+    for name, needle in (("trunc.exr", ""), ("trunc.png", ""), ("trunc.hdr", ""), ("five.exr", "5 channels")):
+        with pytest.raises(InputError) as e:
+            load_image(tmp_path / name, source="s.toml", field="materials.m.texture.path")
+        msg = str(e.value)
+        assert msg.startswith("s.toml: materials.m.texture.path:") and needle in msg and "\n" not in msg, msg
+    with pytest.raises(InputError, match=r"each side must be in \[1, 16\]"):
+        load_image(tmp_path / "ok.exr", max_size=16)
