@@ -442,6 +442,31 @@ def _strategies():
         names = draw(st.lists(st.sampled_from(["red", "gold", "jade", "default", "two words", "ünï"]),
                               max_size=2, unique=True))
         d["materials"] = {n: draw(material()) for n in names}
+        # maps on some materials (each references small image files written beside the scene):
+        # combinations the renderer refuses (a bump map on a Gouraud object, a texture on a
+        # mesh without uvs...) must give their documented one-line errors
+        for n in names:
+            kind = draw(st.integers(0, 9))
+            if kind == 1:
+                files["maps/t.png"] = _image_bytes("png")
+                d["materials"][n]["texture"] = {
+                    "path": "maps/t.png", "filter": draw(st.sampled_from(["nearest", "linear", "trilinear"])),
+                    "wrap": draw(st.lists(st.sampled_from(["repeat", "clamp", "mirror"]), min_size=2, max_size=2)),
+                    "mapping": draw(st.sampled_from(["mesh", "planar", "cylindrical", "spherical", "box"])),
+                    "omap": draw(st.sampled_from(["object_normal", "surface_normal", "centroid"]))}
+            elif kind == 2:
+                files["maps/e.exr"] = _image_bytes("exr")
+                d["materials"][n]["env"] = {"equirect": "maps/e.exr", "size": draw(st.integers(1, 16)),
+                                            "combine": draw(st.sampled_from(["multiply", "mix", "add"])),
+                                            "refraction": draw(st.sampled_from([0.0, 0.7, 1.5]))}
+            elif kind == 3:
+                files["maps/h.exr"] = _image_bytes("exr")
+                d["materials"][n]["bump"] = {"path": "maps/h.exr", "scale": draw(st.floats(-0.01, 0.01)),
+                                             "kind": draw(st.sampled_from(["height", "normal"]))}
+            elif kind == 4:
+                files["maps/l.exr"] = _image_bytes("exr")
+                d["materials"][n]["lightmap"] = {"path": "maps/l.exr", "mode": draw(st.sampled_from(["multiply", "add"])),
+                                                 "margin": draw(st.integers(0, 3))}
         choices = names + ["default"]
         objs = []
         for i in range(draw(st.integers(0, 3))):
@@ -465,6 +490,10 @@ def _strategies():
                                   "scale": draw(st.one_of(s, st.tuples(s, s, s).map(list)))}
             if draw(st.integers(0, 3)) == 0:
                 o["name"] = f"object {i}"
+            if draw(st.integers(0, 9)) == 0:
+                files["maps/d.exr"] = _image_bytes("exr")
+                o["displacement"] = {"path": "maps/d.exr", "scale": draw(st.floats(-0.2, 0.2)),
+                                     "level": draw(st.integers(0, 2)), "adaptive": draw(st.booleans())}
             objs.append(o)
         d["objects"] = objs
         out = {"width": draw(st.integers(1, 64)), "height": draw(st.integers(1, 48))}
@@ -894,6 +923,26 @@ def _warnings_to_stderr():
         warnings.simplefilter("default")
         warnings.showwarning = show
         yield
+
+
+_IMAGES: dict = {}
+
+
+def _image_bytes(fmt: str) -> bytes:
+    """A small image file's bytes (made once): an 8x4 PNG or EXR with varying texels."""
+    if fmt not in _IMAGES:
+        import tempfile
+
+        import numpy as np
+
+        from .output import write_image
+        img = np.ones((4, 8, 4), np.float32)
+        img[..., :3] = np.linspace(0.05, 0.95, 32).reshape(4, 8, 1)
+        with tempfile.TemporaryDirectory() as d:
+            p = Path(d) / f"i.{fmt}"
+            write_image(p, img)
+            _IMAGES[fmt] = p.read_bytes()
+    return _IMAGES[fmt]
 
 
 def run_case(case: Case, *, time_limit: float = CASE_TIME_LIMIT, workdir: str | os.PathLike | None = None,
