@@ -996,7 +996,23 @@ def with_lightmap_uvs(mesh: "MeshData") -> "MeshData":
     if mesh.uvs2 is not None:
         return mesh
     import xatlas
-    vmap, faces, uv2 = xatlas.parametrize(mesh.positions, mesh.faces)
+    # xatlas asserts (on the C stderr) on zero-area faces: chart only the others; the degenerate
+    # ones keep their vertices with uv2 = 0 (they cover no pixel)
+    fn = np.cross(*(mesh.positions[mesh.faces[:, k]].astype(np.float64) - mesh.positions[mesh.faces[:, 0]] for k in (1, 2)))
+    area = np.linalg.norm(fn, axis=1)
+    scale = max(float(np.abs(mesh.positions).max()), 1e-30) ** 2
+    good = np.isfinite(area) & (area > 1e-12 * scale)
+    if not good.any():
+        return MeshData(mesh.positions, mesh.normals, mesh.faces, mesh.uvs, mesh.normals_from_file,
+                        np.zeros((len(mesh.positions), 2), np.float32))
+    vmap, faces, uv2 = xatlas.parametrize(mesh.positions, mesh.faces[good])
+    bad_faces = mesh.faces[~good].astype(np.int64)
+    extra = np.unique(bad_faces) if len(bad_faces) else np.zeros(0, np.int64)
+    vmap = np.concatenate([vmap.astype(np.int64), extra])
+    remap = {int(v): len(vmap) - len(extra) + k for k, v in enumerate(extra)}
+    bad_new = np.vectorize(remap.get)(bad_faces) if len(bad_faces) else np.zeros((0, 3), np.int64)
+    faces = np.concatenate([faces.astype(np.int64), bad_new.reshape(-1, 3)])
+    uv2 = np.concatenate([uv2, np.zeros((len(extra), 2), np.float32)])
     return MeshData(mesh.positions[vmap], mesh.normals[vmap], faces.astype(np.uint32),
                     None if mesh.uvs is None else mesh.uvs[vmap], mesh.normals_from_file, uv2)
 

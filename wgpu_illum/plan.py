@@ -336,6 +336,10 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
         rec["num_faces"] = mesh.faces.shape[0]
         op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, shading, material.specular_model, mv, rec)
         lm = getattr(material, "lightmap", None)
+        if lm is not None and getattr(obj, "displacement", None) is not None:
+            raise InputError(src, f"objects[{i}].displacement", f"a displacement map and a light map (material "
+                             f"'{obj.material}') on one object are not supported together (the subdivided mesh "
+                             "has no light-map uvs)")
         if lm is not None:
             mesh, key = meshes.lightmap_mesh(key, mesh)
             op.mesh, op.mesh_key = mesh, key
