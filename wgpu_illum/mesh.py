@@ -996,16 +996,22 @@ def with_lightmap_uvs(mesh: "MeshData") -> "MeshData":
     if mesh.uvs2 is not None:
         return mesh
     import xatlas
-    # xatlas asserts (on the C stderr) on zero-area faces: chart only the others; the degenerate
-    # ones keep their vertices with uv2 = 0 (they cover no pixel)
-    fn = np.cross(*(mesh.positions[mesh.faces[:, k]].astype(np.float64) - mesh.positions[mesh.faces[:, 0]] for k in (1, 2)))
-    area = np.linalg.norm(fn, axis=1)
-    scale = max(float(np.abs(mesh.positions).max()), 1e-30) ** 2
-    good = np.isfinite(area) & (area > 1e-12 * scale)
+    # xatlas asserts (on the C stderr) on faces whose float32 normal does not normalise: chart only
+    # faces that are not slivers (area > 1e-6 x longest edge^2), on positions scaled to a unit box
+    # (uv2 is scale-invariant; huge coordinates would overflow its float32 cross products); the
+    # others keep their vertices with uv2 = 0 (they cover no pixel)
+    p64 = mesh.positions.astype(np.float64)
+    lo, hi = p64.min(0), p64.max(0)
+    unit = ((p64 - (lo + hi) / 2) / max(float(np.max(hi - lo)), 1e-300)).astype(np.float32)
+    q = unit.astype(np.float64)[mesh.faces.astype(np.int64)]
+    e = np.stack([q[:, 1] - q[:, 0], q[:, 2] - q[:, 1], q[:, 0] - q[:, 2]], 1)
+    area = np.linalg.norm(np.cross(e[:, 0], -e[:, 2]), axis=1)
+    longest = np.max(np.sum(e * e, -1), axis=1)
+    good = np.isfinite(area) & (area > 1e-6 * longest) & (longest > 1e-12)
     if not good.any():
         return MeshData(mesh.positions, mesh.normals, mesh.faces, mesh.uvs, mesh.normals_from_file,
                         np.zeros((len(mesh.positions), 2), np.float32))
-    vmap, faces, uv2 = xatlas.parametrize(mesh.positions, mesh.faces[good])
+    vmap, faces, uv2 = xatlas.parametrize(unit, mesh.faces[good])
     bad_faces = mesh.faces[~good].astype(np.int64)
     extra = np.unique(bad_faces) if len(bad_faces) else np.zeros(0, np.int64)
     vmap = np.concatenate([vmap.astype(np.int64), extra])
