@@ -265,39 +265,27 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
         for shading in ("flat", "gouraud", "phong"):
             s = _base_scene(w, h, lights, mat, shading, **extra)
             cases.append(ImageCase(f"{fname.replace(' ', '-').replace(',', '')}-{shading}", fname, s, note))
-    # maps: the texture example (mesh uvs, cylindrical, box and planar mappings; trilinear)
+    # maps: the example scenes, each loaded once; shadings None = as written (Phong-only maps)
     from pathlib import Path
     from .scene import load_scene
-    tex_scene = Path(__file__).resolve().parents[1] / "assets" / "scenes" / "textures.toml"
-    if tex_scene.is_file():
-        base = load_scene(tex_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h)
-        for shading in ("flat", "gouraud", "phong"):
-            cases.append(ImageCase(f"texture-maps-{shading}", "texture map", base.with_overrides(shading=shading),
-                                   "base-colour texture: mesh uvs, cylindrical, box, planar; trilinear"))
-    bump_scene = tex_scene.with_name("bump.toml")
-    if bump_scene.is_file():
-        cases.append(ImageCase("bump-map-phong", "bump map",
-                               load_scene(bump_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h),
-                               "height map, Blinn's perturbation, tangent frames from uvs"))
-    disp_scene = tex_scene.with_name("displacement.toml")
-    if disp_scene.is_file():
-        for shading in ("phong",):       # (the bump-mapped sphere beside it is Phong-only)
-            cases.append(ImageCase(f"displacement-{shading}", "displacement map",
-                                   load_scene(disp_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h,
-                                                                         shading=shading),
-                                   "GPU subdivision level 3, crack-free; bump map beside it"))
-    lm_scene = tex_scene.with_name("lightmap.toml")
-    if lm_scene.is_file():
-        for shading in ("flat", "gouraud", "phong"):
-            cases.append(ImageCase(f"light-map-{shading}", "light map",
-                                   load_scene(lm_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h,
-                                                                       shading=shading),
-                                   "xatlas uv2, dilation; multiply (texture x light map) and add"))
-    env_scene = tex_scene.with_name("envmap.toml")
-    if env_scene.is_file():
-        cases.append(ImageCase("environment-map-phong", "environment map",
-                               load_scene(env_scene).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h),
-                               "equirect sky to cube on the GPU; mix, add, refraction"))
+    scenes = Path(__file__).resolve().parents[1] / "assets" / "scenes"
+    map_cases = (
+        ("textures.toml", "texture-maps", "texture map", ("flat", "gouraud", "phong"),
+         "base-colour texture: mesh uvs, cylindrical, box, planar; trilinear"),
+        ("bump.toml", "bump-map", "bump map", (None,), "height map, Blinn's perturbation, tangent frames from uvs"),
+        ("displacement.toml", "displacement", "displacement map", ("phong",),
+         "GPU subdivision level 3, crack-free; bump map beside it (Phong-only)"),
+        ("lightmap.toml", "light-map", "light map", ("flat", "gouraud", "phong"),
+         "xatlas uv2, dilation; multiply (texture x light map) and add"),
+        ("envmap.toml", "environment-map", "environment map", (None,), "equirect sky to cube on the GPU; mix, add, refraction"),
+    )
+    for fname, prefix, feature, shadings, note in map_cases:
+        if not (scenes / fname).is_file():
+            continue
+        base = load_scene(scenes / fname).with_overrides(width=w, height=h * 9 // 12 if w == 128 else h)
+        for shading in shadings:
+            scene = base if shading is None else base.with_overrides(shading=shading)
+            cases.append(ImageCase(f"{prefix}-{shading or 'phong'}", feature, scene, note))
     return cases
 
 

@@ -393,13 +393,11 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
             if op.shading != "phong":
                 raise InputError(src, f"objects[{i}].shading", "an environment map needs shading = 'phong' "
                                  f"(per-vertex reflections smear it; material '{obj.material}') (got {op.shading!r})")
-            ck = ("cubefile", f"materials.{obj.material}.env")
             ekey, faces, eq = load_cube(e, scene, f"materials.{obj.material}.env", max_texture)
             rec["env_combine"] = ENV_COMBINES[e.combine]
             rec["env_reflectivity"] = float(e.reflectivity)
             rec["env_refraction"] = float(e.refraction)
             op.env = {"key": ekey, "faces": faces, "equirect": eq, "size": int(e.size)}
-            del ck
         if shading == "auto":
             from .auto import DEFAULT_BUDGET, choose
             budget = getattr(scene, "auto_error", None)

@@ -38,7 +38,6 @@ def shade_points_gpu(points: np.ndarray, materials: np.ndarray, lights: np.ndarr
     S = wgpu.BufferUsage
     frame_buf = ctx.buffer(np.asarray(frame, dtype=layout.dtype("Frame")), S.UNIFORM)
     light_buf = ctx.buffer(lights, S.STORAGE)
-    out_size = n * layout.dtype("ShadeTerms").itemsize
     max_binding = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
     chunk = max(1, min(n, max_binding // layout.dtype("ShadeTerms").itemsize, 65535 * 64))
     results = []
@@ -69,5 +68,4 @@ def shade_points_gpu(points: np.ndarray, materials: np.ndarray, lights: np.ndarr
             b.destroy()
     frame_buf.destroy()
     light_buf.destroy()
-    del out_size
     return np.concatenate(results)

@@ -391,16 +391,16 @@ class Renderer:
             entries = [{"binding": k, "resource": {"buffer": b}} for k, b in enumerate(bufs)]
             entries += [{"binding": 6, "resource": tex.view}, {"binding": 7, "resource": {"buffer": out}}]
             bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=entries)
+            groups = (nf * per + 63) // 64
+            if groups > 65535:
+                raise InputError("<scene>", "displacement.level", f"{nf * per} displaced vertices exceed one dispatch "
+                                 f"(65535 x 64); lower the level")
             enc = ctx.device.create_command_encoder(label="displacement")
             cp = enc.begin_compute_pass()
             cp.set_pipeline(pipe)
             cp.set_bind_group(0, bg)
-            groups = (nf * per + 63) // 64
-            cp.dispatch_workgroups(min(groups, 65535), 1, 1) if groups <= 65535 else None
+            cp.dispatch_workgroups(groups)
             cp.end()
-            if groups > 65535:
-                raise InputError("<scene>", "displacement.level", f"{nf * per} displaced vertices exceed one dispatch "
-                                 f"(65535 x 64); lower the level")
             ctx.checked("displacing a mesh", lambda: ctx.queue.submit([enc.finish()]))
             v = np.frombuffer(ctx.read_buffer(out), np.float32).reshape(nf * per, 8).copy()
             for b in bufs + [out]:

@@ -33,6 +33,7 @@ fn cs_equirect_to_cube(@builtin(global_invocation_id) gid: vec3u) {
     }
     let s = (f32(gid.x) + 0.5) / f32(n) * 2.0 - 1.0;
     let t = (f32(gid.y) + 0.5) / f32(n) * 2.0 - 1.0;
+    // (a face direction has one component +-1: never zero, so plain normalize is safe here)
     let d = normalize(face_direction(gid.z, s, t));
     let u = atan2(d.x, -d.z) * INV_TWO_PI + 0.5;
     let v = acos(clamp(d.y, -1.0, 1.0)) * INV_PI;

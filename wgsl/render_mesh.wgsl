@@ -119,15 +119,28 @@ fn combine_split(amb: vec3f, dif: vec3f, spe: vec3f, tex: vec3f) -> vec4f {
     return vec4f(object.material.emission + a + dif * tex + spe, 1.0);
 }
 #endif
-#if SHADING_GOURAUD
+#if !SHADING_PHONG
+#if !VISIBILITY
+// Gouraud and flat share one varying layout and one fragment: the intensity the compute pass stored
+// (per vertex, interpolated; or per face, flat), or with a texture its split terms, then the
+// per-fragment maps.
 @group(1) @binding(4) var<storage, read> colors: array<vec4f>;
 
-struct GouraudVarying {
+struct StoredVarying {
     @builtin(position) clip: vec4f,
+#if SHADING_FLAT
+    @location(0) @interpolate(flat) color: vec4f,   // I of the face, from cs_shade_faces
+#else
     @location(0) color: vec4f,        // I from cs_shade_vertices, interpolated by the rasteriser
+#endif
 #if HAS_TEXTURE
+#if SHADING_FLAT
+    @location(1) @interpolate(flat) diffuse: vec3f,
+    @location(2) @interpolate(flat) specular: vec3f,
+#else
     @location(1) diffuse: vec3f,      // SPLIT_TERMS: color holds A (no emission), these D and S
     @location(2) specular: vec3f,
+#endif
     @location(3) uv: vec2f,
     @location(4) p_obj: vec3f,
     @location(5) n_obj: vec3f,
@@ -137,19 +150,19 @@ struct GouraudVarying {
 #endif
 }
 
-@vertex
-fn vs_gouraud(@builtin(vertex_index) i: u32) -> GouraudVarying {
-    var out: GouraudVarying;
+// Vertex i of the mesh, shaded with entry k of the colour buffer (k = i for Gouraud, the face for flat).
+fn stored_vertex(i: u32, k: u32) -> StoredVarying {
+    var out: StoredVarying;
     out.clip = clip_position(eye_position(fetch_position(i)));
 #if HAS_TEXTURE
-    out.color = colors[3u * i];
-    out.diffuse = colors[3u * i + 1u].xyz;
-    out.specular = colors[3u * i + 2u].xyz;
+    out.color = colors[3u * k];
+    out.diffuse = colors[3u * k + 1u].xyz;
+    out.specular = colors[3u * k + 2u].xyz;
     out.uv = vertex_uv(i);
     out.p_obj = fetch_position(i);
     out.n_obj = fetch_normal(i);
 #else
-    out.color = colors[i];
+    out.color = colors[k];
 #endif
 #if HAS_LIGHTMAP
     out.uv2 = fetch_uv2(i);
@@ -157,82 +170,42 @@ fn vs_gouraud(@builtin(vertex_index) i: u32) -> GouraudVarying {
     return out;
 }
 
-@fragment
-fn fs_gouraud(in: GouraudVarying) -> @location(0) vec4f {
+fn stored_fragment(in: StoredVarying) -> vec4f {
+    var c = in.color;
 #if HAS_TEXTURE
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
-    var c = combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+    c = combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+#endif
 #if HAS_LIGHTMAP
     c = vec4f(apply_lightmap(c.xyz, object.material.k_d, in.uv2), 1.0);
 #endif
     return c;
-#else
-#if HAS_LIGHTMAP
-    return vec4f(apply_lightmap(in.color.xyz, object.material.k_d, in.uv2), 1.0);
-#else
-    return in.color;
+}
 #endif
 #endif
+
+#if SHADING_GOURAUD
+@vertex
+fn vs_gouraud(@builtin(vertex_index) i: u32) -> StoredVarying {
+    return stored_vertex(i, i);
+}
+
+@fragment
+fn fs_gouraud(in: StoredVarying) -> @location(0) vec4f {
+    return stored_fragment(in);
 }
 #endif
 
 #if SHADING_FLAT
-@group(1) @binding(4) var<storage, read> colors: array<vec4f>;
-
-struct FlatVarying {
-    @builtin(position) clip: vec4f,
-    @location(0) @interpolate(flat) color: vec4f,   // I of the face, from cs_shade_faces
-#if HAS_TEXTURE
-    @location(1) @interpolate(flat) diffuse: vec3f,
-    @location(2) @interpolate(flat) specular: vec3f,
-    @location(3) uv: vec2f,
-    @location(4) p_obj: vec3f,
-    @location(5) n_obj: vec3f,
-#endif
-#if HAS_LIGHTMAP
-    @location(6) uv2: vec2f,
-#endif
-}
-
 // Non-indexed draw: vertex k is corner k % 3 of face k / 3.
 @vertex
-fn vs_flat(@builtin(vertex_index) k: u32) -> FlatVarying {
-    let i = indices[k];
-    var out: FlatVarying;
-    out.clip = clip_position(eye_position(fetch_position(i)));
-    let f = k / 3u;
-#if HAS_TEXTURE
-    out.color = colors[3u * f];
-    out.diffuse = colors[3u * f + 1u].xyz;
-    out.specular = colors[3u * f + 2u].xyz;
-    out.uv = vertex_uv(i);
-    out.p_obj = fetch_position(i);
-    out.n_obj = fetch_normal(i);
-#else
-    out.color = colors[f];
-#endif
-#if HAS_LIGHTMAP
-    out.uv2 = fetch_uv2(i);
-#endif
-    return out;
+fn vs_flat(@builtin(vertex_index) k: u32) -> StoredVarying {
+    return stored_vertex(indices[k], k / 3u);
 }
 
 @fragment
-fn fs_flat(in: FlatVarying) -> @location(0) vec4f {
-#if HAS_TEXTURE
-    let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
-    var c = combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
-#if HAS_LIGHTMAP
-    c = vec4f(apply_lightmap(c.xyz, object.material.k_d, in.uv2), 1.0);
-#endif
-    return c;
-#else
-#if HAS_LIGHTMAP
-    return vec4f(apply_lightmap(in.color.xyz, object.material.k_d, in.uv2), 1.0);
-#else
-    return in.color;
-#endif
-#endif
+fn fs_flat(in: StoredVarying) -> @location(0) vec4f {
+    return stored_fragment(in);
 }
 #endif
 

@@ -164,11 +164,9 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
     b_amb = amb_l * (E + 3 * EPS)
     # cone edge: the GPU may put the point on either side
     cone = cone_amb[..., None]
-    inside_terms = Ai * (kd_i * pos + ks_i * (sp[..., None] + sp_b[..., None]) + ka_i) * (1 + E + e_ang_inside[..., None])
     b_diff = np.where(cone, b_diff + Ai * kd_i * (pos + dndl[..., None]) * (1 + E + e_ang_inside[..., None]), b_diff)
     b_spec = np.where(cone, b_spec + Ai * ks_i * (sp[..., None] + sp_b[..., None]) * (1 + E + e_ang_inside[..., None]), b_spec)
     b_amb = np.where(cone, b_amb + Ai * ka_i * (1 + E + e_ang_inside[..., None]), b_amb)
-    del inside_terms
     fix = lambda b: np.nan_to_num(b, nan=np.inf, posinf=np.inf) + FLUSH
     b_frad = inc.f_rad * e_rad
     b_fang = np.where(cone_amb, np.maximum(inside_val, f_ang) * (1 + e_ang_inside), f_ang * e_ang)

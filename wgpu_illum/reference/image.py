@@ -429,7 +429,6 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
         A, D, S = r.ambient, r.diffuse, r.specular
         bb = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)
         bA, bD, bS = bb["ambient"], bb["diffuse"], bb["specular"]
-        extra = 0.0
     else:
         if obj.shading == "gouraud":
             g = ref.make_geometry(plan.frame["viewer"], P, N)
@@ -449,7 +448,6 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
             terms = [(r.ambient[fid], bb["ambient"][fid]), (r.diffuse[fid], bb["diffuse"][fid]),
                      (r.specular[fid], bb["specular"][fid])]
         (A, bA), (D, bD), (S, bS) = terms
-        extra = 0.0
     ta = t if ka_mod else 1.0
     color = emission + ta * A + t * D + S
     env_geometry = g if obj.shading == "phong" else None
@@ -458,7 +456,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
     # and the fragment's 3 products and 3 sums
     tmax = np.maximum(t, 0) + dt[:, None]
     bound = (tmax if ka_mod else 1.0) * bA + tmax * bD + bS + dt[:, None] * ((np.abs(A) if ka_mod else 0.0) + np.abs(D)) \
-        + 8 * EPS * mag * (1 + tmax) + extra
+        + 8 * EPS * mag * (1 + tmax)
     if obj.env is not None and env_geometry is not None:
         color, bound = apply_env(plan, obj, env_geometry, p, dp, dn, color, bound)
     return color, bound
