@@ -245,3 +245,22 @@ def test_auto_shading_meets_its_budget(renderer):
     res = renderer.render_frame(s)
     assert [o.shading for o in res.plan.objects] == ["phong", "gouraud"]
     assert res.plan.objects[1].auto_predicted <= 0.02 < res.plan.objects[0].auto_predicted
+
+
+def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch):
+    """Phong pipelines compiled for their light count (LIGHT_COUNT_FIXED, an override constant)
+    compute what the loop over frame.num_lights computes; above FIXED_LIGHT_COUNT_MAX the loop is
+    used, and light culling keeps its per-object list."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    ctx = Context.default()
+    scene = make_scene(96, 72)
+    fixed = R.Renderer(ctx).render_frame(scene)
+    monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
+    loop = R.Renderer(ctx).render_frame(scene)
+    fixed_keys = [k for k in ctx._pipelines if k[0] == "render_phong" and "LIGHT_COUNT_FIXED" in k[1]]
+    assert fixed_keys and all(k[-1] == len(scene.lights) for k in fixed_keys)
+    # the same operations in the same order, unrolled: equal to the last bit (up to 1 ulp of
+    # contraction freedom, WGSL lets the compiler fuse a*b+c)
+    np.testing.assert_allclose(fixed.color, loop.color, rtol=2.5e-7, atol=1e-7)
+    assert np.abs(fixed.color - loop.color).max() <= 1e-6

@@ -355,6 +355,51 @@ def _weld_index(positions):
     return inverse, int(inverse.max()) + 1 if len(inverse) else 0
 
 
+def closed_orientation(positions, faces) -> int:
+    """+1 when the mesh bounds a solid with its faces counter-clockwise seen from outside, -1 when
+    it bounds one with every face the other way, 0 otherwise.
+
+    Closed means: on the position-welded mesh, with zero-area-by-index faces (two corners welded
+    into one) dropped, every directed edge (a, b) occurs exactly once and so does (b, a).  That
+    makes the surface a closed, consistently oriented 2-manifold-with-pinches; its signed volume
+    then says which way it faces.  The renderer culls back faces only of a mesh for which this
+    is +1 (or -1 under a mirroring transform): seen from outside the solid, every back face is
+    then behind a front face of the same mesh (see ``plan.backface_cullable``).  UV and normal
+    seams (vertices duplicated at one position) do not break closedness; cracks, holes, T-junctions
+    and inconsistent winding do."""
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    positions = np.asarray(positions, dtype=np.float32).reshape(-1, 3)
+    if len(faces) < 4 or len(positions) < 4:
+        return 0
+    inverse, k = _weld_index(positions)
+    f = inverse[faces]
+    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
+    f = f[keep]
+    if len(f) < 4:
+        return 0
+    a = f.reshape(-1)
+    b = f[:, [1, 2, 0]].reshape(-1)
+    directed = a * k + b
+    uniq, counts = np.unique(directed, return_counts=True)
+    if (counts != 1).any():
+        return 0                                   # an edge used twice the same way: not consistent
+    reverse = b * k + a
+    pos = np.searchsorted(uniq, reverse)
+    pos = np.minimum(pos, len(uniq) - 1)
+    if not (uniq[pos] == reverse).all():
+        return 0                                   # a boundary edge (hole, crack or T-junction)
+    rep = np.zeros((k, 3), dtype=np.float64)
+    rep[inverse] = positions
+    p0, p1, p2 = rep[f[:, 0]], rep[f[:, 1]], rep[f[:, 2]]
+    lo, hi = rep.min(0), rep.max(0)
+    c = (lo + hi) / 2                              # volume about the box centre: less cancellation
+    vol = float(np.einsum("ij,ij->i", p0 - c, np.cross(p1 - c, p2 - c)).sum()) / 6.0
+    scale = float(np.prod(np.maximum(hi - lo, 1e-30)))
+    if not np.isfinite(vol) or abs(vol) <= 1e-9 * scale:
+        return 0                                   # flat or self-cancelling: no inside to speak of
+    return 1 if vol > 0 else -1
+
+
 def _normals_welded(positions, faces, weighting):
     """vertex_normals on the position-welded mesh, scattered back to the original vertices."""
     positions = np.asarray(positions, dtype=np.float32).reshape(-1, 3)

@@ -38,6 +38,7 @@ class ObjectPlan:
     displace: dict | None = None   # displacement map: key, image, scale, level (applied by the renderer)
     lightmap: dict | None = None   # light map: key, image (dilated), mode
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
+    cull_back: bool = False        # draw with cull_mode "back" (exact for this object; see backface_cullable)
 
     @property
     def mv32(self) -> np.ndarray:
@@ -132,6 +133,14 @@ class MeshCache:
             self._meshes[k] = dilate(img, cov, margin) if margin else img
         return self._meshes[k]
 
+    def orientation(self, key, mesh) -> int:
+        """mesh.closed_orientation of a prepared mesh, cached with it."""
+        k = ("orientation",) + key
+        if k not in self._meshes:
+            from .mesh import closed_orientation
+            self._meshes[k] = closed_orientation(mesh.positions, mesh.faces)
+        return self._meshes[k]
+
     def spread(self, key, mesh) -> tuple[float, float]:
         """auto.edge_spread of a prepared mesh, cached with it."""
         k = ("spread",) + key
@@ -209,6 +218,27 @@ def bounding_sphere(mesh: MeshData, model_view: np.ndarray) -> tuple[np.ndarray,
     c = (model_view @ np.append((lo + hi) / 2.0, 1.0))[:3]
     r = 0.5 * np.linalg.norm(hi - lo) * np.linalg.norm(model_view[:3, :3], 2)
     return c, float(r)
+
+
+def backface_cullable(orientation: int, mirrored: bool, displaced: bool, model_view: np.ndarray,
+                      projection: np.ndarray, mesh: MeshData) -> bool:
+    """Whether culling this object's back faces cannot change the image.
+
+    True when (1) the mesh as drawn bounds a solid with its faces outward (``closed_orientation``
+    is +1, or -1 where a mirroring transform reversed the winding on upload, so that eye space
+    sees it outward again), (2) it is not displaced on the GPU (a displaced mesh need not stay
+    closed), and (3) its bounding sphere lies wholly beyond the near plane, so near clipping never
+    opens it.  Then every ray from the eye that meets a back face met a front face of the same
+    mesh first (the eye is outside the solid), and that front face wins the depth test: dropping
+    the back faces changes no pixel, except where a back face tied a front face at a silhouette
+    (depth rounding), where it makes the front face win as it should.  A mesh that passes through
+    itself with an inside-out part is the one closed case this does not cover."""
+    if displaced or orientation != (-1 if mirrored else 1):
+        return False
+    c, r = bounding_sphere(mesh, model_view)
+    near_z = -projection[2, 3] / projection[2, 2]       # the near plane z_ndc = 0, in eye space
+    margin = 1e-5 * (abs(c[2]) + r)                     # the float32 vertex transform, generously
+    return bool(np.isfinite(r) and c[2] + r + margin < near_z)
 
 
 def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[list, list, float]:
@@ -291,8 +321,10 @@ def uvmap_record(t, mesh: MeshData) -> tuple[str, np.ndarray]:
     return "intermediate", rec
 
 
-def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_cull: float | None = None) -> FramePlan:
-    """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work."""
+def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_cull: float | None = None,
+              cull_backfaces: bool = True) -> FramePlan:
+    """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work.
+    cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only."""
     scene.validate()
     out = scene.output
     src = scene.source or "<scene>"
@@ -404,6 +436,9 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
             op.shading, op.auto_predicted = choose(op, plan.lights, plan.frame,
                                                    DEFAULT_BUDGET if budget is None else float(budget),
                                                    meshes.spread(key, mesh))
+        if cull_backfaces:
+            op.cull_back = backface_cullable(meshes.orientation(op.mesh_key, op.mesh), bool(mirrored),
+                                             op.displace is not None, mv, proj, op.mesh)
         plan.objects.append(op)
     if getattr(scene, "background_env", None) is not None:
         from .textures import load_cube

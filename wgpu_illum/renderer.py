@@ -53,6 +53,12 @@ class RenderResult:
         return np.concatenate([1.0 - b12.sum(-1, keepdims=True), b12], axis=-1)
 
 
+# Phong pipelines of scenes with up to this many lights (and no light culling) are compiled for
+# their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED); more lights use the loop over
+# frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
+FIXED_LIGHT_COUNT_MAX = 8
+
+
 def _shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
     """The WGSL features of one pass.  ``specialise=False`` gives the all-features variant (every
     light kind, the specular model chosen per material at run time), for measuring what
@@ -95,10 +101,13 @@ class Renderer:
     """
 
     def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True,
-                 light_cull: float | None = None):
+                 light_cull: float | None = None, cull_backfaces: bool = True):
         self.ctx = context or Context.default()
         self.specialise = specialise
         self.light_cull = light_cull
+        # draw only the front faces of closed, outward meshes that the near plane does not cut
+        # (plan.backface_cullable: exact); False draws every face of every object
+        self.cull_backfaces = cull_backfaces
         self._index_buf = None
         self._index_cap = 0
         self.meshes = meshes if meshes is not None else MeshCache()
@@ -138,7 +147,7 @@ class Renderer:
             w, h = size if size is not None else (None, None)
             scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
         plan = make_plan(scene, self.meshes, self.ctx.limits.get("max-texture-dimension-2d", 8192),
-                         light_cull if light_cull is not None else self.light_cull)
+                         light_cull if light_cull is not None else self.light_cull, self.cull_backfaces)
         for obj in plan.objects:
             if obj.displace is not None:
                 self._apply_displacement(obj)
@@ -279,13 +288,17 @@ class Renderer:
         return self.ctx.pipeline((entry, feats), lambda: self.ctx.device.create_compute_pipeline(
             layout="auto", compute={"module": module, "entry_point": entry})), feats
 
-    def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None):
+    def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
+                         cull: bool = False):
         if mode == "visibility":
             feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
         else:
             feats = {f"SHADING_{mode.upper()}"}
             if mode == "phong":
                 feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
+                if "HAS_LIGHTS" in feats and "LIGHT_LIST" not in feats and self.specialise \
+                        and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
+                    feats.add("LIGHT_COUNT_FIXED")
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:
@@ -303,12 +316,14 @@ class Renderer:
             return self.ctx.device.create_render_pipeline(
                 layout="auto",
                 vertex={"module": module, "entry_point": f"vs_{mode}", "buffers": []},
-                primitive={"topology": "triangle-list", "cull_mode": "none", "front_face": "ccw"},
+                primitive={"topology": "triangle-list", "cull_mode": "back" if cull else "none", "front_face": "ccw"},
                 depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"},
                 multisample={"count": samples},
-                fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}]},
+                fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}],
+                          **({"constants": {"LIGHT_COUNT": n_fixed}} if n_fixed else {})},
             )
-        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples), create), feats
+        n_fixed = len(plan.lights) if "LIGHT_COUNT_FIXED" in feats else 0
+        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed), create), feats
 
     def _bind(self, pipeline, group: int, key, entries_fn):
         k = (id(pipeline), key, group)
@@ -521,7 +536,8 @@ class Renderer:
         if plan.background_env is not None:
             self._draw_background(rp, plan, fmt, samples)
         for obj, slot, mesh in draw_order:
-            pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples, obj)
+            pipeline, feats = self._render_pipeline(obj.shading, obj.specular_model, plan, fmt, samples, obj,
+                                                    obj.cull_back)
             rp.set_pipeline(pipeline)
             rp.set_bind_group(0, self._frame_group(pipeline, feats))
             rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, obj.shading != "phong"))
@@ -540,7 +556,7 @@ class Renderer:
                 depth_stencil_attachment={"view": target["depth"].create_view(), "depth_clear_value": 1.0,
                                           "depth_load_op": "clear", "depth_store_op": "store"})
             for obj, slot, mesh in objs:
-                pipeline, feats = self._render_pipeline("visibility", "", plan, VIS_FORMAT, 1)
+                pipeline, feats = self._render_pipeline("visibility", "", plan, VIS_FORMAT, 1, cull=obj.cull_back)
                 rp.set_pipeline(pipeline)
                 rp.set_bind_group(0, self._frame_group(pipeline, feats))
                 rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, False))

@@ -120,6 +120,16 @@ def rasterize(plan, chunk_pairs: int = 4_000_000) -> Coverage:
         wt = wclip[faces]
         delta = 2 * (2.0 ** -(SUBPIXEL_BITS + 1) * np.sqrt(2) + err[faces].max(1))
         ok = (wt > 0).all(1) & np.isfinite(v).all((1, 2))         # after near clipping w > 0
+        if obj.cull_back:
+            # cull_mode "back" with front_face "ccw" (the GPU pipeline of this object): window y
+            # points down, so a front face winds clockwise here (doubled area < 0).  Only faces
+            # definitely back-facing go: moving each corner by delta changes the doubled area by
+            # at most delta times the perimeter, twice.
+            with np.errstate(all="ignore"):
+                e1, e2 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+                a2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+                perim = (np.hypot(*e1.T) + np.hypot(*e2.T) + np.hypot(*(v[:, 2] - v[:, 1]).T))
+            ok &= ~(a2 > 2 * delta * perim)
         lo = np.floor(v.min(1) - 0.5 - delta[:, None]).astype(np.int64)
         hi = np.ceil(v.max(1) - 0.5 + delta[:, None]).astype(np.int64)
         lo = np.maximum(lo, 0)
@@ -144,7 +154,7 @@ def rasterize(plan, chunk_pairs: int = 4_000_000) -> Coverage:
             cx, cy = px + 0.5, py + 0.5
             a, b, c = v[rep, 0], v[rep, 1], v[rep, 2]
             area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-            sgn = np.where(area2 < 0, -1.0, 1.0)                   # cull_mode none: both windings
+            sgn = np.where(area2 < 0, -1.0, 1.0)                   # either winding (culled ones are gone)
 
             def edge(p, q):
                 e = (q[:, 0] - p[:, 0]) * (cy - p[:, 1]) - (q[:, 1] - p[:, 1]) * (cx - p[:, 0])
