@@ -22,6 +22,8 @@ INSTALL_HINT = ("no GPU adapter found: install a Vulkan driver, e.g. on Debian/U
 
 def _import_wgpu():
     os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")   # silences "XDG_RUNTIME_DIR is invalid"
+    from .startup import speed_up_cffi
+    speed_up_cffi()                                    # 1.9 s of a 2.9 s cold start (startup.py)
     import wgpu
     return wgpu
 

@@ -1,0 +1,48 @@
+"""The cffi type-parsing speed-up (wgpu_illum/startup.py) parses every type as cffi does."""
+
+import json
+import os
+import subprocess
+import sys
+
+PROBE = r"""
+import json, sys
+from wgpu_illum.gpu import _import_wgpu
+from wgpu_illum import startup
+_import_wgpu()
+from wgpu.backends.wgpu_native import ffi
+typedefs, structs, unions = ffi.list_types()
+names = sorted(typedefs)[::7]                         # every 7th of webgpu.h's typedefs
+out = {}
+for n in names:
+    for spelling in (n, n + " *", "const " + n + " *", n + "[3]"):
+        try:
+            t = ffi.typeof(spelling)
+        except Exception as e:                         # an incomplete type, etc.: the same error both ways
+            out[spelling] = "error: " + type(e).__name__
+            continue
+        try:
+            size = ffi.sizeof(t)
+        except Exception:
+            size = None
+        out[spelling] = [t.cname, t.kind, size]
+print(json.dumps({"applied": startup._applied, "types": out}))
+"""
+
+
+def _probe(disable: bool) -> dict:
+    env = dict(os.environ)
+    env.pop("WGPU_ILLUM_NO_CFFI_SPEEDUP", None)
+    if disable:
+        env["WGPU_ILLUM_NO_CFFI_SPEEDUP"] = "1"
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_speedup_parses_types_exactly_as_cffi():
+    fast, slow = _probe(False), _probe(True)
+    assert fast["applied"] is True           # the patch applies to the cffi this project installs
+    assert slow["applied"] is False
+    assert len(fast["types"]) > 200
+    assert fast["types"] == slow["types"]
