@@ -1,6 +1,7 @@
 """The bench (wgpu_illum/bench.py, peers.py): a tiny run through the same code path, the JSON's
 fields, the Pareto front, and the optional peers (skipped where their packages are missing)."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -41,7 +42,7 @@ def test_summarize_and_axes():
     assert bench.sphere_triangles("80k") == 80_000 and bench.sphere_triangles("1.3M") == 1_280_000
     default = bench.sweep_configs("default", bench.Config())
     assert len(default) == len(set(default))
-    assert {c.shading for c in default} == set(bench.SHADINGS)
+    assert {c.shading for c in default} == set(bench.SHADING_VALUES)
     assert bench.Config(samples=4).effective_format == "rgba16float"
 
 
@@ -68,7 +69,8 @@ def test_tiny_run_json(tmp_path, ctx):
     assert len(data["configs"]) == 6
     for rec in data["configs"]:
         assert set(rec["config"]) == {"shading", "density", "width", "height", "lights", "specular", "format",
-                                      "samples", "specialise"}
+                                      "samples", "specialise", "cull", "auto_error"}
+        assert rec["peak_rss_mib"] > 0 and rec["cull_bound"] is None and "err_exact" not in rec
         w = rec["wall_ms"]
         assert w["n"] == 2 and len(w["samples"]) == 2 and w["min"] <= w["median"] <= w["max"]
         for key in ("err_ref", "err_gt"):
@@ -179,3 +181,130 @@ def test_register_adds_bench_subcommand():
     bench.register(sub)
     args = p.parse_args(["bench", "--sweep", "quick", "--frames", "3"])
     assert args.func is bench.run_cli and args.frames == 3 and args.sweep == "quick"
+
+
+# ------------------------------------------------------------------------------------------------
+# light culling, shading = "auto", peak memory
+# ------------------------------------------------------------------------------------------------
+
+def test_axes_cull_and_auto():
+    axes = bench.parse_axes(["cull=none,1e-2", "shading=auto,phong", "auto_error=4/255,none"])
+    assert axes == {"cull": [None, 0.01], "shading": ["auto", "phong"], "auto_error": [4 / 255, None]}
+    cfgs = bench.product_configs(axes, bench.Config())
+    # auto_error only applies to auto: the phong duplicates it would make are dropped
+    assert len(cfgs) == 6 and len(set(cfgs)) == 6
+    assert all(c.auto_error is None for c in cfgs if c.shading != "auto")
+    for bad in (["cull=-1e-2"], ["cull=abc"], ["cull=inf"], ["cull=nan"], ["auto_error=x/255"], ["auto_error=1/0"],
+                ["shading=auto2"]):
+        with pytest.raises(ValueError):
+            bench.parse_axes(bad)
+    assert bench.main(TINY + ["--axes", "cull=lots", "--no-plot", "--json", ""]) == 2
+
+
+def test_config_name_label_cull_auto():
+    base = bench.Config()
+    exact, cull = base.replace(lights=32), base.replace(lights=32, cull=1e-2)
+    auto4, auto16 = base.replace(shading="auto", auto_error=4 / 255), base.replace(shading="auto", auto_error=16 / 255)
+    names = {c.name() for c in (base, exact, cull, base.replace(lights=32, cull=3e-2), auto4, auto16,
+                                base.replace(shading="auto"))}
+    assert len(names) == 7
+    assert cull.label(base) == "phong 32 lights cull 1e-2" and exact.label(base) == "phong 32 lights"
+    assert base.replace(cull=3e-2).label(base) == "phong cull 3e-2"
+    assert auto4.label(base) == "auto 4/255" and auto16.label(base) == "auto 16/255"
+    assert base.replace(shading="auto").label(base) == "auto"
+    assert cull.varied(base) == "cull" and exact.varied(base) == "lights" and auto4.varied(base) == "density"
+    assert cull.scene().auto_error is None and auto4.scene().auto_error == 4 / 255
+    assert bench.record_label({"config": dataclasses.asdict(auto4), "shadings": ["gouraud", "phong"]}, base) == \
+        "auto 4/255->gouraud,phong"
+    default = bench.sweep_configs("default", base)
+    for s in ("phong", "gouraud"):
+        assert {c.cull for c in default if c.shading == s and c.lights == 32} == {None, *bench.CULL_THRESHOLDS}
+    assert sorted(c.auto_error for c in default if c.shading == "auto") == sorted(bench.AUTO_ERRORS)
+    full = bench.sweep_configs("full", base)
+    for n in (64, 256):
+        assert {c.cull for c in full if c.shading == "phong" and c.lights == n} == {None, *bench.CULL_THRESHOLDS}
+    assert len(full) == len(set(full))
+
+
+def test_tiny_run_cull_auto_memory(tmp_path, capsys, ctx):
+    """32 lights, culled at 3e-2 (the dim ring lights go) or not, in phong and auto: the bound the
+    renderer reports covers what culling changed, auto's modes and the peak memory are recorded."""
+    out, png = tmp_path / "b.json", tmp_path / "b.png"
+    rc = bench.main(TINY + ["--axes", "shading=phong,auto", "lights=32", "cull=none,3e-2", "auto_error=4/255",
+                            "--peers", "none", "--json", str(out), "--plot", str(png)])
+    assert rc == 0
+    data = json.loads(out.read_text())
+    recs = {(r["config"]["shading"], r["config"]["cull"]): r for r in data["configs"]}
+    assert set(recs) == {("phong", None), ("phong", 3e-2), ("auto", None), ("auto", 3e-2)}
+    for (shading, cull), rec in recs.items():
+        assert rec["config"]["auto_error"] == (4 / 255 if shading == "auto" else None)
+        assert len(rec["shadings"]) == len(rec["culled"]) == len(rec["objects"]) == 2
+        if cull is None:
+            assert rec["cull_bound"] is None and "err_exact" not in rec and rec["culled"] == [0, 0]
+        else:
+            assert rec["cull_bound"] >= 0 and sum(rec["culled"]) > 0
+            assert rec["cull_bound"] == max(o["cull_error"] for o in rec["objects"])
+            # rgba32float: the only other difference is float32 rounding of the kept lights' sum
+            assert 0 < rec["err_exact"]["max"] <= rec["cull_bound"] + 1e-5
+            assert rec["err_ref"]["max"] <= rec["cull_bound"] + 1e-5      # the twin shades every light
+        if shading == "auto":
+            assert set(rec["shadings"]) <= {"gouraud", "phong"}
+            assert all(isinstance(p, float) and p >= 0 for p in rec["auto_predicted"])
+        else:
+            assert rec["shadings"] == ["phong", "phong"] and rec["auto_predicted"] == [None, None]
+        assert rec["peak_rss_mib"] > 0 and rec["rss_before_mib"] > 0
+        assert rec["peak_rss_kind"] in (bench.PEAK_RSS_RESET, bench.PEAK_RSS_PROCESS)
+    assert "peak_rss" in data["meta"] and "cull" in data["meta"]
+    table = capsys.readouterr().out
+    assert "peak MiB" in table and "cull bd" in table and "cull 3e-2" in table
+    auto_label = bench.record_label(recs[("auto", None)], bench.Config(**data["base"]))
+    assert "->" in auto_label and auto_label[:40] in table
+    if png.exists():
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_peak_rss_resets_and_falls_back(monkeypatch):
+    assert bench.peak_rss_mib(False) > 0
+    if bench.reset_peak_rss():
+        before = bench.rss_mib()
+        a = np.ones(64 << 17)                       # 64 MiB, touched
+        peak = bench.peak_rss_mib(True)
+        del a
+        assert peak >= before + 60
+        assert bench.reset_peak_rss() and bench.peak_rss_mib(True) < peak - 30   # reset: the 64 MiB are gone
+    import builtins
+    real_open = builtins.open
+
+    def no_clear_refs(path, *a, **kw):
+        if str(path).endswith("clear_refs"):
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_open(path, *a, **kw)
+
+    monkeypatch.setattr(builtins, "open", no_clear_refs)
+    assert bench.reset_peak_rss() is False
+    assert bench.peak_rss_mib(False) > 0            # the process's peak (ru_maxrss)
+
+
+def test_plot_synthetic_sweep(tmp_path):
+    """The plot of a made-up default-like sweep (no GPU): scaling panels with the peak memory on a
+    second axis, auto points and the light-culling panel."""
+    pytest.importorskip("matplotlib")
+    base = bench.Config(width=64, height=64, density="1k")
+    cfgs = [base.replace(shading=s) for s in ("phong", "gouraud")]
+    cfgs += [base.replace(shading=s, lights=n) for s in ("phong", "gouraud") for n in (1, 8, 32)]
+    cfgs += [base.replace(shading=s, lights=32, cull=t) for s in ("phong", "gouraud") for t in bench.CULL_THRESHOLDS]
+    cfgs += [base.replace(shading=s, width=w, height=w) for s in ("phong", "gouraud") for w in (32, 128)]
+    cfgs += [base.replace(shading="auto", auto_error=e) for e in bench.AUTO_ERRORS]
+    recs = []
+    for i, c in enumerate(cfgs):
+        ms = 5.0 + c.lights * (0.3 if c.cull is None else 0.05) + c.width * c.height / 2000 + 0.1 * i
+        err = 1e-3 * (2 if c.shading == "gouraud" else 1) + (c.cull or 0)
+        recs.append({"config": dataclasses.asdict(c), "wall_ms": bench.summarize([ms, ms * 1.1]),
+                     "err_gt": {"rms": err}, "err_ref": {"rms": 1e-7 + (c.cull or 0)},
+                     "peak_rss_mib": 150 + c.width * c.height / 1e3,
+                     "shadings": ["gouraud", "phong"] if c.shading == "auto" else [c.shading] * 2})
+    result = {"meta": {"adapter": "made up", "frames": 2, "warmup": 1}, "base": dataclasses.asdict(base),
+              "configs": recs, "peers": None}
+    png = tmp_path / "s.png"
+    assert bench.plot(result, str(png)) == str(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

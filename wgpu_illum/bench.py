@@ -3,13 +3,15 @@
     python -m wgpu_illum.bench                      # the bench scene with the peers (< 10 min on 2 cores)
     python -m wgpu_illum.bench --sweep full         # every axis over its whole range (long)
     python -m wgpu_illum.bench --axes shading=phong,gouraud lights=1,16,256 --peers none
+    python -m wgpu_illum.bench --axes shading=phong,auto lights=32 cull=none,1e-2 auto_error=4/255 --peers none
 
 The bench scene (built in code, :func:`bench_scene`): 1024x1024, a sphere of 80,000 triangles on a
 ground plane, one point light with radial attenuation and one spotlight.  A frame is
 ``Renderer.render_frame`` (render + readback into NumPy).
 
-For each configuration (shading mode, sphere density, resolution, number of lights, specular model,
-output format, MSAA samples, specialised or all-features pipelines):
+For each configuration (shading mode, with ``auto`` and its error budget, sphere density,
+resolution, number of lights, specular model, output format, MSAA samples, specialised or
+all-features pipelines, light-culling threshold):
 
 - wall time per frame: the median of ``--frames`` frames after ``--warmup`` frames, with the spread
   (min, max, quartiles) in the JSON;
@@ -20,7 +22,14 @@ output format, MSAA samples, specialised or all-features pipelines):
   of the covered pixels beyond that) and against the ground truth: a per-fragment Phong image of the
   densest sphere, rendered ``--gt-ss`` x ``--gt-ss`` times larger and box-downsampled.  Errors are
   on linear RGB clamped to [0, 1] (what a display shows; rgba8unorm clamps anyway), RMS and max
-  over the covered pixels; a separate frame (with the visibility pass) gives them.
+  over the covered pixels; a separate frame (with the visibility pass) gives them;
+- with light culling (``render_frame(light_cull=t)``): the renderer's bound on what culling dropped
+  (``cull_bound``, the max over objects of ``plan.objects[i].cull_error``), the lights culled per
+  object, and the measured error against the exact (unculled) frame of the same configuration;
+- with ``shading = "auto"``: the mode each object resolved to and its predicted Gouraud error;
+- peak memory: the process's peak RSS (VmHWM, reset through /proc/self/clear_refs) over two frames
+  of the configuration; with lavapipe the GPU's memory is the process's, so this is the frame's
+  whole footprint (and everything else the process holds).
 
 Then the peers, in interleaved rounds so that the machine's noise hits every contestant alike
 (``peers.py``): pygfx's MeshPhongMaterial, Mesa's fixed-function GL (Gouraud) on llvmpipe, the
@@ -48,7 +57,11 @@ from pathlib import Path
 
 import numpy as np
 
-SHADINGS = ("flat", "gouraud", "phong")
+SHADINGS = ("flat", "gouraud", "phong")      # the plotted modes; "auto" is accepted on the shading axis too
+SHADING_VALUES = SHADINGS + ("auto",)
+CULL_THRESHOLDS = (1e-3, 1e-2, 3e-2)        # light_cull thresholds of the sweeps (absolute linear intensities)
+AUTO_ERRORS = (1 / 255, 4 / 255, 16 / 255)  # Scene.auto_error budgets of the sweeps
+MEMORY_FRAMES = 2                           # frames of each configuration under the peak-RSS probe
 FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
 SPECULARS = ("blinn", "phong")
 # sphere (segments, rings) per density label: 2 * segments * (rings - 1) triangles
@@ -92,12 +105,13 @@ def scene_triangles(density: str) -> int:
 
 
 def bench_scene(shading: str = "phong", density: str = "80k", size=(1024, 1024), lights: int = 2,
-                specular: str = "blinn", samples: int = 1):
+                specular: str = "blinn", samples: int = 1, auto_error: float | None = None):
     """The bench scene: a red plastic sphere of ``density`` on a grey ground plane (divided in
     :func:`plane_divisions` squares per side: 32 at the 80k sphere).
 
     lights = 1: the point light (attenuation 1 + 0.05 d + 0.02 d^2); 2: plus the spotlight (the
-    bench scene); n > 2: plus n - 2 dim coloured point lights on a ring (total power kept)."""
+    bench scene); n > 2: plus n - 2 dim coloured point lights on a ring (total power kept).
+    auto_error: ``Scene.auto_error``, the budget of shading = "auto" (None: the default, 1/255)."""
     import wgpu_illum as wi
     seg, rings = density_segments(density)
     nd = plane_divisions(density)
@@ -117,6 +131,7 @@ def bench_scene(shading: str = "phong", density: str = "80k", size=(1024, 1024),
         camera=wi.Camera(eye=(0.0, 1.8, 4.6), target=(0.0, -0.35, 0.0), fov_y=45.0, near=0.1, far=50.0),
         ambient=(0.05, 0.05, 0.06),
         viewer="local",
+        auto_error=auto_error,
         lights=ls,
         materials={
             "sphere": wi.Material(k_a=(0.6, 0.1, 0.08), k_d=(0.7, 0.12, 0.1), k_s=(0.6, 0.6, 0.6), n_s=64.0,
@@ -146,6 +161,8 @@ class Config:
     format: str = "rgba32float"
     samples: int = 1
     specialise: bool = True
+    cull: float | None = None           # render_frame(light_cull=...): None = exact, no culling
+    auto_error: float | None = None     # Scene.auto_error of shading = "auto" (None: the default 1/255)
 
     def replace(self, **kw) -> "Config":
         return dataclasses.replace(self, **kw)
@@ -160,15 +177,19 @@ class Config:
         return "rgba16float" if self.samples > 1 and self.format == "rgba32float" else self.format
 
     def scene(self):
-        return bench_scene(self.shading, self.density, self.size, self.lights, self.specular, self.samples)
+        return bench_scene(self.shading, self.density, self.size, self.lights, self.specular, self.samples,
+                           self.auto_error)
 
     def name(self) -> str:
         return (f"{self.shading}/{self.density}/{self.width}x{self.height}/L{self.lights}/{self.specular}/"
-                f"{self.format}/x{self.samples}" + ("" if self.specialise else "/all-features"))
+                f"{self.format}/x{self.samples}" + ("" if self.specialise else "/all-features")
+                + ("" if self.cull is None else f"/cull={self.cull:g}")
+                + ("" if self.auto_error is None else f"/auto_error={self.auto_error:.4g}"))
 
     def label(self, base: "Config") -> str:
-        """Short label: the shading mode and what differs from ``base``."""
-        parts = [self.shading]
+        """Short label: the shading mode (with auto's budget) and what differs from ``base``."""
+        parts = [self.shading if self.shading != "auto" or self.auto_error is None
+                 else f"auto {_fmt_budget(self.auto_error)}"]
         if self.density != base.density:
             parts.append(self.density)
         if self.size != base.size:
@@ -183,11 +204,13 @@ class Config:
             parts.append(f"MSAA{self.samples}")
         if not self.specialise:
             parts.append("all-features")
+        if self.cull != base.cull:
+            parts.append("exact" if self.cull is None else f"cull {_fmt_cull(self.cull)}")
         return " ".join(parts)
 
     def varied(self, base: "Config") -> str:
         """Which axis this configuration varies against base (for the plot's markers)."""
-        for axis in ("samples", "format", "lights", "specular", "size", "specialise"):
+        for axis in ("cull", "samples", "format", "lights", "specular", "size", "specialise"):
             if axis == "size":
                 if self.size != base.size:
                     return axis
@@ -196,7 +219,40 @@ class Config:
         return "density"
 
 
-AXES = ("shading", "density", "size", "lights", "specular", "format", "samples", "specialise")
+def _fmt_cull(t: float) -> str:
+    """A culling threshold, short: 0.01 -> '1e-2', 0.025 -> '2.5e-2', 0 -> '0'."""
+    if t == 0:
+        return "0"
+    m, e = f"{t:.1e}".split("e")
+    return f"{m.rstrip('0').rstrip('.')}e{int(e)}"
+
+
+def _fmt_budget(e: float) -> str:
+    """An error budget in 8-bit steps where it is one (4/255 -> '4/255'), else '2.0e-3'."""
+    if e == 0:
+        return "0"
+    k = e * 255
+    return f"{round(k):d}/255" if abs(k - round(k)) < 1e-6 and k >= 0.5 else f"{e:.1e}"
+
+
+AXES = ("shading", "density", "size", "lights", "specular", "format", "samples", "specialise", "cull", "auto_error")
+
+
+def _number(name: str, v: str, allow_fraction: bool = False) -> float | None:
+    """An --axes value of cull / auto_error: 'none', a number >= 0, or (auto_error) 'K/255'."""
+    if v.lower() == "none":
+        return None
+    try:
+        if allow_fraction and "/" in v:
+            num, _, den = v.partition("/")
+            x = float(num) / float(den)
+        else:
+            x = float(v)
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(f"--axes: {name} must be none or a number >= 0 (got {v!r})") from None
+    if not (math.isfinite(x) and x >= 0):
+        raise ValueError(f"--axes: {name} must be none or a finite number >= 0 (got {v!r})")
+    return x
 
 
 def parse_axes(items) -> dict:
@@ -214,8 +270,8 @@ def parse_axes(items) -> dict:
             raise ValueError(f"--axes: {name} has no values")
         conv = []
         for v in values:
-            if name == "shading" and v not in SHADINGS:
-                raise ValueError(f"--axes: shading must be one of {', '.join(SHADINGS)} (got {v!r})")
+            if name == "shading" and v not in SHADING_VALUES:
+                raise ValueError(f"--axes: shading must be one of {', '.join(SHADING_VALUES)} (got {v!r})")
             if name == "density":
                 density_segments(v)
             if name == "size":
@@ -236,12 +292,16 @@ def parse_axes(items) -> dict:
                 if v.lower() not in ("true", "false", "1", "0", "yes", "no"):
                     raise ValueError(f"--axes: specialise must be true or false (got {v!r})")
                 v = v.lower() in ("true", "1", "yes")
+            if name in ("cull", "auto_error"):
+                v = _number(name, v, allow_fraction=name == "auto_error")
             conv.append(v)
         out[name] = conv
     return out
 
 
 def product_configs(axes: dict, base: Config) -> list[Config]:
+    """The product of the axes around ``base``; auto_error only applies to shading = "auto" (dropped
+    elsewhere, and the duplicates this makes with it)."""
     names = list(axes)
     out = []
     for combo in itertools.product(*(axes[n] for n in names)):
@@ -251,7 +311,11 @@ def product_configs(axes: dict, base: Config) -> list[Config]:
                 kw["width"], kw["height"] = v
             else:
                 kw[n] = v
-        out.append(base.replace(**kw))
+        cfg = base.replace(**kw)
+        if cfg.shading != "auto" and cfg.auto_error is not None:
+            cfg = cfg.replace(auto_error=None)
+        if cfg not in out:
+            out.append(cfg)
     return out
 
 
@@ -268,7 +332,9 @@ def sweep_configs(name: str, base: Config) -> list[Config]:
             cfgs += [base.replace(shading=s, format=f) for f in ("rgba16float", "rgba8unorm")]
             cfgs += [base.replace(shading=s, specular="phong")]
             cfgs += [base.replace(shading=s, lights=n) for n in (1, 8, 32)]
+            cfgs += [base.replace(shading=s, lights=32, cull=t) for t in CULL_THRESHOLDS]
             cfgs += [base.replace(shading=s, width=w, height=w) for w in (512, 2048)]
+        cfgs += [base.replace(shading="auto", auto_error=e) for e in AUTO_ERRORS]
         cfgs += [base.replace(specialise=False)]
     elif name == "full":
         for d in DENSITIES:
@@ -280,6 +346,8 @@ def sweep_configs(name: str, base: Config) -> list[Config]:
             cfgs += [base.replace(shading=s, format=f) for f in ("rgba16float", "rgba8unorm")]
             cfgs += [base.replace(shading=s, samples=4)]
             cfgs += [base.replace(shading=s, lights=1, specialise=False), base.replace(shading=s, specialise=False)]
+        cfgs += [base.replace(shading="phong", lights=n, cull=t) for n in (32, 64, 256) for t in CULL_THRESHOLDS]
+        cfgs += [base.replace(shading="auto", auto_error=e) for e in AUTO_ERRORS]
     else:
         raise ValueError(f"unknown sweep {name!r}")
     seen, out = set(), []
@@ -511,7 +579,8 @@ def error_vs_gt(color, covered, gt) -> dict:
 def error_vs_reference(res, cfg: Config, budget: int, rng) -> dict:
     """Error of a frame (rendered with visibility=True) against the float64 twin, on at most
     ``budget`` pixel-lights (a random subset of the covered pixels; under MSAA without the
-    face/object edges, where the single-sample visibility does not describe the resolved pixel)."""
+    face/object edges, where the single-sample visibility does not describe the resolved pixel).
+    The twin shades every light, so under light culling this error includes what culling dropped."""
     from .peers import numpy_reference
     from .reference.image import edge_mask
     vis = res.visibility
@@ -533,8 +602,59 @@ def error_vs_reference(res, cfg: Config, budget: int, rng) -> dict:
     e = _err(_clamp01(c), _clamp01(r))
     e.update(covered=n_covered, seconds=secs, sampled=bool(idx.size < n_covered))
     if cfg.effective_format == "rgba32float" and idx.size:
-        e["max_err_over_bound"] = float((np.abs(c - r) / np.maximum(bound[sel], 1e-300)).max())
+        # the twin shades every light: under culling, what the culled lights could add joins the bound
+        b = bound[sel] + max((float(ob.cull_error) for ob in res.plan.objects), default=0.0)
+        e["max_err_over_bound"] = float((np.abs(c - r) / np.maximum(b, 1e-300)).max())
     return e
+
+
+# ------------------------------------------------------------------------------------------------
+# Peak memory
+# ------------------------------------------------------------------------------------------------
+
+def _proc_status_kib(field: str) -> int | None:
+    """A 'VmXXX:  1234 kB' line of /proc/self/status, in KiB (None where there is none)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def reset_peak_rss() -> bool:
+    """Reset the process's peak RSS (VmHWM) to its current RSS: '5' into /proc/self/clear_refs
+    (Linux).  False where that file is not writable (then only the process's peak is known)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        return False
+    return _proc_status_kib("VmHWM") is not None
+
+
+def rss_mib() -> float | None:
+    """The current RSS in MiB (None off Linux)."""
+    k = _proc_status_kib("VmRSS")
+    return None if k is None else k / 1024
+
+
+def peak_rss_mib(resettable: bool) -> float:
+    """The peak RSS in MiB: VmHWM (since the last reset_peak_rss) where ``resettable``, else the
+    process's peak since it started (getrusage ru_maxrss: KiB on Linux, bytes on macOS)."""
+    if resettable:
+        k = _proc_status_kib("VmHWM")
+        if k is not None:
+            return k / 1024
+    import resource
+    m = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return m / (1024 * 1024) if sys.platform == "darwin" else m / 1024
+
+
+PEAK_RSS_RESET = f"VmHWM reset through /proc/self/clear_refs: peak RSS during {MEMORY_FRAMES} frames of this configuration"
+PEAK_RSS_PROCESS = "process peak, not resettable (getrusage ru_maxrss since the process started)"
 
 
 # ------------------------------------------------------------------------------------------------
@@ -574,8 +694,8 @@ class Bench:
     def frame_fn(self, cfg: Config):
         r = self.renderer_for(cfg)
         scene = self.scene(cfg)
-        fmt = cfg.format
-        return lambda: r.render_frame(scene, color_format=fmt)
+        fmt, cull = cfg.format, cfg.cull
+        return lambda: r.render_frame(scene, color_format=fmt, light_cull=cull)
 
     def time_all(self, cfgs, frames: int, warmup: int) -> dict:
         """Wall ms per configuration, in interleaved rounds (one frame of each per round), so that
@@ -608,9 +728,28 @@ class Bench:
         rec = {"name": cfg.name(), "config": dataclasses.asdict(cfg), "effective_format": cfg.effective_format,
                "sphere_triangles": sphere_triangles(cfg.density), "triangles": scene_triangles(cfg.density),
                "wall_ms": summarize(ms), "prepare_ms": float(np.nanmedian(prep)) if prep else None}
+        # peak memory over this configuration's frames alone (the timed ones were interleaved)
+        gc.collect()
+        before = rss_mib()
+        resettable = reset_peak_rss()
+        res = None
+        for _ in range(MEMORY_FRAMES):
+            res = r.render_frame(scene, color_format=cfg.format, light_cull=cfg.cull)
+        rec["peak_rss_mib"] = peak_rss_mib(resettable)
+        rec["rss_before_mib"] = before
+        rec["peak_rss_kind"] = PEAK_RSS_RESET if resettable else PEAK_RSS_PROCESS
+        # what the plan made of it: the modes auto chose, the lights culled and the bound on what they add
+        objs = [{"name": ob.name, "shading": ob.shading, "auto_predicted": ob.auto_predicted,
+                 "culled": len(ob.culled), "cull_error": float(ob.cull_error)} for ob in res.plan.objects]
+        rec["objects"] = objs
+        rec["shadings"] = [ob["shading"] for ob in objs]
+        rec["auto_predicted"] = [ob["auto_predicted"] for ob in objs]
+        rec["culled"] = [ob["culled"] for ob in objs]
+        rec["cull_bound"] = max((ob["cull_error"] for ob in objs), default=0.0) if cfg.cull is not None else None
+        del res
         gpu = []
         for _ in range(o.gpu_frames):
-            res = r.render_frame(scene, color_format=cfg.format, gpu_timing=True)
+            res = r.render_frame(scene, color_format=cfg.format, gpu_timing=True, light_cull=cfg.cull)
             if "gpu_ms" in res.timings:
                 gpu.append(res.timings["gpu_ms"])
         if gpu:
@@ -621,9 +760,16 @@ class Bench:
         else:
             rec["gpu_ms"] = None
         if errors:
-            res = r.render_frame(scene, color_format=cfg.format, visibility=True)
+            res = r.render_frame(scene, color_format=cfg.format, visibility=True, light_cull=cfg.cull)
             rec["err_ref"] = error_vs_reference(res, cfg, o.ref_budget, self.rng)
-            rec["err_gt"] = error_vs_gt(res.color, res.visibility[..., 0] > 0, gt.get(cfg))
+            cov = res.visibility[..., 0] > 0
+            rec["err_gt"] = error_vs_gt(res.color, cov, gt.get(cfg))
+            if cfg.cull is not None:
+                # what culling changed: against the exact frame of this configuration (linear, unclamped,
+                # same format), to set beside cull_bound
+                exact = r.render_frame(scene, color_format=cfg.format, light_cull=None)
+                rec["err_exact"] = _err(res.color[..., :3][cov], exact.color[..., :3][cov])
+                del exact
             del res
         rec["seconds"] = time.perf_counter() - t0
         return rec
@@ -637,13 +783,28 @@ def _fmt_ms(x, width=8):
     return f"{'-':>{width}}" if x is None else (f"{x:{width}.1f}" if x < 1000 else f"{x:{width}.0f}")
 
 
+def record_label(rec: dict, base: Config) -> str:
+    """A record's label: the configuration's, and for shading = "auto" the modes its objects got
+    ('auto 4/255->gouraud,phong')."""
+    c = Config(**rec["config"])
+    lab = c.label(base)
+    if c.shading == "auto" and rec.get("shadings"):
+        lab += "->" + ",".join(rec["shadings"])
+    return lab
+
+
+def _fmt_mib(x, width=6):
+    return f"{'-':>{width}}" if x is None else f"{x:{width}.0f}"
+
+
 def format_table(records, base: Config) -> str:
-    head = (f"{'configuration':30} {'tris':>6} {'size':>9} {'L':>3} {'spec':5} {'format':11} {'AA':>2} | "
-            f"{'wall ms':>8} {'min-max':>15} {'GPU ms':>8} | {'ref RMS':>8} {'ref max':>8} | "
-            f"{'GT RMS':>8} {'GT max':>8} | P")
+    head = (f"{'configuration':42} {'tris':>6} {'size':>9} {'L':>3} {'spec':5} {'format':11} {'AA':>2} | "
+            f"{'wall ms':>8} {'min-max':>15} {'GPU ms':>8} {'peak MiB':>8} | {'ref RMS':>8} {'ref max':>8} | "
+            f"{'GT RMS':>8} {'GT max':>8} | {'culled':>7} {'cull bd':>8} {'vs exact':>8} | P")
     lines = [head, "-" * len(head)]
     for rec in records:
         c = Config(**rec["config"])
+        culled = "-" if c.cull is None or not rec.get("culled") else ",".join(str(n) for n in rec["culled"])
         w = rec["wall_ms"]
         g = rec.get("gpu_ms") or {}
         er, eg = rec.get("err_ref") or {}, rec.get("err_gt") or {}
@@ -651,9 +812,11 @@ def format_table(records, base: Config) -> str:
         tris = rec["sphere_triangles"]
         tris_s = f"{tris / 1e6:.1f}M" if tris >= 1e6 else f"{tris / 1e3:.0f}k"
         lines.append(
-            f"{c.label(base)[:30]:30} {tris_s:>6} {f'{c.width}x{c.height}':>9} {c.lights:3d} {c.specular:5} "
-            f"{c.effective_format:11} {c.samples:2d} | {_fmt_ms(w['median'])} {spread:>15} {_fmt_ms(g.get('total'))} | "
+            f"{record_label(rec, base)[:42]:42} {tris_s:>6} {f'{c.width}x{c.height}':>9} {c.lights:3d} {c.specular:5} "
+            f"{c.effective_format:11} {c.samples:2d} | {_fmt_ms(w['median'])} {spread:>15} {_fmt_ms(g.get('total'))} "
+            f"{_fmt_mib(rec.get('peak_rss_mib'), 8)} | "
             f"{_fmt_e(er.get('rms'))} {_fmt_e(er.get('max'))} | {_fmt_e(eg.get('rms'))} {_fmt_e(eg.get('max'))} | "
+            f"{culled[:7]:>7} {_fmt_e(rec.get('cull_bound'))} {_fmt_e((rec.get('err_exact') or {}).get('max'))} | "
             f"{'*' if rec.get('pareto') else ''}")
     return "\n".join(lines)
 
@@ -808,11 +971,14 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
 # The plot
 # ------------------------------------------------------------------------------------------------
 
-COLORS = {"flat": "tab:orange", "gouraud": "tab:green", "phong": "tab:blue"}
+COLORS = {"flat": "tab:orange", "gouraud": "tab:green", "phong": "tab:blue",
+          "auto": "tab:brown"}             # not purple: the NumPy float64 reference peer is purple
+COLOR_TEXT = {"auto": "auto (Gouraud or Phong per object, by budget)"}
 MARKERS = {"density": "o", "samples": "s", "format": "D", "lights": "^", "specular": "v", "size": "P",
-           "specialise": "X"}
+           "specialise": "X", "cull": "<"}
 MARKER_TEXT = {"density": "sphere density", "samples": "MSAA 4", "format": "output format", "lights": "lights",
-               "specular": "specular model", "size": "resolution", "specialise": "all-features pipeline"}
+               "specular": "specular model", "size": "resolution", "specialise": "all-features pipeline",
+               "cull": "light culling"}
 
 
 def same_image(cfg: Config, base: Config) -> bool:
@@ -849,9 +1015,85 @@ def _place_labels(ax, items, fontsize=7.5, avoid=()):
         placed.append(best[1])
 
 
+def _logfmt(ax):
+    """Plain numbers on a log y axis: the decades, and the 2s and 5s between them (every minor
+    tick where the axis spans less than 3x, else a narrow range would show no number)."""
+    from matplotlib.ticker import FuncFormatter
+
+    def minor(v, _):
+        lo, hi = sorted(ax.get_ylim())
+        return f"{v:g}" if (lo > 0 and hi / lo < 3) or f"{v:.0e}"[0] in "25" else ""
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(FuncFormatter(minor))
+
+
+def cull_panel(ax, recs: list, base: Config) -> None:
+    """Light culling: wall ms against the error vs the float64 twin (which shades every light), one
+    line per configuration from exact through the thresholds, each point labelled."""
+    from matplotlib.ticker import FuncFormatter
+    groups: dict = {}
+    for r in recs:
+        c = Config(**r["config"])
+        groups.setdefault(c.replace(cull=None), []).append((c.cull, r))
+    items, pts = [], []
+    for key, rows in groups.items():
+        if all(t is None for t, _ in rows):
+            continue
+        rows.sort(key=lambda tr: -1.0 if tr[0] is None else tr[0])
+        line = []
+        for t, r in rows:
+            x = (r.get("err_ref") or {}).get("rms")
+            y = r["wall_ms"]["median"]
+            line.append((x, y))
+            n = r.get("culled") or []
+            text = record_label(r, base) + " exact" if t is None else \
+                f"cull {_fmt_cull(t)} ({','.join(map(str, n)) if any(n) else 'none'} culled)"
+            items.append((x, y, text, t is None, key.shading))
+        pts.append((key.shading, line))
+    xs = [x for _, line in pts for x, _ in line if x is not None and x > 0]
+    zero_x = min(xs) / 3 if xs else 1e-9
+    label_items = []
+    for shading, line in pts:
+        line = [((x if x > 0 else zero_x), y) for x, y in line if x is not None]
+        if line:
+            ax.plot([x for x, _ in line], [y for _, y in line], "-", color=COLORS.get(shading, "k"), lw=1.2, alpha=0.6,
+                    zorder=2)
+    for x, y, text, exact, shading in items:
+        if x is None:
+            continue
+        x = x if x > 0 else zero_x
+        ax.scatter([x], [y], c=COLORS.get(shading, "k"), marker="o" if exact else MARKERS["cull"], s=40, zorder=3)
+        label_items.append((x, y, text, exact))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _logfmt(ax)
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.0e}".replace("e-0", "e-")))
+    ax.tick_params(axis="both", which="both", labelsize=7.5)
+    ax.set_xlabel("RMS error vs the float64 twin, all lights (log)", fontsize=9)
+    ax.set_ylabel("wall ms, median", fontsize=9)
+    ax.grid(True, which="both", alpha=0.25)
+    ax.set_title("light culling: exact, then each threshold", fontsize=10)
+    ax.autoscale_view()
+    ax.margins(x=0.25, y=0.2)
+    ax.figure.canvas.draw()
+    _place_labels(ax, label_items, fontsize=7)
+
+
+def image_base(recs: list, base: Config) -> Config:
+    """The image the Pareto panels compare: the bench image where some configuration renders it,
+    else the (lights, specular, size) most configurations share (an --axes run off the base)."""
+    cfgs = [Config(**r["config"]) for r in recs]
+    if not cfgs or any(same_image(c, base) for c in cfgs):
+        return base
+    from collections import Counter
+    lights, specular, (w, h) = Counter((c.lights, c.specular, c.size) for c in cfgs).most_common(1)[0][0]
+    return base.replace(lights=lights, specular=specular, width=w, height=h)
+
+
 def plot(result: dict, path: str) -> str:
     """Speed vs error (two panels: against the ground truth, against the float64 twin), the Pareto
-    front of the bench image's configurations marked; and two scaling panels (lights, pixels)."""
+    front of the bench image's configurations marked; two scaling panels (lights, pixels) with the
+    peak memory on a second axis; and, where the sweep culls lights, speed vs error per threshold."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -862,17 +1104,22 @@ def plot(result: dict, path: str) -> str:
     recs = result["configs"]
     peers_c = (result.get("peers") or {}).get("contestants", {})
     peer_err = (result.get("peers") or {}).get("errors", {})
-    fig = plt.figure(figsize=(21, 9.5), dpi=100)
-    gs = fig.add_gridspec(2, 3, width_ratios=(1.0, 1.0, 0.62), hspace=0.32, wspace=0.18)
+    has_cull = any(Config(**r["config"]).cull is not None for r in recs)
+    has_mem = any(r.get("peak_rss_mib") is not None for r in recs)
+    rows = 3 if has_cull else 2
+    fig = plt.figure(figsize=(21, 12 if has_cull else 9.5), dpi=100)
+    gs = fig.add_gridspec(rows, 3, width_ratios=(1.0, 1.0, 0.62), hspace=0.45 if has_cull else 0.32,
+                          wspace=0.22 if has_mem else 0.18)
     ax_gt, ax_ref = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[:, 1])
     ax_l, ax_p = fig.add_subplot(gs[0, 2]), fig.add_subplot(gs[1, 2])
+    ax_c = fig.add_subplot(gs[2, 2]) if has_cull else None
     fig.canvas.draw()
 
-    def logfmt(ax):
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+    logfmt = _logfmt
 
-    group = [r for r in recs if same_image(Config(**r["config"]), base)]
+    img = image_base(recs, base)       # base, unless no configuration renders the bench image
+    on_base = img == base               # the peers render the bench image: drawn only beside it
+    group = [r for r in recs if same_image(Config(**r["config"]), img)]
     panels = ((ax_gt, "err_gt", "RMS error vs ground truth (per-fragment Phong, densest sphere, supersampled)",
                "the error a user sees: tessellation, aliasing, shading, format"),
               (ax_ref, "err_ref", "RMS error vs the float64 twin at the same resolution and coverage",
@@ -882,9 +1129,9 @@ def plot(result: dict, path: str) -> str:
         for rec in group:
             c = Config(**rec["config"])
             pts.append(((rec.get(key) or {}).get("rms"), rec["wall_ms"]["median"]))
-            labels.append(c.label(base))
-            styles.append((COLORS.get(c.shading, "k"), MARKERS[c.varied(base)]))
-        if key == "err_gt":       # peers whose image is our model's
+            labels.append(record_label(rec, base))
+            styles.append((COLORS.get(c.shading, "k"), MARKERS[c.varied(img)]))
+        if key == "err_gt" and on_base:       # peers whose image is our model's
             for name, col, marker in (("Mesa GL", "black", "*"), ("NumPy float64 reference", "tab:purple", "h")):
                 if name in peer_err and name in peers_c:
                     pts.append((peer_err[name]["vs_gt"]["rms"], peers_c[name]["wall_ms"]["median"]))
@@ -910,7 +1157,7 @@ def plot(result: dict, path: str) -> str:
             ax.plot(sx, sy, color="crimson", lw=1.8, alpha=0.7, zorder=2)
         line_labels = []
         for name, ls in (("pygfx", "--"), ("pygfx (defaults)", ":"), ("fill floor", "-.")):
-            if name in peers_c and peers_c[name]["wall_ms"]["n"]:
+            if on_base and name in peers_c and peers_c[name]["wall_ms"]["n"]:
                 y = peers_c[name]["wall_ms"]["median"]
                 ax.axhline(y, color="0.45", ls=ls, lw=1.2, zorder=1)
                 txt = {"pygfx": "pygfx MeshPhong, same pixels (time only: its own light model)",
@@ -938,17 +1185,28 @@ def plot(result: dict, path: str) -> str:
     # scaling panels: one axis at a time, the others at the base
     def scaling(ax, axis, xval, xlabel):
         xs_all = set()
+        mem = []
         for shading in SHADINGS:
             rows = []
             for r in recs:
                 c = Config(**r["config"])
                 others = dataclasses.replace(c, **{k: getattr(base, k) for k in axis})
                 if c.shading == shading and others == base.replace(shading=shading):
-                    rows.append((xval(c), r["wall_ms"]["median"], (r.get("gpu_ms") or {}).get("total")))
+                    rows.append((xval(c), r["wall_ms"]["median"], r.get("peak_rss_mib")))
             rows.sort()
             if len(rows) >= 2:
                 xs_all.update(x for x, _, _ in rows)
                 ax.plot([x for x, _, _ in rows], [y for _, y, _ in rows], "o-", color=COLORS[shading], label=shading)
+                m = [(x, v) for x, _, v in rows if v is not None]
+                if len(m) >= 2:
+                    mem.append((shading, m))
+        if mem:    # peak memory on a second axis, dotted
+            ax2 = ax.twinx()
+            for shading, m in mem:
+                ax2.plot([x for x, _ in m], [v for _, v in m], ":", marker=".", color=COLORS[shading], alpha=0.75)
+            ax2.set_ylabel("peak RSS MiB (dotted)", fontsize=8)
+            ax2.tick_params(axis="y", labelsize=7.5)
+            ax2.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.0f}"))
         ax.set_xscale("log")
         ax.set_yscale("log")
         logfmt(ax)
@@ -960,14 +1218,21 @@ def plot(result: dict, path: str) -> str:
         ax.set_ylabel("wall ms, median", fontsize=9)
         ax.grid(True, which="both", alpha=0.25)
         if ax.get_lines():
-            ax.legend(fontsize=8, loc="upper left")
+            h, _ = ax.get_legend_handles_labels()
+            if mem:
+                h = h + [Line2D([], [], color="0.4", ls=":", marker=".", label="peak RSS (right axis)")]
+            ax.legend(handles=h, fontsize=8, loc="upper left")
         else:
             ax.text(0.5, 0.5, "not in this sweep", transform=ax.transAxes, ha="center", color="0.5")
     scaling(ax_l, ("lights",), lambda c: c.lights, "number of lights (base scene otherwise)")
     ax_l.set_title("cost scaling", fontsize=10)
     scaling(ax_p, ("width", "height"), lambda c: c.width * c.height / 1e6, "megapixels (base scene otherwise)")
+    if ax_c is not None:
+        cull_panel(ax_c, recs, base)
 
-    handles = [Line2D([], [], color=c, marker="o", ls="none", label=s) for s, c in COLORS.items()]
+    shown = {Config(**r["config"]).shading for r in recs}
+    handles = [Line2D([], [], color=c, marker="o", ls="none", label=COLOR_TEXT.get(s, s)) for s, c in COLORS.items()
+               if s in SHADINGS or s in shown]
     handles += [Line2D([], [], color="0.4", marker=m, ls="none", label=f"varied: {MARKER_TEXT[k]}")
                 for k, m in MARKERS.items() if k not in ("lights", "specular", "size")]
     handles += [Line2D([], [], color="black", marker="*", ls="none", markersize=11, label="Mesa GL fixed-function (Gouraud)"),
@@ -976,11 +1241,12 @@ def plot(result: dict, path: str) -> str:
                        label="Pareto front (red ring: on it)")]
     fig.legend(handles=handles, loc="lower center", ncol=6, fontsize=9, frameon=False)
     m = result["meta"]
-    fig.suptitle(f"wgpu-illum bench on {m['adapter']}: the bench image ({base.width}x{base.height}, sphere {base.density} "
-                 f"triangles on a ground plane, {base.lights} lights, {base.specular}) per shading mode, density, format, "
-                 f"MSAA; {m['frames']} frames per point in interleaved rounds after {m['warmup']} warm-up, medians",
-                 fontsize=11)
-    fig.subplots_adjust(left=0.045, right=0.99, top=0.92, bottom=0.13)
+    fig.suptitle(f"wgpu-illum bench on {m['adapter']}: the {'bench ' if on_base else ''}image ({img.width}x{img.height}, "
+                 f"sphere {base.density} triangles on a ground plane, {img.lights} lights, {img.specular}) per shading "
+                 f"mode, density, format, MSAA{', light culling' if has_cull else ''}; {m['frames']} frames per point "
+                 f"in interleaved rounds after {m['warmup']} warm-up, medians", fontsize=11)
+    fig.subplots_adjust(left=0.045, right=0.965 if has_mem else 0.99, top=0.92 if not has_cull else 0.93,
+                        bottom=0.13 if not has_cull else 0.11)
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
@@ -1040,7 +1306,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "variations (< 10 min with the peers); full: every axis over its range (long)")
     p.add_argument("--axes", nargs="+", metavar="AXIS=V1,V2",
                    help=f"instead of --sweep, the product of these axes around the base ({', '.join(AXES)}); "
-                        "e.g. shading=phong,gouraud lights=1,16,256 size=512x512,2048x2048 format=rgba8unorm")
+                        "e.g. shading=phong,gouraud lights=1,16,256 size=512x512,2048x2048 format=rgba8unorm; "
+                        "shading=phong,auto cull=none,1e-2 auto_error=4/255 (auto_error applies to auto only)")
     p.add_argument("--size", type=_arg_size, default=(1024, 1024), help="base resolution WxH (default 1024x1024)")
     p.add_argument("--density", default="80k", help=f"base sphere density: {', '.join(DENSITIES)} or SEGxRINGS (default 80k)")
     p.add_argument("--frames", type=int, default=9, help="timed frames per configuration (default 9)")
@@ -1129,7 +1396,10 @@ def run(opts, log=None) -> dict:
         er, eg = rec.get("err_ref") or {}, rec.get("err_gt") or {}
         log(f"[{i + 1:2d}/{len(cfgs)}] {cfg.name():58} {w['median']:8.1f} ms (min {w['min']:.1f}, max {w['max']:.1f}, "
             f"n={w['n']}), GPU {_fmt_ms(g.get('total'), 0)} ms, err ref {_fmt_e(er.get('rms'), 0)}, "
-            f"GT {_fmt_e(eg.get('rms'), 0)}  ({rec['seconds']:.1f} s)")
+            f"GT {_fmt_e(eg.get('rms'), 0)}, peak {_fmt_mib(rec.get('peak_rss_mib'), 0)} MiB"
+            + ("" if cfg.cull is None else f", cull bound {_fmt_e(rec.get('cull_bound'), 0)}")
+            + ("" if cfg.shading != "auto" else f", auto -> {','.join(rec['shadings'])}")
+            + f"  ({rec['seconds']:.1f} s)")
     peer_out = None
     if which:
         peer_out = run_peers(bench, base, which, gt, log, errors=not opts.no_errors)
@@ -1151,6 +1421,16 @@ def run(opts, log=None) -> dict:
                  "gt": {"density": gt_density, "triangles": sphere_triangles(gt_density), "ss": opts.gt_ss,
                         "max_side": GT_MAX_SIDE, "max_pixels": GT_MAX_PIXELS},
                  "ref_budget_pixel_lights": opts.ref_budget,
+                 "peak_rss": (f"peak_rss_mib: peak RSS of the process over {MEMORY_FRAMES} frames of the configuration "
+                              "(VmHWM reset through /proc/self/clear_refs where writable, else the process's peak, "
+                              "not resettable: see each record's peak_rss_kind); lavapipe's GPU memory is process "
+                              "memory, so this is the frame's whole footprint plus what the process holds"),
+                 "cull": ("cull: render_frame(light_cull=t), t absolute linear intensity, None = exact; cull_bound = "
+                          "max over objects of the renderer's bound on what culling dropped (plan.objects[i]."
+                          "cull_error), culled = lights culled per object, err_exact = measured against the exact "
+                          "frame (linear, unclamped, covered pixels)"),
+                 "auto": ("shading = auto: per object Gouraud where its predicted error <= auto_error (None: 1/255), "
+                          "else Phong; shadings = the resolved mode per object, auto_predicted = the prediction"),
                  "error_domain": "linear RGB clamped to [0, 1]; RMS over channels of the covered pixels",
                  "frame": "Renderer.render_frame: render + readback into NumPy (float32)",
                  "scene": "bench_scene(): sphere (density axis) + ground plane refined with it (2048 triangles at "
@@ -1177,6 +1457,13 @@ def run(opts, log=None) -> dict:
               f"GT = vs per-fragment Phong of the {gt_density} sphere, supersampled "
               + ", ".join(f"{k}x{k} at {w}x{h}" for w, h, k in gts), file=out)
     print(f"{F16_NOTE} (adapter shader-f16: {'yes' if f16 else 'no'})", file=out)
+    kinds = sorted({r.get("peak_rss_kind") for r in records if r.get("peak_rss_kind")})
+    print(f"peak MiB: peak RSS during {MEMORY_FRAMES} frames of each configuration ("
+          + ("; ".join(PEAK_RSS_RESET.split(": ")[0] if k == PEAK_RSS_RESET else k for k in kinds) or "-")
+          + "); lavapipe's GPU memory is process memory", file=out)
+    if any(Config(**r["config"]).cull is not None for r in records):
+        print("culled: lights culled per object (sphere, ground); cull bd: the renderer's bound on what culling "
+              "dropped (max over objects); vs exact: measured max against the exact frame", file=out)
     print(file=out)
     print(format_table(records, base), file=out)
     if not opts.no_errors:
