@@ -258,8 +258,10 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch):
     fixed = R.Renderer(ctx).render_frame(scene)
     monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene)
-    fixed_keys = [k for k in ctx._pipelines if k[0] == "render_phong" and "LIGHT_COUNT_FIXED" in k[1]]
-    assert fixed_keys and all(k[-1] == len(scene.lights) for k in fixed_keys)
+    # (the session's context holds other tests' pipelines too: look for this frame's)
+    keys = [k for k in ctx._pipelines if k[0] == "render_phong" and k[2] == "rgba32float" and k[3] == 1]
+    assert any("LIGHT_COUNT_FIXED" in k[1] and k[-1] == len(scene.lights) for k in keys)
+    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-1] == 0 for k in keys)
     # the same operations in the same order, unrolled: equal to the last bit (up to 1 ulp of
     # contraction freedom, WGSL lets the compiler fuse a*b+c)
     np.testing.assert_allclose(fixed.color, loop.color, rtol=2.5e-7, atol=1e-7)

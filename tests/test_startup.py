@@ -46,3 +46,16 @@ def test_speedup_parses_types_exactly_as_cffi():
     assert slow["applied"] is False
     assert len(fast["types"]) > 200
     assert fast["types"] == slow["types"]
+
+
+def test_cold_start_measurement(tmp_path):
+    """coldstart.measure times fresh render processes per condition and reports against 2 s."""
+    from wgpu_illum import coldstart
+    res = coldstart.measure(runs=1, conditions=("warm", "cache off"), log=None)
+    for c in ("warm", "cache off"):
+        v = res["conditions"][c]
+        assert v["n"] == 1 and 0.1 < v["median_s"] < 120
+        assert v["parts"][0]["size"] == "960x540" and v["parts"][0]["device_ms"] > 0
+    assert res["warm_cache_kib"] > 0          # the render filled Mesa's cache directory
+    lines = coldstart.summary_lines(res)
+    assert "target <= 2.0 s" in lines[0] and ("met" in lines[0] or "MISSED" in lines[0])

@@ -121,11 +121,16 @@ def bench_scene(shading: str = "phong", density: str = "80k", size=(1024, 1024),
         ls.append(wi.SpotLight(position=(-2.5, 3.5, 1.5), direction=(1.7, -4.3, -1.4), color=(0.45, 0.6, 1.0),
                                intensity=1.0, cutoff=22.0, exponent=8.0, attenuation=(1.0, 0.0, 0.01)))
     extra = max(lights - 2, 0)
+    # graded, so that a culling threshold drops some of them and not all or none: intensities fall
+    # geometrically over two decades (total 0.8) while the ring's radius grows from 3 to 6
+    q = 100.0 ** (-1.0 / max(extra - 1, 1))
+    total = sum(q ** j for j in range(extra))
     for i in range(extra):
         a = 2 * math.pi * (i + 0.5) / extra
+        rad = 3.0 + 3.0 * i / max(extra - 1, 1)
         hue = (0.5 + 0.5 * math.cos(a), 0.5 + 0.5 * math.cos(a - 2.1), 0.5 + 0.5 * math.cos(a + 2.1))
-        ls.append(wi.PointLight(position=(4.0 * math.cos(a), 2.0 + 0.5 * math.sin(3 * a), 4.0 * math.sin(a)),
-                                color=hue, intensity=0.8 / extra, attenuation=(1.0, 0.1, 0.02)))
+        ls.append(wi.PointLight(position=(rad * math.cos(a), 2.0 + 0.5 * math.sin(3 * a), rad * math.sin(a)),
+                                color=hue, intensity=0.8 * q ** i / total, attenuation=(1.0, 0.1, 0.02)))
     w, h = size
     return wi.Scene(
         camera=wi.Camera(eye=(0.0, 1.8, 4.6), target=(0.0, -0.35, 0.0), fov_y=45.0, near=0.1, far=50.0),
@@ -444,16 +449,20 @@ class FillFloor:
         self.format = color_format
         self.bpp = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}[color_format]
         module = device.create_shader_module(code=FLOOR_WGSL, label="fill floor")
-        self.pipeline = device.create_render_pipeline(
-            layout="auto",
-            vertex={"module": module, "entry_point": "vs_main",
-                    "buffers": [{"array_stride": 12, "step_mode": "vertex",
-                                 "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
-            primitive={"topology": "triangle-list", "cull_mode": "none", "front_face": "ccw"},
-            depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"},
-            multisample={"count": 1},
-            fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": color_format}]},
-        )
+
+        def pipeline(cull):
+            return device.create_render_pipeline(
+                layout="auto",
+                vertex={"module": module, "entry_point": "vs_main",
+                        "buffers": [{"array_stride": 12, "step_mode": "vertex",
+                                     "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}]}]},
+                primitive={"topology": "triangle-list", "cull_mode": "back" if cull else "none", "front_face": "ccw"},
+                depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "less"},
+                multisample={"count": 1},
+                fragment={"module": module, "entry_point": "fs_main", "targets": [{"format": color_format}]},
+            )
+        # the same faces as the renderer draws: back faces culled where it culls them (plan.cull_back)
+        self.pipelines = {False: pipeline(False), True: pipeline(True)}
         B = wgpu.BufferUsage
         self.draws = []
         for obj in sorted(plan.objects, key=lambda o: -o.model_view[2, 3]):
@@ -466,9 +475,10 @@ class FillFloor:
                                                   usage=B.VERTEX)
             ibuf = device.create_buffer_with_data(data=np.ascontiguousarray(obj.mesh.faces, np.uint32).tobytes(),
                                                   usage=B.INDEX)
-            bg = device.create_bind_group(layout=self.pipeline.get_bind_group_layout(0),
+            pipe = self.pipelines[bool(obj.cull_back)]
+            bg = device.create_bind_group(layout=pipe.get_bind_group_layout(0),
                                           entries=[{"binding": 0, "resource": {"buffer": ubuf}}])
-            self.draws.append((vbuf, ibuf, int(obj.mesh.faces.size), bg))
+            self.draws.append((pipe, vbuf, ibuf, int(obj.mesh.faces.size), bg))
         T = wgpu.TextureUsage
         self.color = device.create_texture(size=(self.w, self.h, 1), format=color_format,
                                            usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
@@ -490,8 +500,8 @@ class FillFloor:
             depth_stencil_attachment={"view": self.depth.create_view(), "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ts)
-        rp.set_pipeline(self.pipeline)
-        for vbuf, ibuf, n, bg in self.draws:
+        for pipe, vbuf, ibuf, n, bg in self.draws:
+            rp.set_pipeline(pipe)
             rp.set_bind_group(0, bg)
             rp.set_vertex_buffer(0, vbuf)
             rp.set_index_buffer(ibuf, "uint32")
@@ -839,6 +849,9 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
     ours = {
         "ours phong": base.replace(shading="phong"),
         "ours gouraud": base.replace(shading="gouraud"),
+        # the peers read back 8 bits per channel: the same readback, for like-for-like ratios
+        "ours phong 8-bit": base.replace(shading="phong", format="rgba8unorm"),
+        "ours gouraud 8-bit": base.replace(shading="gouraud", format="rgba8unorm"),
         "ours phong 1 light": base.replace(shading="phong", lights=1),
         "ours phong 1 light all-features": base.replace(shading="phong", lights=1, specialise=False),
     }
@@ -879,6 +892,12 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
             contestants["Mesa GL"] = p.frame
             meta["Mesa GL"] = {"renderer": p.renderer_name, "version": p.version,
                                "what": "fixed-function glLight/glMaterial, GL_SMOOTH, client vertex arrays, glReadPixels (uint8)"}
+            pc = peers.MesaGLPeer.__new__(peers.MesaGLPeer)     # a second context: GL_CULL_FACE as we cull
+            pc.__init__(scene_gouraud, cull_faces=True)
+            peer_objs["Mesa GL (cull)"] = pc
+            contestants["Mesa GL (cull)"] = pc.frame
+            meta["Mesa GL (cull)"] = dict(meta["Mesa GL"], what=meta["Mesa GL"]["what"] + ", GL_CULL_FACE on the "
+                                          "objects we cull (the same triangles drawn)")
         except peers.PeerUnavailable as e:
             out["unavailable"]["Mesa GL"] = str(e)
             log(f"peer Mesa GL: unavailable - {e}")
@@ -932,9 +951,14 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
         return c[name]["wall_ms"]["median"] if name in c and c[name]["wall_ms"]["n"] else None
 
     lines, ratios = [], {}
-    s, r = _ratio_line("Phong vs pygfx (same pixel count)", "ours phong", med("ours phong"), "pygfx", med("pygfx"), 3.0)
+    s, r = _ratio_line("Phong vs pygfx (same pixel count, both 8-bit readback)", "ours phong 8-bit",
+                       med("ours phong 8-bit"), "pygfx", med("pygfx"), 3.0)
     lines.append(s)
     ratios["phong_vs_pygfx"] = r
+    s, r = _ratio_line("Phong vs pygfx, ours reading back rgba32float", "ours phong", med("ours phong"), "pygfx",
+                       med("pygfx"), 3.0)
+    lines.append(s)
+    ratios["phong_vs_pygfx_f32"] = r
     if med("pygfx (defaults)") is not None:
         s, r = _ratio_line("Phong vs pygfx defaults (2x2 SSAA + DDAA)", "ours phong", med("ours phong"),
                            "pygfx (defaults)", med("pygfx (defaults)"), 3.0)
@@ -942,8 +966,17 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
         ratios["phong_vs_pygfx_defaults"] = r
     s, r = _ratio_line("Gouraud vs Mesa GL fixed-function", "ours gouraud", med("ours gouraud"), "Mesa GL",
                        med("Mesa GL"), 1.5)
+    lines.append(s + "  [ours reads back rgba32float, 4x GL's bytes]")
+    ratios["gouraud_vs_mesa_gl_f32"] = r
+    s, r = _ratio_line("Gouraud vs Mesa GL, both 8-bit readback", "ours gouraud 8-bit", med("ours gouraud 8-bit"),
+                       "Mesa GL", med("Mesa GL"), 1.5)
     lines.append(s)
     ratios["gouraud_vs_mesa_gl"] = r
+    if med("Mesa GL (cull)") is not None:
+        s, r = _ratio_line("Gouraud vs Mesa GL with GL_CULL_FACE (the same triangles), 8-bit", "ours gouraud 8-bit",
+                           med("ours gouraud 8-bit"), "Mesa GL (cull)", med("Mesa GL (cull)"), 1.5)
+        lines.append(s + "  [informative: GL culls nothing unless asked]")
+        ratios["gouraud_vs_mesa_gl_cull"] = r
     ours1, fl = med("ours phong 1 light"), med("fill floor")
     if ours1 is not None and fl is not None:
         q = ours1 / fl
@@ -1320,6 +1353,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="pixel-lights re-shaded in float64 per configuration (default 1M; a seeded random subset "
                         "of the covered pixels beyond)")
     p.add_argument("--no-errors", action="store_true", help="time only")
+    p.add_argument("--cold-runs", type=int, default=3,
+                   help="fresh `wgpu-illum render` processes per cold-start condition (default 3; 0: skip)")
     p.add_argument("--peers", default="all", help=f"comma list of {', '.join(PEERS)}, or all / none (default all)")
     p.add_argument("--no-peers", action="store_const", const="none", dest="peers", help="same as --peers none")
     p.add_argument("--json", default="out/bench.json", help="JSON output (default out/bench.json)")
@@ -1404,6 +1439,13 @@ def run(opts, log=None) -> dict:
     if which:
         peer_out = run_peers(bench, base, which, gt, log, errors=not opts.no_errors)
     ratio_lines, ratios = peer_ratios(peer_out) if peer_out else ([], {})
+    cold = None
+    if opts.cold_runs > 0:
+        from . import coldstart
+        log(f"cold start: {opts.cold_runs} fresh `wgpu-illum render` processes per condition")
+        cold = coldstart.measure(runs=opts.cold_runs, log=log)
+        ratio_lines += coldstart.summary_lines(cold)
+        ratios["cold_start_s"] = cold["conditions"]["warm"]["median_s"]
 
     # Pareto flags (ours, time vs GT error) for the table and JSON
     if not opts.no_errors:
@@ -1440,6 +1482,7 @@ def run(opts, log=None) -> dict:
         "configs": records,
         "peers": peer_out,
         "ratios": ratios,
+        "cold_start": cold,
     }
 
     # the report
@@ -1483,6 +1526,7 @@ def run(opts, log=None) -> dict:
         for name, e in peer_out["errors"].items():
             parts = [f"{k} RMS {v['rms']:.2e} max {v['max']:.2e}" for k, v in e.items() if v and v.get("rms") is not None]
             print(f"error of {name}: " + "; ".join(parts), file=out)
+    if ratio_lines:
         print("\nratios (same run):", file=out)
         for line in ratio_lines:
             print("  " + line, file=out)

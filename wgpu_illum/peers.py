@@ -142,8 +142,12 @@ class MesaGLPeer:
 
     name = "Mesa GL"
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, cull_faces: bool = False):
+        """cull_faces: glEnable(GL_CULL_FACE) for the objects our renderer culls (plan.cull_back),
+        so that GL draws the same triangles we do; False is GL's default (and what a user of
+        fixed-function GL gets without asking)."""
         GL, arrays, osmesa = _import_gl()
+        self.cull_faces = cull_faces
         self.GL = GL
         w, h = scene.output.width, scene.output.height
         self.w, self.h = w, h
@@ -165,12 +169,13 @@ class MesaGLPeer:
         plan, objs = _meshes(scene)
         self.view = plan.view
         self.objects = []
-        for obj, mat, mesh, model in objs:
+        for (obj, mat, mesh, model), op in zip(objs, plan.objects):
             if mat.specular_model != "blinn" or mat.n_s > 128:
                 raise PeerUnavailable("GL fixed-function lighting is Blinn-Phong with n_s <= 128")
             self.objects.append((mat, np.ascontiguousarray(mesh.positions, np.float32),
                                  np.ascontiguousarray(mesh.normals, np.float32),
-                                 np.ascontiguousarray(mesh.faces, np.uint32), model))
+                                 np.ascontiguousarray(mesh.faces, np.uint32), model,
+                                 bool(cull_faces and op.cull_back)))
         # front to back, as our renderer draws
         self.objects.sort(key=lambda o: -(self.view @ o[4])[2, 3])
         self.scene = scene
@@ -227,7 +232,8 @@ class MesaGLPeer:
         """Clear, draw every object from vertex arrays, glReadPixels: (H, W, 4) uint8, row 0 on top."""
         GL = self.GL
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-        for mat, pos, nrm, idx, model in self.objects:
+        for mat, pos, nrm, idx, model, cull in self.objects:
+            (GL.glEnable if cull else GL.glDisable)(GL.GL_CULL_FACE)    # glCullFace(GL_BACK), CCW front: defaults
             GL.glMaterialfv(GL.GL_FRONT_AND_BACK, GL.GL_AMBIENT, (*map(float, mat.k_a), 1.0))
             GL.glMaterialfv(GL.GL_FRONT_AND_BACK, GL.GL_DIFFUSE, (*map(float, mat.k_d), 1.0))
             GL.glMaterialfv(GL.GL_FRONT_AND_BACK, GL.GL_SPECULAR, (*map(float, mat.k_s), 1.0))
