@@ -266,3 +266,39 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch):
     # contraction freedom, WGSL lets the compiler fuse a*b+c)
     np.testing.assert_allclose(fixed.color, loop.color, rtol=2.5e-7, atol=1e-7)
     assert np.abs(fixed.color - loop.color).max() <= 1e-6
+
+
+def test_uniform_light_array_matches_the_fixed_count_limit():
+    """bindings_frame.wgsl's uniform array<Light, N> must hold FIXED_LIGHT_COUNT_MAX lights."""
+    import re
+
+    import wgpu_illum.renderer as R
+    from wgpu_illum.shaders import read_source
+    m = re.search(r"var<uniform> lights: array<Light, (\d+)>", read_source("bindings_frame.wgsl"))
+    assert m and int(m.group(1)) == R.FIXED_LIGHT_COUNT_MAX
+
+
+def test_uniform_lights_match_storage_lights(monkeypatch):
+    """The uniform light array (LIGHTS_UNIFORM) and the storage array give the same image."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    ctx = Context.default()
+    scene = make_scene(96, 72)
+    a = R.Renderer(ctx).render_frame(scene).color
+    monkeypatch.setattr(R, "LIGHTS_UNIFORM", False)
+    b = R.Renderer(ctx).render_frame(scene).color
+    keys = [k for k in ctx._pipelines if k[0] == "render_phong" and "LIGHT_COUNT_FIXED" in k[1]]
+    assert any("LIGHTS_UNIFORM" in k[1] for k in keys) and any("LIGHTS_UNIFORM" not in k[1] for k in keys)
+    assert np.abs(a - b).max() <= 1e-6
+
+
+def test_few_lights_after_many_on_one_renderer():
+    """A renderer that held 1024 lights (a 96 KiB light buffer, beyond the 64 KiB uniform binding
+    limit) then draws a 3-light scene: the uniform binding covers the first 8 records only."""
+    from wgpu_illum.gpu import Context
+    r = wi.Renderer(Context.default())
+    many = make_scene(32, 24)
+    many.lights = [PointLight(position=(3, 4, 3), intensity=1e-3) for _ in range(1024)]
+    r.render(many)
+    few = make_scene(32, 24)
+    np.testing.assert_allclose(r.render(few), wi.Renderer(Context.default()).render(few), atol=1e-6)

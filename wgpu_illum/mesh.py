@@ -221,11 +221,21 @@ class MeshData:
         -------
         lo, hi : (3,) float64
           Componentwise minimum and maximum (both zero for a mesh without vertices).
+
+        Computed once per positions array (the renderer asks every frame, for culling): a mesh's
+        arrays are not to be changed in place after it has been drawn.
         """
-        if len(self.positions) == 0:
-            return np.zeros(3), np.zeros(3)
-        p = self.positions.astype(np.float64)
-        return p.min(axis=0), p.max(axis=0)
+        p = self.positions
+        key = (id(p), p.__array_interface__["data"][0], p.shape)
+        cached = self.__dict__.get("_bounds")
+        if cached is not None and cached[0] == key:
+            return cached[1].copy(), cached[2].copy()
+        if len(p) == 0:
+            lo, hi = np.zeros(3), np.zeros(3)
+        else:   # min/max of float32 values are exact; widen afterwards
+            lo, hi = p.min(axis=0).astype(np.float64), p.max(axis=0).astype(np.float64)
+        self.__dict__["_bounds"] = (key, lo, hi)
+        return lo.copy(), hi.copy()
 
     def copy(self) -> "MeshData":
         return MeshData(self.positions.copy(), self.normals.copy(), self.faces.copy(),

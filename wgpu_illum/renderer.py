@@ -57,6 +57,9 @@ class RenderResult:
 # their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED); more lights use the loop over
 # frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
 FIXED_LIGHT_COUNT_MAX = 8
+# ... and read the lights from a uniform array<Light, 8> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM)
+# rather than the storage array; False only to measure the difference.
+LIGHTS_UNIFORM = True
 
 
 def _shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
@@ -179,14 +182,15 @@ class Renderer:
             self._frame_buf = self.ctx.buffer(size=layout.dtype("Frame").itemsize,
                                               usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
         self.ctx.queue.write_buffer(self._frame_buf, 0, plan.frame.tobytes())
-        n = max(len(plan.lights), 1)
+        n = max(len(plan.lights), FIXED_LIGHT_COUNT_MAX)   # the uniform array<Light, 8> is whole
         if n > self._light_cap:
             cap = 1 << (n - 1).bit_length()
             if self._light_buf is not None:
                 self._light_buf.destroy()
                 self._bind_groups.clear()
             self._light_buf = self.ctx.buffer(size=cap * layout.dtype("Light").itemsize,
-                                              usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
+                                              usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM
+                                              | wgpu.BufferUsage.COPY_DST)
             self._light_cap = cap
         if len(plan.lights):
             self.ctx.queue.write_buffer(self._light_buf, 0, plan.lights.tobytes())
@@ -299,6 +303,8 @@ class Renderer:
                 if "HAS_LIGHTS" in feats and "LIGHT_LIST" not in feats and self.specialise \
                         and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
                     feats.add("LIGHT_COUNT_FIXED")
+                    if LIGHTS_UNIFORM:
+                        feats.add("LIGHTS_UNIFORM")
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:
@@ -336,7 +342,11 @@ class Renderer:
         def entries():
             e = [{"binding": 0, "resource": {"buffer": self._frame_buf}}]
             if "HAS_LIGHTS" in feats:
-                e.append({"binding": 1, "resource": {"buffer": self._light_buf}})
+                if "LIGHTS_UNIFORM" in feats:     # the first 8 records only: the buffer may be far larger
+                    size = FIXED_LIGHT_COUNT_MAX * layout.dtype("Light").itemsize
+                    e.append({"binding": 1, "resource": {"buffer": self._light_buf, "offset": 0, "size": size}})
+                else:
+                    e.append({"binding": 1, "resource": {"buffer": self._light_buf}})
             if "LIGHT_LIST" in feats:
                 e.append({"binding": 2, "resource": {"buffer": self._index_buf}})
             return e

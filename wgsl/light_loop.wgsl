@@ -12,8 +12,8 @@
 #if LIGHT_COUNT_FIXED
 // The number of lights, fixed per pipeline (a pipeline-overridable constant; equals
 // frame.num_lights, set by the renderer in wgpu_illum/renderer.py: _render_pipeline).  With the trip
-// count known at pipeline creation the driver's compiler unrolls the loop and reads each light's
-// record at constant offsets: 20 % of a 2-light Phong frame on lavapipe.
+// count known at pipeline creation the driver's compiler unrolls the loop (1.33x for 1 light,
+// 1.39x for 2 on a Phong render pass on lavapipe; see also LIGHTS_UNIFORM in bindings_frame.wgsl).
 override LIGHT_COUNT: u32 = 1u;
 #endif
 
