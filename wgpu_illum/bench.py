@@ -1125,7 +1125,7 @@ def image_base(recs: list, base: Config) -> Config:
 
 def plot(result: dict, path: str) -> str:
     """Speed vs error (two panels: against the ground truth, against the float64 twin), the Pareto
-    front of the bench image's configurations marked; two scaling panels (lights, pixels) with the
+    front of the bench image's configurations marked; three scaling panels (lights, pixels, triangles) with the
     peak memory on a second axis; and, where the sweep culls lights, speed vs error per threshold."""
     import matplotlib
     matplotlib.use("Agg")
@@ -1139,13 +1139,13 @@ def plot(result: dict, path: str) -> str:
     peer_err = (result.get("peers") or {}).get("errors", {})
     has_cull = any(Config(**r["config"]).cull is not None for r in recs)
     has_mem = any(r.get("peak_rss_mib") is not None for r in recs)
-    rows = 3 if has_cull else 2
-    fig = plt.figure(figsize=(21, 12 if has_cull else 9.5), dpi=100)
-    gs = fig.add_gridspec(rows, 3, width_ratios=(1.0, 1.0, 0.62), hspace=0.45 if has_cull else 0.32,
+    rows = 4 if has_cull else 3
+    fig = plt.figure(figsize=(21, 14.5 if has_cull else 12), dpi=100)
+    gs = fig.add_gridspec(rows, 3, width_ratios=(1.0, 1.0, 0.62), hspace=0.5 if has_cull else 0.42,
                           wspace=0.22 if has_mem else 0.18)
     ax_gt, ax_ref = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[:, 1])
-    ax_l, ax_p = fig.add_subplot(gs[0, 2]), fig.add_subplot(gs[1, 2])
-    ax_c = fig.add_subplot(gs[2, 2]) if has_cull else None
+    ax_l, ax_p, ax_t = fig.add_subplot(gs[0, 2]), fig.add_subplot(gs[1, 2]), fig.add_subplot(gs[2, 2])
+    ax_c = fig.add_subplot(gs[3, 2]) if has_cull else None
     fig.canvas.draw()
 
     logfmt = _logfmt
@@ -1260,6 +1260,8 @@ def plot(result: dict, path: str) -> str:
     scaling(ax_l, ("lights",), lambda c: c.lights, "number of lights (base scene otherwise)")
     ax_l.set_title("cost scaling", fontsize=10)
     scaling(ax_p, ("width", "height"), lambda c: c.width * c.height / 1e6, "megapixels (base scene otherwise)")
+    scaling(ax_t, ("density",), lambda c: scene_triangles(c.density) / 1e3,
+            "thousand triangles, sphere + ground (base scene otherwise)")
     if ax_c is not None:
         cull_panel(ax_c, recs, base)
 
@@ -1276,10 +1278,10 @@ def plot(result: dict, path: str) -> str:
     m = result["meta"]
     fig.suptitle(f"wgpu-illum bench on {m['adapter']}: the {'bench ' if on_base else ''}image ({img.width}x{img.height}, "
                  f"sphere {base.density} triangles on a ground plane, {img.lights} lights, {img.specular}) per shading "
-                 f"mode, density, format, MSAA{', light culling' if has_cull else ''}; {m['frames']} frames per point "
+                 f"mode, density, format, MSAA{', light culling' if has_cull else ''};\n{m['frames']} frames per point "
                  f"in interleaved rounds after {m['warmup']} warm-up, medians", fontsize=11)
     fig.subplots_adjust(left=0.045, right=0.965 if has_mem else 0.99, top=0.92 if not has_cull else 0.93,
-                        bottom=0.13 if not has_cull else 0.11)
+                        bottom=0.10 if not has_cull else 0.09)
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
