@@ -10,7 +10,7 @@ import pytest
 from wgpu_illum import bench
 
 TINY = ["--size", "48x48", "--density", "1k", "--gt-density", "1k", "--gt-ss", "2", "--frames", "2",
-        "--warmup", "1", "--gpu-frames", "1", "--rounds", "1", "--cold-runs", "0"]
+        "--warmup", "1", "--gpu-frames", "1", "--rounds", "1", "--cold-runs", "0", "--no-f16-probe"]
 
 
 def test_pareto_front_hand_made():

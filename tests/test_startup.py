@@ -1,9 +1,12 @@
-"""The cffi type-parsing speed-up (wgpu_illum/startup.py) parses every type as cffi does."""
+"""Start-up: the cffi type-parsing speed-up (wgpu_illum/startup.py) parses every type as cffi
+does; the cold-start measurement; the f16 probe."""
 
 import json
 import os
 import subprocess
 import sys
+
+import pytest
 
 PROBE = r"""
 import json, sys
@@ -59,3 +62,15 @@ def test_cold_start_measurement(tmp_path):
     assert res["warm_cache_kib"] > 0          # the render filled Mesa's cache directory
     lines = coldstart.summary_lines(res)
     assert "target <= 2.0 s" in lines[0] and ("met" in lines[0] or "MISSED" in lines[0])
+
+
+def test_f16_probe_measures_both_precisions():
+    """The f16 probe times the same pass in f32 and f16 and compares them: f16's error on a
+    (N.H)^64 highlight is of the order n u = 64 * 2^-11 = 3 %, far above f32's."""
+    from wgpu_illum import f16probe
+    res = f16probe.probe(64, frames=2)
+    if "unavailable" in res:
+        pytest.skip(res["unavailable"])
+    assert res["f32_ms"] > 0 and res["f16_ms"] > 0 and res["ratio"] > 0
+    assert 1e-3 < res["max_rel_diff_highlight"] < 0.5
+    assert "f16 takes" in f16probe.summary(res)

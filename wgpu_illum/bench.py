@@ -71,8 +71,8 @@ PLANE_DIVISIONS_80K = 32            # the ground plane's divisions per side at t
                                     # scaled with the square root of the sphere's triangles (see plane_divisions)
 GT_MAX_SIDE = 8192                  # ground-truth supersampling is lowered to keep within this
 GT_MAX_PIXELS = 2 * 4096 * 4096     # ... and this many pixels
-F16_NOTE = ("f16 shader arithmetic: not implemented in the renderer (no f16 pipeline variant), so not "
-            "measured; rgba16float is measured as an output format")
+F16_NOTE = ("f16 shader arithmetic: the renderer has no f16 pipeline variant (the f16 probe below says why); "
+            "rgba16float is measured as an output format")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -1355,6 +1355,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="pixel-lights re-shaded in float64 per configuration (default 1M; a seeded random subset "
                         "of the covered pixels beyond)")
     p.add_argument("--no-errors", action="store_true", help="time only")
+    p.add_argument("--no-f16-probe", action="store_false", dest="f16_probe",
+                   help="skip the f16-vs-f32 arithmetic probe (wgpu_illum/f16probe.py)")
     p.add_argument("--cold-runs", type=int, default=3,
                    help="fresh `wgpu-illum render` processes per cold-start condition (default 3; 0: skip)")
     p.add_argument("--peers", default="all", help=f"comma list of {', '.join(PEERS)}, or all / none (default all)")
@@ -1441,6 +1443,11 @@ def run(opts, log=None) -> dict:
     if which:
         peer_out = run_peers(bench, base, which, gt, log, errors=not opts.no_errors)
     ratio_lines, ratios = peer_ratios(peer_out) if peer_out else ([], {})
+    f16_probe = None
+    if f16 and opts.f16_probe:
+        from . import f16probe
+        log("f16 probe: the same full-screen Blinn-Phong pass in f32 and in f16")
+        f16_probe = f16probe.probe(min(max(base.width, base.height), 2048))
     cold = None
     if opts.cold_runs > 0:
         from . import coldstart
@@ -1485,6 +1492,7 @@ def run(opts, log=None) -> dict:
         "peers": peer_out,
         "ratios": ratios,
         "cold_start": cold,
+        "f16_probe": f16_probe,
     }
 
     # the report
@@ -1502,6 +1510,9 @@ def run(opts, log=None) -> dict:
               f"GT = vs per-fragment Phong of the {gt_density} sphere, supersampled "
               + ", ".join(f"{k}x{k} at {w}x{h}" for w, h, k in gts), file=out)
     print(f"{F16_NOTE} (adapter shader-f16: {'yes' if f16 else 'no'})", file=out)
+    if f16_probe is not None:
+        from .f16probe import summary as f16_summary
+        print(f16_summary(f16_probe), file=out)
     kinds = sorted({r.get("peak_rss_kind") for r in records if r.get("peak_rss_kind")})
     print(f"peak MiB: peak RSS during {MEMORY_FRAMES} frames of each configuration ("
           + ("; ".join(PEAK_RSS_RESET.split(": ")[0] if k == PEAK_RSS_RESET else k for k in kinds) or "-")
