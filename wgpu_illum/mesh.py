@@ -389,14 +389,11 @@ def closed_orientation(positions, faces) -> int:
         return 0
     a = f.reshape(-1)
     b = f[:, [1, 2, 0]].reshape(-1)
-    directed = a * k + b
-    uniq, counts = np.unique(directed, return_counts=True)
-    if (counts != 1).any():
+    directed = np.sort(a * k + b)
+    if (directed[1:] == directed[:-1]).any():
         return 0                                   # an edge used twice the same way: not consistent
-    reverse = b * k + a
-    pos = np.searchsorted(uniq, reverse)
-    pos = np.minimum(pos, len(uniq) - 1)
-    if not (uniq[pos] == reverse).all():
+    # every directed edge once and its reverse once <=> the sorted reversed edges are the same list
+    if not np.array_equal(directed, np.sort(b * k + a)):
         return 0                                   # a boundary edge (hole, crack or T-junction)
     rep = np.zeros((k, 3), dtype=np.float64)
     rep[inverse] = positions
