@@ -176,3 +176,25 @@ def test_shininess_zero(viewer):
         if worst <= 1:
             matched.append(variant)
     assert matched, "Mesa's n_s = 0 result matches neither GL's equation nor Mesa 22's ffvertex_prog"
+
+
+def test_bench_gl_peer_with_face_culling():
+    """The bench's Mesa GL peer with GL_CULL_FACE on the objects we cull draws the same image as
+    without (a closed sphere seen from outside), and two peers interleaved each keep their own
+    OSMesa context (the plain peer's frames do not change when the culling peer draws between)."""
+    import numpy as np
+
+    from wgpu_illum.bench import bench_scene
+    from wgpu_illum.peers import MesaGLPeer
+    scene = bench_scene("gouraud", density="4k", size=(96, 96))
+    plain = MesaGLPeer(scene)
+    culling = MesaGLPeer(scene, cull_faces=True)
+    try:
+        assert [o[-1] for o in culling.objects] == [True, False]     # sphere culled, ground not
+        a = plain.frame()
+        b = culling.frame()
+        assert np.array_equal(plain.frame(), a)
+        assert np.abs(a.astype(int) - b).max() <= 1 and (a[..., :3] > 0).mean() > 0.5
+    finally:
+        plain.close()
+        culling.close()

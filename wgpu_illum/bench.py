@@ -892,8 +892,7 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
             contestants["Mesa GL"] = p.frame
             meta["Mesa GL"] = {"renderer": p.renderer_name, "version": p.version,
                                "what": "fixed-function glLight/glMaterial, GL_SMOOTH, client vertex arrays, glReadPixels (uint8)"}
-            pc = peers.MesaGLPeer.__new__(peers.MesaGLPeer)     # a second context: GL_CULL_FACE as we cull
-            pc.__init__(scene_gouraud, cull_faces=True)
+            pc = peers.MesaGLPeer(scene_gouraud, cull_faces=True)    # its own context: GL_CULL_FACE as we cull
             peer_objs["Mesa GL (cull)"] = pc
             contestants["Mesa GL (cull)"] = pc.frame
             meta["Mesa GL (cull)"] = dict(meta["Mesa GL"], what=meta["Mesa GL"]["what"] + ", GL_CULL_FACE on the "

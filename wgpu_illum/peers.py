@@ -141,6 +141,7 @@ class MesaGLPeer:
     """Fixed-function GL 1.x lighting, GL_SMOOTH (per-vertex, Gouraud), via OSMesa on llvmpipe."""
 
     name = "Mesa GL"
+    _current = None          # the peer whose OSMesa context is current on this thread
 
     def __init__(self, scene: Scene, cull_faces: bool = False):
         """cull_faces: glEnable(GL_CULL_FACE) for the objects our renderer culls (plan.cull_back),
@@ -160,6 +161,7 @@ class MesaGLPeer:
         self._buf = arrays.GLubyteArray.zeros((h, w, 4))
         if not osmesa.OSMesaMakeCurrent(self.ctx, self._buf, GL.GL_UNSIGNED_BYTE, w, h):
             raise PeerUnavailable("OSMesaMakeCurrent failed")
+        MesaGLPeer._current = self
         self.osmesa = osmesa
         self.renderer_name = GL.glGetString(GL.GL_RENDERER).decode()
         self.version = GL.glGetString(GL.GL_VERSION).decode()
@@ -231,6 +233,9 @@ class MesaGLPeer:
     def frame(self) -> np.ndarray:
         """Clear, draw every object from vertex arrays, glReadPixels: (H, W, 4) uint8, row 0 on top."""
         GL = self.GL
+        if MesaGLPeer._current is not self:     # two peers (plain, culling) share the thread
+            self.osmesa.OSMesaMakeCurrent(self.ctx, self._buf, GL.GL_UNSIGNED_BYTE, self.w, self.h)
+            MesaGLPeer._current = self
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
         for mat, pos, nrm, idx, model, cull in self.objects:
             (GL.glEnable if cull else GL.glDisable)(GL.GL_CULL_FACE)    # glCullFace(GL_BACK), CCW front: defaults

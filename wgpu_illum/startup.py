@@ -13,6 +13,10 @@ declare just those.  The parse result is the same C type (a test compares ``ffi.
 webgpu.h types with and without it, in separate processes).  It changes nothing when cffi is not
 the version whose ``Parser._parse`` this was written against (checked by its shape), and
 ``WGPU_ILLUM_NO_CFFI_SPEEDUP=1`` turns it off.
+
+The parser's typedef table is narrowed only for the duration of one ``_parse`` call and restored
+after it.  cffi runs type parsing under its FFI lock (``FFI._typeof`` -> ``_typeof_locked``), and
+the wrapper holds a lock of its own as well, so no other parse sees the narrowed table.
 """
 
 from __future__ import annotations
