@@ -84,10 +84,18 @@ def test_culling_changes_no_pixel(shading, scale):
     b = Renderer(ctx, cull_backfaces=False).render_frame(scene, visibility=True)
     assert a.plan.objects[0].cull_back and not b.plan.objects[0].cull_back
     same = (a.visibility == b.visibility).all(-1)
-    n = same.size - same.sum()
-    assert n <= 0.002 * same.size, n
-    # where they differ, the unculled frame shows a back face there (a silhouette tie), which the
-    # culled frame replaces by a front face of the same object or what lies behind it
+    # where they differ, the unculled frame shows a back face of a culled object there (a depth
+    # tie at a silhouette): the only pixels culling may change.  Back-facing in eye space (eye at
+    # the origin): the face's normal points away from the eye, n . centroid >= 0.
+    ys, xs = np.nonzero(~same)
+    for y, x in zip(ys, xs):
+        oid, fid = int(b.visibility[y, x, 0]) - 1, int(b.visibility[y, x, 1])
+        obj = b.plan.objects[oid]
+        assert a.plan.objects[oid].cull_back, (y, x, obj.name)
+        p = obj.mesh.positions[obj.mesh.faces[fid]].astype(np.float64) @ obj.mv32[:3, :3].T + obj.mv32[:3, 3]
+        nrm = np.cross(p[1] - p[0], p[2] - p[0])
+        c = p.mean(0)
+        assert nrm @ c >= -1e-6 * np.linalg.norm(nrm) * np.linalg.norm(c), (y, x, obj.name, fid)
     assert np.array_equal(a.color[same], b.color[same])
     # the culled frame's coverage agrees with the NumPy rasteriser culling the same faces
     cmp = compare_coverage(rasterize(a.plan), a.visibility)
