@@ -14,6 +14,7 @@ np.seterr(all="ignore")  # extremes below are meant to overflow in intermediate 
 import pytest
 
 from wgpu_illum import layout, modelcheck
+from wgpu_illum.hardcases import _setup
 from wgpu_illum.points import shade_points_gpu
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
@@ -21,27 +22,9 @@ from wgpu_illum.shaders import read_source
 
 
 def _case(n_points, light_kw, mat_kw=None, viewer=layout.VIEWER_LOCAL, ambient=(0, 0, 0)):
-    lights = layout.zeros("Light", 1)
-    lights["kind"] = layout.LIGHT_POINT
-    lights["diffuse"] = 1.0
-    lights["specular"] = 1.0
-    lights["attenuation"] = (1, 0, 0)
-    lights["cos_cutoff"] = -1.0
-    for k, v in light_kw.items():
-        lights[k] = v
-    mats = layout.zeros("Material", 1)
-    mats["k_d"] = 1.0
-    mats["k_s"] = 1.0
-    mats["n_s"] = 10.0
-    mats["specular_model"] = layout.SPECULAR_BLINN
-    for k, v in (mat_kw or {}).items():
-        mats[k] = v
-    pts = layout.zeros("ShadePoint", n_points)
-    frame = layout.zeros("Frame")
-    frame["num_lights"] = 1
-    frame["viewer"] = viewer
-    frame["ambient"] = ambient
-    return pts, mats, lights, frame
+    """hardcases._setup with a unit material (k_a 0, k_d = k_s = 1, n_s 10) and no ambient light."""
+    return _setup(n_points, light_kw, {"k_a": 0.0, "k_d": 1.0, "k_s": 1.0, "n_s": 10.0, **(mat_kw or {})},
+                  viewer, ambient=ambient)
 
 
 def _run(ctx, pts, mats, lights, frame):

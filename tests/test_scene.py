@@ -20,6 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from wgpu_illum.errors import InputError
+from wgpu_illum.fuzz import to_toml as fuzz_to_toml
 from wgpu_illum.scene import (
     Camera,
     DirectionalLight,
@@ -51,33 +52,9 @@ def doc_block(lang: str) -> str:
     return m.group(1)
 
 
-def _tkey(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
-
-
-def _tval(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_tval(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_tkey(k)} = {_tval(x)}" for k, x in v.items() if x is not None) + "}"
-    raise TypeError(v)
-
-
 def to_toml(d: dict) -> str:
-    """A tiny TOML writer (inline tables only) for plain scene data."""
-    return "".join(f"{_tkey(k)} = {_tval(v)}\n" for k, v in d.items() if v is not None)
+    """Plain scene data as TOML, inline tables only (the fuzzer's writer, wgpu_illum.fuzz.to_toml)."""
+    return fuzz_to_toml(d, tables=False)
 
 
 def write(tmp_path: Path, data, fmt: str, name: str = "scene") -> Path:

@@ -27,13 +27,7 @@ def _run(ctx, m, pn):
     bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
         {"binding": 0, "resource": {"buffer": ub}}, {"binding": 1, "resource": {"buffer": pb}},
         {"binding": 2, "resource": {"buffer": ob}}])
-    enc = ctx.device.create_command_encoder()
-    cp = enc.begin_compute_pass()
-    cp.set_pipeline(pipe)
-    cp.set_bind_group(0, bg)
-    cp.dispatch_workgroups((n + 63) // 64)
-    cp.end()
-    ctx.queue.submit([enc.finish()])
+    ctx.run_compute(pipe, [bg], (n + 63) // 64, "cs_uvmap_points")
     return np.frombuffer(ctx.read_buffer(ob), np.float32).reshape(n, 4).astype(np.float64)
 
 

@@ -138,6 +138,18 @@ class Context:
         self.counters["buffers"] += 1
         return buf
 
+    def run_compute(self, pipeline, bind_groups, workgroups, what: str = "a compute pass"):
+        """Encode and submit one compute pass: ``bind_groups`` at groups 0, 1, ..., one dispatch of
+        ``workgroups`` (an int or an (x, y, z) tuple).  GPU errors are reported as ``what``."""
+        enc = self.device.create_command_encoder(label=what)
+        cp = enc.begin_compute_pass()
+        cp.set_pipeline(pipeline)
+        for k, bg in enumerate(bind_groups):
+            cp.set_bind_group(k, bg)
+        cp.dispatch_workgroups(*((workgroups,) if isinstance(workgroups, int) else workgroups))
+        cp.end()
+        self.checked(what, lambda: self.queue.submit([enc.finish()]))
+
     def read_buffer(self, buf, size: int | None = None) -> memoryview:
         return self.queue.read_buffer(buf, 0, size)
 

@@ -47,7 +47,9 @@ class CaseResult:
         return self.nonfinite == 0 and self.worst_ratio <= 1 and self.failure is None
 
 
-def _setup(n, light=None, material=None, viewer=layout.VIEWER_LOCAL, n_lights=1):
+def _setup(n, light=None, material=None, viewer=layout.VIEWER_LOCAL, n_lights=1, ambient=0.05):
+    """Inputs for cs_shade_points / shade_points: n zero points, n_lights point lights (white,
+    unattenuated, then ``light`` applied), one Blinn material (then ``material``), a frame."""
     lights = layout.zeros("Light", n_lights)
     lights["kind"] = layout.LIGHT_POINT
     lights["diffuse"] = 1.0
@@ -68,7 +70,7 @@ def _setup(n, light=None, material=None, viewer=layout.VIEWER_LOCAL, n_lights=1)
     frame = layout.zeros("Frame")
     frame["num_lights"] = n_lights
     frame["viewer"] = viewer
-    frame["ambient"] = 0.05
+    frame["ambient"] = ambient
     return pts, mats, lights, frame
 
 

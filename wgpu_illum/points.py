@@ -54,14 +54,7 @@ def shade_points_gpu(points: np.ndarray, materials: np.ndarray, lights: np.ndarr
             {"binding": 0, "resource": {"buffer": point_buf, "size": sub.nbytes}},
             {"binding": 1, "resource": {"buffer": mat_buf, "size": materials.nbytes}},
             {"binding": 2, "resource": {"buffer": out_buf, "size": m * layout.dtype("ShadeTerms").itemsize}}])
-        enc = ctx.device.create_command_encoder()
-        cp = enc.begin_compute_pass()
-        cp.set_pipeline(pipeline)
-        cp.set_bind_group(0, bg0)
-        cp.set_bind_group(1, bg1)
-        cp.dispatch_workgroups((m + 63) // 64)
-        cp.end()
-        ctx.queue.submit([enc.finish()])
+        ctx.run_compute(pipeline, [bg0, bg1], (m + 63) // 64, "shading points (cs_shade_points)")
         raw = ctx.read_buffer(out_buf, m * layout.dtype("ShadeTerms").itemsize)
         results.append(np.frombuffer(raw, dtype=layout.dtype("ShadeTerms")).copy())
         for b in (point_buf, mat_buf, out_buf):

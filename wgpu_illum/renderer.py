@@ -420,13 +420,7 @@ class Renderer:
             if groups > 65535:
                 raise InputError("<scene>", "displacement.level", f"{nf * per} displaced vertices exceed one dispatch "
                                  f"(65535 x 64); lower the level")
-            enc = ctx.device.create_command_encoder(label="displacement")
-            cp = enc.begin_compute_pass()
-            cp.set_pipeline(pipe)
-            cp.set_bind_group(0, bg)
-            cp.dispatch_workgroups(groups)
-            cp.end()
-            ctx.checked("displacing a mesh", lambda: ctx.queue.submit([enc.finish()]))
+            ctx.run_compute(pipe, [bg], groups, "displacing a mesh")
             v = np.frombuffer(ctx.read_buffer(out), np.float32).reshape(nf * per, 8).copy()
             for b in bufs + [out]:
                 b.destroy()

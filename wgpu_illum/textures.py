@@ -148,13 +148,7 @@ def sample_gpu(tex: GpuTexture, uv: np.ndarray, lod: np.ndarray | None = None, f
     bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
         {"binding": 0, "resource": tex.view}, {"binding": 1, "resource": {"buffer": qb, "size": 16 * n}},
         {"binding": 2, "resource": {"buffer": ob, "size": 16 * n}}])
-    enc = ctx.device.create_command_encoder()
-    cp = enc.begin_compute_pass()
-    cp.set_pipeline(pipeline)
-    cp.set_bind_group(0, bg)
-    cp.dispatch_workgroups((n + 63) // 64)
-    cp.end()
-    ctx.queue.submit([enc.finish()])
+    ctx.run_compute(pipeline, [bg], (n + 63) // 64, "sampling a texture (cs_sample_texture)")
     out = np.frombuffer(ctx.read_buffer(ob, 16 * n), np.float32).reshape(n, 4).copy()
     qb.destroy()
     ob.destroy()
@@ -196,13 +190,8 @@ class GpuCube:
         bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
             {"binding": 0, "resource": src.create_view()},
             {"binding": 1, "resource": self.texture.create_view(dimension="2d-array")}])
-        enc = ctx.device.create_command_encoder(label="equirect to cube")
-        cp = enc.begin_compute_pass()
-        cp.set_pipeline(pipeline)
-        cp.set_bind_group(0, bg)
-        cp.dispatch_workgroups((self.n + 7) // 8, (self.n + 7) // 8, 6)
-        cp.end()
-        ctx.checked("converting an equirectangular image to a cube map", lambda: ctx.queue.submit([enc.finish()]))
+        ctx.run_compute(pipeline, [bg], ((self.n + 7) // 8, (self.n + 7) // 8, 6),
+                        "converting an equirectangular image to a cube map")
         src.destroy()
 
     def read(self) -> np.ndarray:
