@@ -302,3 +302,90 @@ def test_few_lights_after_many_on_one_renderer():
     r.render(many)
     few = make_scene(32, 24)
     np.testing.assert_allclose(r.render(few), wi.Renderer(Context.default()).render(few), atol=1e-6)
+
+
+@pytest.mark.parametrize("shading", ["gouraud", "flat"])
+def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, shading):
+    """The Gouraud and flat compute passes are specialised like the Phong render pass
+    (Renderer._fix_light_count: LIGHT_COUNT_FIXED + LIGHTS_UNIFORM): the per-vertex / per-face
+    intensities equal the run-time loop's, to WGSL's contraction freedom (1 ulp), and light
+    culling keeps the loop over the object's own list."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    ctx = Context.default()
+    scene = make_scene(64, 48, shading=shading)
+    fixed = R.Renderer(ctx).render_frame(scene, vertex_colors=True)
+    entry = "cs_shade_vertices" if shading == "gouraud" else "cs_shade_faces"
+    keys = [k for k in ctx._pipelines if k[0] == entry]
+    assert any("LIGHT_COUNT_FIXED" in k[1] and "LIGHTS_UNIFORM" in k[1] and k[-1] == len(scene.lights) for k in keys)
+    culled = R.Renderer(ctx, light_cull=1e-3).render_frame(scene)
+    keys = [k for k in ctx._pipelines if k[0] == entry]
+    assert any("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-1] == 0 for k in keys)
+    assert culled.color.shape == fixed.color.shape
+    monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
+    loop = R.Renderer(ctx).render_frame(scene, vertex_colors=True)
+    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-1] == 0 for k in ctx._pipelines if k[0] == entry)
+    for a, b in zip(fixed.vertex_colors, loop.vertex_colors):
+        np.testing.assert_allclose(a, b, rtol=2.5e-7, atol=1e-7)
+    assert np.abs(fixed.color - loop.color).max() <= 1e-6
+
+
+@pytest.mark.parametrize("fmt,dtype", [("rgba8unorm", "uint8"), ("rgba8unorm", np.uint8),
+                                       ("rgba16float", "float16"), ("rgba16float", np.float16)])
+def test_color_dtype_is_the_targets_own_values(renderer, fmt, dtype):
+    """render_frame(dtype=...) hands back the target's values unconverted: bytes k with the
+    float32 frame equal to k/255 exactly; halves with the float32 frame their exact widening."""
+    scene = make_scene(80, 60)
+    raw = renderer.render_frame(scene, color_format=fmt, dtype=dtype).color
+    f32 = renderer.render_frame(scene, color_format=fmt).color
+    assert raw.dtype == np.dtype(dtype) and raw.shape == (60, 80, 4) and raw.flags.writeable
+    assert f32.dtype == np.float32
+    if fmt == "rgba8unorm":
+        assert np.array_equal(raw.astype(np.float32) / np.float32(255), f32)
+        assert len(np.unique(raw)) > 50                  # a shaded image, not a constant
+    else:
+        assert np.array_equal(raw.astype(np.float32), f32)
+    raw[:] = 0                                            # the caller's own array, not a view of a mapping
+    again = renderer.render_frame(scene, color_format=fmt, dtype=dtype).color
+    assert again.any()
+
+
+def test_color_dtype_errors_name_the_field(renderer):
+    scene = make_scene(16, 12)
+    with pytest.raises(wi.InputError, match=r"dtype: uint8 needs color_format='rgba8unorm' \(got None\)"):
+        renderer.render_frame(scene, dtype="uint8")
+    with pytest.raises(wi.InputError, match=r"dtype: float16 needs color_format='rgba16float' \(got 'rgba8unorm'\)"):
+        renderer.render_frame(scene, color_format="rgba8unorm", dtype="float16")
+    with pytest.raises(wi.InputError, match=r"dtype: must be one of float32, float16, uint8 \(got 'int8'\)"):
+        renderer.render_frame(scene, dtype="int8")
+
+
+@pytest.mark.parametrize("fmt", ["rgba32float", "rgba16float", "rgba8unorm"])
+@pytest.mark.parametrize("size", [(64, 48), (1024, 3)])      # rows padded to 256 bytes, and not padded
+def test_staged_readback_equals_read_texture(renderer, fmt, size):
+    """The colour readback copied in the frame's own submission into the target's staging
+    buffer gives the bytes queue.read_texture gives of the same target."""
+    from wgpu_illum.renderer import _BPP
+    w, h = size
+    scene = make_scene(w, h)
+    res = renderer.render_frame(scene, color_format=fmt, dtype={"rgba8unorm": "uint8", "rgba16float": "float16"}
+                                .get(fmt, "float32"))
+    key = next(k for k in renderer._targets if k[:2] == (w, h) and k[4] == fmt)
+    target = renderer._targets[key]
+    assert "stage" in target
+    kind = {"rgba32float": np.float32, "rgba16float": np.float16, "rgba8unorm": np.uint8}[fmt]
+    direct = renderer._read_texture(target["color"], w, h, _BPP[fmt], kind)
+    assert np.array_equal(res.color.view(np.uint8), direct.view(np.uint8))
+
+
+def test_staging_buffer_goes_with_its_target(renderer):
+    """A renderer re-used at a new size destroys the old target's staging buffer with it."""
+    a = renderer.render_frame(make_scene(40, 30)).color
+    old = [t for k, t in renderer._targets.items() if k[:2] == (40, 30)]
+    assert old and all("stage" in t for t in old)
+    stage = old[0]["stage"]
+    renderer.render_frame(make_scene(48, 36))
+    assert not any(k[:2] == (40, 30) for k in renderer._targets)
+    with pytest.raises(Exception):
+        stage.map_sync(renderer.ctx.wgpu.MapMode.READ)     # destroyed
+    assert np.array_equal(renderer.render_frame(make_scene(40, 30)).color, a)

@@ -34,11 +34,14 @@ MSAA_COLOR_FORMAT = "rgba16float"
 DEPTH_FORMAT = "depth32float"
 VIS_FORMAT = "rgba32uint"
 COLOR_FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
+# render_frame(dtype=...): the element type of RenderResult.color, and the target format each
+# non-default one needs (the target's own values, read back without conversion)
+COLOR_DTYPES = {"float32": None, "float16": "rgba16float", "uint8": "rgba8unorm"}
 
 
 @dataclass
 class RenderResult:
-    color: np.ndarray                    # (H, W, 4) float32, linear RGBA, row 0 = top
+    color: np.ndarray                    # (H, W, 4) linear RGBA, row 0 = top: float32, or as render_frame(dtype=)
     depth: np.ndarray | None = None      # (H, W) float32 z-buffer value in [0, 1] (1 = background)
     visibility: np.ndarray | None = None # (H, W, 4) uint32: object id + 1 (0 = background), face, b1, b2 bits
     plan: FramePlan | None = None
@@ -57,6 +60,8 @@ class RenderResult:
 # their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED); more lights use the loop over
 # frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
 FIXED_LIGHT_COUNT_MAX = 8
+# bytes per pixel of the colour formats (the readback's row pitch)
+_BPP = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}
 # ... and read the lights from a uniform array<Light, 8> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM)
 # rather than the storage array; False only to measure the difference.
 LIGHTS_UNIFORM = True
@@ -133,12 +138,15 @@ class Renderer:
     def render_frame(self, scene: Scene, *, size: tuple[int, int] | None = None, samples: int | None = None,
                      shading: str | None = None, depth: bool = False, visibility: bool = False,
                      color_format: str | None = None, gpu_timing: bool = False,
-                     light_cull: float | None = None, vertex_colors: bool = False) -> RenderResult:
+                     light_cull: float | None = None, vertex_colors: bool = False,
+                     dtype: str = "float32") -> RenderResult:
         """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides).
 
         color_format: the render target, "rgba32float" (default; with MSAA "rgba16float", since
         rgba32float is not resolvable), "rgba16float" or "rgba8unorm" (linear, quantised to 1/255);
-        the result is float32 either way.  gpu_timing: per-pass GPU milliseconds in
+        the result is float32 either way, unless ``dtype`` asks for the target's own values:
+        "uint8" with rgba8unorm (byte k is k/255; what PNG writers and video encoders take, and
+        4x fewer bytes to touch than float32), "float16" with rgba16float.  gpu_timing: per-pass GPU milliseconds in
         ``timings["gpu_ms"]`` from timestamp queries, where the adapter has them.
         light_cull: drop, per object, the lights whose contribution anywhere on it is provably below
         this (absolute, linear) value, and spotlights whose cone misses it; the error this adds is
@@ -146,6 +154,12 @@ class Renderer:
         t0 = time.perf_counter()
         if color_format is not None and color_format not in COLOR_FORMATS:
             raise InputError("<api>", "color_format", f"must be one of {', '.join(COLOR_FORMATS)} (got {color_format!r})")
+        dtype = np.dtype(dtype).name if not isinstance(dtype, str) else dtype
+        if dtype not in COLOR_DTYPES:
+            raise InputError("<api>", "dtype", f"must be one of {', '.join(COLOR_DTYPES)} (got {dtype!r})")
+        if COLOR_DTYPES[dtype] is not None and color_format != COLOR_DTYPES[dtype]:
+            raise InputError("<api>", "dtype", f"{dtype} needs color_format={COLOR_DTYPES[dtype]!r} "
+                                               f"(got {color_format!r}); float32 works with every format")
         if size is not None or samples is not None or shading is not None:
             w, h = size if size is not None else (None, None)
             scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
@@ -164,7 +178,8 @@ class Renderer:
                              f"a {plan.width}x{plan.height} frame with {plan.samples} sample(s) needs {need >> 20} MiB of "
                              f"render target; this device allows {limit >> 20} MiB (lower the size)")
         res = self.ctx.checked(f"drawing a {plan.width}x{plan.height} frame", lambda: self._draw(
-            plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features, vertex_colors))
+            plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features, vertex_colors,
+            dtype))
         res.plan = plan
         res.timings.update(prepare_s=t1 - t0, gpu_and_readback_s=time.perf_counter() - t1)
         self.frames += 1
@@ -286,25 +301,38 @@ class Renderer:
         feats.add("NEEDS_NORMALS" if obj.shading == "gouraud" else "NEEDS_INDICES")
         if obj.texture is not None:
             feats.add("SPLIT_TERMS")
+        n_fixed = self._fix_light_count(feats, plan)
         feats = frozenset(feats)
         entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
         module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
-        return self.ctx.pipeline((entry, feats), lambda: self.ctx.device.create_compute_pipeline(
-            layout="auto", compute={"module": module, "entry_point": entry})), feats
+        constants = {"constants": {"LIGHT_COUNT": n_fixed}} if n_fixed else {}
+        return self.ctx.pipeline((entry, feats, n_fixed), lambda: self.ctx.device.create_compute_pipeline(
+            layout="auto", compute={"module": module, "entry_point": entry, **constants})), feats
+
+    def _fix_light_count(self, feats: set, plan: FramePlan) -> int:
+        """Specialise a pass to the frame's light count where that is allowed (at most
+        FIXED_LIGHT_COUNT_MAX lights, no per-object light lists): adds LIGHT_COUNT_FIXED (and
+        LIGHTS_UNIFORM) to ``feats`` and returns the count, the value of the pipeline's LIGHT_COUNT
+        override; 0 where the pass keeps the run-time loop.  The same rule for the Phong render
+        pass and the Gouraud/flat compute passes."""
+        if "HAS_LIGHTS" in feats and "LIGHT_LIST" not in feats and self.specialise \
+                and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
+            feats.add("LIGHT_COUNT_FIXED")
+            if LIGHTS_UNIFORM:
+                feats.add("LIGHTS_UNIFORM")
+            return len(plan.lights)
+        return 0
 
     def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
                          cull: bool = False):
+        n_fixed = 0
         if mode == "visibility":
             feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
         else:
             feats = {f"SHADING_{mode.upper()}"}
             if mode == "phong":
                 feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
-                if "HAS_LIGHTS" in feats and "LIGHT_LIST" not in feats and self.specialise \
-                        and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
-                    feats.add("LIGHT_COUNT_FIXED")
-                    if LIGHTS_UNIFORM:
-                        feats.add("LIGHTS_UNIFORM")
+                n_fixed = self._fix_light_count(feats, plan)
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:
@@ -328,7 +356,6 @@ class Renderer:
                 fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}],
                           **({"constants": {"LIGHT_COUNT": n_fixed}} if n_fixed else {})},
             )
-        n_fixed = len(plan.lights) if "LIGHT_COUNT_FIXED" in feats else 0
         return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed), create), feats
 
     def _bind(self, pipeline, group: int, key, entries_fn):
@@ -486,7 +513,7 @@ class Renderer:
         return self._query
 
     def _draw(self, plan: FramePlan, want_depth: bool, want_vis: bool, color_format=None,
-              timing: bool = False, want_colors: bool = False) -> RenderResult:
+              timing: bool = False, want_colors: bool = False, dtype: str = "float32") -> RenderResult:
         ctx = self.ctx
         device = ctx.device
         w, h, samples = plan.width, plan.height, plan.samples
@@ -568,9 +595,13 @@ class Renderer:
             rp.end()
         if qs is not None:
             encoder.resolve_query_set(qs, 0, 2 * len(passes), self._query[1], 0)
+        # the colour readback's copy goes into the frame's own submission, into the target's
+        # persistent staging buffer: one submission and one wait per frame, not two (measured on
+        # lavapipe, bench scene: 1-light Phong at rgba32float 56 -> 52 ms, Gouraud at 8 bits 25 -> 23)
+        stage = self._color_stage(target, w, h)
+        copy_to_stage(encoder, target["color"], stage, fmt, w, h)
         ctx.checked("submitting the frame", lambda: ctx.queue.submit([encoder.finish()]))
-
-        res = RenderResult(color=self._read_color(target["color"], fmt, w, h))
+        res = RenderResult(color=ctx.checked("reading back the frame", lambda: read_stage(ctx, stage, fmt, w, h, dtype)))
         if qs is not None:
             t = np.frombuffer(ctx.read_buffer(self._query[1], 16 * len(passes)), dtype=np.uint64)
             res.timings["gpu_ms"] = {n: float(t[2 * k + 1] - t[2 * k]) * 1e-6 for k, n in enumerate(passes)}
@@ -597,12 +628,46 @@ class Renderer:
         a = np.frombuffer(raw, dtype=np.uint8).reshape(h, _pad256(w * bpp))[:, : w * bpp]
         return np.ascontiguousarray(a).view(dtype).reshape(h, w, -1)
 
-    def _read_color(self, tex, fmt, w, h) -> np.ndarray:
-        if fmt == "rgba32float":
-            return self._read_texture(tex, w, h, 16, np.float32)
-        if fmt == "rgba8unorm":
-            return self._read_texture(tex, w, h, 4, np.uint8).astype(np.float32) / np.float32(255.0)
-        return self._read_texture(tex, w, h, 8, np.float16).astype(np.float32)
+    def _color_stage(self, target: dict, w: int, h: int):
+        """The target's persistent staging buffer for the colour readback (made with the target,
+        destroyed with it)."""
+        if "stage" not in target:
+            target["stage"] = stage_buffer(self.ctx, target["format"], w, h)
+        return target["stage"]
+
+
+# -- colour readback through a persistent staging buffer (the renderer and bench.FillFloor) -----------
+def stage_buffer(ctx: Context, fmt: str, w: int, h: int):
+    """A MAP_READ buffer that holds one (w, h) image of ``fmt`` with 256-byte-aligned rows."""
+    S = ctx.wgpu.BufferUsage
+    return ctx.buffer(size=_pad256(w * _BPP[fmt]) * h, usage=S.MAP_READ | S.COPY_DST, label="colour readback")
+
+
+def copy_to_stage(encoder, texture, stage, fmt: str, w: int, h: int):
+    """Record the copy of ``texture`` into ``stage`` in the frame's own command encoder, so the
+    frame costs one submission and one wait (queue.read_texture adds a second of each, a fresh
+    buffer and a copy of the bytes)."""
+    encoder.copy_texture_to_buffer({"texture": texture, "mip_level": 0, "origin": (0, 0, 0)},
+                                   {"buffer": stage, "offset": 0, "bytes_per_row": _pad256(w * _BPP[fmt]),
+                                    "rows_per_image": h}, (w, h, 1))
+
+
+def read_stage(ctx: Context, stage, fmt: str, w: int, h: int, dtype: str = "float32") -> np.ndarray:
+    """Map ``stage`` (after the submission that filled it), convert or copy straight out of the
+    mapped memory into a new (h, w, 4) array, unmap.  dtype as Renderer.render_frame."""
+    bpp = _BPP[fmt]
+    row = _pad256(w * bpp)
+    stage.map_sync(ctx.wgpu.MapMode.READ, 0, row * h)
+    try:
+        m = np.frombuffer(stage.read_mapped(0, row * h, copy=False), np.uint8).reshape(h, row)[:, : w * bpp]
+        m = m.view({"rgba32float": np.float32, "rgba16float": np.float16, "rgba8unorm": np.uint8}[fmt]).reshape(h, w, 4)
+        if fmt == "rgba8unorm" and dtype != "uint8":
+            return np.divide(m, np.float32(255.0), dtype=np.float32)   # one pass; correctly rounded k/255
+        if fmt == "rgba16float" and dtype != "float16":
+            return m.astype(np.float32)
+        return m.copy()          # a new array: the mapping goes away below
+    finally:
+        stage.unmap()
 
 
 def _pad256(n: int) -> int:
