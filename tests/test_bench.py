@@ -308,3 +308,29 @@ def test_plot_synthetic_sweep(tmp_path):
     png = tmp_path / "s.png"
     assert bench.plot(result, str(png)) == str(png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_head_to_head_shuffles_the_order_per_round():
+    """Every round times each contestant once, in a seeded order that changes between rounds
+    (a frame's time depends on the frame before it; a fixed order would bias the same ones)."""
+    seen = []
+    fns = {n: (lambda n=n: seen.append(n)) for n in "abcde"}
+    times = bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
+    timed = seen[5:]                                       # after one warm-up frame each, in dict order
+    assert seen[:5] == list("abcde")
+    rounds = [tuple(timed[5 * i: 5 * i + 5]) for i in range(6)]
+    assert all(sorted(r) == list("abcde") for r in rounds)
+    assert len(set(rounds)) > 1
+    assert {n: len(v) for n, v in times.items()} == {n: 6 for n in "abcde"}
+    seen.clear()
+    bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
+    assert [tuple(seen[5:][5 * i: 5 * i + 5]) for i in range(6)] == rounds      # seeded: reproducible
+
+
+def test_fill_floor_uint8_is_its_float_frame(ctx):
+    scene = bench.bench_scene(size=(40, 40), density="1k")
+    floor = bench.FillFloor(ctx, scene, "rgba8unorm")
+    b, _ = floor.frame(dtype="uint8")
+    f, _ = floor.frame()
+    assert b.dtype == np.uint8 and np.array_equal(b.astype(np.float32) / np.float32(255), f)
+    assert set(np.unique(b[..., :3])) <= {0, 128}          # constant 0.5 grey on black

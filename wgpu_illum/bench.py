@@ -49,6 +49,7 @@ import json
 import math
 import os
 import platform
+import random
 import re
 import sys
 import time
@@ -396,16 +397,23 @@ def pareto_front(points) -> list[bool]:
     return out
 
 
-def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None) -> dict:
+def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, seed: int = 0) -> dict:
     """Interleaved timing: every round runs one frame of every contestant, so that slow phases of
-    a noisy machine hit all alike.  Returns name -> list of wall ms."""
+    a noisy machine hit all alike, in an order shuffled per round (seeded): a frame's time depends
+    on the frame before it (on lavapipe the same Phong frame measured 49 ms after a Gouraud frame
+    and 54 ms after itself), and a fixed order would hand that bias to the same contestants every
+    round.  Returns name -> list of wall ms."""
     for name, fn in contestants.items():
         for _ in range(warmup):
             fn()
     gc.collect()
     out = {n: [] for n in contestants}
+    rng = random.Random(seed)
+    order = list(contestants)
     for r in range(rounds):
-        for name, fn in contestants.items():
+        rng.shuffle(order)
+        for name in order:
+            fn = contestants[name]
             t0 = time.perf_counter()
             fn()
             out[name].append(1e3 * (time.perf_counter() - t0))
@@ -441,13 +449,13 @@ class FillFloor:
 
     def __init__(self, ctx, scene, color_format: str = "rgba32float"):
         from .plan import MeshCache, make_plan
+        from .renderer import stage_buffer
         self.ctx = ctx
         wgpu = ctx.wgpu
         device = ctx.device
         plan = make_plan(scene, MeshCache())
         self.w, self.h = plan.width, plan.height
         self.format = color_format
-        self.bpp = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}[color_format]
         module = device.create_shader_module(code=FLOOR_WGSL, label="fill floor")
 
         def pipeline(cull):
@@ -482,13 +490,16 @@ class FillFloor:
         T = wgpu.TextureUsage
         self.color = device.create_texture(size=(self.w, self.h, 1), format=color_format,
                                            usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+        self.stage = stage_buffer(ctx, color_format, self.w, self.h)    # the renderer's readback path
         self.depth = device.create_texture(size=(self.w, self.h, 1), format="depth32float", usage=T.RENDER_ATTACHMENT)
         self.query = None
         if "timestamp-query" in ctx.features:
             self.query = (device.create_query_set(type="timestamp", count=2),
                           device.create_buffer(size=16, usage=B.QUERY_RESOLVE | B.COPY_SRC))
 
-    def frame(self, gpu_timing: bool = False):
+    def frame(self, gpu_timing: bool = False, dtype: str = "float32"):
+        """One frame: (image as ``dtype``, as Renderer.render_frame(dtype=), GPU ms or None)."""
+        from .renderer import copy_to_stage, read_stage
         device, queue = self.ctx.device, self.ctx.queue
         enc = device.create_command_encoder(label="fill floor")
         ts = None
@@ -509,17 +520,9 @@ class FillFloor:
         rp.end()
         if ts is not None:
             enc.resolve_query_set(self.query[0], 0, 2, self.query[1], 0)
+        copy_to_stage(enc, self.color, self.stage, self.format, self.w, self.h)
         queue.submit([enc.finish()])
-        row = (self.w * self.bpp + 255) // 256 * 256
-        raw = queue.read_texture({"texture": self.color, "mip_level": 0, "origin": (0, 0, 0)},
-                                 {"offset": 0, "bytes_per_row": row, "rows_per_image": self.h}, (self.w, self.h, 1))
-        a = np.frombuffer(raw, np.uint8).reshape(self.h, row)[:, : self.w * self.bpp]
-        dtype = {"rgba32float": np.float32, "rgba16float": np.float16, "rgba8unorm": np.uint8}[self.format]
-        img = np.ascontiguousarray(a).view(dtype).reshape(self.h, self.w, 4)
-        if self.format == "rgba8unorm":
-            img = img.astype(np.float32) / np.float32(255)
-        elif self.format == "rgba16float":
-            img = img.astype(np.float32)
+        img = read_stage(self.ctx, self.stage, self.format, self.w, self.h, dtype)
         gpu_ms = None
         if ts is not None:
             t = np.frombuffer(queue.read_buffer(self.query[1], 0, 16), dtype=np.uint64)
@@ -701,15 +704,16 @@ class Bench:
             self._scenes[cfg] = cfg.scene()
         return self._scenes[cfg]
 
-    def frame_fn(self, cfg: Config):
+    def frame_fn(self, cfg: Config, dtype: str = "float32"):
+        """One frame of ``cfg``: render + readback into NumPy, as ``dtype`` (render_frame(dtype=))."""
         r = self.renderer_for(cfg)
         scene = self.scene(cfg)
         fmt, cull = cfg.format, cfg.cull
-        return lambda: r.render_frame(scene, color_format=fmt, light_cull=cull)
+        return lambda: r.render_frame(scene, color_format=fmt, light_cull=cull, dtype=dtype)
 
     def time_all(self, cfgs, frames: int, warmup: int) -> dict:
-        """Wall ms per configuration, in interleaved rounds (one frame of each per round), so that
-        the machine's slow and fast phases spread over all of them."""
+        """Wall ms per configuration, in interleaved rounds (one frame of each per round, in a
+        shuffled order), so that the machine's slow and fast phases spread over all of them."""
         fns = {cfg: self.frame_fn(cfg) for cfg in cfgs}
         t0 = time.perf_counter()
         for cfg, fn in fns.items():
@@ -718,10 +722,14 @@ class Bench:
         self.log(f"warm-up: {warmup} frame(s) of each of {len(cfgs)} configurations in {time.perf_counter() - t0:.1f} s")
         out = {cfg: [] for cfg in cfgs}
         prep = {cfg: [] for cfg in cfgs}
+        rng = random.Random(self.opts.seed)      # each round in a new order (see head_to_head)
+        order = list(cfgs)
         for r in range(frames):
             t1 = time.perf_counter()
             gc.collect()
-            for cfg, fn in fns.items():
+            rng.shuffle(order)
+            for cfg in order:
+                fn = fns[cfg]
                 t = time.perf_counter()
                 res = fn()
                 out[cfg].append(1e3 * (time.perf_counter() - t))
@@ -849,17 +857,21 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
     ours = {
         "ours phong": base.replace(shading="phong"),
         "ours gouraud": base.replace(shading="gouraud"),
-        # the peers read back 8 bits per channel: the same readback, for like-for-like ratios
+        # the peers read back 8 bits per channel into a uint8 array: the same readback and the same
+        # delivery (render_frame(dtype="uint8")), for like-for-like ratios
         "ours phong 8-bit": base.replace(shading="phong", format="rgba8unorm"),
         "ours gouraud 8-bit": base.replace(shading="gouraud", format="rgba8unorm"),
+        # ... and the same frames delivered as float32 (k/255), informative
+        "ours gouraud 8-bit as float32": base.replace(shading="gouraud", format="rgba8unorm"),
         "ours phong 1 light": base.replace(shading="phong", lights=1),
         "ours phong 1 light all-features": base.replace(shading="phong", lights=1, specialise=False),
     }
     contestants = {}
     meta = {}
     for name, cfg in ours.items():
-        contestants[name] = bench.frame_fn(cfg)
-        meta[name] = {"config": dataclasses.asdict(cfg)}
+        dtype = "uint8" if name.endswith("8-bit") else "float32"
+        contestants[name] = bench.frame_fn(cfg, dtype)
+        meta[name] = {"config": dataclasses.asdict(cfg), "dtype": dtype}
     floor = None
     if "floor" in which:
         floor = FillFloor(bench.ctx, base.scene(), base.format)
@@ -904,7 +916,7 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
             out["unavailable"]["Mesa GL"] = f"failed: {type(e).__name__}: {e}"
             log(f"peer Mesa GL: failed - {type(e).__name__}: {e}")
     log(f"head to head: {', '.join(contestants)}; {o.rounds} interleaved rounds after {o.warmup} warm-up")
-    times = head_to_head(contestants, o.rounds, o.warmup, progress=log if o.verbose else None)
+    times = head_to_head(contestants, o.rounds, o.warmup, progress=log if o.verbose else None, seed=o.seed)
     for name, fn in side.items():
         n = min(3, o.rounds)
         log(f"{name}: {n} frames after 1 warm-up (informative, not interleaved)")
@@ -950,7 +962,7 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
         return c[name]["wall_ms"]["median"] if name in c and c[name]["wall_ms"]["n"] else None
 
     lines, ratios = [], {}
-    s, r = _ratio_line("Phong vs pygfx (same pixel count, both 8-bit readback)", "ours phong 8-bit",
+    s, r = _ratio_line("Phong vs pygfx (same pixel count, both 8-bit readback into uint8)", "ours phong 8-bit",
                        med("ours phong 8-bit"), "pygfx", med("pygfx"), 3.0)
     lines.append(s)
     ratios["phong_vs_pygfx"] = r
@@ -967,10 +979,15 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
                        med("Mesa GL"), 1.5)
     lines.append(s + "  [ours reads back rgba32float, 4x GL's bytes]")
     ratios["gouraud_vs_mesa_gl_f32"] = r
-    s, r = _ratio_line("Gouraud vs Mesa GL, both 8-bit readback", "ours gouraud 8-bit", med("ours gouraud 8-bit"),
-                       "Mesa GL", med("Mesa GL"), 1.5)
+    s, r = _ratio_line("Gouraud vs Mesa GL, both 8-bit readback into uint8", "ours gouraud 8-bit",
+                       med("ours gouraud 8-bit"), "Mesa GL", med("Mesa GL"), 1.5)
     lines.append(s)
     ratios["gouraud_vs_mesa_gl"] = r
+    if med("ours gouraud 8-bit as float32") is not None:
+        s, r = _ratio_line("Gouraud vs Mesa GL, ours 8-bit delivered as float32", "ours gouraud 8-bit as float32",
+                           med("ours gouraud 8-bit as float32"), "Mesa GL", med("Mesa GL"), 1.5)
+        lines.append(s + "  [informative: GL's frame stays uint8]")
+        ratios["gouraud_vs_mesa_gl_8bit_float32"] = r
     if med("Mesa GL (cull)") is not None:
         s, r = _ratio_line("Gouraud vs Mesa GL with GL_CULL_FACE (the same triangles), 8-bit", "ours gouraud 8-bit",
                            med("ours gouraud 8-bit"), "Mesa GL (cull)", med("Mesa GL (cull)"), 1.5)
