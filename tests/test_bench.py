@@ -87,6 +87,13 @@ def test_tiny_run_json(tmp_path, ctx):
     assert all(1e-4 < r["err_ref"]["rms"] and r["err_ref"]["max"] <= 0.5 / 255 + 1e-6 for r in u8)
     floor = data["peers"]["contestants"]["fill floor"]
     assert floor["wall_ms"]["n"] == 1
+    # one interleaved group per ratio: each contestant timed in its own comparison's rounds
+    c = data["peers"]["contestants"]
+    assert floor["group"] == c["ours phong 1 light"]["group"] == "1-light Phong vs the floor"
+    assert c["ours phong 1 light all-features"]["group"] == c["ours phong 1 light specialised"]["group"]
+    assert c["ours phong 8-bit"]["group"] == "Phong vs pygfx" and c["ours phong 8-bit"]["dtype"] == "uint8"
+    assert c["ours gouraud 8-bit as float32"]["dtype"] == "float32"
+    assert data["ratios"]["specialisation_gain"] > 0
     assert set(data["ratios"]) >= {"phong_vs_pygfx", "gouraud_vs_mesa_gl", "phong1_over_fill_floor",
                                    "specialisation_gain"}
     assert data["ratios"]["phong_vs_pygfx"] is None          # pygfx not asked for
@@ -334,3 +341,18 @@ def test_fill_floor_uint8_is_its_float_frame(ctx):
     f, _ = floor.frame()
     assert b.dtype == np.uint8 and np.array_equal(b.astype(np.float32) / np.float32(255), f)
     assert set(np.unique(b[..., :3])) <= {0, 128}          # constant 0.5 grey on black
+
+
+def test_peer_groups_name_real_contestants():
+    """Every name in a comparison group is a contestant run_peers can make, and no contestant of
+    ours is left out of every group (it would not be timed)."""
+    import inspect
+    src = inspect.getsource(bench.run_peers)
+    names = [n for g in bench.PEER_GROUPS.values() for n in g]
+    assert len(names) == len(set(names))
+    for n in names:
+        assert f'"{n}"' in src
+    for n in ("ours phong", "ours gouraud", "ours phong 8-bit", "ours gouraud 8-bit", "ours phong 1 light",
+              "ours phong 1 light specialised", "ours phong 1 light all-features", "fill floor", "pygfx", "Mesa GL",
+              "Mesa GL (cull)", "ours gouraud 8-bit as float32"):
+        assert n in names

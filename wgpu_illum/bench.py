@@ -31,12 +31,16 @@ all-features pipelines, light-culling threshold):
   of the configuration; with lavapipe the GPU's memory is the process's, so this is the frame's
   whole footprint (and everything else the process holds).
 
-Then the peers, in interleaved rounds so that the machine's noise hits every contestant alike
-(``peers.py``): pygfx's MeshPhongMaterial, Mesa's fixed-function GL (Gouraud) on llvmpipe, the
-float64 NumPy reference, and the fill-rate floor (a constant-colour pass of the same geometry plus
-readback, raw wgpu, below).  The ratios against the issue's targets are printed either way.
+Then the peers (``peers.py``): pygfx's MeshPhongMaterial, Mesa's fixed-function GL (Gouraud) on
+llvmpipe, the float64 NumPy reference, and the fill-rate floor (a constant-colour pass of the same
+geometry plus the renderer's own readback, raw wgpu, below).  They are timed in one group per
+comparison (:data:`PEER_GROUPS`), each in interleaved rounds, shuffled per round, so that the
+machine's noise and the frame-before effects hit each comparison's contestants alike.  The ratios
+against the issue's targets are printed either way.  Our 8-bit contestants hand back uint8 arrays
+(``render_frame(dtype="uint8")``), as the peers do.
 
-f16 shader arithmetic is not implemented by the renderer: the bench says so and does not fake it.
+f16 shader arithmetic is not implemented by the renderer (``f16probe.py`` measures why): the bench
+says so and does not fake it.
 """
 
 from __future__ import annotations
@@ -849,6 +853,21 @@ def _ratio_line(what, ours_name, ours, peer_name, peer, target, better="faster")
             f"target >= {target}x: {'met' if met else 'MISSED'}", ratio)
 
 
+# The head-to-head runs in groups, one per comparison the issue names: each ratio's contestants
+# are interleaved with each other (shuffled rounds) and with nothing else.  One mixed group let
+# an unrelated heavy frame (pygfx: 150 ms, its own device) land before either member at random,
+# and it slowed some more than others: Mesa GL's median was 32 ms in the mix and 23-29 ms beside
+# the Gouraud frames alone, in the same conditions otherwise.
+PEER_GROUPS = {
+    "Phong vs pygfx": ("ours phong 8-bit", "ours phong", "pygfx"),
+    "Gouraud vs Mesa GL": ("ours gouraud 8-bit", "ours gouraud 8-bit as float32", "ours gouraud", "Mesa GL",
+                           "Mesa GL (cull)"),
+    "1-light Phong vs the floor": ("ours phong 1 light", "fill floor"),
+    # the same specialised frame again, timed beside the all-features one (one group per ratio)
+    "specialisation": ("ours phong 1 light specialised", "ours phong 1 light all-features"),
+}
+
+
 def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, errors: bool = True) -> dict:
     """Head-to-head timing of ours against the peers on the bench scene, interleaved rounds."""
     from . import peers
@@ -864,6 +883,7 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
         # ... and the same frames delivered as float32 (k/255), informative
         "ours gouraud 8-bit as float32": base.replace(shading="gouraud", format="rgba8unorm"),
         "ours phong 1 light": base.replace(shading="phong", lights=1),
+        "ours phong 1 light specialised": base.replace(shading="phong", lights=1),
         "ours phong 1 light all-features": base.replace(shading="phong", lights=1, specialise=False),
     }
     contestants = {}
@@ -915,8 +935,15 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
         except Exception as e:   # noqa: BLE001
             out["unavailable"]["Mesa GL"] = f"failed: {type(e).__name__}: {e}"
             log(f"peer Mesa GL: failed - {type(e).__name__}: {e}")
-    log(f"head to head: {', '.join(contestants)}; {o.rounds} interleaved rounds after {o.warmup} warm-up")
-    times = head_to_head(contestants, o.rounds, o.warmup, progress=log if o.verbose else None, seed=o.seed)
+    times = {}
+    for group, names in PEER_GROUPS.items():
+        members = {n: contestants[n] for n in names if n in contestants}
+        if not members:
+            continue
+        log(f"head to head, {group}: {', '.join(members)}; {o.rounds} interleaved rounds after {o.warmup} warm-up")
+        times.update(head_to_head(members, o.rounds, o.warmup, progress=log if o.verbose else None, seed=o.seed))
+        for n in members:
+            meta.setdefault(n, {})["group"] = group
     for name, fn in side.items():
         n = min(3, o.rounds)
         log(f"{name}: {n} frames after 1 warm-up (informative, not interleaved)")
@@ -1002,7 +1029,7 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
     else:
         lines.append("1-light Phong vs fill-rate floor: not measured")
         ratios["phong1_over_fill_floor"] = None
-    spec, allf = med("ours phong 1 light"), med("ours phong 1 light all-features")
+    spec, allf = med("ours phong 1 light specialised"), med("ours phong 1 light all-features")
     if spec is not None and allf is not None:
         g = allf / spec
         lines.append(f"specialisation gain, 1 point light, Phong: all-features {allf:.1f} ms vs specialised {spec:.1f} ms "
@@ -1543,13 +1570,14 @@ def run(opts, log=None) -> dict:
               file=out)
     if peer_out:
         print(f"\npeers on the bench scene ({base.width}x{base.height}, {base.density} sphere), {opts.rounds} "
-              f"interleaved rounds after {opts.warmup} warm-up:", file=out)
-        print(f"{'contestant':34} {'median ms':>10} {'min':>8} {'max':>8} {'IQR':>14}  {'GPU ms':>7}", file=out)
+              f"interleaved rounds (shuffled) after {opts.warmup} warm-up, within each comparison group:", file=out)
+        print(f"{'contestant':34} {'median ms':>10} {'min':>8} {'max':>8} {'IQR':>14}  {'GPU ms':>7}  group", file=out)
         for name, c in peer_out["contestants"].items():
             w = c["wall_ms"]
             gpu = c.get("gpu_ms")
             print(f"{name:34} {_fmt_ms(w['median'], 10)} {_fmt_ms(w['min'])} {_fmt_ms(w['max'])} "
-                  f"{w['q1']:6.1f}-{w['q3']:<7.1f}  {_fmt_ms(gpu, 7) if gpu is not None else '':>7}", file=out)
+                  f"{w['q1']:6.1f}-{w['q3']:<7.1f}  {_fmt_ms(gpu, 7) if gpu is not None else '':>7}  "
+                  f"{c.get('group', 'apart (informative)')}", file=out)
         for name, why in peer_out["unavailable"].items():
             print(f"{name:34} unavailable: {why}", file=out)
         for name, e in peer_out["errors"].items():
