@@ -325,13 +325,18 @@ def test_head_to_head_shuffles_the_order_per_round():
     times = bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
     timed = seen[5:]                                       # after one warm-up frame each, in dict order
     assert seen[:5] == list("abcde")
-    rounds = [tuple(timed[5 * i: 5 * i + 5]) for i in range(6)]
+    # every timed frame follows an untimed (settling) frame of the same contestant
+    assert len(timed) == 60 and all(timed[2 * k] == timed[2 * k + 1] for k in range(30))
+    rounds = [tuple(timed[10 * i: 10 * i + 10: 2]) for i in range(6)]
     assert all(sorted(r) == list("abcde") for r in rounds)
     assert len(set(rounds)) > 1
     assert {n: len(v) for n, v in times.items()} == {n: 6 for n in "abcde"}
     seen.clear()
     bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
-    assert [tuple(seen[5:][5 * i: 5 * i + 5]) for i in range(6)] == rounds      # seeded: reproducible
+    assert [tuple(seen[5:][10 * i: 10 * i + 10: 2]) for i in range(6)] == rounds      # seeded: reproducible
+    seen.clear()
+    bench.head_to_head(fns, rounds=2, warmup=0, settle=0)
+    assert len(seen) == 10
 
 
 def test_fill_floor_uint8_is_its_float_frame(ctx):

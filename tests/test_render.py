@@ -8,6 +8,7 @@ import pytest
 
 import wgpu_illum as wi
 from wgpu_illum import camera as cam
+from wgpu_illum import layout
 from wgpu_illum.reference.image import edge_mask, reshade
 from wgpu_illum.scene import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive,
                               Scene, SpotLight, Transform, load_scene)
@@ -260,8 +261,11 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch):
     loop = R.Renderer(ctx).render_frame(scene)
     # (the session's context holds other tests' pipelines too: look for this frame's)
     keys = [k for k in ctx._pipelines if k[0] == "render_phong" and k[2] == "rgba32float" and k[3] == 1]
-    assert any("LIGHT_COUNT_FIXED" in k[1] and k[-1] == len(scene.lights) for k in keys)
-    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-1] == 0 for k in keys)
+    kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
+    assert kinds == (layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL)
+    # keyed (and compiled) by the light count and each light's kind (LIGHT_KIND_i)
+    assert any("LIGHT_COUNT_FIXED" in k[1] and k[-2:] == (len(scene.lights), kinds) for k in keys)
+    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
     # the same operations in the same order, unrolled: equal to the last bit (up to 1 ulp of
     # contraction freedom, WGSL lets the compiler fuse a*b+c)
     np.testing.assert_allclose(fixed.color, loop.color, rtol=2.5e-7, atol=1e-7)
@@ -276,6 +280,11 @@ def test_uniform_light_array_matches_the_fixed_count_limit():
     from wgpu_illum.shaders import read_source
     m = re.search(r"var<uniform> lights: array<Light, (\d+)>", read_source("bindings_frame.wgsl"))
     assert m and int(m.group(1)) == R.FIXED_LIGHT_COUNT_MAX
+    # ... and one LIGHT_KIND_i override per fixed light
+    loop = read_source("bindings_frame.wgsl")
+    kinds = sorted(int(i) for i in re.findall(r"override LIGHT_KIND_(\d+): u32", loop))
+    assert kinds == list(range(R.FIXED_LIGHT_COUNT_MAX))
+    assert sorted(int(i) for i in re.findall(r"return LIGHT_KIND_(\d+);", loop)) == kinds
 
 
 def test_uniform_lights_match_storage_lights(monkeypatch):
@@ -317,14 +326,16 @@ def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, shading):
     fixed = R.Renderer(ctx).render_frame(scene, vertex_colors=True)
     entry = "cs_shade_vertices" if shading == "gouraud" else "cs_shade_faces"
     keys = [k for k in ctx._pipelines if k[0] == entry]
-    assert any("LIGHT_COUNT_FIXED" in k[1] and "LIGHTS_UNIFORM" in k[1] and k[-1] == len(scene.lights) for k in keys)
+    kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
+    assert any("LIGHT_COUNT_FIXED" in k[1] and "LIGHTS_UNIFORM" in k[1] and k[-2:] == (len(scene.lights), kinds)
+               for k in keys)
     culled = R.Renderer(ctx, light_cull=1e-3).render_frame(scene)
     keys = [k for k in ctx._pipelines if k[0] == entry]
-    assert any("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-1] == 0 for k in keys)
+    assert any("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
     assert culled.color.shape == fixed.color.shape
     monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene, vertex_colors=True)
-    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-1] == 0 for k in ctx._pipelines if k[0] == entry)
+    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in ctx._pipelines if k[0] == entry)
     for a, b in zip(fixed.vertex_colors, loop.vertex_colors):
         np.testing.assert_allclose(a, b, rtol=2.5e-7, atol=1e-7)
     assert np.abs(fixed.color - loop.color).max() <= 1e-6

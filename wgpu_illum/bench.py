@@ -401,12 +401,15 @@ def pareto_front(points) -> list[bool]:
     return out
 
 
-def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, seed: int = 0) -> dict:
-    """Interleaved timing: every round runs one frame of every contestant, so that slow phases of
-    a noisy machine hit all alike, in an order shuffled per round (seeded): a frame's time depends
-    on the frame before it (on lavapipe the same Phong frame measured 49 ms after a Gouraud frame
-    and 54 ms after itself), and a fixed order would hand that bias to the same contestants every
-    round.  Returns name -> list of wall ms."""
+def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, seed: int = 0,
+                 settle: int = 1) -> dict:
+    """Interleaved timing: every round times one frame of every contestant, so that slow phases of
+    a noisy machine hit all alike, in an order shuffled per round (seeded).  Each timed frame
+    follows ``settle`` untimed frames of the same contestant: a frame's time depends on the frame
+    before it (caches, the JIT code and the buffers of another renderer or driver: on lavapipe the
+    same 1-light Phong frame measured 60 ms after fill-floor frames and 45 ms after Phong frames),
+    so what is timed is the steady state a renderer reused across frames sees, not the cost of
+    switching.  Returns name -> list of wall ms."""
     for name, fn in contestants.items():
         for _ in range(warmup):
             fn()
@@ -418,6 +421,8 @@ def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, see
         rng.shuffle(order)
         for name in order:
             fn = contestants[name]
+            for _ in range(settle):
+                fn()
             t0 = time.perf_counter()
             fn()
             out[name].append(1e3 * (time.perf_counter() - t0))
@@ -716,8 +721,9 @@ class Bench:
         return lambda: r.render_frame(scene, color_format=fmt, light_cull=cull, dtype=dtype)
 
     def time_all(self, cfgs, frames: int, warmup: int) -> dict:
-        """Wall ms per configuration, in interleaved rounds (one frame of each per round, in a
-        shuffled order), so that the machine's slow and fast phases spread over all of them."""
+        """Wall ms per configuration, in interleaved rounds (one timed frame of each per round, in a
+        shuffled order, after one untimed frame of the same configuration: see head_to_head), so
+        that the machine's slow and fast phases spread over all of them."""
         fns = {cfg: self.frame_fn(cfg) for cfg in cfgs}
         t0 = time.perf_counter()
         for cfg, fn in fns.items():
@@ -734,6 +740,7 @@ class Bench:
             rng.shuffle(order)
             for cfg in order:
                 fn = fns[cfg]
+                fn()                              # settle: time the frame after one of its own
                 t = time.perf_counter()
                 res = fn()
                 out[cfg].append(1e3 * (time.perf_counter() - t))
@@ -947,7 +954,7 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
     for name, fn in side.items():
         n = min(3, o.rounds)
         log(f"{name}: {n} frames after 1 warm-up (informative, not interleaved)")
-        times[name] = head_to_head({name: fn}, n, min(1, o.warmup))[name]
+        times[name] = head_to_head({name: fn}, n, min(1, o.warmup), settle=0)[name]
     for name, ms in times.items():
         out["contestants"][name] = dict(meta.get(name, {}), wall_ms=summarize(ms))
     if floor is not None and "timestamp-query" in bench.ctx.features:

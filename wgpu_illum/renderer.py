@@ -60,11 +60,11 @@ class RenderResult:
 # their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED); more lights use the loop over
 # frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
 FIXED_LIGHT_COUNT_MAX = 8
-# bytes per pixel of the colour formats (the readback's row pitch)
-_BPP = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}
 # ... and read the lights from a uniform array<Light, 8> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM)
 # rather than the storage array; False only to measure the difference.
 LIGHTS_UNIFORM = True
+# bytes per pixel of the colour formats (the readback's row pitch)
+_BPP = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}
 
 
 def _shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
@@ -86,6 +86,20 @@ def _shading_features(shading: str, specular_model: str, plan: FramePlan, specia
     if plan.light_indices is not None and len(plan.lights):
         f.add("LIGHT_LIST")
     return f
+
+
+def _fixed_kinds(plan: FramePlan, n_fixed: int) -> tuple:
+    """The kinds of the first ``n_fixed`` lights (LIGHT_KIND_i of wgsl/light_loop.wgsl), from the
+    very records the frame uploads; () for a pass that keeps the run-time loop."""
+    return tuple(int(k) for k in plan.lights["kind"][:n_fixed]) if n_fixed else ()
+
+
+def _light_constants(plan: FramePlan, n_fixed: int) -> dict:
+    """Pipeline-overridable constants of a pass specialised to the frame's lights."""
+    c = {"LIGHT_COUNT": n_fixed}
+    for i, k in enumerate(_fixed_kinds(plan, n_fixed)):
+        c[f"LIGHT_KIND_{i}"] = k
+    return c
 
 
 def _texture_features(obj: ObjectPlan) -> set:
@@ -305,9 +319,10 @@ class Renderer:
         feats = frozenset(feats)
         entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
         module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
-        constants = {"constants": {"LIGHT_COUNT": n_fixed}} if n_fixed else {}
-        return self.ctx.pipeline((entry, feats, n_fixed), lambda: self.ctx.device.create_compute_pipeline(
-            layout="auto", compute={"module": module, "entry_point": entry, **constants})), feats
+        constants = {"constants": _light_constants(plan, n_fixed)} if n_fixed else {}
+        return self.ctx.pipeline((entry, feats, n_fixed, _fixed_kinds(plan, n_fixed)),
+                                 lambda: self.ctx.device.create_compute_pipeline(
+                                     layout="auto", compute={"module": module, "entry_point": entry, **constants})), feats
 
     def _fix_light_count(self, feats: set, plan: FramePlan) -> int:
         """Specialise a pass to the frame's light count where that is allowed (at most
@@ -354,9 +369,10 @@ class Renderer:
                 depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"},
                 multisample={"count": samples},
                 fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}],
-                          **({"constants": {"LIGHT_COUNT": n_fixed}} if n_fixed else {})},
+                          **({"constants": _light_constants(plan, n_fixed)} if n_fixed else {})},
             )
-        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed), create), feats
+        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed, _fixed_kinds(plan, n_fixed)),
+                                 create), feats
 
     def _bind(self, pipeline, group: int, key, entries_fn):
         k = (id(pipeline), key, group)

@@ -18,3 +18,32 @@
 // light culling: every object's surviving light indices, concatenated (Object.light_offset/count)
 @group(0) @binding(2) var<storage, read> light_indices: array<u32>;
 #endif
+#if LIGHT_COUNT_FIXED
+// With LIGHT_COUNT_FIXED (light_loop.wgsl): the kind of each of the frame's lights, LIGHT_POINT,
+// LIGHT_DIRECTIONAL or LIGHT_SPOT, set by the renderer (renderer.py: _light_constants) from the
+// same plan as the records above, whose own kind field they equal.  With the loop unrolled,
+// get_incident_light's kind tests fold and each light keeps only its own code: lavapipe runs both
+// sides of every `if` under a lane mask, so a point light beside a spotlight otherwise pays for
+// the cone and its power too (Phong render pass of the bench scene 1.05x, Gouraud compute 1.08x).
+override LIGHT_KIND_0: u32 = 0u;
+override LIGHT_KIND_1: u32 = 0u;
+override LIGHT_KIND_2: u32 = 0u;
+override LIGHT_KIND_3: u32 = 0u;
+override LIGHT_KIND_4: u32 = 0u;
+override LIGHT_KIND_5: u32 = 0u;
+override LIGHT_KIND_6: u32 = 0u;
+override LIGHT_KIND_7: u32 = 0u;
+
+fn fixed_light_kind(i: u32) -> u32 {
+    switch i {
+        case 0u: { return LIGHT_KIND_0; }
+        case 1u: { return LIGHT_KIND_1; }
+        case 2u: { return LIGHT_KIND_2; }
+        case 3u: { return LIGHT_KIND_3; }
+        case 4u: { return LIGHT_KIND_4; }
+        case 5u: { return LIGHT_KIND_5; }
+        case 6u: { return LIGHT_KIND_6; }
+        default: { return LIGHT_KIND_7; }
+    }
+}
+#endif

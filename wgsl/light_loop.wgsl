@@ -15,6 +15,7 @@
 // count known at pipeline creation the driver's compiler unrolls the loop (1.33x for 1 light,
 // 1.39x for 2 on a Phong render pass on lavapipe; see also LIGHTS_UNIFORM in bindings_frame.wgsl).
 override LIGHT_COUNT: u32 = 1u;
+// The kind of each of those lights: fixed_light_kind(i) in bindings_frame.wgsl.
 #endif
 
 fn shade(geometry: Geometry, material: Material) -> ReflectedLight {
@@ -26,10 +27,12 @@ fn shade(geometry: Geometry, material: Material) -> ReflectedLight {
 #else
 #if LIGHT_COUNT_FIXED
     for (var i = 0u; i < LIGHT_COUNT; i++) {
+        var light = lights[i];
+        light.kind = fixed_light_kind(i);
 #else
     for (var i = 0u; i < frame.num_lights; i++) {
-#endif
         let light = lights[i];
+#endif
 #endif
         let r = re_direct(get_incident_light(light, geometry.position), geometry, material);
         result.ambient += r.ambient;
