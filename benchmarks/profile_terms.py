@@ -14,13 +14,11 @@ Gouraud frame beside the fill floor and Mesa GL's fixed-function frame (8-bit, u
 from __future__ import annotations
 
 import argparse
-import random
 import statistics
 import sys
-import time
 
 import wgpu_illum.shaders as shaders
-from wgpu_illum.bench import FillFloor, bench_scene
+from wgpu_illum.bench import FillFloor, bench_scene, head_to_head
 from wgpu_illum.gpu import Context
 from wgpu_illum.renderer import Renderer
 
@@ -56,22 +54,6 @@ def _patched(subs):
     return original, read
 
 
-def timed_rounds(fns: dict, rounds: int, seed: int = 0):
-    """name -> list of (wall ms, result); shuffled rounds, each timed call after one untimed."""
-    out = {k: [] for k in fns}
-    rng = random.Random(seed)
-    order = list(fns)
-    for r in range(rounds):
-        rng.shuffle(order)
-        for k in order:
-            fns[k]()
-            t = time.perf_counter()
-            res = fns[k]()
-            out[k].append((1e3 * (time.perf_counter() - t), res))
-        print(f"  round {r + 1}/{rounds}", file=sys.stderr, flush=True)
-    return out
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rounds", type=int, default=15)
@@ -104,7 +86,10 @@ def main(argv=None) -> int:
         fns[("gouraud", "Mesa GL")] = lambda: (gl.frame(), {})[1]
     except Exception as e:   # noqa: BLE001 - the peer is optional
         print(f"Mesa GL unavailable: {e}", file=sys.stderr)
-    res = timed_rounds(fns, o.rounds)
+    gpu = {k: [] for k in fns}
+    walls = head_to_head(fns, o.rounds, warmup=1, seed=0, on_result=lambda k, g: gpu[k].append(g),
+                         progress=lambda line: print(line.split(":")[0], file=sys.stderr, flush=True))
+    res = {k: list(zip(walls[k], gpu[k])) for k in fns}
     for mode in ("phong", "gouraud"):
         rows = [(k[1], v) for k, v in res.items() if k[0] == mode]
         whole = statistics.median(sum(g.values()) for _, g in res[(mode, "whole model")])

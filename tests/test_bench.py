@@ -335,8 +335,10 @@ def test_head_to_head_shuffles_the_order_per_round():
     bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
     assert [tuple(seen[5:][10 * i: 10 * i + 10: 2]) for i in range(6)] == rounds      # seeded: reproducible
     seen.clear()
-    bench.head_to_head(fns, rounds=2, warmup=0, settle=0)
-    assert len(seen) == 10
+    got = []
+    bench.head_to_head({n: (lambda n=n: (seen.append(n), n * 2)[1]) for n in "abcde"}, rounds=2, warmup=0,
+                       settle=0, on_result=lambda name, value: got.append((name, value)))
+    assert len(seen) == 10 and sorted(got) == sorted((n, n * 2) for n in "abcde" for _ in range(2))
 
 
 def test_fill_floor_uint8_is_its_float_frame(ctx):

@@ -402,14 +402,15 @@ def pareto_front(points) -> list[bool]:
 
 
 def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, seed: int = 0,
-                 settle: int = 1) -> dict:
+                 settle: int = 1, on_result=None) -> dict:
     """Interleaved timing: every round times one frame of every contestant, so that slow phases of
     a noisy machine hit all alike, in an order shuffled per round (seeded).  Each timed frame
     follows ``settle`` untimed frames of the same contestant: a frame's time depends on the frame
     before it (caches, the JIT code and the buffers of another renderer or driver: on lavapipe the
     same 1-light Phong frame measured 60 ms after fill-floor frames and 45 ms after Phong frames),
     so what is timed is the steady state a renderer reused across frames sees, not the cost of
-    switching.  Returns name -> list of wall ms."""
+    switching.  Returns name -> list of wall ms; ``on_result(name, value)`` gets what each timed
+    call returned."""
     for name, fn in contestants.items():
         for _ in range(warmup):
             fn()
@@ -424,8 +425,10 @@ def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, see
             for _ in range(settle):
                 fn()
             t0 = time.perf_counter()
-            fn()
+            value = fn()
             out[name].append(1e3 * (time.perf_counter() - t0))
+            if on_result is not None:
+                on_result(name, value)
         if progress:
             progress(f"  round {r + 1}/{rounds}: " + ", ".join(f"{n} {v[-1]:.0f}" for n, v in out.items()) + " ms")
     return out
