@@ -363,3 +363,19 @@ def test_peer_groups_name_real_contestants():
               "ours phong 1 light specialised", "ours phong 1 light all-features", "fill floor", "pygfx", "Mesa GL",
               "Mesa GL (cull)", "ours gouraud 8-bit as float32"):
         assert n in names
+
+
+def test_pareto_flags_compare_only_the_same_image(tmp_path, ctx):
+    """The table's and JSON's Pareto flags rank the configurations that render the plot's image
+    (same lights, specular model, size); a cost-scaling point of another size is not ranked
+    against them (None), whatever its time."""
+    out = tmp_path / "p.json"
+    rc = bench.main(TINY + ["--axes", "shading=phong,gouraud", "size=48x48,32x32", "--peers", "none",
+                            "--json", str(out), "--no-plot"])
+    assert rc == 0
+    recs = json.loads(out.read_text())["configs"]
+    same = [r for r in recs if (r["config"]["width"], r["config"]["height"]) == (48, 48)]
+    other = [r for r in recs if (r["config"]["width"], r["config"]["height"]) == (32, 32)]
+    assert len(same) == 2 and len(other) == 2
+    assert all(r["pareto"] is None and r["pareto_ref"] is None for r in other)
+    assert all(isinstance(r["pareto"], bool) for r in same) and any(r["pareto"] for r in same)

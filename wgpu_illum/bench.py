@@ -1509,11 +1509,17 @@ def run(opts, log=None) -> dict:
         ratio_lines += coldstart.summary_lines(cold)
         ratios["cold_start_s"] = cold["conditions"]["warm"]["median_s"]
 
-    # Pareto flags (ours, time vs GT error) for the table and JSON
+    # Pareto flags (ours, time vs GT error) for the table and JSON, among the configurations that
+    # render the same image as the plot's front (same lights, specular model, size); the others
+    # (cost-scaling points: another image, another ground truth) get None, not a comparison
     if not opts.no_errors:
+        img = image_base(records, base)
+        same = [r for r in records if same_image(Config(**r["config"]), img)]
         for key, flag in (("err_gt", "pareto"), ("err_ref", "pareto_ref")):
-            front = pareto_front([((r.get(key) or {}).get("rms"), r["wall_ms"]["median"]) for r in records])
-            for r, f in zip(records, front):
+            front = pareto_front([((r.get(key) or {}).get("rms"), r["wall_ms"]["median"]) for r in same])
+            for r in records:
+                r[flag] = None
+            for r, f in zip(same, front):
                 r[flag] = f
 
     images = peer_out.pop("images", {}) if peer_out else {}
@@ -1576,7 +1582,8 @@ def run(opts, log=None) -> dict:
     print(file=out)
     print(format_table(records, base), file=out)
     if not opts.no_errors:
-        print("P: on the Pareto front of wall time vs GT error (no configuration both faster and more accurate)",
+        print("P: on the Pareto front of wall time vs GT error (no configuration of the same image - lights, "
+              "specular model, size - both faster and more accurate)",
               file=out)
     if peer_out:
         print(f"\npeers on the bench scene ({base.width}x{base.height}, {base.density} sphere), {opts.rounds} "
