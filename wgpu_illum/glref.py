@@ -154,6 +154,18 @@ def gl_available() -> tuple[bool, str]:
         return False, f"OSMesa context failed ({type(e).__name__}: {first}); apt-get install libosmesa6"
 
 
+def osmesa_context(osmesa, unavailable: type = GLUnavailable):
+    """A new OSMesa context (RGBA, 24-bit depth buffer), for GLContext here and peers.MesaGLPeer;
+    raises ``unavailable``, with the install hint, where none can be made."""
+    try:
+        ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
+    except Exception as e:  # noqa: BLE001
+        raise unavailable(f"OSMesaCreateContextExt failed ({e}); apt-get install libosmesa6") from e
+    if not ctx:
+        raise unavailable("OSMesaCreateContextExt returned NULL")
+    return ctx
+
+
 class GLContext:
     """One OSMesa context (RGBA, 24-bit depth) rendering into a float32 client buffer; the buffer is
     replaced when the size changes.  Use :meth:`get` (one per process)."""
@@ -163,12 +175,7 @@ class GLContext:
     def __init__(self):
         GL, osmesa = _load()
         self.GL, self.osmesa = GL, osmesa
-        try:
-            self.ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-        except Exception as e:  # noqa: BLE001
-            raise GLUnavailable(f"OSMesaCreateContextExt failed ({e}); apt-get install libosmesa6") from e
-        if not self.ctx:
-            raise GLUnavailable("OSMesaCreateContextExt returned NULL")
+        self.ctx = osmesa_context(osmesa)
         self.size = None
         self._buf = None
         self.make_current(4, 4)

@@ -152,12 +152,8 @@ class MesaGLPeer:
         self.GL = GL
         w, h = scene.output.width, scene.output.height
         self.w, self.h = w, h
-        try:
-            self.ctx = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-        except Exception as e:   # noqa: BLE001
-            raise PeerUnavailable(f"OSMesa context creation failed ({e}); apt-get install libosmesa6") from e
-        if not self.ctx:
-            raise PeerUnavailable("OSMesaCreateContextExt returned NULL")
+        from .glref import osmesa_context
+        self.ctx = osmesa_context(osmesa, PeerUnavailable)     # its own: two peers interleave
         self._buf = arrays.GLubyteArray.zeros((h, w, 4))
         if not osmesa.OSMesaMakeCurrent(self.ctx, self._buf, GL.GL_UNSIGNED_BYTE, w, h):
             raise PeerUnavailable("OSMesaMakeCurrent failed")
