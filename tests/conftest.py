@@ -17,3 +17,19 @@ def ctx():
 def renderer(ctx):
     from wgpu_illum.renderer import Renderer
     return Renderer(ctx)
+
+
+@pytest.fixture(scope="session")
+def within_reference():
+    """The image-level check most map tests share: every covered pixel of ``res`` (rendered with
+    visibility=True) within the derived bound of the float64 re-shading of its own visibility
+    buffer (reference.image.reshade).  Returns (ref, bound, covered) for further checks."""
+    import numpy as np
+
+    from wgpu_illum.reference.image import reshade
+
+    def check(res):
+        ref, bound, covered = reshade(res.plan, res.visibility)
+        assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+        return ref, bound, covered
+    return check

@@ -8,7 +8,6 @@ import pytest
 
 from wgpu_illum.mesh import make_primitive, surface_derivatives
 from wgpu_illum.reference.displace import displace, subdivision_pattern
-from wgpu_illum.reference.image import reshade
 from wgpu_illum.scene import Camera, Displacement, Material, Object, Output, PointLight, Primitive, Scene, load_scene
 from wgpu_illum.textures import load_image
 
@@ -73,10 +72,9 @@ def test_no_cracks_shared_edges_are_bit_identical(renderer):
 
 
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
-def test_displaced_frames_match_reference(renderer, shading):
+def test_displaced_frames_match_reference(renderer, shading, within_reference):
     res = renderer.render_frame(_scene(shading), visibility=True)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
 
 
 def test_silhouette_changes_unlike_bump(renderer):
@@ -85,14 +83,13 @@ def test_silhouette_changes_unlike_bump(renderer):
     assert ((a.visibility[..., 0] > 0) != (b.visibility[..., 0] > 0)).sum() > 50
 
 
-def test_example_scene(renderer):
+def test_example_scene(renderer, within_reference):
     s = load_scene(ROOT / "assets" / "scenes" / "displacement.toml").with_overrides(width=160, height=90)
     res = renderer.render_frame(s, visibility=True)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
 
 
-def test_adaptive_level_follows_the_view(renderer):
+def test_adaptive_level_follows_the_view(renderer, within_reference):
     levels = []
     for dist in (2.5, 8.0, 30.0):
         s = _scene()
@@ -100,6 +97,5 @@ def test_adaptive_level_follows_the_view(renderer):
         s.objects[0].displacement = Displacement(path=STUDS, scale=0.08, level=5, adaptive=True, tolerance=2.0)
         res = renderer.render_frame(s, visibility=True)
         levels.append(res.plan.objects[0].displace["level"])
-        ref, bound, covered = reshade(res.plan, res.visibility)
-        assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+        within_reference(res)
     assert levels[0] > levels[1] >= levels[2] and levels[0] <= 5

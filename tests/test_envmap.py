@@ -38,7 +38,7 @@ def face_paths(tmp_path_factory):
     return paths
 
 
-def test_mirror_sphere_reflects_the_cube(renderer, face_paths):
+def test_mirror_sphere_reflects_the_cube(renderer, face_paths, within_reference):
     # orthographic camera, infinite viewer: V = +z, N = the sphere's normal, R = 2 (N.V) N - V;
     # each pixel shows the face R points at (away from face edges)
     s = Scene(camera=Camera(type="orthographic", eye=(0, 0, 4), height=2.4), viewer="infinite",
@@ -59,12 +59,12 @@ def test_mirror_sphere_reflects_the_cube(renderer, face_paths):
     got = res.color[ys, xs, :3]
     assert clear.sum() > 3000
     np.testing.assert_array_equal(got[clear], expect[clear])
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
 
 
 @pytest.mark.parametrize("combine,refraction", [("multiply", 0.0), ("add", 0.0), ("mix", 0.7)])
-def test_combine_modes_and_refraction_match_reference(renderer, face_paths, combine, refraction):
+def test_combine_modes_and_refraction_match_reference(renderer, face_paths, combine, refraction,
+                                                      within_reference):
     from wgpu_illum.scene import PointLight
     s = Scene(camera=Camera(eye=(0.3, 0.5, 4)), lights=[PointLight(position=(2, 2, 3))],
               materials={"default": Material(k_d=(0.6, 0.3, 0.2), k_s=(0.5, 0.5, 0.5), n_s=40,
@@ -73,8 +73,7 @@ def test_combine_modes_and_refraction_match_reference(renderer, face_paths, comb
               objects=[Object(primitive=Primitive("sphere", {"segments": 64, "rings": 32}))],
               output=Output(width=80, height=60))
     res = renderer.render_frame(s, visibility=True)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
 
 
 def test_envmap_scene_matches_reference(renderer):
@@ -103,7 +102,7 @@ def test_cube_faces_must_match(tmp_path, face_paths):
 
 
 @pytest.mark.parametrize("vertical", [False, True])
-def test_cross_layouts(renderer, tmp_path, vertical):
+def test_cross_layouts(renderer, tmp_path, vertical, within_reference):
     from wgpu_illum.textures import cross_to_faces, faces_to_cross
     rng = np.random.default_rng(1)
     faces = rng.uniform(0, 1, (6, 8, 8, 4)).astype(np.float32)
@@ -116,8 +115,7 @@ def test_cross_layouts(renderer, tmp_path, vertical):
               objects=[Object(primitive=Primitive("sphere", {"segments": 48, "rings": 24}))], output=Output(width=64, height=64))
     res = renderer.render_frame(s, visibility=True)
     np.testing.assert_array_equal(res.plan.objects[0].env["faces"], faces)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
     write_image(tmp_path / "bad.exr", np.ones((8, 10, 4), np.float32))
     from wgpu_illum.plan import MeshCache, make_plan
     s.materials["default"].env = EnvMap(cross=str(tmp_path / "bad.exr"))

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from wgpu_illum.mesh import dilate, lightmap_coverage, make_primitive, with_lightmap_uvs
-from wgpu_illum.reference.image import reshade
 from wgpu_illum.scene import (Camera, LightMap, Material, Object, Output, PointLight, Primitive, Scene, Texture,
                               Transform, load_scene)
 
@@ -37,7 +36,7 @@ def test_dilation_fills_the_margin():
 
 @pytest.mark.parametrize("mode", ["multiply", "add"])
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
-def test_lightmap_matches_reference(renderer, mode, shading):
+def test_lightmap_matches_reference(renderer, mode, shading, within_reference):
     tex = Texture(path=str(ROOT / "assets" / "textures" / "checker.png")) if shading == "gouraud" else None
     s = Scene(camera=Camera(eye=(0, 1.0, 3.5)), lights=[PointLight(position=(2, 3, 3))], ambient=(0.1,) * 3,
               materials={"default": Material(k_d=(0.7, 0.6, 0.5), k_s=(0.3,) * 3, n_s=20, texture=tex,
@@ -45,15 +44,13 @@ def test_lightmap_matches_reference(renderer, mode, shading):
               objects=[Object(primitive=Primitive("box"), shading=shading, transform=Transform(rotate=(20, 30, 0)))],
               output=Output(width=96, height=72))
     res = renderer.render_frame(s, visibility=True)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
 
 
-def test_lightmap_scene(renderer):
+def test_lightmap_scene(renderer, within_reference):
     s = load_scene(ROOT / "assets" / "scenes" / "lightmap.toml").with_overrides(width=160, height=90)
     res = renderer.render_frame(s, visibility=True)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
     floor = res.visibility[..., 0] == 1
     assert res.color[floor][:, :3].std(0).max() > 0.05              # the baked pools show
 
@@ -89,7 +86,7 @@ def _glb_two_uvs(path):
     return uv1
 
 
-def test_gltf_second_uv_set_is_used(renderer, tmp_path):
+def test_gltf_second_uv_set_is_used(renderer, tmp_path, within_reference):
     from wgpu_illum.mesh import load_mesh
     uv1 = _glb_two_uvs(tmp_path / "q.glb")
     m = load_mesh(tmp_path / "q.glb")
@@ -100,5 +97,4 @@ def test_gltf_second_uv_set_is_used(renderer, tmp_path):
               objects=[Object(mesh=str(tmp_path / "q.glb"))], output=Output(width=48, height=48))
     res = renderer.render_frame(s, visibility=True)
     np.testing.assert_array_equal(res.plan.objects[0].mesh.uvs2, uv1)
-    ref, bound, covered = reshade(res.plan, res.visibility)
-    assert (np.abs(res.color[..., :3] - ref)[covered] <= bound[covered]).all()
+    within_reference(res)
