@@ -376,7 +376,7 @@ def test_color_dtype_errors_name_the_field(renderer):
 def test_staged_readback_equals_read_texture(renderer, fmt, size):
     """The colour readback copied in the frame's own submission into the target's staging
     buffer gives the bytes queue.read_texture gives of the same target."""
-    from wgpu_illum.renderer import _BPP
+    from wgpu_illum.renderer import CHANNEL_DTYPE
     w, h = size
     scene = make_scene(w, h)
     res = renderer.render_frame(scene, color_format=fmt, dtype={"rgba8unorm": "uint8", "rgba16float": "float16"}
@@ -384,8 +384,8 @@ def test_staged_readback_equals_read_texture(renderer, fmt, size):
     key = next(k for k in renderer._targets if k[:2] == (w, h) and k[4] == fmt)
     target = renderer._targets[key]
     assert "stage" in target
-    kind = {"rgba32float": np.float32, "rgba16float": np.float16, "rgba8unorm": np.uint8}[fmt]
-    direct = renderer._read_texture(target["color"], w, h, _BPP[fmt], kind)
+    kind = CHANNEL_DTYPE[fmt]
+    direct = renderer._read_texture(target["color"], w, h, 4 * kind.itemsize, kind)
     assert np.array_equal(res.color.view(np.uint8), direct.view(np.uint8))
 
 

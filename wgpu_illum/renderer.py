@@ -63,8 +63,13 @@ FIXED_LIGHT_COUNT_MAX = 8
 # ... and read the lights from a uniform array<Light, 8> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM)
 # rather than the storage array; False only to measure the difference.
 LIGHTS_UNIFORM = True
-# bytes per pixel of the colour formats (the readback's row pitch)
-_BPP = {"rgba32float": 16, "rgba16float": 8, "rgba8unorm": 4}
+# the element type of each colour format's four channels (its bytes per pixel: 4 x the itemsize)
+CHANNEL_DTYPE = {"rgba32float": np.dtype(np.float32), "rgba16float": np.dtype(np.float16),
+                 "rgba8unorm": np.dtype(np.uint8)}
+
+
+def _bpp(fmt: str) -> int:
+    return 4 * CHANNEL_DTYPE[fmt].itemsize
 
 
 def _shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
@@ -319,10 +324,12 @@ class Renderer:
         feats = frozenset(feats)
         entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
         module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
-        constants = {"constants": _light_constants(plan, n_fixed)} if n_fixed else {}
-        return self.ctx.pipeline((entry, feats, n_fixed, _fixed_kinds(plan, n_fixed)),
-                                 lambda: self.ctx.device.create_compute_pipeline(
-                                     layout="auto", compute={"module": module, "entry_point": entry, **constants})), feats
+
+        def create():
+            constants = {"constants": _light_constants(plan, n_fixed)} if n_fixed else {}
+            return self.ctx.device.create_compute_pipeline(
+                layout="auto", compute={"module": module, "entry_point": entry, **constants})
+        return self.ctx.pipeline((entry, feats, n_fixed, _fixed_kinds(plan, n_fixed)), create), feats
 
     def _fix_light_count(self, feats: set, plan: FramePlan) -> int:
         """Specialise a pass to the frame's light count where that is allowed (at most
@@ -656,7 +663,7 @@ class Renderer:
 def stage_buffer(ctx: Context, fmt: str, w: int, h: int):
     """A MAP_READ buffer that holds one (w, h) image of ``fmt`` with 256-byte-aligned rows."""
     S = ctx.wgpu.BufferUsage
-    return ctx.buffer(size=_pad256(w * _BPP[fmt]) * h, usage=S.MAP_READ | S.COPY_DST, label="colour readback")
+    return ctx.buffer(size=_pad256(w * _bpp(fmt)) * h, usage=S.MAP_READ | S.COPY_DST, label="colour readback")
 
 
 def copy_to_stage(encoder, texture, stage, fmt: str, w: int, h: int):
@@ -664,19 +671,19 @@ def copy_to_stage(encoder, texture, stage, fmt: str, w: int, h: int):
     frame costs one submission and one wait (queue.read_texture adds a second of each, a fresh
     buffer and a copy of the bytes)."""
     encoder.copy_texture_to_buffer({"texture": texture, "mip_level": 0, "origin": (0, 0, 0)},
-                                   {"buffer": stage, "offset": 0, "bytes_per_row": _pad256(w * _BPP[fmt]),
+                                   {"buffer": stage, "offset": 0, "bytes_per_row": _pad256(w * _bpp(fmt)),
                                     "rows_per_image": h}, (w, h, 1))
 
 
 def read_stage(ctx: Context, stage, fmt: str, w: int, h: int, dtype: str = "float32") -> np.ndarray:
     """Map ``stage`` (after the submission that filled it), convert or copy straight out of the
     mapped memory into a new (h, w, 4) array, unmap.  dtype as Renderer.render_frame."""
-    bpp = _BPP[fmt]
+    bpp = _bpp(fmt)
     row = _pad256(w * bpp)
     stage.map_sync(ctx.wgpu.MapMode.READ, 0, row * h)
     try:
         m = np.frombuffer(stage.read_mapped(0, row * h, copy=False), np.uint8).reshape(h, row)[:, : w * bpp]
-        m = m.view({"rgba32float": np.float32, "rgba16float": np.float16, "rgba8unorm": np.uint8}[fmt]).reshape(h, w, 4)
+        m = m.view(CHANNEL_DTYPE[fmt]).reshape(h, w, 4)
         if fmt == "rgba8unorm" and dtype != "uint8":
             return np.divide(m, np.float32(255.0), dtype=np.float32)   # one pass; correctly rounded k/255
         if fmt == "rgba16float" and dtype != "float16":
