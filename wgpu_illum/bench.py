@@ -406,10 +406,10 @@ def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, see
     """Interleaved timing: every round times one frame of every contestant, so that slow phases of
     a noisy machine hit all alike, in an order shuffled per round (seeded).  Each timed frame
     follows ``settle`` untimed frames of the same contestant: a frame's time depends on the frame
-    before it (caches, the JIT code and the buffers of another renderer or driver: on lavapipe the
-    same 1-light Phong frame measured 60 ms after fill-floor frames and 45 ms after Phong frames),
-    so what is timed is the steady state a renderer reused across frames sees, not the cost of
-    switching.  Returns name -> list of wall ms; ``on_result(name, value)`` gets what each timed
+    before it (caches, the JIT code and the buffers of another renderer or driver; on lavapipe the
+    same Phong frame measured 49 ms right after a Gouraud frame and 54 ms right after itself, in
+    one fixed-order run), so what is timed is the steady state a renderer reused across frames
+    sees, not the cost of switching.  Returns name -> list of wall ms; ``on_result(name, value)`` gets what each timed
     call returned."""
     for name, fn in contestants.items():
         for _ in range(warmup):
@@ -864,10 +864,11 @@ def _ratio_line(what, ours_name, ours, peer_name, peer, target, better="faster")
 
 
 # The head-to-head runs in groups, one per comparison the issue names: each ratio's contestants
-# are interleaved with each other (shuffled rounds) and with nothing else.  One mixed group let
-# an unrelated heavy frame (pygfx: 150 ms, its own device) land before either member at random,
-# and it slowed some more than others: Mesa GL's median was 32 ms in the mix and 23-29 ms beside
-# the Gouraud frames alone, in the same conditions otherwise.
+# are interleaved with each other (shuffled rounds) and with nothing else, so that an unrelated
+# heavy frame (pygfx: 150 ms, its own device) cannot land before one member more often than the
+# other.  A choice of method more than a measured correction: Mesa GL's median was 32 ms in the
+# mixed group and 23-29 ms in Gouraud-only runs, but those were different runs, and GL's frame
+# ranged 23-47 ms over the session.
 PEER_GROUPS = {
     "Phong vs pygfx": ("ours phong 8-bit", "ours phong", "pygfx"),
     "Gouraud vs Mesa GL": ("ours gouraud 8-bit", "ours gouraud 8-bit as float32", "ours gouraud", "Mesa GL",
