@@ -22,7 +22,7 @@ from wgpu_illum.bench import FillFloor, bench_scene, head_to_head
 from wgpu_illum.gpu import Context
 from wgpu_illum.renderer import Renderer
 
-_LOOP_BODY = "        let r = re_direct(get_incident_light(light, geometry.position), geometry, material);"
+_LOOP_BODY = "    let r = re_direct(get_incident_light(light, geometry.position), geometry, material);"
 _SPECULAR = ("    let specular = specular_term(material.specular_model, material.k_s, incident.specular,\n"
              "                                 geometry.normal, incident.direction, geometry.view, material.n_s);")
 _SPOT = "    if light.kind == LIGHT_SPOT {\n        return get_spot_light(light, p);\n    }"
@@ -31,13 +31,17 @@ _SPOT = "    if light.kind == LIGHT_SPOT {\n        return get_spot_light(light,
 VARIANTS = {
     "whole model": [],
     "no lights (the loop body reads one field)": [
-        ("light_loop.wgsl", _LOOP_BODY, "        let r = ReflectedLight(light.diffuse, vec3f(0.0), vec3f(0.0));")],
+        ("light_loop.wgsl", _LOOP_BODY, "    let r = ReflectedLight(light.diffuse, vec3f(0.0), vec3f(0.0));")],
     "no specular term": [("lighting.wgsl", _SPECULAR, "    let specular = vec3f(0.0);")],
     "no f_rad f_ang (att = 1)": [("lighting.wgsl", "let att = incident.f_rad * incident.f_ang;", "let att = 1.0;")],
     "spotlight as a point light": [("lighting.wgsl", _SPOT, "")],
     "x^n as x * n (no exp2/log2)": [("lighting.wgsl", "return exp2(n * log2(min(x, 1.0)));",
                                      "return min(x, 1.0) * n;")],
+    # not an ablation: the whole model, with lights and material read from uniform buffers in the
+    # fragment stage (Renderer(flat_varyings=False)) instead of flat varyings
+    "whole model, uniform loads per fragment": [],
 }
+RENDERER_OPTIONS = {"whole model, uniform loads per fragment": {"flat_varyings": False}}
 
 
 def _patched(subs):
@@ -65,7 +69,7 @@ def main(argv=None) -> int:
         original, read = _patched(subs)
         shaders.read_source = read
         try:
-            r = Renderer(context=Context())
+            r = Renderer(context=Context(), **RENDERER_OPTIONS.get(name, {}))
             r.render_frame(phong)            # compiles this variant's pipelines with its sources
             r.render_frame(gouraud)
         finally:

@@ -44,6 +44,11 @@ def test_summarize_and_axes():
     assert len(default) == len(set(default))
     assert {c.shading for c in default} == set(bench.SHADING_VALUES)
     assert bench.Config(samples=4).effective_format == "rgba16float"
+    # the flat-varyings axis, and the default sweep's point without them
+    assert bench.parse_axes(["flat_varyings=true,false,auto"]) == {"flat_varyings": [True, False, None]}
+    with pytest.raises(ValueError, match="flat_varyings must be true, false or auto"):
+        bench.parse_axes(["flat_varyings=maybe"])
+    assert [c.label(bench.Config()) for c in default if c.flat_varyings is False] == ["phong uniform loads"]
 
 
 def test_bench_scene_is_the_issue_scene():
@@ -69,7 +74,7 @@ def test_tiny_run_json(tmp_path, ctx):
     assert len(data["configs"]) == 6
     for rec in data["configs"]:
         assert set(rec["config"]) == {"shading", "density", "width", "height", "lights", "specular", "format",
-                                      "samples", "specialise", "cull", "auto_error"}
+                                      "samples", "specialise", "cull", "auto_error", "flat_varyings"}
         assert rec["peak_rss_mib"] > 0 and rec["cull_bound"] is None and "err_exact" not in rec
         w = rec["wall_ms"]
         assert w["n"] == 2 and len(w["samples"]) == 2 and w["min"] <= w["median"] <= w["max"]
@@ -361,7 +366,7 @@ def test_peer_groups_name_real_contestants():
         assert f'"{n}"' in src
     for n in ("ours phong", "ours gouraud", "ours phong 8-bit", "ours gouraud 8-bit", "ours phong 1 light",
               "ours phong 1 light specialised", "ours phong 1 light all-features", "fill floor", "pygfx", "Mesa GL",
-              "Mesa GL (cull)", "ours gouraud 8-bit as float32"):
+              "Mesa GL (cull)", "ours gouraud 8-bit as float32", "ours phong 8-bit, uniform loads"):
         assert n in names
 
 

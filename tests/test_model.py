@@ -253,6 +253,8 @@ def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
         if (wgsl_file, name) == ("textures.wgsl", "level_size"):
             continue            # the twin's level_size(w, h, k) works on sizes: a texture is a list there
         assert hasattr(twin, name), f"{twin.__name__} lacks {name} (twin of wgsl/{wgsl_file})"
+        while re.search(r"<[^<>]*>", args):           # ptr<function, T>: drop the type's own commas
+            args = re.sub(r"<[^<>]*>", "", args)
         wgsl_args = [a.split(":")[0].strip() for a in args.split(",") if a.strip()]
         # a texture_2d argument `t` is the list of mip levels `levels` in the twin
         wgsl_args = ["levels" if a == "t" else a for a in wgsl_args]

@@ -248,21 +248,45 @@ def test_auto_shading_meets_its_budget(renderer):
     assert res.plan.objects[1].auto_predicted <= 0.02 < res.plan.objects[0].auto_predicted
 
 
-def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch):
-    """Phong pipelines compiled for their light count (LIGHT_COUNT_FIXED, an override constant)
+def scene_with_lights(n: int, w=96, h=72):
+    """make_scene with n lights: its point, spot and directional light, then more of each in turn
+    (dimmer, elsewhere)."""
+    scene = make_scene(w, h)
+    base = list(scene.lights)
+    extra = []
+    for i in range(max(n - 3, 0)):
+        a = 2.0 * np.pi * i / 5.0
+        pos = (3.0 * np.cos(a), 2.5 + 0.3 * i, 3.0 * np.sin(a))
+        kind = i % 3
+        if kind == 0:
+            extra.append(PointLight(position=pos, color=(0.9, 0.6, 0.3), intensity=0.3, attenuation=(1, 0.1, 0.02)))
+        elif kind == 1:
+            extra.append(SpotLight(position=pos, direction=(-pos[0], -pos[1], -pos[2]), cutoff=30 + 5 * i,
+                                   exponent=2.0 + i, intensity=0.4, ambient=(0.02, 0.0, 0.01)))
+        else:
+            extra.append(DirectionalLight(direction=(np.cos(a), -1.0, np.sin(a)), intensity=0.1, color=(0.3, 1, 0.5)))
+    scene.lights = (base + extra)[:n]
+    return scene
+
+
+@pytest.mark.parametrize("n_lights", [3, 8])
+def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, n_lights):
+    """Phong pipelines compiled for their light count (LIGHT_COUNT_FIXED, an override constant;
+    light_loop.wgsl unrolls the loop into FIXED_LIGHT_COUNT_MAX slots, 8 lights fill them all)
     compute what the loop over frame.num_lights computes; above FIXED_LIGHT_COUNT_MAX the loop is
     used, and light culling keeps its per-object list."""
     import wgpu_illum.renderer as R
     from wgpu_illum.gpu import Context
     ctx = Context.default()
-    scene = make_scene(96, 72)
+    scene = scene_with_lights(n_lights)
     fixed = R.Renderer(ctx).render_frame(scene)
     monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene)
     # (the session's context holds other tests' pipelines too: look for this frame's)
     keys = [k for k in ctx._pipelines if k[0] == "render_phong" and k[2] == "rgba32float" and k[3] == 1]
     kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
-    assert kinds == (layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL)
+    assert kinds[:3] == (layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL)
+    assert len(kinds) == n_lights and set(kinds) == {layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL}
     # keyed (and compiled) by the light count and each light's kind (LIGHT_KIND_i)
     assert any("LIGHT_COUNT_FIXED" in k[1] and k[-2:] == (len(scene.lights), kinds) for k in keys)
     assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
@@ -270,6 +294,96 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch):
     # contraction freedom, WGSL lets the compiler fuse a*b+c)
     np.testing.assert_allclose(fixed.color, loop.color, rtol=2.5e-7, atol=1e-7)
     assert np.abs(fixed.color - loop.color).max() <= 1e-6
+
+
+@pytest.mark.parametrize("n_lights", [0, 1, 3, 4, 5])
+def test_flat_varyings_give_the_same_image(n_lights):
+    """Phong passes that hand their lights and material to the fragment stage as flat varyings
+    (Renderer(flat_varyings=True): FLAT_LIGHTS for 1-4 lights, FLAT_MATERIAL unless 4 lights
+    take its locations) render what the uniform loads render: flat inputs are not interpolated,
+    and the arithmetic is the same (on lavapipe the images are equal to the bit; the bound is the
+    other fixed-count tests' 1 ulp of contraction freedom)."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    ctx = Context.default()
+    scene = scene_with_lights(n_lights)
+    flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
+    plain = R.Renderer(ctx, flat_varyings=False).render_frame(scene)
+    np.testing.assert_allclose(flat.color, plain.color, rtol=2.5e-7, atol=1e-7)
+    feats = [k[1] for k in ctx._pipelines if k[0] == "render_phong" and k[-2] == n_lights and
+             k[-1] == tuple(int(x) for x in flat.plan.lights["kind"])]
+    with_flat = [f for f in feats if any(x.startswith("FLAT_") for x in f)]
+    assert with_flat and len(with_flat) < len(feats)          # this frame's pipelines, both ways
+    for f in with_flat:
+        assert ("FLAT_LIGHTS" in f) == (1 <= n_lights <= R.FLAT_LIGHTS_MAX)
+        assert {x for x in f if x.startswith("FLAT_LIGHT_")} == \
+            ({f"FLAT_LIGHT_{i}" for i in range(n_lights)} if "FLAT_LIGHTS" in f else set())
+        assert ("FLAT_MATERIAL" in f) == (n_lights != 4)
+
+
+@pytest.mark.parametrize("scene_file", ["textures.toml", "bump.toml", "envmap.toml", "lightmap.toml",
+                                        "displacement.toml", "default.toml"])
+def test_flat_varyings_beside_the_map_varyings(scene_file):
+    """With texture, bump, environment and light maps (their varyings at locations 2-8) and MSAA
+    (default.toml), flat lights and material give the uniform loads' image."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    scene = load_scene(ASSETS / "scenes" / scene_file).with_overrides(width=96, height=64)
+    ctx = Context.default()
+    flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
+    plain = R.Renderer(ctx, flat_varyings=False).render_frame(scene)
+    np.testing.assert_allclose(flat.color, plain.color, rtol=2.5e-7, atol=1e-7)
+
+
+def test_flat_varyings_stay_within_the_device_limit(monkeypatch):
+    """The renderer adds FLAT_LIGHTS / FLAT_MATERIAL only where every location they take is below
+    the device's max-inter-stage-shader-variables, and only to specialised passes; the default
+    follows the adapter (on for a CPU adapter such as lavapipe)."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    ctx = Context.default()
+    r = R.Renderer(ctx)
+    assert r.flat_varyings == (str(ctx.adapter.info.get("adapter_type", "")).upper() == "CPU")
+    r = R.Renderer(ctx, flat_varyings=True)
+    for limit, n, want in [(31, 2, {"FLAT_LIGHTS", "FLAT_LIGHT_0", "FLAT_LIGHT_1", "FLAT_MATERIAL"}),
+                           (16, 2, set()),                     # WebGPU's default limit: nothing fits
+                           (19, 2, {"FLAT_LIGHTS", "FLAT_LIGHT_0", "FLAT_LIGHT_1"}),
+                           (18, 2, set()),
+                           (31, 4, {"FLAT_LIGHTS"} | {f"FLAT_LIGHT_{i}" for i in range(4)}),
+                           (30, 9, set()),                     # material at 27-30 needs 31
+                           (31, 9, {"FLAT_MATERIAL"})]:
+        monkeypatch.setitem(ctx.limits, "max-inter-stage-shader-variables", limit)
+        feats = set()
+        r._flat_varyings(feats, n if n <= R.FIXED_LIGHT_COUNT_MAX else 0)
+        assert feats == want, (limit, n, feats)
+    feats = set()
+    R.Renderer(ctx, flat_varyings=True, specialise=False)._flat_varyings(feats, 2)
+    assert feats == set()
+
+
+def test_flat_varying_locations_match_the_renderer():
+    """render_mesh.wgsl's flat locations are the ones Renderer._flat_varyings budgets for: light
+    i's five at FLAT_LIGHT_LOCATION0 + 5 i, the material's at FLAT_MATERIAL_LOCATIONS, every other
+    varying below FLAT_LIGHT_LOCATION0; FLAT_LIGHTS_MAX agrees."""
+    import re
+
+    import wgpu_illum.renderer as R
+    from wgpu_illum.shaders import read_source
+    src = read_source("render_mesh.wgsl")
+    struct = src[src.index("struct PhongVarying {"):]
+    struct = struct[:struct.index("\n}\n")]
+    locs = [(int(n), name) for n, name in re.findall(r"@location\((\d+)\)(?: @interpolate\(flat\))? (\w+):", struct)]
+    lights = {(int(m.group(1)), m.group(2)): n for n, name in locs if (m := re.fullmatch(r"light(\d)_(\w+)", name))}
+    assert sorted({i for i, _ in lights}) == list(range(R.FLAT_LIGHTS_MAX))
+    for i in range(R.FLAT_LIGHTS_MAX):
+        got = sorted(n for (j, _), n in lights.items() if j == i)
+        start = R.FLAT_LIGHT_LOCATION0 + R.FLAT_LIGHT_VARYINGS * i
+        assert got == list(range(start, start + R.FLAT_LIGHT_VARYINGS)), (i, got)
+    material = sorted(n for n, name in locs if name.startswith("material_"))
+    assert material == list(R.FLAT_MATERIAL_LOCATIONS)
+    others = [n for n, name in locs if not name.startswith(("light", "material_"))]
+    assert others and max(others) < R.FLAT_LIGHT_LOCATION0
+    assert re.search(r"const FLAT_LIGHTS_MAX: u32 = (\d+)u;", src).group(1) == str(R.FLAT_LIGHTS_MAX)
 
 
 def test_uniform_light_array_matches_the_fixed_count_limit():
@@ -318,12 +432,14 @@ def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, shading):
     """The Gouraud and flat compute passes are specialised like the Phong render pass
     (Renderer._fix_light_count: LIGHT_COUNT_FIXED + LIGHTS_UNIFORM): the per-vertex / per-face
     intensities equal the run-time loop's, to WGSL's contraction freedom (1 ulp), and light
-    culling keeps the loop over the object's own list."""
+    culling keeps the loop over the object's own list.  The frames interpolate those intensities
+    with the rasteriser's own rounding, which a 1-ulp change of a vertex can move by more than an
+    ulp (reference/image.py: INTERP_EPS), so each frame is held to the image-level reference."""
     import wgpu_illum.renderer as R
     from wgpu_illum.gpu import Context
     ctx = Context.default()
     scene = make_scene(64, 48, shading=shading)
-    fixed = R.Renderer(ctx).render_frame(scene, vertex_colors=True)
+    fixed = R.Renderer(ctx).render_frame(scene, vertex_colors=True, visibility=True)
     entry = "cs_shade_vertices" if shading == "gouraud" else "cs_shade_faces"
     keys = [k for k in ctx._pipelines if k[0] == entry]
     kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
@@ -334,11 +450,12 @@ def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, shading):
     assert any("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
     assert culled.color.shape == fixed.color.shape
     monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
-    loop = R.Renderer(ctx).render_frame(scene, vertex_colors=True)
+    loop = R.Renderer(ctx).render_frame(scene, vertex_colors=True, visibility=True)
     assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in ctx._pipelines if k[0] == entry)
     for a, b in zip(fixed.vertex_colors, loop.vertex_colors):
         np.testing.assert_allclose(a, b, rtol=2.5e-7, atol=1e-7)
-    assert np.abs(fixed.color - loop.color).max() <= 1e-6
+    check_against_reference(fixed)
+    check_against_reference(loop)
 
 
 @pytest.mark.parametrize("fmt,dtype", [("rgba8unorm", "uint8"), ("rgba8unorm", np.uint8),

@@ -173,6 +173,9 @@ class Config:
     specialise: bool = True
     cull: float | None = None           # render_frame(light_cull=...): None = exact, no culling
     auto_error: float | None = None     # Scene.auto_error of shading = "auto" (None: the default 1/255)
+    # Renderer(flat_varyings=...): None = the renderer's choice (on for a CPU adapter); False reads
+    # the lights and material from uniform buffers in the fragment stage
+    flat_varyings: bool | None = None
 
     def replace(self, **kw) -> "Config":
         return dataclasses.replace(self, **kw)
@@ -194,7 +197,8 @@ class Config:
         return (f"{self.shading}/{self.density}/{self.width}x{self.height}/L{self.lights}/{self.specular}/"
                 f"{self.format}/x{self.samples}" + ("" if self.specialise else "/all-features")
                 + ("" if self.cull is None else f"/cull={self.cull:g}")
-                + ("" if self.auto_error is None else f"/auto_error={self.auto_error:.4g}"))
+                + ("" if self.auto_error is None else f"/auto_error={self.auto_error:.4g}")
+                + ("" if self.flat_varyings is None else f"/flat_varyings={self.flat_varyings}"))
 
     def label(self, base: "Config") -> str:
         """Short label: the shading mode (with auto's budget) and what differs from ``base``."""
@@ -214,13 +218,15 @@ class Config:
             parts.append(f"MSAA{self.samples}")
         if not self.specialise:
             parts.append("all-features")
+        if self.flat_varyings != base.flat_varyings:
+            parts.append({None: "flat varyings auto", True: "flat varyings", False: "uniform loads"}[self.flat_varyings])
         if self.cull != base.cull:
             parts.append("exact" if self.cull is None else f"cull {_fmt_cull(self.cull)}")
         return " ".join(parts)
 
     def varied(self, base: "Config") -> str:
         """Which axis this configuration varies against base (for the plot's markers)."""
-        for axis in ("cull", "samples", "format", "lights", "specular", "size", "specialise"):
+        for axis in ("cull", "samples", "format", "lights", "specular", "size", "specialise", "flat_varyings"):
             if axis == "size":
                 if self.size != base.size:
                     return axis
@@ -245,7 +251,8 @@ def _fmt_budget(e: float) -> str:
     return f"{round(k):d}/255" if abs(k - round(k)) < 1e-6 and k >= 0.5 else f"{e:.1e}"
 
 
-AXES = ("shading", "density", "size", "lights", "specular", "format", "samples", "specialise", "cull", "auto_error")
+AXES = ("shading", "density", "size", "lights", "specular", "format", "samples", "specialise", "cull", "auto_error",
+        "flat_varyings")
 
 
 def _number(name: str, v: str, allow_fraction: bool = False) -> float | None:
@@ -302,6 +309,10 @@ def parse_axes(items) -> dict:
                 if v.lower() not in ("true", "false", "1", "0", "yes", "no"):
                     raise ValueError(f"--axes: specialise must be true or false (got {v!r})")
                 v = v.lower() in ("true", "1", "yes")
+            if name == "flat_varyings":
+                if v.lower() not in ("true", "false", "auto"):
+                    raise ValueError(f"--axes: flat_varyings must be true, false or auto (got {v!r})")
+                v = {"true": True, "false": False, "auto": None}[v.lower()]
             if name in ("cull", "auto_error"):
                 v = _number(name, v, allow_fraction=name == "auto_error")
             conv.append(v)
@@ -346,6 +357,7 @@ def sweep_configs(name: str, base: Config) -> list[Config]:
             cfgs += [base.replace(shading=s, width=w, height=w) for w in (512, 2048)]
         cfgs += [base.replace(shading="auto", auto_error=e) for e in AUTO_ERRORS]
         cfgs += [base.replace(specialise=False)]
+        cfgs += [base.replace(flat_varyings=False)]
     elif name == "full":
         for d in DENSITIES:
             cfgs += [base.replace(shading=s, density=d) for s in SHADINGS]
@@ -356,6 +368,7 @@ def sweep_configs(name: str, base: Config) -> list[Config]:
             cfgs += [base.replace(shading=s, format=f) for f in ("rgba16float", "rgba8unorm")]
             cfgs += [base.replace(shading=s, samples=4)]
             cfgs += [base.replace(shading=s, lights=1, specialise=False), base.replace(shading=s, specialise=False)]
+        cfgs += [base.replace(shading="phong", lights=n, flat_varyings=False) for n in (1, 2, 4)]
         cfgs += [base.replace(shading="phong", lights=n, cull=t) for n in (32, 64, 256) for t in CULL_THRESHOLDS]
         cfgs += [base.replace(shading="auto", auto_error=e) for e in AUTO_ERRORS]
     else:
@@ -702,14 +715,14 @@ class Bench:
         self._scenes = {}
         self.rng = np.random.default_rng(opts.seed)
 
-    def renderer(self, specialise: bool = True, key=None):
-        k = (specialise, key)
+    def renderer(self, specialise: bool = True, key=None, flat_varyings: bool | None = None):
+        k = (specialise, flat_varyings, key)
         if k not in self._renderers:
-            self._renderers[k] = self._Renderer(self.ctx, specialise=specialise)
+            self._renderers[k] = self._Renderer(self.ctx, specialise=specialise, flat_varyings=flat_varyings)
         return self._renderers[k]
 
     def renderer_for(self, cfg: Config):
-        return self.renderer(cfg.specialise, (cfg.size, cfg.samples, cfg.format))
+        return self.renderer(cfg.specialise, (cfg.size, cfg.samples, cfg.format), cfg.flat_varyings)
 
     def scene(self, cfg: Config):
         if cfg not in self._scenes:
@@ -870,7 +883,7 @@ def _ratio_line(what, ours_name, ours, peer_name, peer, target, better="faster")
 # mixed group and 23-29 ms in Gouraud-only runs, but those were different runs, and GL's frame
 # ranged 23-47 ms over the session.
 PEER_GROUPS = {
-    "Phong vs pygfx": ("ours phong 8-bit", "ours phong", "pygfx"),
+    "Phong vs pygfx": ("ours phong 8-bit", "ours phong", "ours phong 8-bit, uniform loads", "pygfx"),
     "Gouraud vs Mesa GL": ("ours gouraud 8-bit", "ours gouraud 8-bit as float32", "ours gouraud", "Mesa GL",
                            "Mesa GL (cull)"),
     "1-light Phong vs the floor": ("ours phong 1 light", "fill floor"),
@@ -890,6 +903,9 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
         # the peers read back 8 bits per channel into a uint8 array: the same readback and the same
         # delivery (render_frame(dtype="uint8")), for like-for-like ratios
         "ours phong 8-bit": base.replace(shading="phong", format="rgba8unorm"),
+        # ... without the flat varyings that carry lights and material to the fragment stage on a
+        # CPU adapter (Renderer(flat_varyings=False)), informative
+        "ours phong 8-bit, uniform loads": base.replace(shading="phong", format="rgba8unorm", flat_varyings=False),
         "ours gouraud 8-bit": base.replace(shading="gouraud", format="rgba8unorm"),
         # ... and the same frames delivered as float32 (k/255), informative
         "ours gouraud 8-bit as float32": base.replace(shading="gouraud", format="rgba8unorm"),
@@ -900,7 +916,7 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
     contestants = {}
     meta = {}
     for name, cfg in ours.items():
-        dtype = "uint8" if name.endswith("8-bit") else "float32"
+        dtype = "uint8" if name.endswith(("8-bit", "uniform loads")) else "float32"
         contestants[name] = bench.frame_fn(cfg, dtype)
         meta[name] = {"config": dataclasses.asdict(cfg), "dtype": dtype}
     floor = None
@@ -1008,6 +1024,12 @@ def peer_ratios(peer_out: dict) -> tuple[list, dict]:
                        med("pygfx"), 3.0)
     lines.append(s)
     ratios["phong_vs_pygfx_f32"] = r
+    if med("ours phong 8-bit, uniform loads") is not None:
+        s, r = _ratio_line("Phong vs pygfx, ours without flat varyings (uniform loads per fragment)",
+                           "ours phong 8-bit, uniform loads", med("ours phong 8-bit, uniform loads"), "pygfx",
+                           med("pygfx"), 3.0)
+        lines.append(s + "  [informative]")
+        ratios["phong_vs_pygfx_uniform_loads"] = r
     if med("pygfx (defaults)") is not None:
         s, r = _ratio_line("Phong vs pygfx defaults (2x2 SSAA + DDAA)", "ours phong", med("ours phong"),
                            "pygfx (defaults)", med("pygfx (defaults)"), 3.0)
@@ -1062,10 +1084,10 @@ COLORS = {"flat": "tab:orange", "gouraud": "tab:green", "phong": "tab:blue",
           "auto": "tab:brown"}             # not purple: the NumPy float64 reference peer is purple
 COLOR_TEXT = {"auto": "auto (Gouraud or Phong per object, by budget)"}
 MARKERS = {"density": "o", "samples": "s", "format": "D", "lights": "^", "specular": "v", "size": "P",
-           "specialise": "X", "cull": "<"}
+           "specialise": "X", "cull": "<", "flat_varyings": "*"}
 MARKER_TEXT = {"density": "sphere density", "samples": "MSAA 4", "format": "output format", "lights": "lights",
                "specular": "specular model", "size": "resolution", "specialise": "all-features pipeline",
-               "cull": "light culling"}
+               "cull": "light culling", "flat_varyings": "lights and material per fragment from uniforms"}
 
 
 def same_image(cfg: Config, base: Config) -> bool:

@@ -63,6 +63,17 @@ FIXED_LIGHT_COUNT_MAX = 8
 # ... and read the lights from a uniform array<Light, 8> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM)
 # rather than the storage array; False only to measure the difference.
 LIGHTS_UNIFORM = True
+# A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the
+# frame's ambient in the vertex stage and hand them to the fragment stage as flat varyings
+# (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL; its FLAT_LIGHTS_MAX matches): light i at
+# FLAT_LIGHT_VARYINGS vec4 locations from FLAT_LIGHT_LOCATION0 + FLAT_LIGHT_VARYINGS i (the
+# locations below are the other varyings'), the material at FLAT_MATERIAL_LOCATIONS, which light 3
+# would overlap.  On lavapipe a fragment shader loads each uniform lane by lane; see
+# Renderer(flat_varyings=...).
+FLAT_LIGHTS_MAX = 4
+FLAT_LIGHT_LOCATION0 = 9
+FLAT_LIGHT_VARYINGS = 5
+FLAT_MATERIAL_LOCATIONS = range(27, 31)
 # the element type of each colour format's four channels (its bytes per pixel: 4 x the itemsize)
 CHANNEL_DTYPE = {"rgba32float": np.dtype(np.float32), "rgba16float": np.dtype(np.float16),
                  "rgba8unorm": np.dtype(np.uint8)}
@@ -128,9 +139,16 @@ class Renderer:
     """
 
     def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True,
-                 light_cull: float | None = None, cull_backfaces: bool = True):
+                 light_cull: float | None = None, cull_backfaces: bool = True, flat_varyings: bool | None = None):
         self.ctx = context or Context.default()
         self.specialise = specialise
+        # specialised Phong passes: read the lights (at most FLAT_LIGHTS_MAX) and the material in
+        # the vertex stage and pass them on as flat varyings (the same image, bit for bit).
+        # None: where the adapter is a CPU (lavapipe, whose fragment shaders load every uniform
+        # lane by lane); a GPU keeps its uniform loads, which it makes once per wave.
+        if flat_varyings is None:
+            flat_varyings = str(self.ctx.adapter.info.get("adapter_type", "")).upper() == "CPU"
+        self.flat_varyings = bool(flat_varyings)
         self.light_cull = light_cull
         # draw only the front faces of closed, outward meshes that the near plane does not cut
         # (plan.backface_cullable: exact); False draws every face of every object
@@ -345,6 +363,24 @@ class Renderer:
             return len(plan.lights)
         return 0
 
+    def _flat_varyings(self, feats: set, n_fixed: int) -> None:
+        """Add to a Phong pass's ``feats`` what can travel from its vertex to its fragment stage
+        as flat varyings, where the renderer allows it (``flat_varyings``) and the pass is
+        specialised: FLAT_LIGHTS and FLAT_LIGHT_0 .. FLAT_LIGHT_{n-1} for a pass fixed to
+        1..FLAT_LIGHTS_MAX lights; FLAT_MATERIAL unless those lights reach its locations (4 flat
+        lights do); every location below the device's max-inter-stage-shader-variables."""
+        if not (self.flat_varyings and self.specialise):
+            return
+        limit = int(self.ctx.limits.get("max-inter-stage-shader-variables", 16))
+        light_end = FLAT_LIGHT_LOCATION0 + FLAT_LIGHT_VARYINGS * n_fixed
+        if 0 < n_fixed <= FLAT_LIGHTS_MAX and light_end <= limit:
+            feats.add("FLAT_LIGHTS")
+            feats.update(f"FLAT_LIGHT_{i}" for i in range(n_fixed))
+        else:
+            light_end = FLAT_LIGHT_LOCATION0
+        if light_end <= FLAT_MATERIAL_LOCATIONS.start and FLAT_MATERIAL_LOCATIONS.stop <= limit:
+            feats.add("FLAT_MATERIAL")
+
     def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
                          cull: bool = False):
         n_fixed = 0
@@ -355,6 +391,7 @@ class Renderer:
             if mode == "phong":
                 feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self._fix_light_count(feats, plan)
+                self._flat_varyings(feats, n_fixed)
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:

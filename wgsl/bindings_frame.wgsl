@@ -46,4 +46,17 @@ fn fixed_light_kind(i: u32) -> u32 {
         default: { return LIGHT_KIND_7; }
     }
 }
+
+// Light i of a pipeline fixed to LIGHT_COUNT lights (light_loop.wgsl), with the kind the pipeline
+// fixes; with FLAT_LIGHTS (a Phong fragment stage), the copy the vertex stage handed over
+// (render_mesh.wgsl: flat_lights).
+fn fixed_light(i: u32) -> Light {
+#if FLAT_LIGHTS
+    var light = flat_lights[i];
+#else
+    var light = lights[i];
+#endif
+    light.kind = fixed_light_kind(i);
+    return light;
+}
 #endif

@@ -211,18 +211,23 @@ def reflected_sum(r):
     return r.ambient + r.diffuse + r.specular
 
 
+def add_light(total, light, geometry, material):
+    """Twin of ``add_light`` (wgsl/light_loop.wgsl): ``total`` (a ReflectedLight of arrays, added
+    to in place, as the WGSL's pointer) += one light's contribution."""
+    r = re_direct(get_incident_light(light, geometry.position), geometry, material)
+    total.ambient[...] += r.ambient
+    total.diffuse[...] += r.diffuse
+    total.specular[...] += r.specular
+
+
 def shade(geometry, material, frame, lights):
     """Twin of ``shade`` (wgsl/light_loop.wgsl).  The WGSL reads ``frame`` and ``lights`` from its
     bindings; here they are arguments: ``frame`` a Frame record, ``lights`` a (k,) Light array."""
     amb = np.broadcast_to(ambient_emission(material, frame["ambient"]), geometry.position.shape).copy()
-    dif = np.zeros_like(amb)
-    spe = np.zeros_like(amb)
+    result = ReflectedLight(amb, np.zeros_like(amb), np.zeros_like(amb))
     for light in np.asarray(lights)[: int(frame["num_lights"])]:
-        r = re_direct(get_incident_light(light, geometry.position), geometry, material)
-        amb += r.ambient
-        dif += r.diffuse
-        spe += r.specular
-    return ReflectedLight(amb, dif, spe)
+        add_light(result, light, geometry, material)
+    return result
 
 
 def shade_points(points, materials, lights, frame):
