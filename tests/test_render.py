@@ -297,7 +297,7 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, n_lights):
 
 
 @pytest.mark.parametrize("n_lights", [0, 1, 3, 4, 5])
-def test_flat_varyings_give_the_same_image(n_lights):
+def test_flat_varyings_give_the_same_image(monkeypatch, n_lights):
     """Phong passes that hand their lights and material to the fragment stage as flat varyings
     (Renderer(flat_varyings=True): FLAT_LIGHTS for 1-4 lights, FLAT_MATERIAL unless 4 lights
     take its locations) render what the uniform loads render: flat inputs are not interpolated,
@@ -305,6 +305,7 @@ def test_flat_varyings_give_the_same_image(n_lights):
     other fixed-count tests' 1 ulp of contraction freedom)."""
     import wgpu_illum.renderer as R
     from wgpu_illum.gpu import Context
+    monkeypatch.setattr(R, "FLAT_MIN_PIXELS_PER_TRIANGLE", 0.0)     # every object, however small
     ctx = Context.default()
     scene = scene_with_lights(n_lights)
     flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
@@ -323,11 +324,12 @@ def test_flat_varyings_give_the_same_image(n_lights):
 
 @pytest.mark.parametrize("scene_file", ["textures.toml", "bump.toml", "envmap.toml", "lightmap.toml",
                                         "displacement.toml", "default.toml"])
-def test_flat_varyings_beside_the_map_varyings(scene_file):
+def test_flat_varyings_beside_the_map_varyings(monkeypatch, scene_file):
     """With texture, bump, environment and light maps (their varyings at locations 2-8) and MSAA
     (default.toml), flat lights and material give the uniform loads' image."""
     import wgpu_illum.renderer as R
     from wgpu_illum.gpu import Context
+    monkeypatch.setattr(R, "FLAT_MIN_PIXELS_PER_TRIANGLE", 0.0)
     scene = load_scene(ASSETS / "scenes" / scene_file).with_overrides(width=96, height=64)
     ctx = Context.default()
     flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
@@ -359,6 +361,52 @@ def test_flat_varyings_stay_within_the_device_limit(monkeypatch):
     feats = set()
     R.Renderer(ctx, flat_varyings=True, specialise=False)._flat_varyings(feats, 2)
     assert feats == set()
+
+
+def test_flat_varyings_only_for_objects_of_large_triangles():
+    """Flat varyings cost the rasteriser's set-up per triangle and save uniform loads per
+    fragment: an object gets them when plan.pixels_per_triangle (its projected bounding box over
+    its drawn triangles) reaches FLAT_MIN_PIXELS_PER_TRIANGLE.  In a 256x256 frame the
+    80k-triangle sphere goes without, the ground plane (2,048 triangles) with; both in a
+    1024x1024 frame (measured: flat varyings make the 256x256 frame 1.5x slower for the sphere
+    and the 1024x1024 one 1.55x faster)."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.bench import bench_scene
+    from wgpu_illum.gpu import Context
+    from wgpu_illum.plan import pixels_per_triangle
+    ctx = Context.default()
+    r = R.Renderer(ctx, flat_varyings=True)
+    for size, want in ((256, {"sphere": False, "ground": True}), (1024, {"sphere": True, "ground": True})):
+        scene = bench_scene("phong", size=(size, size))
+        plan = r.render_frame(scene).plan
+        for o in plan.objects:
+            px = pixels_per_triangle(o, plan)
+            assert (px >= R.FLAT_MIN_PIXELS_PER_TRIANGLE) == want[o.name], (size, o.name, px)
+            _, feats = r._render_pipeline("phong", o.specular_model, plan, "rgba32float", 1, o, o.cull_back)
+            assert ("FLAT_LIGHTS" in feats) == want[o.name] and ("FLAT_MATERIAL" in feats) == want[o.name]
+
+
+def test_pixels_per_triangle_estimate():
+    """A 2 x 2 square of 2 triangles facing the camera: its projected box over its triangles;
+    the whole frame when the box reaches behind the eye; halved triangle count with back faces
+    culled doubles it."""
+    import dataclasses
+
+    from wgpu_illum.plan import MeshCache, make_plan, pixels_per_triangle
+    s = Scene(camera=Camera(eye=(0, 0, 4), target=(0, 0, 0), fov_y=90.0),
+              objects=[Object(primitive=Primitive("plane", {"size": (2.0, 2.0), "divisions": (1, 1)}),
+                              transform=Transform(rotate=(90, 0, 0)))],
+              output=Output(width=100, height=100))
+    plan = make_plan(s, MeshCache())
+    o = plan.objects[0]
+    assert o.mesh.faces.shape[0] == 2 and not o.cull_back
+    # tan(45 deg) = 1: the square spans ndc [-1/4, 1/4]^2, a 25 x 25 pixel box
+    assert pixels_per_triangle(o, plan) == pytest.approx(25 * 25 / 2, rel=1e-9)
+    assert pixels_per_triangle(dataclasses.replace(o, cull_back=True), plan) == pytest.approx(25 * 25, rel=1e-9)
+    # moved 5 along the eye's +z: the square now lies behind the eye (or straddles it at 4)
+    for dz in (5.0, 4.0):
+        moved = dataclasses.replace(o, model_view=cam.model_matrix((0, 0, dz), (0, 0, 0), (1, 1, 1)) @ o.model_view)
+        assert pixels_per_triangle(moved, plan) == 100 * 100 / 2
 
 
 def test_flat_varying_locations_match_the_renderer():

@@ -220,6 +220,25 @@ def bounding_sphere(mesh: MeshData, model_view: np.ndarray) -> tuple[np.ndarray,
     return c, float(r)
 
 
+def pixels_per_triangle(obj: ObjectPlan, plan: "FramePlan") -> float:
+    """A rough count of the pixels each of ``obj``'s drawn triangles covers: the screen rectangle
+    around its projected bounding box, clipped to the frame, over its triangles (half of them
+    where back faces are culled).  Where a corner lies behind the eye the whole frame counts.
+    For speed choices only (the renderer's FLAT_MIN_PIXELS_PER_TRIANGLE), never for the image."""
+    lo, hi = obj.mesh.bounds()
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    clip = corners @ (plan.projection @ obj.model_view).T
+    w = clip[:, 3]
+    if not np.all(np.isfinite(clip)) or np.any(w <= 1e-9 * max(float(np.abs(w).max()), 1e-300)):
+        area = float(plan.width * plan.height)
+    else:
+        ndc = np.clip(clip[:, :2] / w[:, None], -1.0, 1.0)
+        span = ndc.max(0) - ndc.min(0)
+        area = float(span[0] * 0.5 * plan.width * span[1] * 0.5 * plan.height)
+    triangles = obj.mesh.faces.shape[0] * (0.5 if obj.cull_back else 1.0)
+    return area / max(triangles, 1.0)
+
+
 def backface_cullable(orientation: int, mirrored: bool, displaced: bool, model_view: np.ndarray,
                       projection: np.ndarray, mesh: MeshData) -> bool:
     """Whether culling this object's back faces cannot change the image.

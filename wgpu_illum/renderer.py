@@ -26,7 +26,7 @@ import numpy as np
 from . import layout
 from .errors import InputError
 from .gpu import Context
-from .plan import FramePlan, MeshCache, ObjectPlan, make_plan
+from .plan import FramePlan, MeshCache, ObjectPlan, make_plan, pixels_per_triangle
 from .scene import Scene
 
 COLOR_FORMAT = "rgba32float"
@@ -74,6 +74,9 @@ FLAT_LIGHTS_MAX = 4
 FLAT_LIGHT_LOCATION0 = 9
 FLAT_LIGHT_VARYINGS = 5
 FLAT_MATERIAL_LOCATIONS = range(27, 31)
+# ... for an object whose triangles cover at least this many pixels each (plan.pixels_per_triangle):
+# flat varyings cost the rasteriser's per-triangle set-up, uniform loads cost per fragment
+FLAT_MIN_PIXELS_PER_TRIANGLE = 4.0
 # the element type of each colour format's four channels (its bytes per pixel: 4 x the itemsize)
 CHANNEL_DTYPE = {"rgba32float": np.dtype(np.float32), "rgba16float": np.dtype(np.float16),
                  "rgba8unorm": np.dtype(np.uint8)}
@@ -391,7 +394,8 @@ class Renderer:
             if mode == "phong":
                 feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self._fix_light_count(feats, plan)
-                self._flat_varyings(feats, n_fixed)
+                if obj is None or pixels_per_triangle(obj, plan) >= FLAT_MIN_PIXELS_PER_TRIANGLE:
+                    self._flat_varyings(feats, n_fixed)
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:
