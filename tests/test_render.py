@@ -410,28 +410,38 @@ def test_pixels_per_triangle_estimate():
 
 
 def test_flat_varying_locations_match_the_renderer():
-    """render_mesh.wgsl's flat locations are the ones Renderer._flat_varyings budgets for: light
-    i's five at FLAT_LIGHT_LOCATION0 + 5 i, the material's at FLAT_MATERIAL_LOCATIONS, every other
-    varying below FLAT_LIGHT_LOCATION0; FLAT_LIGHTS_MAX agrees."""
+    """The assembled PhongVarying: the flat fields at wgpu_illum/varyings.py's locations (light i
+    at light_locations(i), the material at FLAT_MATERIAL_LOCATIONS), every hand-written varying of
+    render_mesh.wgsl below FLAT_LIGHT_LOCATION0, no location twice in any pipeline the renderer can
+    ask for, and the WGSL's FLAT_LIGHTS_MAX the module's."""
     import re
 
-    import wgpu_illum.renderer as R
-    from wgpu_illum.shaders import read_source
+    from wgpu_illum import varyings as V
+    from wgpu_illum.shaders import assemble, read_source
+
+    def fields(features):
+        src = assemble("render_mesh.wgsl", features).code
+        struct = src[src.index("struct PhongVarying {"):]
+        struct = struct[:struct.index("\n}\n")]
+        return [(int(n), name) for n, name in re.findall(r"@location\((\d+)\)(?: @interpolate\(flat\))? (\w+):", struct)]
+
+    base = {"SHADING_PHONG", "HAS_LIGHTS", "LIGHT_COUNT_FIXED", "LIGHTS_UNIFORM", "NEEDS_NORMALS", "SPECULAR_BLINN",
+            "HAS_TEXTURE", "UV_MESH", "HAS_BUMP", "HAS_LIGHTMAP"}
+    own = fields(base)
+    assert own and max(n for n, _ in own) < V.FLAT_LIGHT_LOCATION0
+    for n_lights in range(V.FLAT_LIGHTS_MAX + 1):
+        feats = base | {f"FLAT_LIGHT_{i}" for i in range(n_lights)} | ({"FLAT_LIGHTS"} if n_lights else set())
+        if n_lights < V.FLAT_LIGHTS_MAX:
+            feats |= {"FLAT_MATERIAL"}
+        got = fields(feats)
+        locs = [n for n, _ in got]
+        assert len(locs) == len(set(locs)), (n_lights, sorted(locs))
+        for i in range(n_lights):
+            assert sorted(n for n, name in got if name.startswith(f"light{i}_")) == list(V.light_locations(i))
+        if "FLAT_MATERIAL" in feats:
+            assert sorted(n for n, name in got if name.startswith("material_")) == list(V.FLAT_MATERIAL_LOCATIONS)
     src = read_source("render_mesh.wgsl")
-    struct = src[src.index("struct PhongVarying {"):]
-    struct = struct[:struct.index("\n}\n")]
-    locs = [(int(n), name) for n, name in re.findall(r"@location\((\d+)\)(?: @interpolate\(flat\))? (\w+):", struct)]
-    lights = {(int(m.group(1)), m.group(2)): n for n, name in locs if (m := re.fullmatch(r"light(\d)_(\w+)", name))}
-    assert sorted({i for i, _ in lights}) == list(range(R.FLAT_LIGHTS_MAX))
-    for i in range(R.FLAT_LIGHTS_MAX):
-        got = sorted(n for (j, _), n in lights.items() if j == i)
-        start = R.FLAT_LIGHT_LOCATION0 + R.FLAT_LIGHT_VARYINGS * i
-        assert got == list(range(start, start + R.FLAT_LIGHT_VARYINGS)), (i, got)
-    material = sorted(n for n, name in locs if name.startswith("material_"))
-    assert material == list(R.FLAT_MATERIAL_LOCATIONS)
-    others = [n for n, name in locs if not name.startswith(("light", "material_"))]
-    assert others and max(others) < R.FLAT_LIGHT_LOCATION0
-    assert re.search(r"const FLAT_LIGHTS_MAX: u32 = (\d+)u;", src).group(1) == str(R.FLAT_LIGHTS_MAX)
+    assert re.search(r"const FLAT_LIGHTS_MAX: u32 = (\d+)u;", src).group(1) == str(V.FLAT_LIGHTS_MAX)
 
 
 def test_uniform_light_array_matches_the_fixed_count_limit():

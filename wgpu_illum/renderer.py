@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import layout
+from .varyings import FLAT_LIGHTS_MAX, FLAT_MATERIAL_LOCATIONS, light_locations
 from .errors import InputError
 from .gpu import Context
 from .plan import FramePlan, MeshCache, ObjectPlan, make_plan, pixels_per_triangle
@@ -65,15 +66,8 @@ FIXED_LIGHT_COUNT_MAX = 8
 LIGHTS_UNIFORM = True
 # A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the
 # frame's ambient in the vertex stage and hand them to the fragment stage as flat varyings
-# (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL; its FLAT_LIGHTS_MAX matches): light i at
-# FLAT_LIGHT_VARYINGS vec4 locations from FLAT_LIGHT_LOCATION0 + FLAT_LIGHT_VARYINGS i (the
-# locations below are the other varyings'), the material at FLAT_MATERIAL_LOCATIONS, which light 3
-# would overlap.  On lavapipe a fragment shader loads each uniform lane by lane; see
-# Renderer(flat_varyings=...).
-FLAT_LIGHTS_MAX = 4
-FLAT_LIGHT_LOCATION0 = 9
-FLAT_LIGHT_VARYINGS = 5
-FLAT_MATERIAL_LOCATIONS = range(27, 31)
+# (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL), at the locations of wgpu_illum/varyings.py.
+# On lavapipe a fragment shader loads each uniform lane by lane; see Renderer(flat_varyings=...).
 # ... for an object whose triangles cover at least this many pixels each (plan.pixels_per_triangle):
 # flat varyings cost the rasteriser's per-triangle set-up, uniform loads cost per fragment
 FLAT_MIN_PIXELS_PER_TRIANGLE = 4.0
@@ -375,13 +369,12 @@ class Renderer:
         if not (self.flat_varyings and self.specialise):
             return
         limit = int(self.ctx.limits.get("max-inter-stage-shader-variables", 16))
-        light_end = FLAT_LIGHT_LOCATION0 + FLAT_LIGHT_VARYINGS * n_fixed
-        if 0 < n_fixed <= FLAT_LIGHTS_MAX and light_end <= limit:
+        taken = set()
+        if 0 < n_fixed <= FLAT_LIGHTS_MAX and light_locations(n_fixed - 1).stop <= limit:
             feats.add("FLAT_LIGHTS")
             feats.update(f"FLAT_LIGHT_{i}" for i in range(n_fixed))
-        else:
-            light_end = FLAT_LIGHT_LOCATION0
-        if light_end <= FLAT_MATERIAL_LOCATIONS.start and FLAT_MATERIAL_LOCATIONS.stop <= limit:
+            taken = {loc for i in range(n_fixed) for loc in light_locations(i)}
+        if not taken & set(FLAT_MATERIAL_LOCATIONS) and FLAT_MATERIAL_LOCATIONS.stop <= limit:
             feats.add("FLAT_MATERIAL")
 
     def _render_pipeline(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,

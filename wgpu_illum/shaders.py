@@ -19,14 +19,15 @@ import importlib.resources
 import re
 from dataclasses import dataclass
 
-from . import layout
+from . import layout, varyings
 
 _INCLUDE = re.compile(r'^\s*#include\s+"([\w./-]+)"\s*$')
 _IF = re.compile(r"^\s*#if\s+(!?)(\w+)\s*$")
 _ELSE = re.compile(r"^\s*#else\s*$")
 _ENDIF = re.compile(r"^\s*#endif\s*$")
 
-GENERATED = {"layout.wgsl": layout.wgsl_structs}
+GENERATED = {"layout.wgsl": layout.wgsl_structs, "flat_varyings_fields.wgsl": varyings.fields_wgsl,
+             "flat_varyings_copy.wgsl": varyings.copy_wgsl}
 
 
 def read_source(name: str) -> str:

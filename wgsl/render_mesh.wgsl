@@ -27,43 +27,7 @@ struct PhongVarying {
 #if HAS_LIGHTMAP
     @location(8) uv2: vec2f,          // light-map uvs
 #endif
-    // FLAT_LIGHTS: light i's record in five vec4 (flat_light_varyings, below)
-#if FLAT_LIGHT_0
-    @location(9) @interpolate(flat) light0_pc: vec4f,
-    @location(10) @interpolate(flat) light0_de: vec4f,
-    @location(11) @interpolate(flat) light0_da: vec4f,
-    @location(12) @interpolate(flat) light0_sb: vec4f,
-    @location(13) @interpolate(flat) light0_ac: vec4f,
-#endif
-#if FLAT_LIGHT_1
-    @location(14) @interpolate(flat) light1_pc: vec4f,
-    @location(15) @interpolate(flat) light1_de: vec4f,
-    @location(16) @interpolate(flat) light1_da: vec4f,
-    @location(17) @interpolate(flat) light1_sb: vec4f,
-    @location(18) @interpolate(flat) light1_ac: vec4f,
-#endif
-#if FLAT_LIGHT_2
-    @location(19) @interpolate(flat) light2_pc: vec4f,
-    @location(20) @interpolate(flat) light2_de: vec4f,
-    @location(21) @interpolate(flat) light2_da: vec4f,
-    @location(22) @interpolate(flat) light2_sb: vec4f,
-    @location(23) @interpolate(flat) light2_ac: vec4f,
-#endif
-#if FLAT_LIGHT_3
-    @location(24) @interpolate(flat) light3_pc: vec4f,
-    @location(25) @interpolate(flat) light3_de: vec4f,
-    @location(26) @interpolate(flat) light3_da: vec4f,
-    @location(27) @interpolate(flat) light3_sb: vec4f,
-    @location(28) @interpolate(flat) light3_ac: vec4f,
-#endif
-#if FLAT_MATERIAL
-    // FLAT_MATERIAL: the object's material and the frame's ambient I_a (flat_material_varyings);
-    // locations 27-30, so never with FLAT_LIGHT_3
-    @location(27) @interpolate(flat) material_a: vec4f,
-    @location(28) @interpolate(flat) material_d: vec4f,
-    @location(29) @interpolate(flat) material_s: vec4f,
-    @location(30) @interpolate(flat) material_e: vec4f,
-#endif
+#include "flat_varyings_fields.wgsl"
 }
 
 // FLAT_LIGHTS and FLAT_MATERIAL: the vertex stage reads the frame's light records (at most
@@ -77,8 +41,10 @@ struct PhongVarying {
 // interpolated, so the values arrive bit for bit and the image is the same.  Chosen by
 // renderer.py (_flat_varyings), which keeps the locations below the device's
 // max-inter-stage-shader-variables; FLAT_LIGHTS_MAX matches the constant of the same name there.
+// The packing (the locations: wgpu_illum/varyings.py, which also writes the functions that copy
+// into and out of the fields: store_flat_varyings, load_flat_varyings).
 #if FLAT_LIGHTS
-const FLAT_LIGHTS_MAX: u32 = 4u;
+const FLAT_LIGHTS_MAX: u32 = 4u;       // matches FLAT_LIGHTS_MAX in wgpu_illum/varyings.py
 var<private> flat_lights: array<Light, FLAT_LIGHTS_MAX>;
 
 // A Light record as five vec4 (its kind aside: the pipeline fixes it, fixed_light_kind).
@@ -89,21 +55,22 @@ fn flat_light_varyings(l: Light) -> array<vec4f, 5> {
 }
 
 // The inverse of flat_light_varyings.
-fn light_from_varyings(pc: vec4f, de: vec4f, da: vec4f, sb: vec4f, ac: vec4f) -> Light {
+fn light_from_varyings(v: array<vec4f, 5>) -> Light {
     var l: Light;
-    l.position = pc.xyz;
-    l.cos_cutoff = pc.w;
-    l.direction = de.xyz;
-    l.spot_exponent = de.w;
-    l.diffuse = da.xyz;
-    l.specular = sb.xyz;
-    l.ambient = ac.xyz;
-    l.attenuation = vec3f(da.w, sb.w, ac.w);
+    l.position = v[0].xyz;
+    l.cos_cutoff = v[0].w;
+    l.direction = v[1].xyz;
+    l.spot_exponent = v[1].w;
+    l.diffuse = v[2].xyz;
+    l.specular = v[3].xyz;
+    l.ambient = v[4].xyz;
+    l.attenuation = vec3f(v[2].w, v[3].w, v[4].w);
     return l;
 }
 #endif
 
 #if FLAT_MATERIAL
+var<private> flat_material: Material;
 var<private> flat_ambient: vec3f;
 
 // A Material record (its specular_model aside: the pipeline fixes the model, SPECULAR_PHONG or
@@ -114,12 +81,19 @@ fn flat_material_varyings(m: Material, ambient: vec3f) -> array<vec4f, 4> {
 }
 
 // The material of flat_material_varyings (specular_model from the buffer: no pass reads it).
-fn material_from_varyings(a: vec4f, d: vec4f, s: vec4f, e: vec4f) -> Material {
-    var m = Material(a.xyz, a.w, d.xyz, 0u, s.xyz, 0.0, e.xyz, 0.0);
+fn material_from_varyings(v: array<vec4f, 4>) -> Material {
+    var m = Material(v[0].xyz, v[0].w, v[1].xyz, 0u, v[2].xyz, 0.0, v[3].xyz, 0.0);
     m.specular_model = object.material.specular_model;
     return m;
 }
+
+// The frame's ambient of flat_material_varyings.
+fn ambient_from_varyings(v: array<vec4f, 4>) -> vec3f {
+    return vec3f(v[1].w, v[2].w, v[3].w);
+}
 #endif
+
+#include "flat_varyings_copy.wgsl"
 
 @vertex
 fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
@@ -128,26 +102,7 @@ fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
     out.clip = clip_position(p);
     out.position = p;
     out.normal = eye_normal(fetch_normal(i));
-#if FLAT_LIGHT_0
-    let l0 = flat_light_varyings(lights[0]);
-    out.light0_pc = l0[0]; out.light0_de = l0[1]; out.light0_da = l0[2]; out.light0_sb = l0[3]; out.light0_ac = l0[4];
-#endif
-#if FLAT_LIGHT_1
-    let l1 = flat_light_varyings(lights[1]);
-    out.light1_pc = l1[0]; out.light1_de = l1[1]; out.light1_da = l1[2]; out.light1_sb = l1[3]; out.light1_ac = l1[4];
-#endif
-#if FLAT_LIGHT_2
-    let l2 = flat_light_varyings(lights[2]);
-    out.light2_pc = l2[0]; out.light2_de = l2[1]; out.light2_da = l2[2]; out.light2_sb = l2[3]; out.light2_ac = l2[4];
-#endif
-#if FLAT_LIGHT_3
-    let l3 = flat_light_varyings(lights[3]);
-    out.light3_pc = l3[0]; out.light3_de = l3[1]; out.light3_da = l3[2]; out.light3_sb = l3[3]; out.light3_ac = l3[4];
-#endif
-#if FLAT_MATERIAL
-    let m = flat_material_varyings(object.material, frame.ambient);
-    out.material_a = m[0]; out.material_d = m[1]; out.material_s = m[2]; out.material_e = m[3];
-#endif
+    store_flat_varyings(&out);
 #if HAS_TEXTURE
     out.p_obj = fetch_position(i);
     out.n_obj = fetch_normal(i);
@@ -167,21 +122,7 @@ fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
 // Phong shading: the model per fragment, with the interpolated normal renormalised.
 @fragment
 fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
-#if FLAT_LIGHT_0
-    flat_lights[0] = light_from_varyings(in.light0_pc, in.light0_de, in.light0_da, in.light0_sb, in.light0_ac);
-#endif
-#if FLAT_LIGHT_1
-    flat_lights[1] = light_from_varyings(in.light1_pc, in.light1_de, in.light1_da, in.light1_sb, in.light1_ac);
-#endif
-#if FLAT_LIGHT_2
-    flat_lights[2] = light_from_varyings(in.light2_pc, in.light2_de, in.light2_da, in.light2_sb, in.light2_ac);
-#endif
-#if FLAT_LIGHT_3
-    flat_lights[3] = light_from_varyings(in.light3_pc, in.light3_de, in.light3_da, in.light3_sb, in.light3_ac);
-#endif
-#if FLAT_MATERIAL
-    flat_ambient = vec3f(in.material_d.w, in.material_s.w, in.material_e.w);
-#endif
+    load_flat_varyings(in);
 #if HAS_BUMP
 #if BUMP_NORMAL_MAP
     let rgb = sample_bilinear(bump_texture, 0, in.bump_uv, vec2u(WRAP_REPEAT, WRAP_REPEAT)).rgb;
@@ -195,7 +136,7 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let geometry = make_geometry(frame.viewer, in.position, in.normal);
 #endif
 #if FLAT_MATERIAL
-    var material = material_from_varyings(in.material_a, in.material_d, in.material_s, in.material_e);
+    var material = flat_material;
 #else
     var material = object.material;
 #endif
