@@ -11,7 +11,8 @@ ground plane, one point light with radial attenuation and one spotlight.  A fram
 
 For each configuration (shading mode, with ``auto`` and its error budget, sphere density,
 resolution, number of lights, specular model, output format, MSAA samples, specialised or
-all-features pipelines, light-culling threshold):
+all-features pipelines, light-culling threshold, flat varyings or uniform loads in the Phong
+fragment stage):
 
 - wall time per frame: the median of ``--frames`` frames after ``--warmup`` frames, with the spread
   (min, max, quartiles) in the JSON;

@@ -133,6 +133,12 @@ class Renderer:
     >>> r = Renderer()
     >>> img = r.render(scene)                  # (H, W, 4) float32 linear RGBA
     >>> res = r.render_frame(scene, depth=True, visibility=True)
+
+    specialise: compile pipelines for what the scene uses (False: the all-features variant, to
+    measure the difference).  light_cull: the default ``render_frame(light_cull=)``.
+    cull_backfaces: drop back faces where that is exact.  flat_varyings: hand the lights and the
+    material of Phong passes from the vertex to the fragment stage as flat varyings (None: on a
+    CPU adapter); the image is the same either way.
     """
 
     def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True,
