@@ -444,19 +444,47 @@ def test_flat_varying_locations_match_the_renderer():
     assert re.search(r"const FLAT_LIGHTS_MAX: u32 = (\d+)u;", src).group(1) == str(V.FLAT_LIGHTS_MAX)
 
 
-def test_uniform_light_array_matches_the_fixed_count_limit():
-    """bindings_frame.wgsl's uniform array<Light, N> must hold FIXED_LIGHT_COUNT_MAX lights."""
+def test_uniform_light_array_matches_the_limits():
+    """bindings_frame.wgsl's uniform array<Light, N> holds UNIFORM_LIGHTS_MAX lights, within
+    WebGPU's guaranteed 64 KiB uniform binding and at least the fixed-count slots; one
+    LIGHT_KIND_i override per fixed light."""
     import re
 
     import wgpu_illum.renderer as R
     from wgpu_illum.shaders import read_source
     m = re.search(r"var<uniform> lights: array<Light, (\d+)>", read_source("bindings_frame.wgsl"))
-    assert m and int(m.group(1)) == R.FIXED_LIGHT_COUNT_MAX
-    # ... and one LIGHT_KIND_i override per fixed light
+    assert m and int(m.group(1)) == R.UNIFORM_LIGHTS_MAX >= R.FIXED_LIGHT_COUNT_MAX
+    assert R.UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize <= 65536 < (R.UNIFORM_LIGHTS_MAX + 1) * layout.dtype("Light").itemsize
     loop = read_source("bindings_frame.wgsl")
     kinds = sorted(int(i) for i in re.findall(r"override LIGHT_KIND_(\d+): u32", loop))
     assert kinds == list(range(R.FIXED_LIGHT_COUNT_MAX))
     assert sorted(int(i) for i in re.findall(r"return LIGHT_KIND_(\d+);", loop)) == kinds
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud"])
+def test_uniform_lights_in_the_run_time_loop(monkeypatch, shading):
+    """Beyond the fixed count (12 lights) and with light culling's per-object lists, specialised
+    passes still read the uniform array (LIGHTS_UNIFORM) in their run-time loop, and render what
+    the storage array renders; the all-features pipeline keeps the storage array."""
+    import wgpu_illum.renderer as R
+    from wgpu_illum.gpu import Context
+    ctx = Context.default()
+    scene = scene_with_lights(12, 64, 48)
+    entry = "render_phong" if shading == "phong" else "cs_shade_vertices"
+    for o in scene.objects:
+        o.shading = shading
+    for cull in (None, 1e-3):
+        a = R.Renderer(ctx).render_frame(scene, light_cull=cull)
+        feats = [k[1] for k in ctx._pipelines if k[0] == entry and ("LIGHT_LIST" in k[1]) == (cull is not None)
+                 and "LIGHT_COUNT_FIXED" not in k[1] and "HAS_LIGHTS" in k[1]]
+        assert any("LIGHTS_UNIFORM" in f for f in feats)
+        with monkeypatch.context() as m:
+            m.setattr(R, "LIGHTS_UNIFORM", False)
+            b = R.Renderer(ctx).render_frame(scene, light_cull=cull)
+        np.testing.assert_allclose(a.color, b.color, rtol=2.5e-7, atol=1e-7)
+    R.Renderer(ctx, specialise=False).render_frame(scene)
+    assert any("LIGHTS_UNIFORM" not in k[1] and "SPECULAR_PHONG" not in k[1] and "SPECULAR_BLINN" not in k[1]
+               for k in ctx._pipelines if k[0] == entry)
 
 
 def test_uniform_lights_match_storage_lights(monkeypatch):

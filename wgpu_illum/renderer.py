@@ -61,9 +61,12 @@ class RenderResult:
 # their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED); more lights use the loop over
 # frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
 FIXED_LIGHT_COUNT_MAX = 8
-# ... and read the lights from a uniform array<Light, 8> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM)
-# rather than the storage array; False only to measure the difference.
+# Specialised passes of scenes with up to UNIFORM_LIGHTS_MAX lights read them from a uniform
+# array<Light, UNIFORM_LIGHTS_MAX> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM, whose size matches),
+# as many records as WebGPU's guaranteed 64 KiB uniform binding holds; more lights, and the
+# all-features pipeline, read the storage array.  False only to measure the difference.
 LIGHTS_UNIFORM = True
+UNIFORM_LIGHTS_MAX = 65536 // layout.dtype("Light").itemsize
 # A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the
 # frame's ambient in the vertex stage and hand them to the fragment stage as flat varyings
 # (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL), at the locations of wgpu_illum/varyings.py.
@@ -237,7 +240,7 @@ class Renderer:
             self._frame_buf = self.ctx.buffer(size=layout.dtype("Frame").itemsize,
                                               usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
         self.ctx.queue.write_buffer(self._frame_buf, 0, plan.frame.tobytes())
-        n = max(len(plan.lights), FIXED_LIGHT_COUNT_MAX)   # the uniform array<Light, 8> is whole
+        n = max(len(plan.lights), UNIFORM_LIGHTS_MAX)      # the uniform array is bound whole
         if n > self._light_cap:
             cap = 1 << (n - 1).bit_length()
             if self._light_buf is not None:
@@ -353,16 +356,17 @@ class Renderer:
         return self.ctx.pipeline((entry, feats, n_fixed, _fixed_kinds(plan, n_fixed)), create), feats
 
     def _fix_light_count(self, feats: set, plan: FramePlan) -> int:
-        """Specialise a pass to the frame's light count where that is allowed (at most
-        FIXED_LIGHT_COUNT_MAX lights, no per-object light lists): adds LIGHT_COUNT_FIXED (and
-        LIGHTS_UNIFORM) to ``feats`` and returns the count, the value of the pipeline's LIGHT_COUNT
-        override; 0 where the pass keeps the run-time loop.  The same rule for the Phong render
-        pass and the Gouraud/flat compute passes."""
-        if "HAS_LIGHTS" in feats and "LIGHT_LIST" not in feats and self.specialise \
-                and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
+        """Specialise a pass to the frame's lights where that is allowed: LIGHTS_UNIFORM (the
+        uniform light array) for at most UNIFORM_LIGHTS_MAX lights; LIGHT_COUNT_FIXED for at most
+        FIXED_LIGHT_COUNT_MAX lights and no per-object light lists, returning the count, the value
+        of the pipeline's LIGHT_COUNT override; 0 where the pass keeps the run-time loop.  The
+        same rule for the Phong render pass and the Gouraud/flat compute passes."""
+        if "HAS_LIGHTS" not in feats or not self.specialise:
+            return 0
+        if LIGHTS_UNIFORM and len(plan.lights) <= UNIFORM_LIGHTS_MAX:
+            feats.add("LIGHTS_UNIFORM")
+        if "LIGHT_LIST" not in feats and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
             feats.add("LIGHT_COUNT_FIXED")
-            if LIGHTS_UNIFORM:
-                feats.add("LIGHTS_UNIFORM")
             return len(plan.lights)
         return 0
 
@@ -432,8 +436,8 @@ class Renderer:
         def entries():
             e = [{"binding": 0, "resource": {"buffer": self._frame_buf}}]
             if "HAS_LIGHTS" in feats:
-                if "LIGHTS_UNIFORM" in feats:     # the first 8 records only: the buffer may be far larger
-                    size = FIXED_LIGHT_COUNT_MAX * layout.dtype("Light").itemsize
+                if "LIGHTS_UNIFORM" in feats:     # the first records only: the buffer may be far larger
+                    size = UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize
                     e.append({"binding": 1, "resource": {"buffer": self._light_buf, "offset": 0, "size": size}})
                 else:
                     e.append({"binding": 1, "resource": {"buffer": self._light_buf}})

@@ -4,12 +4,13 @@
 @group(0) @binding(0) var<uniform> frame: Frame;
 #if HAS_LIGHTS
 #if LIGHTS_UNIFORM
-// Pipelines compiled for their light count (LIGHT_COUNT_FIXED, at most 8 lights) read the lights
-// from a fixed-size uniform array: with the loop unrolled every index is a constant, where the
-// runtime-sized storage array's index still goes through a bounds check against its length.
-// 1.15x (1 light) to 1.37x (8 lights) on a Phong render pass on lavapipe, bit-identical output.
-// The size matches FIXED_LIGHT_COUNT_MAX in wgpu_illum/renderer.py (a test checks).
-@group(0) @binding(1) var<uniform> lights: array<Light, 8>;
+// Specialised pipelines of scenes with up to 682 lights (64 KiB, WebGPU's guaranteed uniform
+// binding) read them from a fixed-size uniform array rather than the runtime-sized storage array,
+// whose index goes through a bounds check against its length.  Bit-identical output; on a Phong
+// render pass on lavapipe 1.15x (1 light) to 1.37x (8 lights, unrolled), and 1.35-1.37x for 16
+// and 32 lights in the run-time loop.  The size matches UNIFORM_LIGHTS_MAX in
+// wgpu_illum/renderer.py (a test checks).
+@group(0) @binding(1) var<uniform> lights: array<Light, 682>;
 #else
 @group(0) @binding(1) var<storage, read> lights: array<Light>;
 #endif
