@@ -503,7 +503,8 @@ def test_uniform_lights_match_storage_lights(monkeypatch):
 
 def test_few_lights_after_many_on_one_renderer():
     """A renderer that held 1024 lights (a 96 KiB light buffer, beyond the 64 KiB uniform binding
-    limit) then draws a 3-light scene: the uniform binding covers the first 8 records only."""
+    limit) then draws a 3-light scene: the uniform binding covers the first UNIFORM_LIGHTS_MAX
+    records only."""
     from wgpu_illum.gpu import Context
     r = wi.Renderer(Context.default())
     many = make_scene(32, 24)
