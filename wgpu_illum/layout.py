@@ -74,7 +74,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("normal_matrix", "mat4x4f"),
         ("material", "Material"),
         ("object_id", "u32"), ("num_vertices", "u32"), ("num_faces", "u32"), ("_pad0", "u32"),
-        # this object's lights when light culling is on (feature LIGHT_LIST): light_indices[offset ..]
+        # this object's lights when light culling is on (feature LIGHT_LIST): the light buffer's
+        # records [offset, offset + count), copies of plan.lights[plan.light_indices[offset ..]]
         ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
         # base-colour texture (feature HAS_TEXTURE): wrap modes (WRAP_* of textures.wgsl) and, for
         # UV_INTERMEDIATE, the intermediate surface (object space)

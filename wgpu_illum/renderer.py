@@ -104,6 +104,16 @@ def _shading_features(shading: str, specular_model: str, plan: FramePlan, specia
     return f
 
 
+def _gpu_lights(plan: FramePlan) -> np.ndarray:
+    """The Light records the light buffer holds: the frame's lights, or with light culling
+    (LIGHT_LIST) every object's surviving lights, copied out in object order
+    (plan.lights[plan.light_indices]; Object.light_offset/light_count index into it), so that the
+    shader reads lights[offset + k] without going through an index buffer."""
+    if plan.light_indices is None:
+        return plan.lights
+    return plan.lights[plan.light_indices]
+
+
 def _fixed_kinds(plan: FramePlan, n_fixed: int) -> tuple:
     """The kinds of the first ``n_fixed`` lights (LIGHT_KIND_i of wgsl/light_loop.wgsl), from the
     very records the frame uploads; () for a pass that keeps the run-time loop."""
@@ -159,8 +169,6 @@ class Renderer:
         # draw only the front faces of closed, outward meshes that the near plane does not cut
         # (plan.backface_cullable: exact); False draws every face of every object
         self.cull_backfaces = cull_backfaces
-        self._index_buf = None
-        self._index_cap = 0
         self.meshes = meshes if meshes is not None else MeshCache()
         self._mesh_buffers: dict = {}
         self._object_slots: dict = {}
@@ -240,7 +248,8 @@ class Renderer:
             self._frame_buf = self.ctx.buffer(size=layout.dtype("Frame").itemsize,
                                               usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
         self.ctx.queue.write_buffer(self._frame_buf, 0, plan.frame.tobytes())
-        n = max(len(plan.lights), UNIFORM_LIGHTS_MAX)      # the uniform array is bound whole
+        records = _gpu_lights(plan)
+        n = max(len(records), UNIFORM_LIGHTS_MAX)          # the uniform array is bound whole
         if n > self._light_cap:
             cap = 1 << (n - 1).bit_length()
             if self._light_buf is not None:
@@ -250,18 +259,8 @@ class Renderer:
                                               usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM
                                               | wgpu.BufferUsage.COPY_DST)
             self._light_cap = cap
-        if len(plan.lights):
-            self.ctx.queue.write_buffer(self._light_buf, 0, plan.lights.tobytes())
-        if plan.light_indices is not None:
-            n = len(plan.light_indices)
-            if n > self._index_cap:
-                cap = 1 << (n - 1).bit_length()
-                if self._index_buf is not None:
-                    self._index_buf.destroy()
-                    self._bind_groups.clear()
-                self._index_buf = self.ctx.buffer(size=4 * max(cap, 4), usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
-                self._index_cap = cap
-            self.ctx.queue.write_buffer(self._index_buf, 0, plan.light_indices.tobytes())
+        if len(records):
+            self.ctx.queue.write_buffer(self._light_buf, 0, records.tobytes())
 
     def _mesh_gpu(self, obj: ObjectPlan):
         key = obj.mesh_key
@@ -363,7 +362,7 @@ class Renderer:
         same rule for the Phong render pass and the Gouraud/flat compute passes."""
         if "HAS_LIGHTS" not in feats or not self.specialise:
             return 0
-        if LIGHTS_UNIFORM and len(plan.lights) <= UNIFORM_LIGHTS_MAX:
+        if LIGHTS_UNIFORM and len(_gpu_lights(plan)) <= UNIFORM_LIGHTS_MAX:
             feats.add("LIGHTS_UNIFORM")
         if "LIGHT_LIST" not in feats and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
             feats.add("LIGHT_COUNT_FIXED")
@@ -441,10 +440,8 @@ class Renderer:
                     e.append({"binding": 1, "resource": {"buffer": self._light_buf, "offset": 0, "size": size}})
                 else:
                     e.append({"binding": 1, "resource": {"buffer": self._light_buf}})
-            if "LIGHT_LIST" in feats:
-                e.append({"binding": 2, "resource": {"buffer": self._index_buf}})
             return e
-        return self._bind(pipeline, 0, ("frame", id(self._light_buf), id(self._index_buf)), entries)
+        return self._bind(pipeline, 0, ("frame", id(self._light_buf)), entries)
 
     def _texture_gpu(self, obj: ObjectPlan):
         from .textures import GpuTexture

@@ -15,10 +15,6 @@
 @group(0) @binding(1) var<storage, read> lights: array<Light>;
 #endif
 #endif
-#if LIGHT_LIST
-// light culling: every object's surviving light indices, concatenated (Object.light_offset/count)
-@group(0) @binding(2) var<storage, read> light_indices: array<u32>;
-#endif
 #if LIGHT_COUNT_FIXED
 // With LIGHT_COUNT_FIXED (light_loop.wgsl): the kind of each of the frame's lights, LIGHT_POINT,
 // LIGHT_DIRECTIONAL or LIGHT_SPOT, set by the renderer (renderer.py: _light_constants) from the

@@ -3,8 +3,9 @@
 //   I = emission + k_a I_a + sum_l re_direct(l)
 //
 // Needs the module-scope bindings `frame` and, when the scene has lights, `lights`
-// (declared by bindings_frame.wgsl); with LIGHT_LIST (light culling) also `object` and
-// `light_indices`: the loop then visits only the object's own lights.
+// (declared by bindings_frame.wgsl); with LIGHT_LIST (light culling) also `object`: the light
+// buffer then holds every object's surviving lights in turn (renderer.py: _gpu_lights), and the
+// loop visits the object's own, lights[object.light_offset ..].
 // Twin: shade() in wgpu_illum/reference/lighting.py.
 
 #include "lighting.wgsl"
@@ -36,7 +37,7 @@ fn shade(geometry: Geometry, material: Material) -> ReflectedLight {
 #if HAS_LIGHTS
 #if LIGHT_LIST
     for (var k = 0u; k < object.light_count; k++) {
-        add_light(&result, lights[light_indices[object.light_offset + k]], geometry, material);
+        add_light(&result, lights[object.light_offset + k], geometry, material);
     }
 #else
 #if LIGHT_COUNT_FIXED
