@@ -417,7 +417,7 @@ def test_flat_varying_locations_match_the_renderer():
     import re
 
     from wgpu_illum import varyings as V
-    from wgpu_illum.shaders import assemble, read_source
+    from wgpu_illum.shaders import assemble
 
     def fields(features):
         src = assemble("render_mesh.wgsl", features).code
@@ -440,7 +440,7 @@ def test_flat_varying_locations_match_the_renderer():
             assert sorted(n for n, name in got if name.startswith(f"light{i}_")) == list(V.light_locations(i))
         if "FLAT_MATERIAL" in feats:
             assert sorted(n for n, name in got if name.startswith("material_")) == list(V.FLAT_MATERIAL_LOCATIONS)
-    src = read_source("render_mesh.wgsl")
+    src = assemble("render_mesh.wgsl", base | {"FLAT_LIGHTS", "FLAT_LIGHT_0"}).code
     assert re.search(r"const FLAT_LIGHTS_MAX: u32 = (\d+)u;", src).group(1) == str(V.FLAT_LIGHTS_MAX)
 
 
@@ -452,7 +452,8 @@ def test_uniform_light_array_matches_the_limits():
 
     import wgpu_illum.renderer as R
     from wgpu_illum.shaders import read_source
-    m = re.search(r"var<uniform> lights: array<Light, (\d+)>", read_source("bindings_frame.wgsl"))
+    assert "var<uniform> lights: array<Light, UNIFORM_LIGHTS_MAX>;" in read_source("bindings_frame.wgsl")
+    m = re.search(r"const UNIFORM_LIGHTS_MAX: u32 = (\d+)u;", read_source("layout.wgsl"))
     assert m and int(m.group(1)) == R.UNIFORM_LIGHTS_MAX >= R.FIXED_LIGHT_COUNT_MAX
     assert R.UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize <= 65536 < (R.UNIFORM_LIGHTS_MAX + 1) * layout.dtype("Light").itemsize
     loop = read_source("bindings_frame.wgsl")

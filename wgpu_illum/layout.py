@@ -104,6 +104,9 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
 }
 
 ALL_LIGHTS = 0xFFFFFFFF
+# The uniform light array's length (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM): as many Light
+# records as WebGPU's guaranteed 64 KiB uniform binding holds; emitted as a WGSL const below.
+UNIFORM_BINDING_BYTES = 65536
 
 
 def _info(t: str):
@@ -168,4 +171,10 @@ def wgsl_structs() -> str:
                  ("SPECULAR_BLINN", SPECULAR_BLINN), ("VIEWER_LOCAL", VIEWER_LOCAL),
                  ("VIEWER_INFINITE", VIEWER_INFINITE)):
         out.append(f"const {k}: u32 = {v}u;\n")
+    out.append(f"const UNIFORM_LIGHTS_MAX: u32 = {uniform_lights_max()}u;\n")
     return "".join(out)
+
+
+def uniform_lights_max() -> int:
+    """Light records in the uniform light array: UNIFORM_BINDING_BYTES // sizeof(Light)."""
+    return UNIFORM_BINDING_BYTES // dtype("Light").itemsize

@@ -62,11 +62,12 @@ class RenderResult:
 # frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
 FIXED_LIGHT_COUNT_MAX = 8
 # Specialised passes of scenes with up to UNIFORM_LIGHTS_MAX lights read them from a uniform
-# array<Light, UNIFORM_LIGHTS_MAX> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM, whose size matches),
-# as many records as WebGPU's guaranteed 64 KiB uniform binding holds; more lights, and the
-# all-features pipeline, read the storage array.  False only to measure the difference.
+# array<Light, UNIFORM_LIGHTS_MAX> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM; the WGSL const is
+# generated from the same layout.uniform_lights_max), as many records as WebGPU's guaranteed
+# 64 KiB uniform binding holds; more lights, and the all-features pipeline, read the storage
+# array.  False only to measure the difference.
 LIGHTS_UNIFORM = True
-UNIFORM_LIGHTS_MAX = 65536 // layout.dtype("Light").itemsize
+UNIFORM_LIGHTS_MAX = layout.uniform_lights_max()
 # A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the
 # frame's ambient in the vertex stage and hand them to the fragment stage as flat varyings
 # (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL), at the locations of wgpu_illum/varyings.py.

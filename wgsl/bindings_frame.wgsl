@@ -4,13 +4,13 @@
 @group(0) @binding(0) var<uniform> frame: Frame;
 #if HAS_LIGHTS
 #if LIGHTS_UNIFORM
-// Specialised pipelines of scenes with up to 682 lights (64 KiB, WebGPU's guaranteed uniform
-// binding) read them from a fixed-size uniform array rather than the runtime-sized storage array,
-// whose index goes through a bounds check against its length.  Bit-identical output; on a Phong
-// render pass on lavapipe 1.15x (1 light) to 1.37x (8 lights, unrolled), and 1.35-1.37x for 16
-// and 32 lights in the run-time loop.  The size matches UNIFORM_LIGHTS_MAX in
-// wgpu_illum/renderer.py (a test checks).
-@group(0) @binding(1) var<uniform> lights: array<Light, 682>;
+// Specialised pipelines of scenes with up to UNIFORM_LIGHTS_MAX lights (682: WebGPU's guaranteed
+// 64 KiB uniform binding; the const comes from wgpu_illum/layout.py) read them from a fixed-size
+// uniform array rather than the runtime-sized storage array, whose index goes through a bounds
+// check against its length.  Bit-identical output; on a Phong render pass on lavapipe 1.15x
+// (1 light) to 1.37x (8 lights, unrolled), and 1.36-1.38x (GPU time) for 16 and 32 lights in the
+// run-time loop.
+@group(0) @binding(1) var<uniform> lights: array<Light, UNIFORM_LIGHTS_MAX>;
 #else
 @group(0) @binding(1) var<storage, read> lights: array<Light>;
 #endif

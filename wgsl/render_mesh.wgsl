@@ -40,12 +40,10 @@ struct PhongVarying {
 // a flat input costs the fragment stage one broadcast per 4x4 block.  Flat inputs are not
 // interpolated, so the values arrive bit for bit and the image is the same.  Chosen by
 // renderer.py (_flat_varyings), which keeps the locations below the device's
-// max-inter-stage-shader-variables; FLAT_LIGHTS_MAX matches the constant of the same name there.
-// The packing (the locations: wgpu_illum/varyings.py, which also writes the functions that copy
-// into and out of the fields: store_flat_varyings, load_flat_varyings).
+// max-inter-stage-shader-variables.  The packing is here; wgpu_illum/varyings.py writes the
+// locations, FLAT_LIGHTS_MAX, the fragment stage's copies (flat_lights, flat_material,
+// flat_ambient) and the functions that fill them: store_flat_varyings, load_flat_varyings.
 #if FLAT_LIGHTS
-const FLAT_LIGHTS_MAX: u32 = 4u;       // matches FLAT_LIGHTS_MAX in wgpu_illum/varyings.py
-var<private> flat_lights: array<Light, FLAT_LIGHTS_MAX>;
 
 // A Light record as five vec4 (its kind aside: the pipeline fixes it, fixed_light_kind).
 fn flat_light_varyings(l: Light) -> array<vec4f, 5> {
@@ -70,9 +68,6 @@ fn light_from_varyings(v: array<vec4f, 5>) -> Light {
 #endif
 
 #if FLAT_MATERIAL
-var<private> flat_material: Material;
-var<private> flat_ambient: vec3f;
-
 // A Material record (its specular_model aside: the pipeline fixes the model, SPECULAR_PHONG or
 // SPECULAR_BLINN) and the frame's ambient I_a as four vec4.
 fn flat_material_varyings(m: Material, ambient: vec3f) -> array<vec4f, 4> {
