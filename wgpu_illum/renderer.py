@@ -115,6 +115,11 @@ def _gpu_lights(plan: FramePlan) -> np.ndarray:
     return plan.lights[plan.light_indices]
 
 
+def _gpu_light_count(plan: FramePlan) -> int:
+    """len(_gpu_lights(plan)), without copying the records (asked once per pass)."""
+    return len(plan.lights) if plan.light_indices is None else len(plan.light_indices)
+
+
 def _fixed_kinds(plan: FramePlan, n_fixed: int) -> tuple:
     """The kinds of the first ``n_fixed`` lights (LIGHT_KIND_i of wgsl/light_loop.wgsl), from the
     very records the frame uploads; () for a pass that keeps the run-time loop."""
@@ -363,20 +368,24 @@ class Renderer:
         same rule for the Phong render pass and the Gouraud/flat compute passes."""
         if "HAS_LIGHTS" not in feats or not self.specialise:
             return 0
-        if LIGHTS_UNIFORM and len(_gpu_lights(plan)) <= UNIFORM_LIGHTS_MAX:
+        if LIGHTS_UNIFORM and _gpu_light_count(plan) <= UNIFORM_LIGHTS_MAX:
             feats.add("LIGHTS_UNIFORM")
         if "LIGHT_LIST" not in feats and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
             feats.add("LIGHT_COUNT_FIXED")
             return len(plan.lights)
         return 0
 
-    def _flat_varyings(self, feats: set, n_fixed: int) -> None:
+    def _flat_varyings(self, feats: set, n_fixed: int, obj: ObjectPlan | None = None,
+                       plan: FramePlan | None = None) -> None:
         """Add to a Phong pass's ``feats`` what can travel from its vertex to its fragment stage
-        as flat varyings, where the renderer allows it (``flat_varyings``) and the pass is
-        specialised: FLAT_LIGHTS and FLAT_LIGHT_0 .. FLAT_LIGHT_{n-1} for a pass fixed to
+        as flat varyings, where the renderer allows it (``flat_varyings``), the pass is
+        specialised and ``obj`` (when given) has triangles of at least FLAT_MIN_PIXELS_PER_TRIANGLE
+        pixels: FLAT_LIGHTS and FLAT_LIGHT_0 .. FLAT_LIGHT_{n-1} for a pass fixed to
         1..FLAT_LIGHTS_MAX lights; FLAT_MATERIAL unless those lights reach its locations (4 flat
         lights do); every location below the device's max-inter-stage-shader-variables."""
         if not (self.flat_varyings and self.specialise):
+            return
+        if obj is not None and pixels_per_triangle(obj, plan) < FLAT_MIN_PIXELS_PER_TRIANGLE:
             return
         limit = int(self.ctx.limits.get("max-inter-stage-shader-variables", 16))
         taken = set()
@@ -397,8 +406,7 @@ class Renderer:
             if mode == "phong":
                 feats = _shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self._fix_light_count(feats, plan)
-                if obj is None or pixels_per_triangle(obj, plan) >= FLAT_MIN_PIXELS_PER_TRIANGLE:
-                    self._flat_varyings(feats, n_fixed)
+                self._flat_varyings(feats, n_fixed, obj, plan)
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:
