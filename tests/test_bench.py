@@ -98,6 +98,8 @@ def test_tiny_run_json(tmp_path, ctx):
     assert c["ours phong 1 light all-features"]["group"] == c["ours phong 1 light specialised"]["group"]
     assert c["ours phong 8-bit"]["group"] == "Phong vs pygfx" and c["ours phong 8-bit"]["dtype"] == "uint8"
     assert c["ours gouraud 8-bit as float32"]["dtype"] == "float32"
+    assert c["ours phong 8-bit, uniform loads"]["dtype"] == "uint8" and c["ours phong"]["dtype"] == "float32"
+    assert c["ours phong 8-bit, uniform loads"]["config"]["flat_varyings"] is False
     assert data["ratios"]["specialisation_gain"] > 0
     assert set(data["ratios"]) >= {"phong_vs_pygfx", "gouraud_vs_mesa_gl", "phong1_over_fill_floor",
                                    "specialisation_gain"}

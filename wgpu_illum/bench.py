@@ -893,6 +893,10 @@ PEER_GROUPS = {
 }
 
 
+# our 8-bit contestants timed with the frame delivered as float32 (k/255), informative
+FLOAT32_DELIVERY = {"ours gouraud 8-bit as float32"}
+
+
 def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, errors: bool = True) -> dict:
     """Head-to-head timing of ours against the peers on the bench scene, interleaved rounds."""
     from . import peers
@@ -917,7 +921,8 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
     contestants = {}
     meta = {}
     for name, cfg in ours.items():
-        dtype = "uint8" if name.endswith(("8-bit", "uniform loads")) else "float32"
+        # 8-bit frames come back as uint8, as the peers' do, except the one timed as float32 on purpose
+        dtype = "uint8" if cfg.format == "rgba8unorm" and name not in FLOAT32_DELIVERY else "float32"
         contestants[name] = bench.frame_fn(cfg, dtype)
         meta[name] = {"config": dataclasses.asdict(cfg), "dtype": dtype}
     floor = None
