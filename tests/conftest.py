@@ -13,6 +13,28 @@ def ctx():
     return Context.default()
 
 
+class _Asked(list):
+    def take(self, entry=None) -> list:
+        """The pipeline keys asked for since the last take (those of ``entry`` only, if given)."""
+        out = [k for k in self if entry is None or k[0] == entry]
+        self.clear()
+        return out
+
+
+@pytest.fixture
+def pipelines_asked(ctx, monkeypatch):
+    """Every pipeline key the session's context is asked for during the test, cached or not (the
+    context holds other tests' pipelines too, so its cache says nothing about this test's frames)."""
+    asked = _Asked()
+    original = ctx.pipeline
+
+    def pipeline(key, create):
+        asked.append(key)
+        return original(key, create)
+    monkeypatch.setattr(ctx, "pipeline", pipeline)
+    return asked
+
+
 @pytest.fixture(scope="session")
 def renderer(ctx):
     from wgpu_illum.renderer import Renderer

@@ -270,7 +270,7 @@ def scene_with_lights(n: int, w=96, h=72):
 
 
 @pytest.mark.parametrize("n_lights", [3, 8])
-def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, n_lights):
+def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, pipelines_asked, n_lights):
     """Phong pipelines compiled for their light count (LIGHT_COUNT_FIXED, an override constant;
     light_loop.wgsl unrolls the loop into FIXED_LIGHT_COUNT_MAX slots, 8 lights fill them all)
     compute what the loop over frame.num_lights computes; above FIXED_LIGHT_COUNT_MAX the loop is
@@ -280,16 +280,17 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, n_lights):
     ctx = Context.default()
     scene = scene_with_lights(n_lights)
     fixed = R.Renderer(ctx).render_frame(scene)
+    fixed_keys = pipelines_asked.take("render_phong")
     monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene)
-    # (the session's context holds other tests' pipelines too: look for this frame's)
-    keys = [k for k in ctx._pipelines if k[0] == "render_phong" and k[2] == "rgba32float" and k[3] == 1]
+    loop_keys = pipelines_asked.take("render_phong")
     kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
     assert kinds[:3] == (layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL)
     assert len(kinds) == n_lights and set(kinds) == {layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL}
     # keyed (and compiled) by the light count and each light's kind (LIGHT_KIND_i)
-    assert any("LIGHT_COUNT_FIXED" in k[1] and k[-2:] == (len(scene.lights), kinds) for k in keys)
-    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
+    assert fixed_keys and all("LIGHT_COUNT_FIXED" in k[1] and k[-2:] == (len(scene.lights), kinds)
+                              for k in fixed_keys)
+    assert loop_keys and all("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in loop_keys)
     # the same operations in the same order, unrolled: equal to the last bit (up to 1 ulp of
     # contraction freedom, WGSL lets the compiler fuse a*b+c)
     np.testing.assert_allclose(fixed.color, loop.color, rtol=2.5e-7, atol=1e-7)
@@ -297,7 +298,7 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, n_lights):
 
 
 @pytest.mark.parametrize("n_lights", [0, 1, 3, 4, 5])
-def test_flat_varyings_give_the_same_image(monkeypatch, n_lights):
+def test_flat_varyings_give_the_same_image(monkeypatch, pipelines_asked, n_lights):
     """Phong passes that hand their lights and material to the fragment stage as flat varyings
     (Renderer(flat_varyings=True): FLAT_LIGHTS for 1-4 lights, FLAT_MATERIAL unless 4 lights
     take its locations) render what the uniform loads render: flat inputs are not interpolated,
@@ -309,12 +310,11 @@ def test_flat_varyings_give_the_same_image(monkeypatch, n_lights):
     ctx = Context.default()
     scene = scene_with_lights(n_lights)
     flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
+    with_flat = [k[1] for k in pipelines_asked.take("render_phong")]
     plain = R.Renderer(ctx, flat_varyings=False).render_frame(scene)
+    without = [k[1] for k in pipelines_asked.take("render_phong")]
     np.testing.assert_allclose(flat.color, plain.color, rtol=2.5e-7, atol=1e-7)
-    feats = [k[1] for k in ctx._pipelines if k[0] == "render_phong" and k[-2] == n_lights and
-             k[-1] == tuple(int(x) for x in flat.plan.lights["kind"])]
-    with_flat = [f for f in feats if any(x.startswith("FLAT_") for x in f)]
-    assert with_flat and len(with_flat) < len(feats)          # this frame's pipelines, both ways
+    assert with_flat and without and not any(x.startswith("FLAT_") for f in without for x in f)
     for f in with_flat:
         assert ("FLAT_LIGHTS" in f) == (1 <= n_lights <= R.FLAT_LIGHTS_MAX)
         assert {x for x in f if x.startswith("FLAT_LIGHT_")} == \
@@ -463,7 +463,7 @@ def test_uniform_light_array_matches_the_limits():
 
 
 @pytest.mark.parametrize("shading", ["phong", "gouraud"])
-def test_uniform_lights_in_the_run_time_loop(monkeypatch, shading):
+def test_uniform_lights_in_the_run_time_loop(monkeypatch, pipelines_asked, shading):
     """Beyond the fixed count (12 lights) and with light culling's per-object lists, specialised
     passes still read the uniform array (LIGHTS_UNIFORM) in their run-time loop, and render what
     the storage array renders; the all-features pipeline keeps the storage array."""
@@ -476,29 +476,32 @@ def test_uniform_lights_in_the_run_time_loop(monkeypatch, shading):
         o.shading = shading
     for cull in (None, 1e-3):
         a = R.Renderer(ctx).render_frame(scene, light_cull=cull)
-        feats = [k[1] for k in ctx._pipelines if k[0] == entry and ("LIGHT_LIST" in k[1]) == (cull is not None)
-                 and "LIGHT_COUNT_FIXED" not in k[1] and "HAS_LIGHTS" in k[1]]
-        assert any("LIGHTS_UNIFORM" in f for f in feats)
+        feats = [k[1] for k in pipelines_asked.take(entry)]
+        assert feats and all("LIGHTS_UNIFORM" in f and "LIGHT_COUNT_FIXED" not in f
+                             and ("LIGHT_LIST" in f) == (cull is not None) for f in feats)
         with monkeypatch.context() as m:
             m.setattr(R, "LIGHTS_UNIFORM", False)
             b = R.Renderer(ctx).render_frame(scene, light_cull=cull)
+        assert not any("LIGHTS_UNIFORM" in k[1] for k in pipelines_asked.take(entry))
         np.testing.assert_allclose(a.color, b.color, rtol=2.5e-7, atol=1e-7)
     R.Renderer(ctx, specialise=False).render_frame(scene)
-    assert any("LIGHTS_UNIFORM" not in k[1] and "SPECULAR_PHONG" not in k[1] and "SPECULAR_BLINN" not in k[1]
-               for k in ctx._pipelines if k[0] == entry)
+    feats = [k[1] for k in pipelines_asked.take(entry)]
+    assert feats and not any("LIGHTS_UNIFORM" in f or "SPECULAR_PHONG" in f or "SPECULAR_BLINN" in f for f in feats)
 
 
-def test_uniform_lights_match_storage_lights(monkeypatch):
+def test_uniform_lights_match_storage_lights(monkeypatch, pipelines_asked):
     """The uniform light array (LIGHTS_UNIFORM) and the storage array give the same image."""
     import wgpu_illum.renderer as R
     from wgpu_illum.gpu import Context
     ctx = Context.default()
     scene = make_scene(96, 72)
     a = R.Renderer(ctx).render_frame(scene).color
+    uniform = pipelines_asked.take("render_phong")
     monkeypatch.setattr(R, "LIGHTS_UNIFORM", False)
     b = R.Renderer(ctx).render_frame(scene).color
-    keys = [k for k in ctx._pipelines if k[0] == "render_phong" and "LIGHT_COUNT_FIXED" in k[1]]
-    assert any("LIGHTS_UNIFORM" in k[1] for k in keys) and any("LIGHTS_UNIFORM" not in k[1] for k in keys)
+    storage = pipelines_asked.take("render_phong")
+    assert uniform and all("LIGHTS_UNIFORM" in k[1] and "LIGHT_COUNT_FIXED" in k[1] for k in uniform)
+    assert storage and all("LIGHTS_UNIFORM" not in k[1] and "LIGHT_COUNT_FIXED" in k[1] for k in storage)
     assert np.abs(a - b).max() <= 1e-6
 
 
@@ -516,7 +519,7 @@ def test_few_lights_after_many_on_one_renderer():
 
 
 @pytest.mark.parametrize("shading", ["gouraud", "flat"])
-def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, shading):
+def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, pipelines_asked, shading):
     """The Gouraud and flat compute passes are specialised like the Phong render pass
     (Renderer._fix_light_count: LIGHT_COUNT_FIXED + LIGHTS_UNIFORM): the per-vertex / per-face
     intensities equal the run-time loop's, to WGSL's contraction freedom (1 ulp), and light
@@ -529,17 +532,18 @@ def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, shading):
     scene = make_scene(64, 48, shading=shading)
     fixed = R.Renderer(ctx).render_frame(scene, vertex_colors=True, visibility=True)
     entry = "cs_shade_vertices" if shading == "gouraud" else "cs_shade_faces"
-    keys = [k for k in ctx._pipelines if k[0] == entry]
+    keys = pipelines_asked.take(entry)
     kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
-    assert any("LIGHT_COUNT_FIXED" in k[1] and "LIGHTS_UNIFORM" in k[1] and k[-2:] == (len(scene.lights), kinds)
-               for k in keys)
+    assert keys and all("LIGHT_COUNT_FIXED" in k[1] and "LIGHTS_UNIFORM" in k[1]
+                        and k[-2:] == (len(scene.lights), kinds) for k in keys)
     culled = R.Renderer(ctx, light_cull=1e-3).render_frame(scene)
-    keys = [k for k in ctx._pipelines if k[0] == entry]
-    assert any("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
+    keys = pipelines_asked.take(entry)
+    assert keys and all("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
     assert culled.color.shape == fixed.color.shape
     monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene, vertex_colors=True, visibility=True)
-    assert any("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in ctx._pipelines if k[0] == entry)
+    keys = pipelines_asked.take(entry)
+    assert keys and all("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
     for a, b in zip(fixed.vertex_colors, loop.vertex_colors):
         np.testing.assert_allclose(a, b, rtol=2.5e-7, atol=1e-7)
     check_against_reference(fixed)
