@@ -17,10 +17,10 @@ import argparse
 import statistics
 import sys
 
-import wgpu_illum.shaders as shaders
-from wgpu_illum.bench import FillFloor, bench_scene, head_to_head
-from wgpu_illum.gpu import Context
-from wgpu_illum.renderer import Renderer
+import wgpu_illum.gpu.shaders as shaders
+from wgpu_illum.bench.run import FillFloor, bench_scene, head_to_head
+from wgpu_illum.gpu.context import Context
+from wgpu_illum.gpu.renderer import Renderer
 
 _LOOP_BODY = "    let r = re_direct(get_incident_light(light, geometry.position), geometry, material);"
 _SPECULAR = ("    let specular = specular_term(material.specular_model, material.k_s, incident.specular,\n"
@@ -85,7 +85,7 @@ def main(argv=None) -> int:
     floor = FillFloor(base.ctx, gouraud, "rgba8unorm")
     fns[("gouraud", "fill floor")] = lambda: {"render": floor.frame(gpu_timing=True, dtype="uint8")[1] or 0.0}
     try:
-        from wgpu_illum.peers import MesaGLPeer
+        from wgpu_illum.bench.peers import MesaGLPeer
         gl = MesaGLPeer(gouraud)
         fns[("gouraud", "Mesa GL")] = lambda: (gl.frame(), {})[1]
     except Exception as e:   # noqa: BLE001 - the peer is optional

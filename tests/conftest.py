@@ -9,7 +9,7 @@ import pytest  # noqa: E402
 
 @pytest.fixture(scope="session")
 def ctx():
-    from wgpu_illum.gpu import Context
+    from wgpu_illum.gpu.context import Context
     return Context.default()
 
 
@@ -37,7 +37,7 @@ def pipelines_asked(ctx, monkeypatch):
 
 @pytest.fixture(scope="session")
 def renderer(ctx):
-    from wgpu_illum.renderer import Renderer
+    from wgpu_illum.gpu.renderer import Renderer
     return Renderer(ctx)
 
 

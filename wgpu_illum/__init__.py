@@ -6,12 +6,11 @@
     r = wi.Renderer()                      # holds the device and pipelines; reuse across frames
 """
 
-from .errors import GPUError, InputError, NoAdapterError, WgpuIllumError
-from .gpu import Context
-from .output import write_image
-from .renderer import Renderer, RenderResult, render
-from .scene import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene,
-                    SpotLight, Transform, load_scene)
+from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError, WgpuIllumError
+from wgpu_illum.gpu.context import Context
+from wgpu_illum.images.write import write_image
+from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
+from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform, load_scene)
 
 __version__ = "0.1.0"
 

@@ -16,8 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import GPUError, InputError, NoAdapterError
-from .scene import SHADING_MODES
+from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
+from wgpu_illum.scene.model import SHADING_MODES
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -76,13 +76,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--warmup", type=int, default=2)
     t.add_argument("--shading", choices=SHADING_MODES, action="append",
                    help="mode(s) to time (default: the scene as written, then each mode for every object)")
-    from . import bench
+    from wgpu_illum.bench import run as bench
     bench.register(sub)
     return p
 
 
 def cmd_model_check(args) -> int:
-    from . import modelcheck
+    from wgpu_illum.conform import modelcheck
     if args.points < 1:
         raise InputError("<command line>", "--points", f"must be >= 1 (got {args.points})")
     t0 = time.perf_counter()
@@ -96,12 +96,12 @@ def cmd_model_check(args) -> int:
 
 def cmd_check(args) -> int:
     import numpy as np
-    from .output import write_image
-    from .reference.image import edge_mask, reshade
-    from .renderer import Renderer
-    from .scene import load_scene
+    from wgpu_illum.images.write import write_image
+    from wgpu_illum.reference.image import edge_mask, reshade
+    from wgpu_illum.gpu.renderer import Renderer
+    from wgpu_illum.scene.model import load_scene
     if args.heatmap:
-        from .output import check_output_path
+        from wgpu_illum.images.write import check_output_path
         check_output_path(args.heatmap)
     scene = load_scene(args.scene)
     w, h = args.size if args.size else (None, None)
@@ -140,7 +140,7 @@ def cmd_check(args) -> int:
         rgb[q > 1] = 1.0
         rgb[~covered] = 0.0
         rgba = np.concatenate([rgb, np.ones(q.shape + (1,))], -1)
-        from .output import srgb_to_linear
+        from wgpu_illum.images.write import srgb_to_linear
         rgba[..., :3] = srgb_to_linear(rgba[..., :3])
         print(write_image(args.heatmap, rgba.astype(np.float32)))
     return 0 if worst_all <= 1 and bg_bad == 0 else 1
@@ -150,9 +150,9 @@ def cmd_conform(args) -> int:
     import json
     from pathlib import Path
 
-    from . import conformance as C
-    from . import hardcases, precision
-    from .renderer import Renderer
+    from wgpu_illum.conform import suites as C
+    from wgpu_illum.conform import hardcases, precision
+    from wgpu_illum.gpu.renderer import Renderer
     if args.points < 0:
         raise InputError("<command line>", "--points", f"must be >= 0 (got {args.points})")
     suite = args.suite or ("none" if args.scenes else "all")
@@ -198,8 +198,8 @@ def cmd_conform(args) -> int:
 
 def cmd_time(args) -> int:
     import numpy as np
-    from .renderer import Renderer
-    from .scene import load_scene
+    from wgpu_illum.gpu.renderer import Renderer
+    from wgpu_illum.scene.model import load_scene
     scene = load_scene(args.scene).with_overrides(width=args.size[0], height=args.size[1])
     r = Renderer()
     modes = args.shading or [None, "flat", "gouraud", "phong"]
@@ -220,10 +220,10 @@ def cmd_time(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .output import check_output_path, write_image
-    from .plan import MeshCache, make_plan
-    from .renderer import Renderer
-    from .scene import load_scene
+    from wgpu_illum.images.write import check_output_path, write_image
+    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.gpu.renderer import Renderer
+    from wgpu_illum.scene.model import load_scene
 
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work
@@ -247,7 +247,7 @@ def cmd_render(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .gpu import Context
+    from wgpu_illum.gpu.context import Context
     info = Context.default().info()
     if args.json:
         print(json.dumps(info, indent=2, default=str))

@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import layout
-from . import lighting as ref
+from wgpu_illum.core import layout
+from wgpu_illum.reference import lighting as ref
 
 EPS = 2.0 ** -23
 LOG2_ABS = 2.0 ** -21

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import texture as T
-from .lighting import safe_normalize
+from wgpu_illum.reference import texture as T
+from wgpu_illum.reference.lighting import safe_normalize
 
 REPEAT = (T.WRAP_MODES["repeat"], T.WRAP_MODES["repeat"])
 

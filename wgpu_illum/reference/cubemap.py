@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-ENV_COMBINES = {"multiply": 0, "mix": 1, "add": 2}    # matches ENV_* in wgsl/cubemap.wgsl
+from wgpu_illum.core.enums import ENV_COMBINES  # noqa: F401 - part of the twin's cube-map API
 
 
 def cube_face_st(d):

@@ -5,24 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import bump as BM
-from . import texture as T
-from .lighting import safe_normalize
-
-
-def subdivision_pattern(n: int):
-    """(points (k, 2) integer (i, j), triangles (n^2, 3) local indices) of one subdivided face:
-    row j holds the points i = 0..n-j (barycentrics 1 - (i+j)/n, i/n, j/n), in the order the
-    compute pass numbers them."""
-    pts = [(i, j) for j in range(n + 1) for i in range(n + 1 - j)]
-    index = {p: k for k, p in enumerate(pts)}
-    tris = []
-    for j in range(n):
-        for i in range(n - j):
-            tris.append((index[i, j], index[i + 1, j], index[i, j + 1]))
-            if i + j < n - 1:
-                tris.append((index[i + 1, j], index[i + 1, j + 1], index[i, j + 1]))
-    return np.asarray(pts, np.int64), np.asarray(tris, np.int64)
+from wgpu_illum.reference import bump as BM
+from wgpu_illum.reference import texture as T
+from wgpu_illum.core.geometry import subdivision_pattern
+from wgpu_illum.reference.lighting import safe_normalize
 
 
 def displace(positions, normals, uvs, pu, pv, faces, height_levels, scale: float, level: int):

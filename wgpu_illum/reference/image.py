@@ -33,8 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import bounds as B
-from . import lighting as ref
+from wgpu_illum.reference import bounds as B
+from wgpu_illum.reference import lighting as ref
 
 EPS = B.EPS
 INTERP_EPS = 2 * 9.5       # (3 + 4 + 2.5) eps, for the varying and for the barycentrics (see above)
@@ -45,7 +45,7 @@ def vertex_stage(obj, exact: bool = False):
     the GPU used (``exact``: from the float64 matrices, i.e. the true answer), with the float32
     transform's error per vertex.  Twin of eye_position/eye_normal (wgsl/mesh_common.wgsl)."""
     if exact:
-        from ..camera import normal_matrix
+        from wgpu_illum.core.camera import normal_matrix
         mv, nm = obj.model_view, normal_matrix(obj.model_view)
     else:
         mv, nm = obj.mv32, obj.nm32
@@ -130,9 +130,9 @@ def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
     """The shading normal of a bump- or normal-mapped Phong pixel (twin of the HAS_BUMP lines of
     fs_phong) and its relative error: the interpolated frame's allowance, the lookups' arithmetic
     and the uv's interpolation error through the height gradient, by perturbation."""
-    from ..mesh import surface_derivatives
-    from . import bump as BM
-    from .texture import sample_bilinear
+    from wgpu_illum.core.geometry import surface_derivatives
+    from wgpu_illum.reference import bump as BM
+    from wgpu_illum.reference.texture import sample_bilinear
     key = ("bumpchain",) + tuple(obj.bump["key"])
     levels = _CHAINS.get(key)
     if levels is None:
@@ -293,7 +293,7 @@ def bary_at(plan, obj, fid, P, qx, qy):
 def _uv_of(obj, fid, lam):
     """uv (q, 2) and object-space position (q, 3) at barycentrics ``lam`` (twin of vertex_uv /
     fragment_uv in wgsl/render_mesh.wgsl)."""
-    from . import uvmap
+    from wgpu_illum.reference import uvmap
     faces = obj.mesh.faces[fid].astype(np.int64)
     p = np.einsum("qi,qik->qk", lam, obj.mesh.positions.astype(np.float64)[faces])
     if obj.texture["uv"] == "mesh":
@@ -304,7 +304,7 @@ def _uv_of(obj, fid, lam):
 
 def _lods(obj, fid, P, plan, xs, ys, size):
     """The four lod candidates (q, 4) of each pixel's 2x2 quad (twin of texture_lod)."""
-    from . import uvmap
+    from wgpu_illum.reference import uvmap
     x0, y0 = (xs // 2) * 2 + 0.5, (ys // 2) * 2 + 0.5
     corner = {}
     for dx in (0, 1):
@@ -338,15 +338,15 @@ def _lods(obj, fid, P, plan, xs, ys, size):
                 rho = np.maximum(np.linalg.norm(pxo[1] - pxo[0], axis=-1), np.linalg.norm(pyo[1] - pyo[0], axis=-1)) * k.max()
                 cands.append(np.log2(np.maximum(rho, 1e-30)))
             else:
-                from .texture import mip_lod
+                from wgpu_illum.reference.texture import mip_lod
                 cands.append(mip_lod(ddx, ddy, size))
     return np.stack(cands, -1)
 
 
 def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
     """(t (q, 3), dt (q,)): the reference texel colour of each pixel and its bound."""
-    from . import texture as T
-    from .texture import mip_chain
+    from wgpu_illum.reference import texture as T
+    from wgpu_illum.reference.texture import mip_chain
     tex = obj.texture
     key = ("chain",) + tuple(tex["key"])
     chain = _CHAINS.get(key)
@@ -361,7 +361,7 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
     if tex["uv"] == "mesh":
         duv = interpolation_allowance(obj.mesh.uvs.astype(np.float64), faces, fid, grads, px, py) + 4 * EPS * np.abs(uv).max(-1)
     else:
-        from . import uvmap
+        from wgpu_illum.reference import uvmap
         dp = interpolation_allowance(obj.mesh.positions.astype(np.float64), faces, fid, grads, px, py)
         n = np.einsum("qi,qik->qk", bary, obj.mesh.normals.astype(np.float64)[faces[fid]])
         dn = interpolation_allowance(obj.mesh.normals.astype(np.float64), faces, fid, grads, px, py)
@@ -471,7 +471,7 @@ def cube_of(obj) -> tuple[np.ndarray, np.ndarray | None]:
     """The (6, n, n, 4) cube map an object's environment uses and, for one converted from an
     equirectangular image (by the twin of cs_equirect_to_cube), the per-texel bound of the GPU's
     conversion (else None: the faces are uploaded exactly)."""
-    from .cubemap import equirect_to_cube
+    from wgpu_illum.reference.cubemap import equirect_to_cube
     e = obj.env
     key = tuple(e["key"])
     if key not in _CUBES:
@@ -484,7 +484,7 @@ def apply_env(plan, obj, g, p, dp, dn, c, b):
     """Twin of the HAS_ENV lines of fs_phong: c combined with the environment along R, and the
     bound: the lookup's spread over the direction's error (reflection doubles N's error; V carries
     P's), evaluated by the twin at perturbed directions, through the combine mode."""
-    from . import cubemap as CM
+    from wgpu_illum.reference import cubemap as CM
     rec = obj.record
     cube, cube_bound = cube_of(obj)
     e2w = plan.frame["eye_to_world"].T[:3, :3].astype(np.float64)
@@ -521,7 +521,7 @@ def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
     """Twin of apply_lightmap (wgsl/mesh_common.wgsl): the light map at the interpolated uv2, and
     the bound through the mode: the uv2's interpolation error by perturbation of the lookup, and
     the bilinear arithmetic."""
-    from .texture import WRAP_MODES, sample_bilinear
+    from wgpu_illum.reference.texture import WRAP_MODES, sample_bilinear
     faces = obj.mesh.faces.astype(np.int64)
     levels = [obj.lightmap["image"].astype(np.float64)]
     uv2, _ = interpolate(obj.mesh.uvs2.astype(np.float64), faces, fid, bary)
@@ -548,8 +548,8 @@ def background(plan, sel):
     """Twin of fs_background (wgsl/render_background.wgsl) at the pixels ``sel``: the cube map
     along each pixel centre's world ray; the bound from the ray's float32 rounding (perturbation)
     plus, for an equirect cube, the conversion's own bound."""
-    from . import cubemap as CM
-    from .cubemap import equirect_to_cube
+    from wgpu_illum.reference import cubemap as CM
+    from wgpu_illum.reference.cubemap import equirect_to_cube
     e = plan.background_env
     key = ("bg",) + tuple(e["key"])
     if key not in _CUBES:

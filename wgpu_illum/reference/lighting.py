@@ -3,7 +3,7 @@
 One NumPy function per WGSL function, with the same name, the same argument order and the same
 term names; each docstring names its twin.  Everything is vectorised over leading axes: a vector
 argument is ``(..., 3) float``, a scalar ``(...,) float``, and a ``light`` or ``material`` is a
-NumPy structured array of the dtype ``wgpu_illum.layout.dtype("Light" | "Material")`` (the very
+NumPy structured array of the dtype ``wgpu_illum.core.layout.dtype("Light" | "Material")`` (the very
 bytes the GPU reads), broadcast against the points.  Inputs are converted to float64 on entry, so
 the GPU (float32) and this reference see exactly the same input values.
 
@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import layout
+from wgpu_illum.core import layout
 
 ATTEN_DENOM_MIN = 1e-6     # matches ATTEN_DENOM_MIN in wgsl/lighting.wgsl
 F32_MAX_SAFE = 3.0e38      # matches the overflow guard in safe_normalize (wgsl/lighting.wgsl)

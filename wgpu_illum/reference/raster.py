@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .image import EPS, vertex_stage
+from wgpu_illum.reference.image import EPS, vertex_stage
 
 EMPTY, FULL, PARTIAL = 0, 1, 2
 SUBPIXEL_BITS = 8

@@ -8,16 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-WRAP_MODES = {"repeat": 0, "clamp": 1, "mirror": 2}   # matches WRAP_* in wgsl/textures.wgsl
+from wgpu_illum.core.enums import WRAP_MODES  # noqa: F401 - part of the twin's texture API
+from wgpu_illum.core.texels import level_size, mip_count  # noqa: F401 - part of the twin's texture API
+
 UV_LIMIT = 4194304.0                                  # matches UV_LIMIT in wgsl/textures.wgsl
-
-
-def mip_count(w: int, h: int) -> int:
-    return int(np.floor(np.log2(max(w, h)))) + 1
-
-
-def level_size(w: int, h: int, k: int) -> tuple[int, int]:
-    return max(1, w >> k), max(1, h >> k)
 
 
 def overlap(i, lo, hi, d):

@@ -7,8 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-SURFACES = {"plane": 0, "cylinder": 1, "sphere": 2, "box": 3}                    # matches SURFACE_*
-OMAPS = {"object_normal": 0, "surface_normal": 1, "centroid": 2}               # matches OMAP_*
+from wgpu_illum.core.enums import OMAPS, SURFACES  # noqa: F401 - part of the twin's mapping API
 
 
 def _f(x):

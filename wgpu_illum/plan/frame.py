@@ -1,0 +1,470 @@
+"""From a Scene to the arrays the GPU reads (and the reference re-reads): the frame plan.
+
+Everything here is CPU work in float64 that ends in the structured arrays of ``layout.py``:
+lights moved to eye space, per-object model-view and normal matrices, materials.  The renderer
+uploads these bytes; the image-level reference (``reference/image.py``) shades from the very same
+records, so both sides start from identical float32 inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wgpu_illum.core import camera as cam
+from wgpu_illum.core.geometry import bounding_sphere
+from wgpu_illum.core import layout
+from wgpu_illum.core.errors import InputError
+from wgpu_illum.mesh.data import MeshData, load_mesh, make_primitive, prepare_mesh
+from wgpu_illum.scene.model import DirectionalLight, Material, PointLight, Scene, SpotLight
+
+
+@dataclass
+class ObjectPlan:
+    index: int
+    name: str
+    mesh: MeshData                 # winding already reversed for mirrored transforms
+    mesh_key: tuple
+    shading: str
+    specular_model: str
+    model_view: np.ndarray         # (4, 4) float64
+    record: np.ndarray             # () Object record (float32 matrices as uploaded)
+    culled: list = field(default_factory=list)       # light indices culled for this object
+    auto_predicted: float | None = None   # shading = "auto": the predicted Gouraud error (auto.py)
+    texture: dict | None = None    # base-colour map: key, image, filter, modulate, uv ("mesh" | "intermediate")
+    env: dict | None = None        # cube environment map: key, faces | equirect, size
+    bump: dict | None = None       # bump / normal map: key, image, kind
+    displace: dict | None = None   # displacement map: key, image, scale, level (applied by the renderer)
+    lightmap: dict | None = None   # light map: key, image (dilated), mode
+    cull_error: float = 0.0        # upper bound of what the culled lights could have added
+    cull_back: bool = False        # draw with cull_mode "back" (exact for this object; see backface_cullable)
+
+    @property
+    def mv32(self) -> np.ndarray:
+        """The model-view as the GPU sees it (float32 values, row-major (4, 4))."""
+        return self.record["model_view"].T.astype(np.float64)
+
+    @property
+    def nm32(self) -> np.ndarray:
+        return self.record["normal_matrix"].T[:3, :3].astype(np.float64)
+
+
+@dataclass
+class FramePlan:
+    width: int
+    height: int
+    samples: int
+    background: tuple
+    view: np.ndarray               # (4, 4) float64 world -> eye
+    projection: np.ndarray         # (4, 4) float64
+    frame: np.ndarray              # () Frame record
+    lights: np.ndarray             # (k,) Light records
+    objects: list = field(default_factory=list)
+    light_indices: np.ndarray | None = None   # (sum of counts,) uint32 when light culling is on
+    light_cull: float | None = None
+    background_env: dict | None = None        # the environment drawn as the background
+
+    @property
+    def light_kinds(self) -> set:
+        return {int(k) for k in self.lights["kind"]}
+
+
+class MeshCache:
+    """Prepared meshes by what defines them (file + mtime, or primitive + parameters)."""
+
+    def __init__(self):
+        self._meshes: dict = {}
+
+    def get(self, scene: Scene, i: int, obj, mirrored: bool) -> tuple[MeshData, tuple]:
+        src = scene.source or "<scene>"
+        if obj.mesh is not None:
+            path = scene.resolve_path(obj.mesh)
+            try:
+                stamp = path.stat().st_mtime_ns
+            except OSError:
+                stamp = None
+            base_key = ("file", str(path), stamp, obj.normals)
+        else:
+            base_key = ("primitive", obj.primitive.kind, _freeze(obj.primitive.params), obj.normals)
+        key = base_key + (mirrored,)
+        if key not in self._meshes:
+            if base_key not in self._meshes:
+                if obj.mesh is not None:
+                    raw = load_mesh(path, source=src, field=f"objects[{i}].mesh")
+                else:
+                    raw = make_primitive(obj.primitive.kind, obj.primitive.params, source=src,
+                                         field=f"objects[{i}].primitive")
+                self._meshes[base_key] = prepare_mesh(raw, obj.normals)
+            mesh = self._meshes[base_key]
+            if mirrored:
+                mesh = MeshData(mesh.positions, mesh.normals, np.ascontiguousarray(mesh.faces[:, [0, 2, 1]]),
+                                mesh.uvs, mesh.normals_from_file, mesh.uvs2)
+            self._meshes[key] = mesh
+        return self._meshes[key], key
+
+    def image(self, scene: Scene, field: str, t) -> tuple[tuple, np.ndarray]:
+        """A texture image (linear float32 RGBA), loaded once per file, mtime and colour space."""
+        from wgpu_illum.images.read import load_image
+        path = scene.resolve_path(t.path, field=field)
+        try:
+            stamp = path.stat().st_mtime_ns
+        except OSError:
+            stamp = None
+        key = ("image", str(path), stamp, t.colorspace)
+        if key not in self._meshes:
+            self._meshes[key] = load_image(path, t.colorspace, source=scene.source or "<scene>", field=field)
+        return key, self._meshes[key]
+
+    def lightmap_mesh(self, key, mesh) -> tuple[MeshData, tuple]:
+        """The mesh with light-map uvs (kept, or generated by xatlas), cached."""
+        from wgpu_illum.mesh.data import with_lightmap_uvs
+        k = key + ("uv2",)
+        if k not in self._meshes:
+            self._meshes[k] = with_lightmap_uvs(mesh)
+        return self._meshes[k], k
+
+    def dilated(self, ikey, img, mesh_key, mesh, margin) -> np.ndarray:
+        from wgpu_illum.mesh.data import dilate, lightmap_coverage
+        k = ("dilated", ikey, mesh_key, margin)
+        if k not in self._meshes:
+            h, w = img.shape[:2]
+            cov = lightmap_coverage(mesh.uvs2, mesh.faces, w, h)
+            self._meshes[k] = dilate(img, cov, margin) if margin else img
+        return self._meshes[k]
+
+    def orientation(self, key, mesh) -> int:
+        """mesh.closed_orientation of a prepared mesh, cached with it."""
+        k = ("orientation",) + key
+        if k not in self._meshes:
+            from wgpu_illum.mesh.data import closed_orientation
+            self._meshes[k] = closed_orientation(mesh.positions, mesh.faces)
+        return self._meshes[k]
+
+    def spread(self, key, mesh) -> tuple[float, float]:
+        """auto.edge_spread of a prepared mesh, cached with it."""
+        k = ("spread",) + key
+        if k not in self._meshes:
+            from wgpu_illum.plan.auto import edge_spread
+            self._meshes[k] = edge_spread(mesh)
+        return self._meshes[k]
+
+    def __len__(self):
+        return len(self._meshes)
+
+
+def _freeze(v):
+    if isinstance(v, dict):
+        return tuple(sorted((k, _freeze(x)) for k, x in v.items()))
+    if isinstance(v, (list, tuple)):
+        return tuple(_freeze(x) for x in v)
+    return v
+
+
+def _rgb(v) -> np.ndarray:
+    return np.broadcast_to(np.asarray(v, dtype=np.float64), (3,))
+
+
+def cos_degrees(deg: float) -> float:
+    """cos of an angle in degrees, exact at 0, 60, 90, 120 and 180 (math.cos(math.radians(90)) is
+    6e-17, which would put a point on a 90-degree cone's rim outside the cone)."""
+    exact = {0.0: 1.0, 60.0: 0.5, 90.0: 0.0, 120.0: -0.5, 180.0: -1.0}
+    deg = float(deg)
+    return exact.get(deg, math.cos(math.radians(deg)))
+
+
+def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
+    """The scene's lights as eye-space Light records (see layout.STRUCTS['Light'])."""
+    recs = layout.zeros("Light", len(scene.lights))
+    r3 = view[:3, :3]
+    for i, light in enumerate(scene.lights):
+        rec = recs[i]
+        base = _rgb(light.color) * float(light.intensity)
+        rec["diffuse"] = base if light.diffuse is None else _rgb(light.diffuse)
+        rec["specular"] = base if light.specular is None else _rgb(light.specular)
+        rec["ambient"] = _rgb(light.ambient)
+        rec["attenuation"] = _rgb(light.attenuation)
+        rec["cos_cutoff"] = -1.0
+        if isinstance(light, DirectionalLight):
+            rec["kind"] = layout.LIGHT_DIRECTIONAL
+            d = r3 @ np.asarray(light.direction, dtype=np.float64)
+            rec["direction"] = -d / np.linalg.norm(d)      # towards the light
+            rec["attenuation"] = (1.0, 0.0, 0.0)
+        else:
+            rec["position"] = (view @ np.append(np.asarray(light.position, dtype=np.float64), 1.0))[:3]
+            rec["kind"] = layout.LIGHT_POINT
+            if isinstance(light, SpotLight) and float(light.cutoff) < 180.0:
+                d = r3 @ np.asarray(light.direction, dtype=np.float64)
+                rec["kind"] = layout.LIGHT_SPOT
+                rec["direction"] = d / np.linalg.norm(d)
+                # cos(theta_l) in float64 on the CPU: WGSL's cos may be off by 4.9e-4
+                rec["cos_cutoff"] = cos_degrees(light.cutoff)
+                rec["spot_exponent"] = float(light.exponent)
+    return recs
+
+
+def material_record(m: Material) -> np.ndarray:
+    rec = layout.zeros("Material")
+    rec["k_a"], rec["k_d"], rec["k_s"] = _rgb(m.k_a), _rgb(m.k_d), _rgb(m.k_s)
+    rec["emission"] = _rgb(m.emission)
+    rec["n_s"] = float(m.n_s)
+    rec["specular_model"] = layout.SPECULAR_PHONG if m.specular_model == "phong" else layout.SPECULAR_BLINN
+    return rec
+
+
+def pixels_per_triangle(obj: ObjectPlan, plan: "FramePlan") -> float:
+    """A rough count of the pixels each of ``obj``'s drawn triangles covers: the screen rectangle
+    around its projected bounding box, clipped to the frame, over its triangles (half of them
+    where back faces are culled).  Where a corner lies behind the eye the whole frame counts.
+    For speed choices only (the renderer's FLAT_MIN_PIXELS_PER_TRIANGLE), never for the image."""
+    lo, hi = obj.mesh.bounds()
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    clip = corners @ (plan.projection @ obj.model_view).T
+    w = clip[:, 3]
+    if not np.all(np.isfinite(clip)) or np.any(w <= 1e-9 * max(float(np.abs(w).max()), 1e-300)):
+        area = float(plan.width * plan.height)
+    else:
+        ndc = np.clip(clip[:, :2] / w[:, None], -1.0, 1.0)
+        span = ndc.max(0) - ndc.min(0)
+        area = float(span[0] * 0.5 * plan.width * span[1] * 0.5 * plan.height)
+    triangles = obj.mesh.faces.shape[0] * (0.5 if obj.cull_back else 1.0)
+    return area / max(triangles, 1.0)
+
+
+def backface_cullable(orientation: int, mirrored: bool, displaced: bool, model_view: np.ndarray,
+                      projection: np.ndarray, mesh: MeshData) -> bool:
+    """Whether culling this object's back faces cannot change the image.
+
+    True when (1) the mesh as drawn bounds a solid with its faces outward (``closed_orientation``
+    is +1, or -1 where a mirroring transform reversed the winding on upload, so that eye space
+    sees it outward again), (2) it is not displaced on the GPU (a displaced mesh need not stay
+    closed), and (3) its bounding sphere lies wholly beyond the near plane, so near clipping never
+    opens it.  Then every ray from the eye that meets a back face met a front face of the same
+    mesh first (the eye is outside the solid), and that front face wins the depth test: dropping
+    the back faces changes no pixel, except where a back face tied a front face at a silhouette
+    (depth rounding), where it makes the front face win as it should.  A mesh that passes through
+    itself with an inside-out part is the one closed case this does not cover."""
+    if displaced or orientation != (-1 if mirrored else 1):
+        return False
+    c, r = bounding_sphere(mesh, model_view)
+    near_z = -projection[2, 3] / projection[2, 2]       # the near plane z_ndc = 0, in eye space
+    margin = 1e-5 * (abs(c[2]) + r)                     # the float32 vertex transform, generously
+    return bool(np.isfinite(r) and c[2] + r + margin < near_z)
+
+
+def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[list, list, float]:
+    """Which lights can reach ``obj`` by more than ``threshold`` (absolute, linear units).
+
+    A point or spot light's contribution anywhere on the object is at most
+    f_rad(d_min) (max k_d max I_diff + max k_s max I_spec + max k_a max I_amb), with d_min the
+    distance from the light to the object's bounding sphere (N.L, the specular base and f_ang are
+    <= 1).  A spotlight whose cone misses the bounding sphere (by a margin of 1e-4 rad against
+    rounding) contributes exactly 0.  Directional lights are kept.  Returns (kept, culled,
+    error bound = the sum of the culled lights' maxima)."""
+    c, r = bounding_sphere(obj.mesh, obj.model_view)
+    m = obj.record["material"]
+    kept, culled, err = [], [], 0.0
+    for i, l in enumerate(lights):
+        if int(l["kind"]) == layout.LIGHT_DIRECTIONAL:
+            kept.append(i)
+            continue
+        to = c - l["position"].astype(np.float64)
+        dist = float(np.linalg.norm(to))
+        if int(l["kind"]) == layout.LIGHT_SPOT and dist > r:
+            axis = l["direction"].astype(np.float64)
+            theta_c = math.acos(max(-1.0, min(1.0, float(np.dot(axis, to)) / dist / np.linalg.norm(axis))))
+            beta = math.asin(min(r / dist, 1.0))
+            if theta_c - beta > math.acos(max(-1.0, min(1.0, float(l["cos_cutoff"])))) + 1e-4:
+                culled.append(i)
+                continue
+        d = max(dist - r, 0.0)
+        a = l["attenuation"].astype(np.float64)
+        f = 1.0 / max(a[0] + a[1] * d + a[2] * d * d, 1e-6)
+        top = f * (float(m["k_d"].max()) * float(l["diffuse"].max()) + float(m["k_s"].max()) * float(l["specular"].max())
+                   + float(m["k_a"].max()) * float(l["ambient"].max()))
+        if top < threshold:
+            culled.append(i)
+            err += top
+        else:
+            kept.append(i)
+    return kept, culled, err
+
+
+def adaptive_level(mesh: MeshData, mv: np.ndarray, proj: np.ndarray, w: int, h: int, tol: float, max_level: int) -> int:
+    """The smallest subdivision level (<= max_level) at which every edge of the mesh, split into
+    2^level, projects to at most ``tol`` pixels in this view (edges behind the eye count as
+    their length at the near plane's scale).  One level per object keeps shared edges identical."""
+    p = mesh.positions.astype(np.float64) @ mv[:3, :3].T + mv[:3, 3]
+    clip = p @ proj[:3, :3].T + proj[:3, 3]
+    wc = np.maximum(p @ proj[3, :3] + proj[3, 3], 1e-6) if proj[3, 2] != 0 else np.ones(len(p))
+    win = np.stack([clip[:, 0] / wc * 0.5 * w, clip[:, 1] / wc * 0.5 * h], -1)
+    f = mesh.faces.astype(np.int64)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    longest = float(np.linalg.norm(win[e[:, 0]] - win[e[:, 1]], axis=1).max()) if len(e) else 0.0
+    level = 0
+    while level < max_level and longest / (1 << level) > tol:
+        level += 1
+    return level
+
+
+def uvmap_record(t, mesh: MeshData) -> tuple[str, np.ndarray]:
+    """("mesh" | "intermediate", UvMapping record) of a Texture on a mesh.  mapping = "mesh" on a
+    mesh without uvs falls back to a spherical mapping (centroid O-mapping) around the mesh's
+    bounding-box centre."""
+    from wgpu_illum.core.enums import OMAPS, SURFACES
+    rec = layout.zeros("UvMapping")
+    mapping, omap, center, axis, up, size, radius = t.mapping, t.omap, t.center, t.axis, t.up, t.size, t.radius
+    if mapping == "mesh":
+        if mesh.uvs is not None:
+            return "mesh", rec
+        lo, hi = mesh.bounds()
+        mapping, omap, center = "spherical", "centroid", tuple((lo + hi) / 2)
+        axis, up, radius = (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), float(max(np.linalg.norm(hi - lo) / 2, 1e-6))
+    w = np.asarray(axis, np.float64)
+    w /= np.linalg.norm(w)
+    u = np.asarray(up, np.float64)
+    u = u - np.dot(u, w) * w
+    u /= np.linalg.norm(u)
+    rec["center"], rec["axis_u"], rec["axis_v"], rec["axis_w"] = center, u, np.cross(w, u), w
+    rec["size"], rec["radius"] = float(size), float(radius)
+    rec["surface"] = SURFACES[{"planar": "plane", "cylindrical": "cylinder", "spherical": "sphere", "box": "box"}[mapping]]
+    rec["omap"] = OMAPS[omap]
+    return "intermediate", rec
+
+
+def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_cull: float | None = None,
+              cull_backfaces: bool = True) -> FramePlan:
+    """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work.
+    cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only."""
+    scene.validate()
+    out = scene.output
+    src = scene.source or "<scene>"
+    for name in ("width", "height"):
+        if getattr(out, name) > max_texture:
+            raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
+                             f"texture size (got {getattr(out, name)})")
+    c = scene.camera
+    aspect = out.width / out.height
+    view = cam.look_at(c.eye, c.target, c.up)
+    if c.type == "orthographic":
+        proj = cam.orthographic(c.height, aspect, c.near, c.far)
+    else:
+        proj = cam.perspective(c.fov_y, aspect, c.near, c.far)
+    frame = layout.zeros("Frame")
+    frame["projection"] = proj.T
+    e2w = np.eye(4)
+    e2w[:3, :3] = view[:3, :3].T                  # the inverse of the view's rotation
+    frame["eye_to_world"] = e2w.T
+    frame["ambient"] = _rgb(scene.ambient)
+    frame["num_lights"] = len(scene.lights)
+    frame["viewer"] = layout.VIEWER_INFINITE if scene.viewer == "infinite" else layout.VIEWER_LOCAL
+    plan = FramePlan(out.width, out.height, out.samples, tuple(out.background), view, proj, frame,
+                     light_records(scene, view))
+    for i, obj in enumerate(scene.objects):
+        t = obj.transform
+        model = cam.model_matrix(t.translate, t.rotate, t.scale)
+        mirrored = np.linalg.det(model[:3, :3]) < 0
+        mesh, key = meshes.get(scene, i, obj, bool(mirrored))
+        mv = view @ model                        # float64: large world coordinates cancel here
+        rec = layout.zeros("Object")
+        rec["model_view"] = mv.T
+        nm = np.eye(4)
+        nm[:3, :3] = cam.normal_matrix(mv)
+        rec["normal_matrix"] = nm.T
+        material = scene.materials[obj.material]
+        rec["material"] = material_record(material)
+        shading = obj.shading
+        rec["object_id"] = i
+        rec["num_vertices"] = mesh.positions.shape[0]
+        rec["num_faces"] = mesh.faces.shape[0]
+        op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, shading, material.specular_model, mv, rec)
+        lm = getattr(material, "lightmap", None)
+        if lm is not None and getattr(obj, "displacement", None) is not None:
+            raise InputError(src, f"objects[{i}].displacement", f"a displacement map and a light map (material "
+                             f"'{obj.material}') on one object are not supported together (the subdivided mesh "
+                             "has no light-map uvs)")
+        if lm is not None:
+            mesh, key = meshes.lightmap_mesh(key, mesh)
+            op.mesh, op.mesh_key = mesh, key
+            rec["num_vertices"] = mesh.positions.shape[0]
+            rec["num_faces"] = mesh.faces.shape[0]
+            lkey, limg = meshes.image(scene, f"materials.{obj.material}.lightmap.path", lm)
+            rec["lightmap_mode"] = 0 if lm.mode == "multiply" else 1
+            rec["lightmap_intensity"] = float(lm.intensity)
+            op.lightmap = {"key": lkey + (key, lm.margin), "image": meshes.dilated(lkey, limg, key, mesh, lm.margin),
+                           "mode": lm.mode}
+        t = getattr(material, "texture", None)
+        if t is not None:
+            from wgpu_illum.core.enums import WRAP_MODES
+            ikey, img = meshes.image(scene, f"materials.{obj.material}.texture.path", t)
+            uv, uvrec = uvmap_record(t, mesh)
+            rec["uvmap"] = uvrec
+            rec["tex_wrap_u"], rec["tex_wrap_v"] = WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]
+            op.texture = {"key": ikey, "image": img, "filter": t.filter, "modulate": t.modulate, "uv": uv,
+                          "wrap": (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]])}
+        dm = getattr(obj, "displacement", None)
+        if dm is not None:
+            if mesh.uvs is None:
+                raise InputError(src, f"objects[{i}].displacement", "a displacement map needs mesh uvs, "
+                                 "and this mesh has none")
+            n = 1 << int(dm.level)
+            from wgpu_illum.mesh.data import MAX_TRIANGLES
+            if mesh.faces.shape[0] * n * n > MAX_TRIANGLES:
+                raise InputError(src, f"objects[{i}].displacement.level", f"{mesh.faces.shape[0]} triangles x 4^{dm.level} "
+                                 f"= {mesh.faces.shape[0] * n * n} exceeds {MAX_TRIANGLES} (lower the level)")
+            dkey, dimg = meshes.image(scene, f"objects[{i}].displacement.path", dm)
+            level = int(dm.level)
+            if dm.adaptive:
+                level = adaptive_level(mesh, mv, proj, out.width, out.height, float(dm.tolerance), level)
+            op.displace = {"key": dkey, "image": dimg, "scale": float(dm.scale), "level": level}
+        bm = getattr(material, "bump", None)
+        if bm is not None:
+            bfield = f"materials.{obj.material}.bump"
+            if op.shading != "phong":
+                raise InputError(src, f"objects[{i}].shading", "a bump or normal map needs shading = 'phong' "
+                                 f"(a per-vertex normal perturbation is lost; material '{obj.material}') (got {op.shading!r})")
+            if mesh.uvs is None:
+                raise InputError(src, f"objects[{i}].mesh", f"{bfield} needs mesh uvs to build the tangent "
+                                 "frame, and this mesh has none")
+            bkey, bimg = meshes.image(scene, f"{bfield}.path", bm)
+            rec["bump_scale"] = float(bm.scale)
+            op.bump = {"key": bkey, "image": bimg, "kind": bm.kind}
+        e = getattr(material, "env", None)
+        if e is not None:
+            from wgpu_illum.core.enums import ENV_COMBINES
+            from wgpu_illum.images.read import load_cube
+            if op.shading != "phong":
+                raise InputError(src, f"objects[{i}].shading", "an environment map needs shading = 'phong' "
+                                 f"(per-vertex reflections smear it; material '{obj.material}') (got {op.shading!r})")
+            ekey, faces, eq = load_cube(e, scene, f"materials.{obj.material}.env", max_texture)
+            rec["env_combine"] = ENV_COMBINES[e.combine]
+            rec["env_reflectivity"] = float(e.reflectivity)
+            rec["env_refraction"] = float(e.refraction)
+            op.env = {"key": ekey, "faces": faces, "equirect": eq, "size": int(e.size)}
+        if shading == "auto":
+            from wgpu_illum.plan.auto import DEFAULT_BUDGET, choose
+            budget = getattr(scene, "auto_error", None)
+            op.shading, op.auto_predicted = choose(op, plan.lights, plan.frame,
+                                                   DEFAULT_BUDGET if budget is None else float(budget),
+                                                   meshes.spread(key, mesh))
+        if cull_backfaces:
+            op.cull_back = backface_cullable(meshes.orientation(op.mesh_key, op.mesh), bool(mirrored),
+                                             op.displace is not None, mv, proj, op.mesh)
+        plan.objects.append(op)
+    if getattr(scene, "background_env", None) is not None:
+        from wgpu_illum.images.read import load_cube
+        bkey, bfaces, beq = load_cube(scene.background_env, scene, "background_env", max_texture)
+        plan.background_env = {"key": bkey, "faces": bfaces, "equirect": beq, "size": int(scene.background_env.size)}
+    if light_cull is not None:
+        if not (light_cull >= 0 and math.isfinite(light_cull)):
+            raise InputError(src, "light_cull", f"must be a finite number >= 0 (got {light_cull})")
+        plan.light_cull = float(light_cull)
+        indices = []
+        for o in plan.objects:
+            kept, o.culled, o.cull_error = cull_lights(o, plan.lights, light_cull)
+            o.record["light_offset"] = len(indices)
+            o.record["light_count"] = len(kept)
+            indices += kept
+        plan.light_indices = np.asarray(indices + [0], dtype=np.uint32)
+    return plan

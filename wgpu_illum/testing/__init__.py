@@ -1,0 +1,1 @@
+"""Test tooling: the fuzzer and its generators (imports hypothesis). Never imported by the runtime."""
