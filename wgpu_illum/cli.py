@@ -11,23 +11,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 import time
 from pathlib import Path
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
+from wgpu_illum.core.text import size_argument
 from wgpu_illum.scene.model import SHADING_MODES
 
 
-def _size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"([0-9]+)x([0-9]+)", text.strip().lower())
-    if not m:
-        raise argparse.ArgumentTypeError(f"expected WxH, e.g. 800x600 (got {text!r})")
-    w, h = int(m.group(1)), int(m.group(2))
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise argparse.ArgumentTypeError(f"width and height must be in [1, 16384] (got {text!r})")
-    return w, h
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render a scene file to PNG or EXR")
     r.add_argument("scene", help="scene file (.toml or .json), see docs/scene-format.md")
     r.add_argument("-o", "--output", required=True, help="output image (.png: 8-bit sRGB; .exr: linear float)")
-    r.add_argument("--size", type=_size, help="override output size, WxH")
+    r.add_argument("--size", type=size_argument, help="override output size, WxH")
     r.add_argument("--shading", choices=SHADING_MODES, help="override every object's shading mode")
     r.add_argument("--samples", type=int, choices=(1, 4), help="MSAA samples")
     r.add_argument("--quiet", action="store_true", help="print only the output path")
@@ -55,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--seed", type=int, default=0)
     c = sub.add_parser("check", help="render a scene and compare every pixel with the float64 image reference")
     c.add_argument("scene")
-    c.add_argument("--size", type=_size)
+    c.add_argument("--size", type=size_argument)
     c.add_argument("--shading", choices=SHADING_MODES)
     c.add_argument("--heatmap", help="write err/bound per pixel as a PNG heat map here (log scale: "
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
@@ -67,11 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
     k.add_argument("--precision", action=argparse.BooleanOptionalAction, default=None,
                    help="precision-vs-distance table and plot (default: on with the built-in suite)")
-    k.add_argument("--size", type=_size, help="image size of the built-in and given scenes")
+    k.add_argument("--size", type=size_argument, help="image size of the built-in and given scenes")
     k.add_argument("--out", default="out/conform", help="report folder (report.json, report.md, heatmaps/)")
     t = sub.add_parser("time", help="ms per frame (render + readback) per shading mode, median of N after warm-up")
     t.add_argument("scene")
-    t.add_argument("--size", type=_size, default=(1024, 1024))
+    t.add_argument("--size", type=size_argument, default=(1024, 1024))
     t.add_argument("--frames", type=int, default=10)
     t.add_argument("--warmup", type=int, default=2)
     t.add_argument("--shading", choices=SHADING_MODES, action="append",

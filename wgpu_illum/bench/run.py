@@ -63,6 +63,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wgpu_illum.core.text import parse_size, size_argument
+
 SHADINGS = ("flat", "gouraud", "phong")      # the plotted modes; "auto" is accepted on the shading axis too
 SHADING_VALUES = SHADINGS + ("auto",)
 CULL_THRESHOLDS = (1e-3, 1e-2, 3e-2)        # light_cull thresholds of the sweeps (absolute linear intensities)
@@ -293,7 +295,7 @@ def parse_axes(items) -> dict:
             if name == "density":
                 density_segments(v)
             if name == "size":
-                v = _size(v)
+                v = parse_size(v)
             if name == "lights":
                 v = int(v)
                 if not 0 <= v <= 256:
@@ -1397,21 +1399,6 @@ def plot_peer_images(images: dict, path: str) -> str | None:
 # The command
 # ------------------------------------------------------------------------------------------------
 
-def _size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"([0-9]+)x([0-9]+)", str(text).strip().lower())
-    if not m:
-        raise ValueError(f"expected WxH, e.g. 1024x1024 (got {text!r})")
-    w, h = int(m.group(1)), int(m.group(2))
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise ValueError(f"width and height must be in [1, 16384] (got {text!r})")
-    return w, h
-
-
-def _arg_size(text):
-    try:
-        return _size(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 PEERS = ("pygfx", "gl", "numpy", "floor")
@@ -1425,7 +1412,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"instead of --sweep, the product of these axes around the base ({', '.join(AXES)}); "
                         "e.g. shading=phong,gouraud lights=1,16,256 size=512x512,2048x2048 format=rgba8unorm; "
                         "shading=phong,auto cull=none,1e-2 auto_error=4/255 (auto_error applies to auto only)")
-    p.add_argument("--size", type=_arg_size, default=(1024, 1024), help="base resolution WxH (default 1024x1024)")
+    p.add_argument("--size", type=size_argument, default=(1024, 1024), help="base resolution WxH (default 1024x1024)")
     p.add_argument("--density", default="80k", help=f"base sphere density: {', '.join(DENSITIES)} or SEGxRINGS (default 80k)")
     p.add_argument("--frames", type=int, default=9, help="timed frames per configuration (default 9)")
     p.add_argument("--warmup", type=int, default=2, help="warm-up frames before timing (default 2)")

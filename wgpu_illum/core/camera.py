@@ -64,7 +64,16 @@ def model_matrix(translate, rotate, scale) -> np.ndarray:
     return m
 
 
+def normal_matrix3(m3: np.ndarray) -> np.ndarray:
+    """The matrix taking normals through the linear map ``m3``: its inverse transpose (normals of
+    non-uniformly scaled and mirrored objects stay perpendicular and outward); for a singular
+    ``m3``, the cofactor matrix (the inverse transpose up to the vanishing determinant)."""
+    det = np.linalg.det(m3)
+    if abs(det) > 1e-300:
+        return np.linalg.inv(m3).T
+    return np.array([np.cross(m3[1], m3[2]), np.cross(m3[2], m3[0]), np.cross(m3[0], m3[1])])
+
+
 def normal_matrix(model_view: np.ndarray) -> np.ndarray:
-    """The inverse transpose of the upper 3x3 (normals of non-uniformly scaled and mirrored objects
-    stay perpendicular and outward)."""
-    return np.linalg.inv(model_view[:3, :3]).T
+    """:func:`normal_matrix3` of the upper 3x3 of a 4x4 model-view matrix."""
+    return normal_matrix3(np.asarray(model_view)[:3, :3])

@@ -14,3 +14,9 @@ SURFACES = {"plane": 0, "cylinder": 1, "sphere": 2, "box": 3}
 OMAPS = {"object_normal": 0, "surface_normal": 1, "centroid": 2}
 # how an environment sample combines with the local model (wgsl/cubemap.wgsl ENV_*)
 ENV_COMBINES = {"multiply": 0, "mix": 1, "add": 2}
+# colour spaces of image inputs: "auto" decides from the file (8/16-bit integer formats and sRGB
+# metadata: sRGB; EXR, HDR, PFM: linear)
+COLORSPACES = ("auto", "srgb", "linear")
+# how vertex normals are made: read from the file, or recomputed with one of the face weightings
+WEIGHTINGS = ("uniform", "angle", "area")
+NORMAL_MODES = ("file",) + WEIGHTINGS

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from wgpu_illum.core.enums import COLORSPACES
 from wgpu_illum.core.errors import InputError
 
-COLORSPACES = ("auto", "srgb", "linear")
 LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
 
 

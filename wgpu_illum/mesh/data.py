@@ -91,7 +91,10 @@ from pathlib import Path
 
 import numpy as np
 
+from wgpu_illum.core.camera import normal_matrix3
+from wgpu_illum.core.enums import NORMAL_MODES, WEIGHTINGS
 from wgpu_illum.core.errors import InputError, did_you_mean
+from wgpu_illum.core.text import fmt_value, one_line, show_path
 
 __all__ = [
     "MeshData",
@@ -122,9 +125,7 @@ MAX_MESH_FILE_BYTES = 2**30
 #: The largest ``segments`` / ``rings`` / ``divisions`` value a primitive accepts.
 MAX_DIVISIONS = 4096
 #: Vertex-normal weightings of :func:`vertex_normals`.
-WEIGHTINGS = ("uniform", "angle", "area")
 #: The values of an object's ``normals`` field (see :func:`prepare_mesh`).
-NORMAL_MODES = ("file",) + WEIGHTINGS
 
 # A face is zero-area when |cross| <= _DEGENERATE_REL * (longest edge)^2.
 _DEGENERATE_REL = 1e-10
@@ -465,31 +466,8 @@ def _name(prefix, key):
     return f"{prefix}.{key}" if prefix else key
 
 
-def _fmt(v, limit: int = 80):
-    """A value for "(got ...)": one printable line of at most ``limit`` characters."""
-    if isinstance(v, (list, tuple, np.ndarray)):
-        text = "[" + ", ".join(_fmt(x, limit) for x in list(v)[:limit]) + "]"
-    elif isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
-        text = str(int(v))
-    elif isinstance(v, numbers.Integral) and not isinstance(v, bool) and abs(int(v)) >= 10**30:
-        text = ("-" if v < 0 else "") + "a very large integer"
-    elif isinstance(v, str):
-        text = repr(v)
-    else:
-        text = str(v)
-        if not text.isprintable():
-            text = repr(text)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _show(path) -> str:
-    """A path for a message: as it is when printable, else escaped (repr)."""
-    text = os.fspath(path) if isinstance(path, os.PathLike) else str(path)
-    if isinstance(text, bytes):
-        text = os.fsdecode(text)
-    if not text.isprintable():
-        text = repr(text)
-    return text if len(text) <= 160 else f"{text[:90]}...{text[-60:]}"
 
 
 def check_mesh_size(n_vertices: int, n_faces: int, *, source=None, field=None, what: str = "mesh") -> None:
@@ -548,7 +526,7 @@ class _Params:
 
     def fail(self, key, what):
         raise InputError(self.source, _name(self.prefix, key),
-                         f"must be {what} (got {_fmt(self.values[key])})")
+                         f"must be {what} (got {fmt_value(self.values[key])})")
 
     def int(self, key, lo, hi=MAX_DIVISIONS):
         v = _as_int(self.values[key])
@@ -744,7 +722,7 @@ def _torus(p: _Params) -> MeshData:
     r = p.positive("minor_radius")
     if not r < R:
         raise InputError(p.source, _name(p.prefix, "minor_radius"),
-                         f"must be < major_radius = {_fmt(R)} (got {_fmt(r)})")
+                         f"must be < major_radius = {fmt_value(R)} (got {fmt_value(r)})")
     M = p.int("major_segments", 3)
     N = p.int("minor_segments", 3)
     p.cap(2 * M * N, "major_segments/minor_segments")
@@ -807,7 +785,7 @@ def make_primitive(kind: str, params: dict | None = None, *, source=None, field=
     if kind not in _BUILDERS:
         hint = did_you_mean(str(kind), _BUILDERS) if isinstance(kind, str) else ""
         raise InputError(source, _name(field, "kind"),
-                         f"unknown primitive {_fmt(kind)}{hint}; "
+                         f"unknown primitive {fmt_value(kind)}{hint}; "
                          f"allowed: {', '.join(_BUILDERS)}")
     if params is None:
         params = {}
@@ -825,16 +803,8 @@ def make_primitive(kind: str, params: dict | None = None, *, source=None, field=
 _COMMON_FORMATS = "obj, ply, stl, off, gltf, glb"
 
 
-def _one_line(text) -> str:
-    return " ".join(str(text).split())
 
 
-def _normal_matrix(m3):
-    """Matrix taking normals through the linear part m3: inv(m3).T (cofactors if singular)."""
-    det = np.linalg.det(m3)
-    if abs(det) > 1e-300:
-        return np.linalg.inv(m3).T
-    return np.array([np.cross(m3[1], m3[2]), np.cross(m3[2], m3[0]), np.cross(m3[0], m3[1])])
 
 
 def _unitize(v):
@@ -881,7 +851,7 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
       triangles, non-finite vertex positions, or face indices out of range.
     """
     path = Path(os.fspath(path))
-    shown = _show(path)
+    shown = show_path(path)
 
     def fail(message):
         raise InputError(source, field, message)
@@ -893,8 +863,8 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
     except (OSError, ValueError) as e:        # too long, a loop of links, no permission, a NUL
         reason = getattr(e, "strerror", None) or str(e)
         if getattr(e, "errno", None) in (errno.ENOTDIR, errno.ELOOP):
-            fail(f"mesh file not found: {shown} ({_one_line(reason)})")
-        fail(f"cannot access mesh file {shown}: {_one_line(reason)}")
+            fail(f"mesh file not found: {shown} ({one_line(reason)})")
+        fail(f"cannot access mesh file {shown}: {one_line(reason)}")
     if not stat.S_ISREG(st.st_mode):
         kind = ("" if stat.S_ISDIR(st.st_mode) else " (a FIFO)" if stat.S_ISFIFO(st.st_mode)
                 else " (a device)" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
@@ -908,7 +878,7 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
 
     ext = path.name.lower().rsplit(".", 1)[-1] if "." in path.name else ""
     if ext not in mesh_formats():
-        fail(f"unsupported mesh format {_fmt('.' + ext)} for {shown} (supported: {_COMMON_FORMATS})")
+        fail(f"unsupported mesh format {fmt_value('.' + ext)} for {shown} (supported: {_COMMON_FORMATS})")
 
     logger = logging.getLogger("trimesh")
     old_level = logger.level
@@ -922,7 +892,7 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
                 warnings.simplefilter("ignore")
                 scene = trimesh.load_scene(str(path), process=False)
         except Exception as e:  # trimesh raises many kinds of errors for bad files
-            fail(f"cannot read mesh file {shown}: {_one_line(f'{type(e).__name__}: {e}')}")
+            fail(f"cannot read mesh file {shown}: {one_line(f'{type(e).__name__}: {e}')}")
 
         parts = []
         for node in scene.graph.nodes_geometry:
@@ -960,7 +930,7 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
                 with np.errstate(all="ignore"):
                     v = v @ matrix[:3, :3].T + matrix[:3, 3]
                     if vn is not None:
-                        vn = vn @ _normal_matrix(matrix[:3, :3]).T
+                        vn = vn @ normal_matrix3(matrix[:3, :3]).T
                 if np.linalg.det(matrix[:3, :3]) < 0:
                     f = f[:, ::-1]
             parts.append((v, f, vn, uv))

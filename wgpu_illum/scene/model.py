@@ -62,7 +62,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Union
 
+from wgpu_illum.core.enums import COLORSPACES, NORMAL_MODES
 from wgpu_illum.core.errors import InputError, did_you_mean
+from wgpu_illum.core.text import fmt_number, fmt_value, one_line
 
 Vec3 = tuple[float, float, float]
 
@@ -73,7 +75,6 @@ TEXTURE_MODULATES = ("kd", "kd+ka")
 UV_MAPPINGS = ("mesh", "planar", "cylindrical", "spherical", "box")
 UV_OMAPS = ("object_normal", "surface_normal", "centroid")
 SPECULAR_MODELS = ("phong", "blinn")
-NORMAL_MODES = ("file", "uniform", "angle", "area")
 PRIMITIVE_KINDS = ("sphere", "plane", "box", "cylinder", "torus")
 VIEWER_MODES = ("local", "infinite")
 
@@ -308,8 +309,8 @@ class Scene:
         if not real.is_relative_to(root):
             raise InputError(self.source or "<scene>", field,
                              f"path outside the scene folder not allowed in restricted mode: "
-                             f"{_fmt(os.fspath(p), 200)} resolves to {_fmt(str(real), 200)}, outside "
-                             f"{_fmt(str(root), 200)}")
+                             f"{fmt_value(os.fspath(p), 200)} resolves to {fmt_value(str(real), 200)}, outside "
+                             f"{fmt_value(str(root), 200)}")
         return real
 
     def with_overrides(self, width: int | None = None, height: int | None = None,
@@ -350,39 +351,8 @@ def _join(path: str, name: str) -> str:
     return f"{path}.{name}" if path else name
 
 
-def _fmt_num(x) -> str:
-    x = float(x) if not isinstance(x, numbers.Integral) else x
-    if isinstance(x, numbers.Integral):
-        x = int(x)
-        return str(x) if abs(x) < 10**30 else ("-" if x < 0 else "") + "a very large integer"
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if x.is_integer() and abs(x) < 1e16:
-        return str(int(x))
-    return repr(x)
 
 
-def _fmt(v, limit: int = 80) -> str:
-    """A value roughly as the file would spell it, for "(got ...)"."""
-    if v is None:
-        text = "null"
-    elif isinstance(v, bool):
-        text = "true" if v else "false"
-    elif isinstance(v, numbers.Real):
-        text = _fmt_num(v)
-    elif isinstance(v, str):
-        text = repr(v)
-    elif isinstance(v, Path):
-        text = repr(str(v))
-    elif isinstance(v, Mapping):
-        text = "a table" if v else "an empty table"
-    elif isinstance(v, (list, tuple)) or _is_array(v):
-        text = "[" + ", ".join(_fmt(x, limit) for x in list(v)) + "]"
-    else:
-        text = f"a {type(v).__name__}"
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _fmt_choices(choices) -> str:
@@ -491,7 +461,7 @@ class _Reader:
         raise InputError(self.source, path or None, message)
 
     def expected(self, value, tp, path: str, name: str):
-        self.fail(path, f"expected {_describe(tp, name)} (got {_fmt(value)})")
+        self.fail(path, f"expected {_describe(tp, name)} (got {fmt_value(value)})")
 
     # -- dispatch ---------------------------------------------------------------------------------
     def convert(self, value, tp, path: str, name: str):
@@ -550,7 +520,7 @@ class _Reader:
     # -- the cases --------------------------------------------------------------------------------
     def table(self, value, path: str, what: str = "a table") -> Mapping:
         if not isinstance(value, Mapping):
-            self.fail(path, f"expected {what} (got {_fmt(value)})")
+            self.fail(path, f"expected {what} (got {fmt_value(value)})")
         return value
 
     def dataclass(self, value, cls, path: str, other_fields: dict | None = None):
@@ -593,9 +563,9 @@ class _Reader:
 
     def choice(self, value, choices, path: str):
         if not isinstance(value, str):
-            self.fail(path, f"expected one of {_fmt_choices(choices)} (got {_fmt(value)})")
+            self.fail(path, f"expected one of {_fmt_choices(choices)} (got {fmt_value(value)})")
         if value not in choices:
-            self.fail(path, f"must be one of {_fmt_choices(choices)} (got {_fmt(value)})"
+            self.fail(path, f"must be one of {_fmt_choices(choices)} (got {fmt_value(value)})"
                       + did_you_mean(value, choices))
         return value
 
@@ -669,15 +639,13 @@ _TOML_POSITION = re.compile(r"^(?P<msg>.*?)\s*\(at line (?P<line>\d+), column (?
 _TOML_AT_END = re.compile(r"^(?P<msg>.*?)\s*\(at end of document\)\s*$", re.S)
 
 
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
 
 
 def _value_error(e: ValueError) -> str:
     m = re.search(r"Exceeds the limit \((\d+) digits\)", str(e))
     if m:
         return f"an integer literal has more than {m.group(1)} digits"
-    return _one_line(e)
+    return one_line(e)
 
 
 def _json_object(pairs):
@@ -701,14 +669,14 @@ def _parse(text: str, suffix: str, source: str):
             m = _TOML_POSITION.match(str(e))
             if m:
                 raise InputError(source, None, f"TOML syntax error at line {m['line']}, column "
-                                 f"{m['col']}: {_one_line(m['msg'])}") from None
+                                 f"{m['col']}: {one_line(m['msg'])}") from None
             m = _TOML_AT_END.match(str(e))
             if m:
                 line = text.count("\n") + 1
                 col = len(text) - (text.rfind("\n") + 1) + 1
                 raise InputError(source, None, f"TOML syntax error at line {line}, column {col} "
-                                 f"(end of file): {_one_line(m['msg'])}") from None
-            raise InputError(source, None, f"TOML syntax error: {_one_line(e)}") from None
+                                 f"(end of file): {one_line(m['msg'])}") from None
+            raise InputError(source, None, f"TOML syntax error: {one_line(e)}") from None
         except RecursionError:
             raise InputError(source, None, "TOML syntax error: nested too deeply") from None
         except ValueError as e:           # e.g. an integer literal with too many digits
@@ -717,7 +685,7 @@ def _parse(text: str, suffix: str, source: str):
         return json.loads(text, object_pairs_hook=_json_object)
     except json.JSONDecodeError as e:
         raise InputError(source, None, f"JSON syntax error at line {e.lineno}, column {e.colno}: "
-                         f"{_one_line(e.msg)}") from None
+                         f"{one_line(e.msg)}") from None
     except _DuplicateKey as e:
         raise InputError(source, None, f"JSON error: duplicate key {e.args[0]!r}") from None
     except RecursionError:
@@ -740,7 +708,7 @@ def _read_scene_bytes(path: Path, source: str) -> bytes:
     except IsADirectoryError:
         raise InputError(source, None, "is a directory, not a scene file") from None
     except (OSError, ValueError) as e:          # ValueError: a NUL in the name
-        raise InputError(source, None, f"cannot read: {_one_line(getattr(e, 'strerror', None) or e)}") from None
+        raise InputError(source, None, f"cannot read: {one_line(getattr(e, 'strerror', None) or e)}") from None
     try:
         st = os.fstat(fd)
         if stat.S_ISDIR(st.st_mode):
@@ -763,7 +731,7 @@ def _read_scene_bytes(path: Path, source: str) -> bytes:
             raise InputError(source, None, f"file too large: more than {MAX_SCENE_BYTES} bytes")
         return b"".join(chunks)
     except OSError as e:
-        raise InputError(source, None, f"cannot read: {_one_line(e.strerror or e)}") from None
+        raise InputError(source, None, f"cannot read: {one_line(e.strerror or e)}") from None
     finally:
         os.close(fd)
 
@@ -793,7 +761,7 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths
                          f"column {col}") from None
     data = _parse(text, suffix, source)
     if not isinstance(data, dict):
-        raise InputError(source, None, f"expected a table at the top level (got {_fmt(data)})")
+        raise InputError(source, None, f"expected a table at the top level (got {fmt_value(data)})")
     return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate,
                            restrict_paths=restrict_paths)
 
@@ -864,66 +832,66 @@ class _Validator:
     def instance(self, value, cls, path: str):
         if not isinstance(value, cls):
             names = cls.__name__ if isinstance(cls, type) else " or ".join(c.__name__ for c in cls)
-            self.fail(path, f"expected a {names} (got {_fmt(value)})")
+            self.fail(path, f"expected a {names} (got {fmt_value(value)})")
 
     def number(self, value, path: str) -> float:
         if not _is_number(value):
-            self.fail(path, f"expected a number (got {_fmt(value)})")
+            self.fail(path, f"expected a number (got {fmt_value(value)})")
         x = _to_float(value)
         if not math.isfinite(x):
-            self.fail(path, f"must be finite (got {_fmt(value)})")
+            self.fail(path, f"must be finite (got {fmt_value(value)})")
         return x
 
     def integer(self, value, path: str, lo: int, hi: int) -> int:
         if not _is_number(value) or not isinstance(value, numbers.Integral):
-            self.fail(path, f"must be an integer in [{lo}, {hi}] (got {_fmt(value)})")
+            self.fail(path, f"must be an integer in [{lo}, {hi}] (got {fmt_value(value)})")
         if not lo <= value <= hi:
-            self.fail(path, f"must be an integer in [{lo}, {hi}] (got {_fmt(value)})")
+            self.fail(path, f"must be an integer in [{lo}, {hi}] (got {fmt_value(value)})")
         return int(value)
 
     def vector(self, value, n: int, path: str, what: str | None = None) -> tuple:
         if isinstance(value, (str, bytes, Mapping)) or not (
                 isinstance(value, (list, tuple)) or _is_array(value)) or len(value) != n \
                 or not all(_is_number(x) for x in list(value)):
-            self.fail(path, f"expected {what or f'{n} numbers [x, y, z]'} (got {_fmt(value)})")
+            self.fail(path, f"expected {what or f'{n} numbers [x, y, z]'} (got {fmt_value(value)})")
         out = tuple(_to_float(x) for x in list(value))
         if not all(math.isfinite(x) for x in out):
-            self.fail(path, f"must be finite (got {_fmt(value)})")
+            self.fail(path, f"must be finite (got {fmt_value(value)})")
         return out
 
     def colour(self, value, path: str, n: int = 3) -> tuple:
         what = "4 numbers [r, g, b, a]" if n == 4 else "3 numbers [r, g, b]"
         c = self.vector(value, n, path, what)
         if any(x < 0 for x in c):
-            self.fail(path, f"must be >= 0 (got {_fmt(c)})")
+            self.fail(path, f"must be >= 0 (got {fmt_value(c)})")
         if any(x > MAX_RADIANCE for x in c):
-            self.fail(path, f"components must be <= {_fmt_num(MAX_RADIANCE)} (got {_fmt(c)})")
+            self.fail(path, f"components must be <= {fmt_number(MAX_RADIANCE)} (got {fmt_value(c)})")
         return c
 
     def nonneg(self, value, path: str) -> float:
         x = self.number(value, path)
         if x < 0:
-            self.fail(path, f"must be >= 0 (got {_fmt(value)})")
+            self.fail(path, f"must be >= 0 (got {fmt_value(value)})")
         return x
 
     def in_range(self, value, path: str, lo: float, hi: float) -> float:
         x = self.number(value, path)
         if not lo <= x <= hi:
-            self.fail(path, f"must be in [{_fmt_num(lo)}, {_fmt_num(hi)}] (got {_fmt(value)})")
+            self.fail(path, f"must be in [{fmt_number(lo)}, {fmt_number(hi)}] (got {fmt_value(value)})")
         return x
 
     def nonzero(self, value, path: str) -> tuple:
         v = self.vector(value, 3, path)
         if not any(v):
-            self.fail(path, f"must be non-zero (got {_fmt(v)})")
+            self.fail(path, f"must be non-zero (got {fmt_value(v)})")
         return v
 
     def coordinates(self, v: tuple, path: str) -> tuple:
         """A position: every component in [-MAX_COORDINATE, MAX_COORDINATE] (composed with the
         camera in float64, it must still fit the GPU's float32)."""
         if any(abs(x) > MAX_COORDINATE for x in v):
-            self.fail(path, f"components must be in [-{_fmt_num(MAX_COORDINATE)}, {_fmt_num(MAX_COORDINATE)}] "
-                      f"(got {_fmt(v)})")
+            self.fail(path, f"components must be in [-{fmt_number(MAX_COORDINATE)}, {fmt_number(MAX_COORDINATE)}] "
+                      f"(got {fmt_value(v)})")
         return v
 
     def length(self, v: tuple, path: str, what: str = "length") -> float:
@@ -931,14 +899,14 @@ class _Validator:
         or longer vector would underflow or overflow to a NaN direction)."""
         n = math.hypot(*v)
         if not MIN_LENGTH <= n <= MAX_COORDINATE:
-            self.fail(path, f"{what} must be in [{_fmt_num(MIN_LENGTH)}, {_fmt_num(MAX_COORDINATE)}] "
-                      f"(got {_fmt(v)}, {what} {n:.3g})")
+            self.fail(path, f"{what} must be in [{fmt_number(MIN_LENGTH)}, {fmt_number(MAX_COORDINATE)}] "
+                      f"(got {fmt_value(v)}, {what} {n:.3g})")
         return n
 
     def choice(self, value, choices, path: str):
         if not isinstance(value, str) or value not in choices:
             hint = did_you_mean(value, choices) if isinstance(value, str) else ""
-            self.fail(path, f"must be one of {_fmt_choices(choices)} (got {_fmt(value)})" + hint)
+            self.fail(path, f"must be one of {_fmt_choices(choices)} (got {fmt_value(value)})" + hint)
         return value
 
     # -- sections ---------------------------------------------------------------------------------
@@ -951,23 +919,23 @@ class _Validator:
         if scene.auto_error is not None:
             e = self.number(scene.auto_error, "auto_error")
             if not (e >= 0):
-                self.fail("auto_error", f"must be >= 0 (got {_fmt(scene.auto_error)})")
+                self.fail("auto_error", f"must be >= 0 (got {fmt_value(scene.auto_error)})")
         self.camera(scene.camera, "camera")
         self.output(scene.output, "output")
         if not isinstance(scene.lights, (list, tuple)):
-            self.fail("lights", f"expected a list of lights (got {_fmt(scene.lights)})")
+            self.fail("lights", f"expected a list of lights (got {fmt_value(scene.lights)})")
         if len(scene.lights) > MAX_LIGHTS:
             self.fail("lights", f"at most {MAX_LIGHTS} lights are allowed (got {len(scene.lights)})")
         for i, light in enumerate(scene.lights):
             self.light(light, f"lights[{i}]")
         if not isinstance(scene.materials, Mapping):
-            self.fail("materials", f"expected a dict of materials (got {_fmt(scene.materials)})")
+            self.fail("materials", f"expected a dict of materials (got {fmt_value(scene.materials)})")
         for name, material in scene.materials.items():
             if not isinstance(name, str) or not name:
-                self.fail("materials", f"material names must be non-empty strings (got {_fmt(name)})")
+                self.fail("materials", f"material names must be non-empty strings (got {fmt_value(name)})")
             self.material(material, f"materials.{_key(name)}")
         if not isinstance(scene.objects, (list, tuple)):
-            self.fail("objects", f"expected a list of objects (got {_fmt(scene.objects)})")
+            self.fail("objects", f"expected a list of objects (got {fmt_value(scene.objects)})")
         if len(scene.objects) > MAX_OBJECTS:
             self.fail("objects", f"at most {MAX_OBJECTS} objects are allowed (got {len(scene.objects)})")
         for i, obj in enumerate(scene.objects):
@@ -985,32 +953,32 @@ class _Validator:
         far = self.number(cam.far, f"{path}.far")
         d = tuple(t - e for t, e in zip(target, eye))
         if not all(math.isfinite(x) for x in d):
-            self.fail(f"{path}.target", f"target - eye must be finite (got {_fmt(d)})")
+            self.fail(f"{path}.target", f"target - eye must be finite (got {fmt_value(d)})")
         if not any(d):
-            self.fail(f"{path}.target", f"must differ from {path}.eye (both are {_fmt(eye)})")
+            self.fail(f"{path}.target", f"must differ from {path}.eye (both are {fmt_value(eye)})")
         cross = (up[1] * d[2] - up[2] * d[1], up[2] * d[0] - up[0] * d[2], up[0] * d[1] - up[1] * d[0])
         if math.hypot(*cross) <= 1e-9 * math.hypot(*up) * math.hypot(*d):
-            self.fail(f"{path}.up", f"must not be parallel to target - eye (got up {_fmt(up)}, "
-                      f"target - eye {_fmt(d)})")
+            self.fail(f"{path}.up", f"must not be parallel to target - eye (got up {fmt_value(up)}, "
+                      f"target - eye {fmt_value(d)})")
         if cam.type == "perspective":
             if not 0 < fov_y < 180:
-                self.fail(f"{path}.fov_y", f"must be in (0, 180) degrees (got {_fmt(cam.fov_y)})")
+                self.fail(f"{path}.fov_y", f"must be in (0, 180) degrees (got {fmt_value(cam.fov_y)})")
             if fov_y < MIN_LENGTH:
-                self.fail(f"{path}.fov_y", f"must be in [{_fmt_num(MIN_LENGTH)}, 180) degrees (got {_fmt(cam.fov_y)})")
+                self.fail(f"{path}.fov_y", f"must be in [{fmt_number(MIN_LENGTH)}, 180) degrees (got {fmt_value(cam.fov_y)})")
             if near <= 0:
-                self.fail(f"{path}.near", f"must be > 0 for a perspective camera (got {_fmt(cam.near)})")
+                self.fail(f"{path}.near", f"must be > 0 for a perspective camera (got {fmt_value(cam.near)})")
         else:
             if height <= 0:
-                self.fail(f"{path}.height", f"must be > 0 for an orthographic camera (got {_fmt(cam.height)})")
+                self.fail(f"{path}.height", f"must be > 0 for an orthographic camera (got {fmt_value(cam.height)})")
             if not MIN_LENGTH <= height <= MAX_COORDINATE:
-                self.fail(f"{path}.height", f"must be in [{_fmt_num(MIN_LENGTH)}, {_fmt_num(MAX_COORDINATE)}] "
-                          f"(got {_fmt(cam.height)})")
+                self.fail(f"{path}.height", f"must be in [{fmt_number(MIN_LENGTH)}, {fmt_number(MAX_COORDINATE)}] "
+                          f"(got {fmt_value(cam.height)})")
         for name, value in (("near", near), ("far", far)):
             if abs(value) > MAX_COORDINATE:
-                self.fail(f"{path}.{name}", f"must be in [-{_fmt_num(MAX_COORDINATE)}, {_fmt_num(MAX_COORDINATE)}] "
-                          f"(got {_fmt(value)})")
+                self.fail(f"{path}.{name}", f"must be in [-{fmt_number(MAX_COORDINATE)}, {fmt_number(MAX_COORDINATE)}] "
+                          f"(got {fmt_value(value)})")
         if not far > near:
-            self.fail(f"{path}.far", f"must be > near (got far {_fmt(cam.far)}, near {_fmt(cam.near)})")
+            self.fail(f"{path}.far", f"must be > near (got far {fmt_value(cam.far)}, near {fmt_value(cam.near)})")
         self.coordinates(eye, f"{path}.eye")
         self.coordinates(target, f"{path}.target")
         self.length(d, f"{path}.target", "distance from the eye")
@@ -1022,17 +990,17 @@ class _Validator:
         self.integer(out.height, f"{path}.height", 1, MAX_IMAGE_SIZE)
         if not _is_number(out.samples) or not isinstance(out.samples, numbers.Integral) \
                 or out.samples not in MSAA_SAMPLES:
-            self.fail(f"{path}.samples", f"must be 1 or 4 (got {_fmt(out.samples)})")
+            self.fail(f"{path}.samples", f"must be 1 or 4 (got {fmt_value(out.samples)})")
         self.colour(out.background, f"{path}.background", 4)
 
     def light(self, light, path: str):
         self.instance(light, (PointLight, DirectionalLight, SpotLight), path)
         tag = _tag_of(type(light))
         if light.type != tag:
-            self.fail(f"{path}.type", f"must be {tag!r} for a {type(light).__name__} (got {_fmt(light.type)})")
+            self.fail(f"{path}.type", f"must be {tag!r} for a {type(light).__name__} (got {fmt_value(light.type)})")
         self.colour(light.color, f"{path}.color")
         if self.nonneg(light.intensity, f"{path}.intensity") > MAX_RADIANCE:
-            self.fail(f"{path}.intensity", f"must be <= {_fmt_num(MAX_RADIANCE)} (got {_fmt(light.intensity)})")
+            self.fail(f"{path}.intensity", f"must be <= {fmt_number(MAX_RADIANCE)} (got {fmt_value(light.intensity)})")
         self.colour(light.ambient, f"{path}.ambient")
         for name in ("diffuse", "specular"):
             if getattr(light, name) is not None:
@@ -1040,9 +1008,9 @@ class _Validator:
         att = self.vector(light.attenuation, 3, f"{path}.attenuation", "3 numbers [a0, a1, a2]")
         if any(a < 0 for a in att) or not sum(att) > 0:
             self.fail(f"{path}.attenuation",
-                      f"a0, a1, a2 must be >= 0 with a0 + a1 + a2 > 0 (got {_fmt(att)})")
+                      f"a0, a1, a2 must be >= 0 with a0 + a1 + a2 > 0 (got {fmt_value(att)})")
         if any(a > MAX_COORDINATE for a in att):
-            self.fail(f"{path}.attenuation", f"a0, a1, a2 must be <= {_fmt_num(MAX_COORDINATE)} (got {_fmt(att)})")
+            self.fail(f"{path}.attenuation", f"a0, a1, a2 must be <= {fmt_number(MAX_COORDINATE)} (got {fmt_value(att)})")
         if isinstance(light, (PointLight, SpotLight)):
             self.coordinates(self.vector(light.position, 3, f"{path}.position"), f"{path}.position")
         if isinstance(light, (DirectionalLight, SpotLight)):
@@ -1051,7 +1019,7 @@ class _Validator:
             cutoff = self.number(light.cutoff, f"{path}.cutoff")
             if not (0 <= cutoff <= 90 or cutoff == 180):
                 self.fail(f"{path}.cutoff", f"must be in [0, 90] degrees or exactly 180 (no cone) "
-                          f"(got {_fmt(light.cutoff)})")
+                          f"(got {fmt_value(light.cutoff)})")
             self.in_range(light.exponent, f"{path}.exponent", 0, MAX_SPOT_EXPONENT)
 
     def material(self, m: Material, path: str):
@@ -1068,17 +1036,17 @@ class _Validator:
             self.file_path(m.lightmap.path, f"{lp}.path")
             self.choice(m.lightmap.mode, ("multiply", "add"), f"{lp}.mode")
             self.in_range(m.lightmap.intensity, f"{lp}.intensity", 0, 1e6)
-            self.choice(m.lightmap.colorspace, ("auto", "srgb", "linear"), f"{lp}.colorspace")
+            self.choice(m.lightmap.colorspace, COLORSPACES, f"{lp}.colorspace")
             mg = m.lightmap.margin
             if not isinstance(mg, int) or isinstance(mg, bool) or not 0 <= mg <= 64:
-                self.fail(f"{lp}.margin", f"must be an integer in [0, 64] (got {_fmt(mg)})")
+                self.fail(f"{lp}.margin", f"must be an integer in [0, 64] (got {fmt_value(mg)})")
         if m.bump is not None:
             bp = f"{path}.bump"
             self.instance(m.bump, BumpMap, bp)
             self.file_path(m.bump.path, f"{bp}.path")
             self.choice(m.bump.kind, ("height", "normal"), f"{bp}.kind")
             self.in_range(m.bump.scale, f"{bp}.scale", -1e6, 1e6)
-            self.choice(m.bump.colorspace, ("auto", "srgb", "linear"), f"{bp}.colorspace")
+            self.choice(m.bump.colorspace, COLORSPACES, f"{bp}.colorspace")
         if m.env is not None:
             self.envmap(m.env, f"{path}.env")
 
@@ -1100,8 +1068,8 @@ class _Validator:
             else:
                 self.file_path(e.cross, f"{ep}.cross")
             if not isinstance(e.size, int) or isinstance(e.size, bool) or not 1 <= e.size <= 4096:
-                self.fail(f"{ep}.size", f"must be an integer in [1, 4096] (got {_fmt(e.size)})")
-            self.choice(e.colorspace, ("auto", "srgb", "linear"), f"{ep}.colorspace")
+                self.fail(f"{ep}.size", f"must be an integer in [1, 4096] (got {fmt_value(e.size)})")
+            self.choice(e.colorspace, COLORSPACES, f"{ep}.colorspace")
             self.choice(e.combine, ("multiply", "mix", "add"), f"{ep}.combine")
             self.in_range(e.reflectivity, f"{ep}.reflectivity", 0, 1)
             self.in_range(e.refraction, f"{ep}.refraction", 0, 10)
@@ -1109,10 +1077,10 @@ class _Validator:
     def texture(self, t: Texture, path: str):
         self.instance(t, Texture, path)
         self.file_path(t.path, f"{path}.path")
-        self.choice(t.colorspace, ("auto", "srgb", "linear"), f"{path}.colorspace")
+        self.choice(t.colorspace, COLORSPACES, f"{path}.colorspace")
         self.choice(t.filter, TEXTURE_FILTERS, f"{path}.filter")
         if not isinstance(t.wrap, (tuple, list)) or len(t.wrap) != 2:
-            self.fail(f"{path}.wrap", f"expected 2 wrap modes [u, v], each one of {_fmt_choices(TEXTURE_WRAPS)} (got {_fmt(t.wrap)})")
+            self.fail(f"{path}.wrap", f"expected 2 wrap modes [u, v], each one of {_fmt_choices(TEXTURE_WRAPS)} (got {fmt_value(t.wrap)})")
         for k, w in enumerate(t.wrap):
             self.choice(w, TEXTURE_WRAPS, f"{path}.wrap[{k}]")
         self.choice(t.modulate, TEXTURE_MODULATES, f"{path}.modulate")
@@ -1125,16 +1093,16 @@ class _Validator:
         self.length(u, f"{path}.up")
         cross = (a[1] * u[2] - a[2] * u[1], a[2] * u[0] - a[0] * u[2], a[0] * u[1] - a[1] * u[0])
         if math.hypot(*cross) <= 1e-6 * math.hypot(*a) * math.hypot(*u):
-            self.fail(f"{path}.up", f"must not be parallel to axis (got up {_fmt(t.up)}, axis {_fmt(t.axis)})")
+            self.fail(f"{path}.up", f"must not be parallel to axis (got up {fmt_value(t.up)}, axis {fmt_value(t.axis)})")
         for name in ("size", "radius"):
             v = self.number(getattr(t, name), f"{path}.{name}")
             if not (v > 0):
-                self.fail(f"{path}.{name}", f"must be > 0 (got {_fmt(getattr(t, name))})")
+                self.fail(f"{path}.{name}", f"must be > 0 (got {fmt_value(getattr(t, name))})")
 
     def object(self, obj: Object, path: str, materials: Mapping):
         self.instance(obj, Object, path)
         if obj.name is not None and not isinstance(obj.name, str):
-            self.fail(f"{path}.name", f"expected a string (got {_fmt(obj.name)})")
+            self.fail(f"{path}.name", f"expected a string (got {fmt_value(obj.name)})")
         if (obj.mesh is None) == (obj.primitive is None):
             got = "neither" if obj.mesh is None else "both"
             self.fail(path, f"exactly one of mesh / primitive must be given (got {got})")
@@ -1145,7 +1113,7 @@ class _Validator:
         if not isinstance(obj.material, str) or obj.material not in materials:
             hint = did_you_mean(obj.material, [str(k) for k in materials]) if isinstance(obj.material, str) else ""
             defined = _fmt_choices(materials) if materials else "none"
-            self.fail(f"{path}.material", f"no material named {_fmt(obj.material)} "
+            self.fail(f"{path}.material", f"no material named {fmt_value(obj.material)} "
                       f"(defined: {defined})" + hint)
         self.choice(obj.shading, SHADING_MODES, f"{path}.shading")
         if obj.displacement is not None:
@@ -1155,13 +1123,13 @@ class _Validator:
             self.in_range(obj.displacement.scale, f"{dp}.scale", -1e6, 1e6)
             lv = obj.displacement.level
             if not isinstance(lv, int) or isinstance(lv, bool) or not 0 <= lv <= 6:
-                self.fail(f"{dp}.level", f"must be an integer in [0, 6] (got {_fmt(lv)})")
+                self.fail(f"{dp}.level", f"must be an integer in [0, 6] (got {fmt_value(lv)})")
             if not isinstance(obj.displacement.adaptive, bool):
-                self.fail(f"{dp}.adaptive", f"expected true or false (got {_fmt(obj.displacement.adaptive)})")
+                self.fail(f"{dp}.adaptive", f"expected true or false (got {fmt_value(obj.displacement.adaptive)})")
             tol = self.number(obj.displacement.tolerance, f"{dp}.tolerance")
             if not tol > 0:
-                self.fail(f"{dp}.tolerance", f"must be > 0 pixels (got {_fmt(obj.displacement.tolerance)})")
-            self.choice(obj.displacement.colorspace, ("auto", "srgb", "linear"), f"{dp}.colorspace")
+                self.fail(f"{dp}.tolerance", f"must be > 0 pixels (got {fmt_value(obj.displacement.tolerance)})")
+            self.choice(obj.displacement.colorspace, COLORSPACES, f"{dp}.colorspace")
         self.choice(obj.normals, NORMAL_MODES, f"{path}.normals")
         self.transform(obj.transform, f"{path}.transform")
 
@@ -1169,17 +1137,17 @@ class _Validator:
         """A path the scene refers to: a non-empty str / PathLike without NUL that the file system
         can encode; in restricted mode, inside the scene's folder."""
         if not isinstance(value, (str, os.PathLike)):
-            self.fail(path, f"expected a non-empty file path (got {_fmt(value)})")
+            self.fail(path, f"expected a non-empty file path (got {fmt_value(value)})")
         text = os.fspath(value)
         if not isinstance(text, str) or not text:
-            self.fail(path, f"expected a non-empty file path (got {_fmt(value)})")
+            self.fail(path, f"expected a non-empty file path (got {fmt_value(value)})")
         if "\0" in text:
-            self.fail(path, f"a file path must not contain a NUL character (got {_fmt(text)})")
+            self.fail(path, f"a file path must not contain a NUL character (got {fmt_value(text)})")
         try:
             os.fsencode(text)
         except UnicodeEncodeError:
             self.fail(path, f"not a valid file name: it cannot be encoded for the file system "
-                      f"(got {_fmt(text)})")
+                      f"(got {fmt_value(text)})")
         scene = self.scene_
         if scene is not None and getattr(scene, "restrict_paths", False):
             scene.resolve_path(text, field=path)
@@ -1188,13 +1156,13 @@ class _Validator:
         self.instance(prim, Primitive, path)
         self.choice(prim.kind, PRIMITIVE_KINDS, f"{path}.kind")
         if not isinstance(prim.params, Mapping):
-            self.fail(path, f"params must be a dict (got {_fmt(prim.params)})")
+            self.fail(path, f"params must be a dict (got {fmt_value(prim.params)})")
         for k, v in prim.params.items():
             self.finite_everywhere(v, f"{path}.{_key(k)}")
 
     def finite_everywhere(self, value, path: str):
         if _is_number(value) and not math.isfinite(_to_float(value)):
-            self.fail(path, f"must be finite (got {_fmt(value)})")
+            self.fail(path, f"must be finite (got {fmt_value(value)})")
         if isinstance(value, (list, tuple)):
             for x in value:
                 self.finite_everywhere(x, path)
@@ -1208,10 +1176,10 @@ class _Validator:
         self.vector(t.rotate, 3, f"{path}.rotate", "3 numbers [x, y, z] (degrees)")
         scale = self.vector(t.scale, 3, f"{path}.scale")
         if any(s == 0 for s in scale):
-            self.fail(f"{path}.scale", f"components must be non-zero; negative ones mirror (got {_fmt(scale)})")
+            self.fail(f"{path}.scale", f"components must be non-zero; negative ones mirror (got {fmt_value(scale)})")
         if not all(MIN_LENGTH <= abs(s) <= MAX_COORDINATE for s in scale):
-            self.fail(f"{path}.scale", f"components must have a magnitude in [{_fmt_num(MIN_LENGTH)}, "
-                      f"{_fmt_num(MAX_COORDINATE)}]; negative ones mirror (got {_fmt(scale)})")
+            self.fail(f"{path}.scale", f"components must have a magnitude in [{fmt_number(MIN_LENGTH)}, "
+                      f"{fmt_number(MAX_COORDINATE)}]; negative ones mirror (got {fmt_value(scale)})")
         self.coordinates(translate, f"{path}.translate")
 
 
