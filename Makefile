@@ -6,7 +6,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 export XDG_RUNTIME_DIR ?= /tmp
 
-.PHONY: demo test setup clean fuzz bench
+.PHONY: demo test test-quick setup clean fuzz bench
 
 demo: $(STAMP)
 	@mkdir -p out
@@ -14,6 +14,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q
+
+# the quick loop: everything but the tests marked slow (see tests/conftest.py)
+test-quick: $(STAMP)
+	$(VENV)/bin/python -m pytest -q -m "not slow"
 
 # not part of the suite: long fuzzing (10^4+ cases) and the benchmark (with its optional peers)
 fuzz: $(STAMP)

@@ -1,10 +1,42 @@
-"""Shared fixtures: one GPU device per test session (adapter + device cost ~1 s on lavapipe)."""
+"""Shared fixtures: one GPU device per test session (adapter + device cost ~1 s on lavapipe).
+
+Markers (pyproject.toml): ``gpu`` - the test needs a Vulkan adapter.  A test that asks for one of the
+GPU fixtures below is marked by itself; a test that reaches the GPU another way (``wi.render``, a
+``Renderer()`` of its own, a subprocess that renders) carries the marker explicitly.  The marker is
+enforced: in a test without it, creating a GPU context fails, so ``pytest -m "not gpu"`` (the suite
+on a machine with no Vulkan driver) never touches the GPU.  ``slow`` - over about 2 s here, fixture
+included (2 cores, lavapipe): ``make test-quick`` (``pytest -m "not slow"``) is the quick loop,
+``make test`` runs everything.
+"""
 
 import os
 
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
 
 import pytest  # noqa: E402
+
+GPU_FIXTURES = {"ctx", "renderer", "pipelines_asked"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if GPU_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.gpu)
+
+
+@pytest.fixture(autouse=True)
+def _gpu_only_where_marked(request, monkeypatch):
+    """A test not marked ``gpu`` may not create a GPU context (the marker stays true)."""
+    if request.node.get_closest_marker("gpu") is not None:
+        yield
+        return
+    from wgpu_illum.gpu.context import Context
+
+    def refuse(*a, **k):
+        raise AssertionError(f"{request.node.nodeid} uses the GPU: mark it @pytest.mark.gpu or use the ctx fixture")
+    monkeypatch.setattr(Context, "__init__", refuse)
+    monkeypatch.setattr(Context, "default", classmethod(refuse))
+    yield
 
 
 @pytest.fixture(scope="session")

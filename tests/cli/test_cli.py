@@ -86,6 +86,7 @@ def assert_rendered(proc, out: Path, size: tuple[int, int]):
 # render
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.gpu
 def test_render_png(renders):
     proc, out = renders("x.png", "--size", "96x54")
     img = assert_rendered(proc, out, (96, 54))
@@ -102,6 +103,7 @@ def test_render_png(renders):
     assert img.dtype == np.float32
 
 
+@pytest.mark.gpu
 def test_render_exr_is_linear_float(renders):
     proc, out = renders("x.exr", "--size", "96x54")
     img = assert_rendered(proc, out, (96, 54))
@@ -118,6 +120,7 @@ def test_render_exr_is_linear_float(renders):
     assert img[..., :3].max() > 0.5
 
 
+@pytest.mark.gpu
 def test_png_is_the_exr_encoded(renders):
     """The same render written twice: the PNG is to_png8 of the EXR's linear values."""
     (p1, png), (p2, exr) = renders("x.png", "--size", "96x54"), renders("x.exr", "--size", "96x54")
@@ -128,6 +131,7 @@ def test_png_is_the_exr_encoded(renders):
 SHADING_RUNS = [("flat", "1"), ("gouraud", "1"), ("phong", "4")]
 
 
+@pytest.mark.gpu
 @pytest.mark.parametrize("mode, samples", SHADING_RUNS)
 def test_render_shading_and_samples(renders, mode, samples):
     proc, out = renders(f"{mode}-{samples}.exr", "--size", "64x48", "--shading", mode,
@@ -138,6 +142,7 @@ def test_render_shading_and_samples(renders, mode, samples):
     assert not np.all(img == img[0, 0], axis=-1).all()
 
 
+@pytest.mark.gpu
 def test_shading_modes_differ(renders):
     imgs = {m: read_image(renders(f"{m}-{s}.exr", "--size", "64x48", "--shading", m,
                                   "--samples", s, "--quiet")[1]) for m, s in SHADING_RUNS}
@@ -181,6 +186,7 @@ shading = "flat"
 """
 
 
+@pytest.mark.gpu
 def test_relative_mesh_path_resolves_against_scene_folder(gpu, tmp_path):
     scene_dir = tmp_path / "project" / "scenes" / "sub"
     (scene_dir / "meshes").mkdir(parents=True)
@@ -206,6 +212,7 @@ def test_relative_mesh_path_resolves_against_scene_folder(gpu, tmp_path):
 # info
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.gpu
 def test_info(gpu):
     proc = cli("info")
     assert proc.returncode == 0, proc.stderr
@@ -216,6 +223,7 @@ def test_info(gpu):
     assert any(l.strip().startswith("max-texture-dimension-2d:") for l in lines)
 
 
+@pytest.mark.gpu
 def test_info_json(gpu, info_json):
     info = json.loads(info_json.stdout)
     for key in ("adapter", "backend", "adapter_type", "vendor", "description"):

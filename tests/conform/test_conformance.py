@@ -112,6 +112,7 @@ for mode in ("flat", "gouraud", "phong"):
 """
 
 
+@pytest.mark.gpu
 def test_bit_identical_across_processes():
     scene = str(ROOT / "assets" / "scenes" / "default.toml")
     outs = [subprocess.run([sys.executable, "-c", _RENDER, scene], capture_output=True, text=True, check=True,

@@ -72,6 +72,7 @@ def test_plan_culls_only_closed_objects_seen_from_outside():
     assert not any(o.cull_back for o in make_plan(_scene(), MeshCache(), cull_backfaces=False).objects)
 
 
+@pytest.mark.gpu
 @pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
 @pytest.mark.parametrize("scale", [(1, 1, 1), (1, -1, 1)])
 def test_culling_changes_no_pixel(shading, scale):
@@ -102,6 +103,7 @@ def test_culling_changes_no_pixel(shading, scale):
     assert cmp["full_mismatch"] == 0 and cmp["empty_mismatch"] == 0, cmp
 
 
+@pytest.mark.gpu
 def test_culling_is_not_applied_when_the_camera_is_inside():
     from wgpu_illum.gpu.context import Context
     scene = _scene(eye=(-0.8, 0.0, 0.3))

@@ -45,6 +45,7 @@ def long_run(ctx):
     return r, samples
 
 
+@pytest.mark.slow
 def test_1000_frames_without_memory_growth(long_run):
     r, samples = long_run
     by_frame = {s["frame"]: s for s in samples}
@@ -55,6 +56,7 @@ def test_1000_frames_without_memory_growth(long_run):
     assert r.frames >= FRAMES
 
 
+@pytest.mark.slow
 def test_1000_frames_without_gpu_object_growth(long_run):
     r, samples = long_run
     after_warmup = [s for s in samples if s["frame"] >= WARMUP]
@@ -118,6 +120,7 @@ def test_light_kind_changes_compile_once(ctx):
         {k: settled[k] for k in ("shader_modules", "pipelines")}
 
 
+@pytest.mark.gpu
 def test_rss_reader():
     assert 10 * 2**20 < rss_bytes() < 64 * 2**30
     assert set(native_counts()) >= {"Buffer", "Texture", "BindGroup"}
@@ -221,6 +224,7 @@ def _in_subprocess(body: str) -> subprocess.CompletedProcess:
                           env={**os.environ, "XDG_RUNTIME_DIR": "/tmp", "RUST_BACKTRACE": "0"})
 
 
+@pytest.mark.gpu
 def test_device_loss_is_a_gpu_error():
     proc = _in_subprocess("r.ctx.device.destroy()\n")
     assert "RESULT GPUError" in proc.stdout and "lost" in proc.stdout.lower(), (proc.returncode, proc.stdout, proc.stderr[-500:])
@@ -228,6 +232,7 @@ def test_device_loss_is_a_gpu_error():
 
 @pytest.mark.xfail(strict=True, reason="a destroyed buffer used by a cached bind group: wgpu-native "
                    "panics in wgpuQueueSubmit (handle_error_fatal) and aborts the process")
+@pytest.mark.gpu
 def test_destroyed_buffer_before_submit_is_a_gpu_error():
     proc = _in_subprocess("""
         for m in r._mesh_buffers.values():

@@ -162,6 +162,7 @@ def test_deterministic_frames(renderer):
     assert a.tobytes() == b.tobytes()
 
 
+@pytest.mark.gpu
 def test_api_render_and_empty_scene():
     img = wi.render(Scene(output=Output(width=8, height=4, background=(0.25, 0.5, 0.75, 1.0))))
     assert img.shape == (4, 8, 4) and img.dtype == np.float32
@@ -323,6 +324,7 @@ def test_flat_varyings_give_the_same_image(monkeypatch, pipelines_asked, n_light
 
 @pytest.mark.parametrize("scene_file", ["textures.toml", "bump.toml", "envmap.toml", "lightmap.toml",
                                         "displacement.toml", "default.toml"])
+@pytest.mark.gpu
 def test_flat_varyings_beside_the_map_varyings(monkeypatch, scene_file):
     """With texture, bump, environment and light maps (their varyings at locations 2-8) and MSAA
     (default.toml), flat lights and material give the uniform loads' image."""
@@ -336,6 +338,7 @@ def test_flat_varyings_beside_the_map_varyings(monkeypatch, scene_file):
     np.testing.assert_allclose(flat.color, plain.color, rtol=2.5e-7, atol=1e-7)
 
 
+@pytest.mark.gpu
 def test_flat_varyings_stay_within_the_device_limit(monkeypatch):
     """The renderer adds FLAT_LIGHTS / FLAT_MATERIAL only where every location they take is below
     the device's max-inter-stage-shader-variables, and only to specialised passes; the default
@@ -362,6 +365,7 @@ def test_flat_varyings_stay_within_the_device_limit(monkeypatch):
     assert feats == set()
 
 
+@pytest.mark.gpu
 def test_flat_varyings_only_for_objects_of_large_triangles():
     """Flat varyings cost the rasteriser's set-up per triangle and save uniform loads per
     fragment: an object gets them when plan.pixels_per_triangle (its projected bounding box over
@@ -504,6 +508,7 @@ def test_uniform_lights_match_storage_lights(monkeypatch, pipelines_asked):
     assert np.abs(a - b).max() <= 1e-6
 
 
+@pytest.mark.gpu
 def test_few_lights_after_many_on_one_renderer():
     """A renderer that held 1024 lights (a 96 KiB light buffer, beyond the 64 KiB uniform binding
     limit) then draws a 3-light scene: the uniform binding covers the first UNIFORM_LIGHTS_MAX

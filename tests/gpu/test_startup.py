@@ -43,6 +43,7 @@ def _probe(disable: bool) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_speedup_parses_types_exactly_as_cffi():
     fast, slow = _probe(False), _probe(True)
     assert fast["applied"] is True           # the patch applies to the cffi this project installs
@@ -51,6 +52,8 @@ def test_speedup_parses_types_exactly_as_cffi():
     assert fast["types"] == slow["types"]
 
 
+@pytest.mark.slow
+@pytest.mark.gpu
 def test_cold_start_measurement(tmp_path):
     """coldstart.measure times fresh render processes per condition and reports against 2 s."""
     from wgpu_illum.bench import coldstart
@@ -64,6 +67,7 @@ def test_cold_start_measurement(tmp_path):
     assert "target <= 2.0 s" in lines[0] and ("met" in lines[0] or "MISSED" in lines[0])
 
 
+@pytest.mark.gpu
 def test_f16_probe_measures_both_precisions():
     """The f16 probe times the same pass in f32 and f16 and compares them: f16's error on a
     (N.H)^64 highlight is of the order n u = 64 * 2^-11 = 3 %, far above f32's."""

@@ -124,6 +124,7 @@ def test_gouraud_pass_only_when_needed(ctx):
     assert any(k[0] == "cs_shade_vertices" and "HAS_SPOT" in k[1] for k in ctx._pipelines)
 
 
+@pytest.mark.gpu
 def test_no_adapter_message_names_the_packages(monkeypatch):
     import wgpu
     from wgpu_illum.gpu import context as gpu

@@ -23,12 +23,14 @@ def seeded_run(ctx):
     return fuzz.run(CASES, derandomize=True, shrink=True, time_limit=30.0)
 
 
+@pytest.mark.slow
 def test_seeded_fuzz_cases_render_or_fail_cleanly(seeded_run):
     stats = seeded_run
     assert stats.tried >= CASES
     assert not stats.crashes, [(o.kind, o.detail[:300]) for _, o in stats.crashes[:5]]
 
 
+@pytest.mark.slow
 def test_seeded_fuzz_is_not_vacuous(seeded_run):
     """The mix reaches every flavour, both formats, renders and many kinds of rejection."""
     stats = seeded_run
@@ -42,6 +44,7 @@ def test_seeded_fuzz_is_not_vacuous(seeded_run):
     assert len(stats.rejected) >= 8, stats.summary()
 
 
+@pytest.mark.slow
 def test_no_python_warnings_reach_stderr(seeded_run):
     """Warnings (numpy overflow in a cast, trimesh's parsers) would break the one-line contract."""
     assert not seeded_run.warnings, seeded_run.warnings.most_common(5)
