@@ -16,14 +16,7 @@ struct DisplaceParams {
     _pad: u32,
 }
 
-@group(0) @binding(0) var<uniform> params: DisplaceParams;
-@group(0) @binding(1) var<storage, read> positions: array<f32>;
-@group(0) @binding(2) var<storage, read> normals: array<f32>;
-@group(0) @binding(3) var<storage, read> uvs: array<f32>;
-@group(0) @binding(4) var<storage, read> derivs: array<f32>;
-@group(0) @binding(5) var<storage, read> indices: array<u32>;
-@group(0) @binding(6) var height: texture_2d<f32>;
-@group(0) @binding(7) var<storage, read_write> out_vertices: array<f32>;   // p (3), n (3), uv (2)
+#include "bindings/displace.wgsl"
 
 
 fn pos(a: u32) -> vec3f { return vec3f(positions[3u * a], positions[3u * a + 1u], positions[3u * a + 2u]); }
@@ -65,7 +58,7 @@ fn edge_point(ia: u32, ib: u32, k: u32, n: u32) -> Corner {
     return lerp_corner(corner(ib), corner(ia), f32(n - k) / f32(n));
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cs_displace(@builtin(global_invocation_id) gid: vec3u) {
     let n = params.n;
     let per_face = (n + 1u) * (n + 2u) / 2u;

@@ -2,22 +2,10 @@
 // on the GPU.  u = atan2(x, -z) / 2pi + 1/2 (longitude, 0 at -z), v = acos(y) / pi (latitude, 0
 // up); bilinear, u wrapping, v clamped.  Twin: equirect_to_cube in wgpu_illum/reference/cubemap.py.
 
-@group(0) @binding(0) var src: texture_2d<f32>;
-@group(0) @binding(1) var dst: texture_storage_2d_array<rgba32float, write>;
+#include "bindings/equirect.wgsl"
 
-const INV_TWO_PI: f32 = 0.15915494309189535;
-const INV_PI: f32 = 0.3183098861837907;
-
-fn face_direction(face: u32, s: f32, t: f32) -> vec3f {
-    switch face {
-        case 0u: { return vec3f(1.0, -t, -s); }
-        case 1u: { return vec3f(-1.0, -t, s); }
-        case 2u: { return vec3f(s, 1.0, t); }
-        case 3u: { return vec3f(s, -1.0, -t); }
-        case 4u: { return vec3f(s, -t, 1.0); }
-        default: { return vec3f(-s, -t, -1.0); }
-    }
-}
+#include "constants.wgsl"
+#include "cube_faces.wgsl"
 
 fn src_texel(ij: vec2i) -> vec4f {
     let size = vec2i(textureDimensions(src));
@@ -25,7 +13,7 @@ fn src_texel(ij: vec2i) -> vec4f {
     return textureLoad(src, vec2i(x, clamp(ij.y, 0, size.y - 1)), 0);
 }
 
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(WORKGROUP_SIZE_2D, WORKGROUP_SIZE_2D)
 fn cs_equirect_to_cube(@builtin(global_invocation_id) gid: vec3u) {
     let n = textureDimensions(dst).x;
     if gid.x >= n || gid.y >= n {

@@ -2,9 +2,9 @@
 // source footprint of each destination texel (2x2 texels for even sizes; up to 3x3 with
 // fractional weights for odd ones, so odd sizes do not shift the image).
 // Twin: downsample() in wgpu_illum/reference/texture.py.
+#include "constants.wgsl"
 
-@group(0) @binding(0) var src: texture_2d<f32>;
-@group(0) @binding(1) var dst: texture_storage_2d<rgba32float, write>;
+#include "bindings/mipmap.wgsl"
 
 // In units of 1/dsize source texels, destination texel x covers [x S, (x + 1) S) of the source
 // (S the source size) and source texel i covers [i D, (i + 1) D) (D the destination size): the
@@ -16,7 +16,7 @@ fn overlap(i: u32, lo: u32, hi: u32, d: u32) -> u32 {
     return select(0u, b - a, b > a);
 }
 
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(WORKGROUP_SIZE_2D, WORKGROUP_SIZE_2D)
 fn cs_downsample(@builtin(global_invocation_id) gid: vec3u) {
     let dsize = textureDimensions(dst);
     if gid.x >= dsize.x || gid.y >= dsize.y {

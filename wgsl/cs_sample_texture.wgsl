@@ -4,13 +4,11 @@
 
 override WRAP_U: u32 = 0u;
 override WRAP_V: u32 = 0u;
-override FILTER: u32 = 1u;          // 0 nearest (level 0), 1 bilinear (level 0), 2 trilinear (lod)
+override FILTER: u32 = FILTER_BILINEAR;   // FILTER_NEAREST, _BILINEAR (both level 0), _TRILINEAR (lod)
 
-@group(0) @binding(0) var tex: texture_2d<f32>;
-@group(0) @binding(1) var<storage, read> queries: array<vec4f>;
-@group(0) @binding(2) var<storage, read_write> results: array<vec4f>;
+#include "bindings/sample_texture.wgsl"
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cs_sample_texture(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
     if i >= arrayLength(&queries) {
@@ -19,9 +17,9 @@ fn cs_sample_texture(@builtin(global_invocation_id) gid: vec3u) {
     let q = queries[i];
     let wrap = vec2u(WRAP_U, WRAP_V);
     var c: vec4f;
-    if FILTER == 0u {
+    if FILTER == FILTER_NEAREST {
         c = sample_nearest(tex, 0, q.xy, wrap);
-    } else if FILTER == 1u {
+    } else if FILTER == FILTER_BILINEAR {
         c = sample_bilinear(tex, 0, q.xy, wrap);
     } else {
         c = sample_trilinear(tex, q.z, q.xy, wrap);

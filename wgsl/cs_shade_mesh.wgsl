@@ -4,7 +4,7 @@
 #include "mesh_common.wgsl"
 #include "light_loop.wgsl"
 
-@group(1) @binding(4) var<storage, read_write> colors: array<vec4f>;
+#include "bindings/shaded_colors.wgsl"
 
 // Without a texture: I.  With one (SPLIT_TERMS): the terms apart, emission left out, so the render
 // pass can modulate the ambient and diffuse parts per fragment (render_mesh.wgsl: combine_split).
@@ -28,7 +28,7 @@ fn store_shading(k: u32, r: ReflectedLight) {
 
 #if SHADING_GOURAUD
 // Gouraud: I at each vertex, from its (file or averaged) vertex normal.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cs_shade_vertices(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
     if i >= object.num_vertices {
@@ -43,7 +43,7 @@ fn cs_shade_vertices(@builtin(global_invocation_id) gid: vec3u) {
 #if SHADING_FLAT
 // Flat: I once per face, at its centroid, with its geometric normal (from the eye-space corner
 // positions; the CPU reverses the winding of mirrored objects so the normal stays outward).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cs_shade_faces(@builtin(global_invocation_id) gid: vec3u) {
     let f = gid.x;
     if f >= object.num_faces {

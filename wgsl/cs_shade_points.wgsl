@@ -4,11 +4,9 @@
 #include "bindings_frame.wgsl"
 #include "light_loop.wgsl"
 
-@group(1) @binding(0) var<storage, read> points: array<ShadePoint>;
-@group(1) @binding(1) var<storage, read> materials: array<Material>;
-@group(1) @binding(2) var<storage, read_write> terms: array<ShadeTerms>;
+#include "bindings/shade_points.wgsl"
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cs_shade_points(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
     if i >= arrayLength(&points) {

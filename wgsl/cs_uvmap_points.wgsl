@@ -1,11 +1,9 @@
 // cs_uvmap_points.wgsl - intermediate_uv on arrays of (P, N), for conformance against the twin.
 #include "uvmap.wgsl"
 
-@group(0) @binding(0) var<uniform> mapping: UvMapping;
-@group(0) @binding(1) var<storage, read> pn: array<vec4f>;          // P, N interleaved
-@group(0) @binding(2) var<storage, read_write> uvs: array<vec4f>;   // (u, v, face or 0, 0)
+#include "bindings/uvmap_points.wgsl"
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn cs_uvmap_points(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
     if 2u * i + 1u >= arrayLength(&pn) {

@@ -5,9 +5,7 @@
 // is filtered explicitly (bilinear within the face, clamped at its edges) so the float64 twin
 // (wgpu_illum/reference/cubemap.py) can bound it.
 
-const ENV_MULTIPLY: u32 = 0u;   // matches ENV_COMBINES in wgpu_illum/reference/cubemap.py
-const ENV_MIX: u32 = 1u;
-const ENV_ADD: u32 = 2u;
+#include "constants.wgsl"
 
 // (face, s, t) of a direction: s, t in [0, 1] across the face (Vulkan "Cube Map Face Selection").
 fn cube_face_st(d: vec3f) -> vec3f {

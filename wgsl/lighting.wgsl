@@ -9,10 +9,7 @@
 // wgpu_illum/reference/lighting.py; keep them term-by-term parallel.
 
 #include "layout.wgsl"
-
-// Denominator floor of the radial attenuation: f_rad <= 1e6.  Keeps a light at the shaded
-// point with a0 = 0 finite.  Matches ATTEN_DENOM_MIN in wgpu_illum/reference/lighting.py.
-const ATTEN_DENOM_MIN: f32 = 1e-6;
+#include "constants.wgsl"
 
 // The light arriving at a point from one light.
 struct IncidentLight {
@@ -42,7 +39,7 @@ struct ReflectedLight {
 // which lavapipe flushes to zero) and huge ones (|v|^2 overflow) exact in direction.
 fn safe_normalize(v: vec3f) -> vec3f {
     let m = max(max(abs(v.x), abs(v.y)), abs(v.z));
-    if !(m > 0.0) || m > 3.0e38 {
+    if !(m > 0.0) || m > F32_MAX_SAFE {
         return vec3f(0.0);
     }
     let u = v / m;

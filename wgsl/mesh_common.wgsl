@@ -3,25 +3,16 @@
 //
 // Positions and normals are tight f32 triples (an array<vec3f> would have a 16-byte stride).
 #include "layout.wgsl"
+#include "constants.wgsl"
 
-@group(1) @binding(0) var<uniform> object: Object;
-@group(1) @binding(1) var<storage, read> positions: array<f32>;
-#if NEEDS_NORMALS
-@group(1) @binding(2) var<storage, read> normals: array<f32>;
-#endif
-#if NEEDS_INDICES
-@group(1) @binding(3) var<storage, read> indices: array<u32>;
-#endif
+// object, positions, and what the features use of normals, indices, uvs, the maps, derivs and
+// uvs2 (declared in wgpu_illum/gpu/bindings.py, set "object")
+#include "bindings/object.wgsl"
 
 #if UV_MESH
-@group(1) @binding(5) var<storage, read> uvs: array<f32>;
-
 fn fetch_uv(i: u32) -> vec2f {
     return vec2f(uvs[2u * i], uvs[2u * i + 1u]);
 }
-#endif
-#if HAS_TEXTURE
-@group(1) @binding(6) var base_texture: texture_2d<f32>;
 #endif
 #if HAS_TEXTURE
 #include "textures.wgsl"
@@ -34,10 +25,7 @@ fn fetch_uv(i: u32) -> vec2f {
 #include "uvmap.wgsl"
 #endif
 #if HAS_BUMP
-// per-vertex surface derivatives dP/du, dP/dv (object space), tight f32 sextuples
-@group(1) @binding(8) var<storage, read> derivs: array<f32>;
-@group(1) @binding(9) var bump_texture: texture_2d<f32>;
-
+// derivs: per-vertex surface derivatives dP/du, dP/dv (object space), tight f32 sextuples
 fn fetch_pu(i: u32) -> vec3f {
     return vec3f(derivs[6u * i], derivs[6u * i + 1u], derivs[6u * i + 2u]);
 }
@@ -53,8 +41,6 @@ fn eye_vector(v: vec3f) -> vec3f {
 #include "bump.wgsl"
 #endif
 #if HAS_LIGHTMAP
-@group(1) @binding(10) var<storage, read> uvs2: array<f32>;
-@group(1) @binding(11) var lightmap_texture: texture_2d<f32>;
 #include "textures.wgsl"
 
 fn fetch_uv2(i: u32) -> vec2f {
@@ -65,14 +51,13 @@ fn fetch_uv2(i: u32) -> vec2f {
 // Bilinear on level 0, clamped; the map was dilated around its charts on the CPU.
 fn apply_lightmap(color: vec3f, base: vec3f, uv2: vec2f) -> vec3f {
     let l = sample_bilinear(lightmap_texture, 0, uv2, vec2u(WRAP_CLAMP, WRAP_CLAMP)).rgb * object.lightmap_intensity;
-    if object.lightmap_mode == 0u {
+    if object.lightmap_mode == LIGHTMAP_MULTIPLY {
         return color * l;
     }
     return color + base * l;
 }
 #endif
 #if HAS_ENV
-@group(1) @binding(7) var env_map: texture_2d_array<f32>;
 #include "cubemap.wgsl"
 #endif
 

@@ -4,8 +4,7 @@
 #include "layout.wgsl"
 #include "cubemap.wgsl"
 
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var env_map: texture_2d_array<f32>;
+#include "bindings/background.wgsl"
 
 struct BackgroundVarying {
     @builtin(position) clip: vec4f,

@@ -3,6 +3,7 @@
 // re-shades on the CPU.  Every pair positions vertices with the same clip_position(eye_position()).
 #include "bindings_frame.wgsl"
 #include "mesh_common.wgsl"
+#include "bindings/stored_colors.wgsl"
 
 #if SHADING_PHONG
 #include "light_loop.wgsl"
@@ -190,8 +191,7 @@ fn combine_split(amb: vec3f, dif: vec3f, spe: vec3f, tex: vec3f) -> vec4f {
 #if !VISIBILITY
 // Gouraud and flat share one varying layout and one fragment: the intensity the compute pass stored
 // (per vertex, interpolated; or per face, flat), or with a texture its split terms, then the
-// per-fragment maps.
-@group(1) @binding(4) var<storage, read> colors: array<vec4f>;
+// per-fragment maps; `colors`: bindings/stored_colors.wgsl.
 
 struct StoredVarying {
     @builtin(position) clip: vec4f,

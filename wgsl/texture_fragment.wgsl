@@ -26,7 +26,7 @@ fn texture_lod(uv: vec2f, p_obj: vec3f, size: vec2f) -> f32 {
     }
     if surf == SURFACE_BOX {
         let k = size / object.uvmap.size;
-        return log2(max(max(length(dpx) * max(k.x, k.y), length(dpy) * max(k.x, k.y)), 1e-30));
+        return log2(max(max(length(dpx) * max(k.x, k.y), length(dpy) * max(k.x, k.y)), LOD_RHO_MIN));
     }
 #endif
     return mip_lod(dx, dy, size);

@@ -6,10 +6,7 @@
 // wgpu_illum/reference/texture.py can bound it.  Textures are linear rgba32float (sRGB images are
 // decoded on the CPU); texel (i, j) has its centre at ((i + 0.5) / W, (j + 0.5) / H), v down.
 
-const WRAP_REPEAT: u32 = 0u;   // matches WRAP_MODES in wgpu_illum/reference/texture.py
-const WRAP_CLAMP: u32 = 1u;
-const WRAP_MIRROR: u32 = 2u;
-const UV_LIMIT: f32 = 4194304.0;   // 2^22: beyond, f32 has no fractional texel position left
+#include "constants.wgsl"
 
 // The texel index i of an axis of n texels under a wrap mode.
 fn wrap_index(i: i32, n: i32, mode: u32) -> i32 {
@@ -80,5 +77,5 @@ fn sample_trilinear(t: texture_2d<f32>, lod: f32, uv: vec2f, wrap: vec2u) -> vec
 // (the OpenGL/Vulkan rho = max(|d(uv)/dx|, |d(uv)/dy|) scaled by the level-0 size).
 fn mip_lod(duv_dx: vec2f, duv_dy: vec2f, size: vec2f) -> f32 {
     let rho = max(length(duv_dx * size), length(duv_dy * size));
-    return log2(max(rho, 1e-30));
+    return log2(max(rho, LOD_RHO_MIN));
 }

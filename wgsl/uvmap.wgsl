@@ -12,16 +12,7 @@
 // wgpu_illum/reference/uvmap.py, function for function.
 
 #include "layout.wgsl"
-
-const SURFACE_PLANE: u32 = 0u;      // matches SURFACES in wgpu_illum/reference/uvmap.py
-const SURFACE_CYLINDER: u32 = 1u;
-const SURFACE_SPHERE: u32 = 2u;
-const SURFACE_BOX: u32 = 3u;
-const OMAP_OBJECT_NORMAL: u32 = 0u; // matches OMAPS in wgpu_illum/reference/uvmap.py
-const OMAP_SURFACE_NORMAL: u32 = 1u;
-const OMAP_CENTROID: u32 = 2u;
-const INV_TWO_PI: f32 = 0.15915494309189535;
-const INV_PI: f32 = 0.3183098861837907;
+#include "constants.wgsl"
 
 fn to_local(m: UvMapping, v: vec3f) -> vec3f {
     return vec3f(dot(v, m.axis_u), dot(v, m.axis_v), dot(v, m.axis_w));
@@ -114,7 +105,7 @@ fn surface_point(m: UvMapping, p: vec3f, n: vec3f) -> vec3f {
         let t1 = (vec3f(m.radius) - q) * inv;
         let t2 = (vec3f(-m.radius) - q) * inv;
         let tmax = min(min(max(t1.x, t2.x), max(t1.y, t2.y)), max(t1.z, t2.z));
-        if tmax >= 0.0 && tmax < 3.0e38 {
+        if tmax >= 0.0 && tmax < F32_MAX_SAFE {
             return q + tmax * d;
         }
     }

@@ -444,18 +444,18 @@ def test_flat_varying_locations_match_the_renderer():
 
 
 def test_uniform_light_array_matches_the_limits():
-    """bindings_frame.wgsl's uniform array<Light, N> holds UNIFORM_LIGHTS_MAX lights, within
+    """The frame's uniform array<Light, N> holds UNIFORM_LIGHTS_MAX lights, within
     WebGPU's guaranteed 64 KiB uniform binding and at least the fixed-count slots; one
     LIGHT_KIND_i override per fixed light."""
     import re
 
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.shaders import read_source
-    assert "var<uniform> lights: array<Light, UNIFORM_LIGHTS_MAX>;" in read_source("bindings_frame.wgsl")
+    assert "var<uniform> lights: array<Light, UNIFORM_LIGHTS_MAX>;" in read_source("bindings/frame.wgsl")
     m = re.search(r"const UNIFORM_LIGHTS_MAX: u32 = (\d+)u;", read_source("layout.wgsl"))
     assert m and int(m.group(1)) == R.UNIFORM_LIGHTS_MAX >= R.FIXED_LIGHT_COUNT_MAX
     assert R.UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize <= 65536 < (R.UNIFORM_LIGHTS_MAX + 1) * layout.dtype("Light").itemsize
-    loop = read_source("bindings_frame.wgsl")
+    loop = read_source("fixed_light_kinds.wgsl")
     kinds = sorted(int(i) for i in re.findall(r"override LIGHT_KIND_(\d+): u32", loop))
     assert kinds == list(range(R.FIXED_LIGHT_COUNT_MAX))
     assert sorted(int(i) for i in re.findall(r"return LIGHT_KIND_(\d+);", loop)) == kinds

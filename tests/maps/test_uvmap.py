@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from wgpu_illum.core import layout
+from wgpu_illum.core.constants import workgroups
+from wgpu_illum.gpu import bindings
 from wgpu_illum.reference import uvmap as U
 
 EPS = 2.0 ** -23
@@ -24,10 +26,9 @@ def _run(ctx, m, pn):
     n = pn.shape[0]
     ub, pb = ctx.buffer(m, S.UNIFORM), ctx.buffer(pn, S.STORAGE)
     ob = ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
-    bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=[
-        {"binding": 0, "resource": {"buffer": ub}}, {"binding": 1, "resource": {"buffer": pb}},
-        {"binding": 2, "resource": {"buffer": ob}}])
-    ctx.run_compute(pipe, [bg], (n + 63) // 64, "cs_uvmap_points")
+    bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
+        "cs_uvmap_points.wgsl", 0, (), {"mapping": ub, "pn": pb, "uvs": ob}))
+    ctx.run_compute(pipe, [bg], workgroups(n), "cs_uvmap_points")
     return np.frombuffer(ctx.read_buffer(ob), np.float32).reshape(n, 4).astype(np.float64)
 
 

@@ -18,6 +18,7 @@ import pytest
 
 from wgpu_illum.mesh import data as meshmod
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.constants import workgroups
 from wgpu_illum.testing.fuzz import write_mesh
 from wgpu_illum.mesh.data import (MAX_INDEX, MAX_TRIANGLES, MAX_VERTICES, check_mesh_size, load_mesh, make_primitive, prepare_mesh)
 
@@ -168,7 +169,7 @@ def test_limits_fit_webgpu_guaranteed_limits(ctx):
         for n in (MAX_VERTICES, MAX_TRIANGLES):
             assert 16 * n <= binding                  # colours: vec4<f32> per vertex / face
             assert 12 * n <= binding                  # positions, normals, indices
-            assert (n + 63) // 64 <= groups
+            assert workgroups(n) <= groups
 
 
 def test_primitive_over_the_cap_is_refused_before_building():

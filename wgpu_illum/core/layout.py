@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# the values of the enumerated fields (Light.kind, Material.specular_model, Frame.viewer), defined in
+# core/enums.py and read by many as layout.LIGHT_SPOT etc. beside the dtypes they fill
+from wgpu_illum.core.enums import (LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT,  # noqa: F401
+                                   SPECULAR_BLINN, SPECULAR_PHONG, VIEWER_INFINITE, VIEWER_LOCAL)
+
 # wgsl type -> (numpy base, shape, align, size)   (WGSL spec, "Alignment and Size")
 _SCALARS = {
     "f32": (np.float32, (), 4, 4),
@@ -23,13 +28,6 @@ _SCALARS = {
     "mat4x4f": (np.float32, (4, 4), 16, 64),   # column-major: dtype field [c][r]
 }
 
-LIGHT_POINT = 0        # matches the constants of the same name in wgsl/lighting.wgsl
-LIGHT_DIRECTIONAL = 1
-LIGHT_SPOT = 2
-SPECULAR_PHONG = 0
-SPECULAR_BLINN = 1
-VIEWER_LOCAL = 0
-VIEWER_INFINITE = 1
 
 # All vectors of the lighting structs are in eye space (camera at the origin looking down -z).
 STRUCTS: dict[str, list[tuple[str, str]]] = {
@@ -77,14 +75,14 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # this object's lights when light culling is on (feature LIGHT_LIST): the light buffer's
         # records [offset, offset + count), copies of plan.lights[plan.light_indices[offset ..]]
         ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
-        # base-colour texture (feature HAS_TEXTURE): wrap modes (WRAP_* of textures.wgsl) and, for
+        # base-colour texture (feature HAS_TEXTURE): wrap modes (core/enums.py WRAP_MODES) and, for
         # UV_INTERMEDIATE, the intermediate surface (object space)
         ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("_pad3", "u32"), ("_pad4", "u32"),
         ("uvmap", "UvMapping"),
-        # environment map (feature HAS_ENV): ENV_* combine mode, reflectivity, refraction ratio
+        # environment map (feature HAS_ENV): ENV_COMBINES mode, reflectivity, refraction ratio
         # (0: reflection)
         ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("bump_scale", "f32"),
-        # light map (feature HAS_LIGHTMAP): 0 multiply, 1 add; intensity
+        # light map (feature HAS_LIGHTMAP): core/enums.py LIGHTMAP_MODES; intensity
         ("lightmap_mode", "u32"), ("lightmap_intensity", "f32"), ("_pad6", "u32"), ("_pad7", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
@@ -166,11 +164,6 @@ def wgsl_structs() -> str:
             out.append(f"    {fname}: {t},\n")
         out.append("}\n\n")
     out.append(f"const ALL_LIGHTS: u32 = 0x{ALL_LIGHTS:x}u;\n")
-    for k, v in (("LIGHT_POINT", LIGHT_POINT), ("LIGHT_DIRECTIONAL", LIGHT_DIRECTIONAL),
-                 ("LIGHT_SPOT", LIGHT_SPOT), ("SPECULAR_PHONG", SPECULAR_PHONG),
-                 ("SPECULAR_BLINN", SPECULAR_BLINN), ("VIEWER_LOCAL", VIEWER_LOCAL),
-                 ("VIEWER_INFINITE", VIEWER_INFINITE)):
-        out.append(f"const {k}: u32 = {v}u;\n")
     out.append(f"const UNIFORM_LIGHTS_MAX: u32 = {uniform_lights_max()}u;\n")
     return "".join(out)
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, WORKGROUP_SIZE, workgroups
+from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
 
 _FEATURES = frozenset({"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"})
@@ -39,7 +41,7 @@ def shade_points_gpu(points: np.ndarray, materials: np.ndarray, lights: np.ndarr
     frame_buf = ctx.buffer(np.asarray(frame, dtype=layout.dtype("Frame")), S.UNIFORM)
     light_buf = ctx.buffer(lights, S.STORAGE)
     max_binding = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
-    chunk = max(1, min(n, max_binding // layout.dtype("ShadeTerms").itemsize, 65535 * 64))
+    chunk = max(1, min(n, max_binding // layout.dtype("ShadeTerms").itemsize, DISPATCH_GROUPS_MAX * WORKGROUP_SIZE))
     results = []
     for start in range(0, n, chunk):
         sub = points[start:start + chunk]
@@ -47,14 +49,13 @@ def shade_points_gpu(points: np.ndarray, materials: np.ndarray, lights: np.ndarr
         point_buf = ctx.buffer(sub, S.STORAGE)
         mat_buf = ctx.buffer(materials, S.STORAGE)
         out_buf = ctx.buffer(size=m * layout.dtype("ShadeTerms").itemsize, usage=S.STORAGE | S.COPY_SRC)
-        bg0 = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
-            {"binding": 0, "resource": {"buffer": frame_buf}},
-            {"binding": 1, "resource": {"buffer": light_buf, "size": lights.nbytes}}])
-        bg1 = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(1), entries=[
-            {"binding": 0, "resource": {"buffer": point_buf, "size": sub.nbytes}},
-            {"binding": 1, "resource": {"buffer": mat_buf, "size": materials.nbytes}},
-            {"binding": 2, "resource": {"buffer": out_buf, "size": m * layout.dtype("ShadeTerms").itemsize}}])
-        ctx.run_compute(pipeline, [bg0, bg1], (m + 63) // 64, "shading points (cs_shade_points)")
+        resources = {"frame": frame_buf, "lights": {"buffer": light_buf, "size": lights.nbytes},
+                     "points": {"buffer": point_buf, "size": sub.nbytes},
+                     "materials": {"buffer": mat_buf, "size": materials.nbytes},
+                     "terms": {"buffer": out_buf, "size": m * layout.dtype("ShadeTerms").itemsize}}
+        bg0, bg1 = (ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(g), entries=bindings.entries(
+            "cs_shade_points.wgsl", g, _FEATURES, resources)) for g in (0, 1))
+        ctx.run_compute(pipeline, [bg0, bg1], workgroups(m), "shading points (cs_shade_points)")
         raw = ctx.read_buffer(out_buf, m * layout.dtype("ShadeTerms").itemsize)
         results.append(np.frombuffer(raw, dtype=layout.dtype("ShadeTerms")).copy())
         for b in (point_buf, mat_buf, out_buf):

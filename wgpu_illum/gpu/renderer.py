@@ -24,6 +24,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, FIXED_LIGHT_COUNT_MAX, WORKGROUP_SIZE, workgroups
+from wgpu_illum.gpu import bindings
+from wgpu_illum.gpu.unrolled import light_kind_override
 from wgpu_illum.gpu.varyings import FLAT_LIGHTS_MAX, FLAT_MATERIAL_LOCATIONS, light_locations
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.gpu.context import Context
@@ -57,10 +60,10 @@ class RenderResult:
         return np.concatenate([1.0 - b12.sum(-1, keepdims=True), b12], axis=-1)
 
 
-# Phong pipelines of scenes with up to this many lights (and no light culling) are compiled for
-# their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED); more lights use the loop over
-# frame.num_lights, so that a scene adding lights one by one does not compile a pipeline each time.
-FIXED_LIGHT_COUNT_MAX = 8
+# Phong pipelines of scenes with up to FIXED_LIGHT_COUNT_MAX (core/constants.py) lights (and no
+# light culling) are compiled for their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED);
+# more lights use the loop over frame.num_lights, so that a scene adding lights one by one does not
+# compile a pipeline each time.
 # Specialised passes of scenes with up to UNIFORM_LIGHTS_MAX lights read them from a uniform
 # array<Light, UNIFORM_LIGHTS_MAX> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM; the WGSL const is
 # generated from the same layout.uniform_lights_max), as many records as WebGPU's guaranteed
@@ -130,7 +133,7 @@ def _light_constants(plan: FramePlan, n_fixed: int) -> dict:
     """Pipeline-overridable constants of a pass specialised to the frame's lights."""
     c = {"LIGHT_COUNT": n_fixed}
     for i, k in enumerate(_fixed_kinds(plan, n_fixed)):
-        c[f"LIGHT_KIND_{i}"] = k
+        c[light_kind_override(i)] = k
     return c
 
 
@@ -442,14 +445,11 @@ class Renderer:
 
     def _frame_group(self, pipeline, feats):
         def entries():
-            e = [{"binding": 0, "resource": {"buffer": self._frame_buf}}]
-            if "HAS_LIGHTS" in feats:
-                if "LIGHTS_UNIFORM" in feats:     # the first records only: the buffer may be far larger
-                    size = UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize
-                    e.append({"binding": 1, "resource": {"buffer": self._light_buf, "offset": 0, "size": size}})
-                else:
-                    e.append({"binding": 1, "resource": {"buffer": self._light_buf}})
-            return e
+            lights = {"buffer": self._light_buf}
+            if "LIGHTS_UNIFORM" in feats:     # the first records only: the buffer may be far larger
+                lights.update(offset=0, size=UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize)
+            # every pass of render_mesh.wgsl and cs_shade_mesh.wgsl shares group 0 ("frame")
+            return bindings.entries("render_mesh.wgsl", 0, feats, {"frame": self._frame_buf, "lights": lights})
         return self._bind(pipeline, 0, ("frame", id(self._light_buf)), entries)
 
     def _texture_gpu(self, obj: ObjectPlan):
@@ -478,8 +478,8 @@ class Renderer:
             multisample={"count": samples},
             fragment={"module": module, "entry_point": "fs_background", "targets": [{"format": fmt}]}))
         cube = self._cube_gpu(env=plan.background_env)
-        bg = self._bind(pipeline, 0, ("background", id(cube)), lambda: [
-            {"binding": 0, "resource": {"buffer": self._frame_buf}}, {"binding": 1, "resource": cube.view}])
+        bg = self._bind(pipeline, 0, ("background", id(cube)), lambda: bindings.entries(
+            "render_background.wgsl", 0, (), {"frame": self._frame_buf, "env_map": cube.view}))
         rp.set_pipeline(pipeline)
         rp.set_bind_group(0, bg)
         rp.draw(3)
@@ -507,23 +507,24 @@ class Renderer:
             params = params.view(np.float32)
             params[2] = d["scale"]
             tex = GpuTexture(ctx, d["image"], mipmaps=False, label="displacement")
-            bufs = [ctx.buffer(params, S.UNIFORM)] + [ctx.buffer(np.ascontiguousarray(a, np.float32), S.STORAGE)
-                                                     for a in (m.positions, m.normals, m.uvs, np.concatenate([pu, pv], 1))]
-            bufs.append(ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE))
+            bufs = {"params": ctx.buffer(params, S.UNIFORM)}
+            for name, a in (("positions", m.positions), ("normals", m.normals), ("uvs", m.uvs),
+                            ("derivs", np.concatenate([pu, pv], 1))):
+                bufs[name] = ctx.buffer(np.ascontiguousarray(a, np.float32), S.STORAGE)
+            bufs["indices"] = ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE)
             out = ctx.buffer(size=32 * nf * per, usage=S.STORAGE | S.COPY_SRC)
             module, _ = ctx.shader("cs_displace.wgsl", ())
             pipe = ctx.pipeline(("cs_displace",), lambda: ctx.device.create_compute_pipeline(
                 layout="auto", compute={"module": module, "entry_point": "cs_displace"}))
-            entries = [{"binding": k, "resource": {"buffer": b}} for k, b in enumerate(bufs)]
-            entries += [{"binding": 6, "resource": tex.view}, {"binding": 7, "resource": {"buffer": out}}]
+            entries = bindings.entries("cs_displace.wgsl", 0, (), {**bufs, "height": tex.view, "out_vertices": out})
             bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=entries)
-            groups = (nf * per + 63) // 64
-            if groups > 65535:
+            groups = workgroups(nf * per)
+            if groups > DISPATCH_GROUPS_MAX:
                 raise InputError("<scene>", "displacement.level", f"{nf * per} displaced vertices exceed one dispatch "
-                                 f"(65535 x 64); lower the level")
+                                 f"({DISPATCH_GROUPS_MAX} x {WORKGROUP_SIZE}); lower the level")
             ctx.run_compute(pipe, [bg], groups, "displacing a mesh")
             v = np.frombuffer(ctx.read_buffer(out), np.float32).reshape(nf * per, 8).copy()
-            for b in bufs + [out]:
+            for b in [*bufs.values(), out]:
                 b.destroy()
             tex.destroy()
             faces = (np.arange(nf)[:, None, None] * per + tris[None]).reshape(-1, 3).astype(np.uint32)
@@ -547,34 +548,21 @@ class Renderer:
             self._textures[key] = GpuTexture(self.ctx, obj.bump["image"], mipmaps=False, label="bump map")
         return self._textures[key]
 
-    def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):
+    def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, entry: str):
         tex = self._texture_gpu(obj) if "HAS_TEXTURE" in feats else None
         bump = self._bump_gpu(obj) if "HAS_BUMP" in feats else None
         lmap = self._lightmap_gpu(obj) if "HAS_LIGHTMAP" in feats else None
         cube = self._cube_gpu(obj) if "HAS_ENV" in feats else None
 
+        def view(t):
+            return None if t is None else t.view
+
         def entries():
-            e = [{"binding": 0, "resource": {"buffer": slot["uniform"]}},
-                 {"binding": 1, "resource": {"buffer": mesh["positions"]}}]
-            if "NEEDS_NORMALS" in feats:
-                e.append({"binding": 2, "resource": {"buffer": mesh["normals"]}})
-            if "NEEDS_INDICES" in feats:
-                e.append({"binding": 3, "resource": {"buffer": mesh["indices"]}})
-            if with_colors:
-                e.append({"binding": 4, "resource": {"buffer": slot["colors"]}})
-            if "UV_MESH" in feats:
-                e.append({"binding": 5, "resource": {"buffer": mesh["uvs"]}})
-            if tex is not None:
-                e.append({"binding": 6, "resource": tex.view})
-            if cube is not None:
-                e.append({"binding": 7, "resource": cube.view})
-            if bump is not None:
-                e.append({"binding": 8, "resource": {"buffer": mesh["derivs"]}})
-                e.append({"binding": 9, "resource": bump.view})
-            if lmap is not None:
-                e.append({"binding": 10, "resource": {"buffer": mesh["uvs2"]}})
-                e.append({"binding": 11, "resource": lmap.view})
-            return e
+            return bindings.entries(entry, 1, feats, {
+                "object": slot["uniform"], "positions": mesh["positions"], "normals": mesh["normals"],
+                "indices": mesh["indices"], "colors": slot["colors"], "uvs": mesh["uvs"],
+                "base_texture": view(tex), "env_map": view(cube), "derivs": mesh["derivs"],
+                "bump_texture": view(bump), "uvs2": mesh["uvs2"], "lightmap_texture": view(lmap)})
         return self._bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube),
                                         id(bump), id(lmap)), entries)
 
@@ -617,9 +605,9 @@ class Renderer:
                 pipeline, feats = self._compute_pipeline(obj, plan)
                 cp.set_pipeline(pipeline)
                 cp.set_bind_group(0, self._frame_group(pipeline, feats))
-                cp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, True))
+                cp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, "cs_shade_mesh.wgsl"))
                 n = obj.mesh.positions.shape[0] if obj.shading == "gouraud" else obj.mesh.faces.shape[0]
-                cp.dispatch_workgroups((n + 63) // 64)
+                cp.dispatch_workgroups(workgroups(n))
             cp.end()
 
         # 2. the shading render pass
@@ -645,7 +633,7 @@ class Renderer:
                                                     obj.cull_back)
             rp.set_pipeline(pipeline)
             rp.set_bind_group(0, self._frame_group(pipeline, feats))
-            rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, obj.shading != "phong"))
+            rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
             if obj.shading == "flat":
                 rp.draw(mesh["n_indices"])
             else:
@@ -664,7 +652,7 @@ class Renderer:
                 pipeline, feats = self._render_pipeline("visibility", "", plan, VIS_FORMAT, 1, cull=obj.cull_back)
                 rp.set_pipeline(pipeline)
                 rp.set_bind_group(0, self._frame_group(pipeline, feats))
-                rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, False))
+                rp.set_bind_group(1, self._object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
                 rp.draw(mesh["n_indices"])
             rp.end()
         if qs is not None:

@@ -10,7 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_illum.core.texels import level_size, mip_count
-from wgpu_illum.core.enums import WRAP_MODES
+from wgpu_illum.core.constants import WORKGROUP_SIZE_2D, workgroups
+from wgpu_illum.core.enums import FILTERS, WRAP_MODES
+from wgpu_illum.gpu import bindings
 
 
 class GpuTexture:
@@ -44,13 +46,13 @@ class GpuTexture:
         for k in range(1, self.levels):
             src = self.texture.create_view(base_mip_level=k - 1, mip_level_count=1)
             dst = self.texture.create_view(base_mip_level=k, mip_level_count=1)
-            bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
-                {"binding": 0, "resource": src}, {"binding": 1, "resource": dst}])
+            bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=bindings.entries(
+                "cs_mipmap.wgsl", 0, (), {"src": src, "dst": dst}))
             dw, dh = level_size(w, h, k)
             cp = enc.begin_compute_pass()
             cp.set_pipeline(pipeline)
             cp.set_bind_group(0, bg)
-            cp.dispatch_workgroups((dw + 7) // 8, (dh + 7) // 8)
+            cp.dispatch_workgroups(workgroups(dw, WORKGROUP_SIZE_2D), workgroups(dh, WORKGROUP_SIZE_2D))
             cp.end()
         ctx.checked("building mip levels", lambda: ctx.queue.submit([enc.finish()]))
 
@@ -77,17 +79,17 @@ def sample_gpu(tex: GpuTexture, uv: np.ndarray, lod: np.ndarray | None = None, f
     if lod is not None:
         q[:, 2] = lod
     consts = {"WRAP_U": WRAP_MODES[wrap[0]], "WRAP_V": WRAP_MODES[wrap[1]],
-              "FILTER": {"nearest": 0, "bilinear": 1, "trilinear": 2}[filter]}
+              "FILTER": FILTERS[filter]}
     module, _ = ctx.shader("cs_sample_texture.wgsl", ())
     key = ("cs_sample_texture", tuple(sorted(consts.items())))
     pipeline = ctx.pipeline(key, lambda: ctx.device.create_compute_pipeline(
         layout="auto", compute={"module": module, "entry_point": "cs_sample_texture", "constants": consts}))
     qb = ctx.buffer(q, S.STORAGE)
     ob = ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
-    bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
-        {"binding": 0, "resource": tex.view}, {"binding": 1, "resource": {"buffer": qb, "size": 16 * n}},
-        {"binding": 2, "resource": {"buffer": ob, "size": 16 * n}}])
-    ctx.run_compute(pipeline, [bg], (n + 63) // 64, "sampling a texture (cs_sample_texture)")
+    bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=bindings.entries(
+        "cs_sample_texture.wgsl", 0, (), {"tex": tex.view, "queries": {"buffer": qb, "size": 16 * n},
+                                          "results": {"buffer": ob, "size": 16 * n}}))
+    ctx.run_compute(pipeline, [bg], workgroups(n), "sampling a texture (cs_sample_texture)")
     out = np.frombuffer(ctx.read_buffer(ob, 16 * n), np.float32).reshape(n, 4).copy()
     qb.destroy()
     ob.destroy()
@@ -126,10 +128,10 @@ class GpuCube:
         module, _ = ctx.shader("cs_equirect_to_cube.wgsl", ())
         pipeline = ctx.pipeline(("cs_equirect_to_cube",), lambda: ctx.device.create_compute_pipeline(
             layout="auto", compute={"module": module, "entry_point": "cs_equirect_to_cube"}))
-        bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
-            {"binding": 0, "resource": src.create_view()},
-            {"binding": 1, "resource": self.texture.create_view(dimension="2d-array")}])
-        ctx.run_compute(pipeline, [bg], ((self.n + 7) // 8, (self.n + 7) // 8, 6),
+        bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=bindings.entries(
+            "cs_equirect_to_cube.wgsl", 0, (), {"src": src.create_view(),
+                                                "dst": self.texture.create_view(dimension="2d-array")}))
+        ctx.run_compute(pipeline, [bg], (workgroups(self.n, WORKGROUP_SIZE_2D),) * 2 + (6,),
                         "converting an equirectangular image to a cube map")
         src.destroy()
 

@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core.constants import ATTEN_DENOM_MIN
 from wgpu_illum.core.geometry import bounding_sphere
 
 DEFAULT_BUDGET = 1.0 / 255.0
@@ -71,7 +72,7 @@ def predicted_gouraud_error(obj, lights, frame, spread=None) -> float:
         else:
             d = max(float(np.linalg.norm(c - l["position"].astype(np.float64))) - r, 0.0)
             a = l["attenuation"].astype(np.float64)
-            f = 1.0 / max(a[0] + a[1] * d + a[2] * d * d, 1e-6)
+            f = 1.0 / max(a[0] + a[1] * d + a[2] * d * d, ATTEN_DENOM_MIN)
             light_turn = min(edge_eye / max(d, 1e-9), math.pi)
         D = min(kappa * ang, math.pi) + light_turn
         diff_max = kd * float(l["diffuse"].max()) * f

@@ -16,6 +16,8 @@ import numpy as np
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core.geometry import bounding_sphere
 from wgpu_illum.core import layout
+from wgpu_illum.core.constants import ATTEN_DENOM_MIN
+from wgpu_illum.core.enums import LIGHTMAP_MODES, SPECULAR_MODELS, VIEWER_MODES
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.mesh.data import MeshData, load_mesh, make_primitive, prepare_mesh
 from wgpu_illum.scene.model import DirectionalLight, Material, PointLight, Scene, SpotLight
@@ -209,7 +211,7 @@ def material_record(m: Material) -> np.ndarray:
     rec["k_a"], rec["k_d"], rec["k_s"] = _rgb(m.k_a), _rgb(m.k_d), _rgb(m.k_s)
     rec["emission"] = _rgb(m.emission)
     rec["n_s"] = float(m.n_s)
-    rec["specular_model"] = layout.SPECULAR_PHONG if m.specular_model == "phong" else layout.SPECULAR_BLINN
+    rec["specular_model"] = SPECULAR_MODELS[m.specular_model]
     return rec
 
 
@@ -280,7 +282,7 @@ def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[
                 continue
         d = max(dist - r, 0.0)
         a = l["attenuation"].astype(np.float64)
-        f = 1.0 / max(a[0] + a[1] * d + a[2] * d * d, 1e-6)
+        f = 1.0 / max(a[0] + a[1] * d + a[2] * d * d, ATTEN_DENOM_MIN)
         top = f * (float(m["k_d"].max()) * float(l["diffuse"].max()) + float(m["k_s"].max()) * float(l["specular"].max())
                    + float(m["k_a"].max()) * float(l["ambient"].max()))
         if top < threshold:
@@ -358,7 +360,7 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
     frame["eye_to_world"] = e2w.T
     frame["ambient"] = _rgb(scene.ambient)
     frame["num_lights"] = len(scene.lights)
-    frame["viewer"] = layout.VIEWER_INFINITE if scene.viewer == "infinite" else layout.VIEWER_LOCAL
+    frame["viewer"] = VIEWER_MODES[scene.viewer]
     plan = FramePlan(out.width, out.height, out.samples, tuple(out.background), view, proj, frame,
                      light_records(scene, view))
     for i, obj in enumerate(scene.objects):
@@ -390,7 +392,7 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
             rec["num_vertices"] = mesh.positions.shape[0]
             rec["num_faces"] = mesh.faces.shape[0]
             lkey, limg = meshes.image(scene, f"materials.{obj.material}.lightmap.path", lm)
-            rec["lightmap_mode"] = 0 if lm.mode == "multiply" else 1
+            rec["lightmap_mode"] = LIGHTMAP_MODES[lm.mode]
             rec["lightmap_intensity"] = float(lm.intensity)
             op.lightmap = {"key": lkey + (key, lm.margin), "image": meshes.dilated(lkey, limg, key, mesh, lm.margin),
                            "mode": lm.mode}

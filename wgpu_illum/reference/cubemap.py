@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wgpu_illum.core.constants import CUBE_FACE_DIRECTIONS
 from wgpu_illum.core.enums import ENV_COMBINES  # noqa: F401 - part of the twin's cube-map API
 
 
@@ -123,7 +124,8 @@ def equirect_to_cube(img, n, with_bound: bool = False):
 
 
 def face_direction(face, s, t):
-    """The direction through face coordinates sc = s, tc = t in [-1, 1] (inverse of the table)."""
+    """Twin of ``face_direction`` (cube_faces.wgsl): the direction through face coordinates
+    sc = s, tc = t in [-1, 1], from the one face table core/constants.py CUBE_FACE_DIRECTIONS."""
     one = np.ones_like(s)
-    return np.stack({0: [one, -t, -s], 1: [-one, -t, s], 2: [s, one, t], 3: [s, -one, -t],
-                     4: [s, -t, one], 5: [-s, -t, -one]}[face], -1)
+    comps = {"1": one, "-1": -one, "s": s, "-s": -s, "t": t, "-t": -t}
+    return np.stack([comps[c] for c in CUBE_FACE_DIRECTIONS[face]], -1)

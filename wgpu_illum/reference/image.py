@@ -35,6 +35,7 @@ import numpy as np
 
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
+from wgpu_illum.core.constants import LOD_RHO_MIN
 
 EPS = B.EPS
 INTERP_EPS = 2 * 9.5       # (3 + 4 + 2.5) eps, for the varying and for the barycentrics (see above)
@@ -336,7 +337,7 @@ def _lods(obj, fid, P, plan, xs, ys, size):
             if boxmap:
                 k = np.asarray(size, np.float64) / float(m["size"])
                 rho = np.maximum(np.linalg.norm(pxo[1] - pxo[0], axis=-1), np.linalg.norm(pyo[1] - pyo[0], axis=-1)) * k.max()
-                cands.append(np.log2(np.maximum(rho, 1e-30)))
+                cands.append(np.log2(np.maximum(rho, LOD_RHO_MIN)))
             else:
                 from wgpu_illum.reference.texture import mip_lod
                 cands.append(mip_lod(ddx, ddy, size))

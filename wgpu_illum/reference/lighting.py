@@ -22,9 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from wgpu_illum.core import layout
-
-ATTEN_DENOM_MIN = 1e-6     # matches ATTEN_DENOM_MIN in wgsl/lighting.wgsl
-F32_MAX_SAFE = 3.0e38      # matches the overflow guard in safe_normalize (wgsl/lighting.wgsl)
+from wgpu_illum.core.constants import ATTEN_DENOM_MIN, F32_MAX_SAFE
 
 
 def _f(x):

@@ -10,8 +10,7 @@ import numpy as np
 
 from wgpu_illum.core.enums import WRAP_MODES  # noqa: F401 - part of the twin's texture API
 from wgpu_illum.core.texels import level_size, mip_count  # noqa: F401 - part of the twin's texture API
-
-UV_LIMIT = 4194304.0                                  # matches UV_LIMIT in wgsl/textures.wgsl
+from wgpu_illum.core.constants import LOD_RHO_MIN, UV_LIMIT
 
 
 def overlap(i, lo, hi, d):
@@ -107,4 +106,4 @@ def mip_lod(duv_dx, duv_dy, size):
     """Twin of ``mip_lod``: log2(max(|d(uv)/dx * size|, |d(uv)/dy * size|))."""
     size = np.asarray(size, np.float64)
     rho = np.maximum(np.linalg.norm(np.asarray(duv_dx) * size, axis=-1), np.linalg.norm(np.asarray(duv_dy) * size, axis=-1))
-    return np.log2(np.maximum(rho, 1e-30))
+    return np.log2(np.maximum(rho, LOD_RHO_MIN))

@@ -1,0 +1,153 @@
+"""Bind-group layouts, declared once: the WGSL ``@group @binding var`` lines and the Python entries.
+
+Each set of :data:`SETS` lists the bindings of one part of a shader (the frame's uniforms, one
+object's buffers and maps, a conformance entry point's arrays).  From that one declaration this
+module writes the WGSL declarations (the generated include ``bindings/<set>.wgsl``, each binding
+under the ``#if`` lines of the features that use it, so a pipeline has no binding it does not use)
+and the bind-group entries the Python side hands to ``create_bind_group`` (:func:`entries`, from
+the same features), so no binding number is typed twice.  :data:`ENTRY_SETS` says which sets each
+entry file includes.  Pipelines keep ``layout="auto"``: the visibility of each binding is the
+stages whose code uses it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# space -> the WGSL var's address space and access ("" for textures and samplers)
+_SPACES = {"uniform": "<uniform>", "storage": "<storage, read>", "storage_rw": "<storage, read_write>",
+           "texture": "", "storage_texture": "", "sampler": ""}
+_BUFFERS = ("uniform", "storage", "storage_rw")
+
+
+@dataclass(frozen=True)
+class Binding:
+    group: int
+    binding: int
+    name: str
+    space: str                   # a key of _SPACES
+    type: str                    # the WGSL type
+    when: tuple[str, ...] = ()   # features that must be set ("!NAME": must not be) for it to exist
+    note: str = ""               # a comment for the WGSL line
+
+    def wgsl(self) -> str:
+        note = f"   // {self.note}" if self.note else ""
+        return f"@group({self.group}) @binding({self.binding}) var{_SPACES[self.space]} {self.name}: {self.type};{note}"
+
+    def kept(self, features) -> bool:
+        return all((f[1:] not in features) if f.startswith("!") else (f in features) for f in self.when)
+
+
+def _b(*args, **kw) -> Binding:
+    return Binding(*args, **kw)
+
+
+SETS: dict[str, tuple[Binding, ...]] = {
+    # group 0 of every mesh pass: the frame and its lights (bindings_frame.wgsl)
+    "frame": (
+        _b(0, 0, "frame", "uniform", "Frame"),
+        _b(0, 1, "lights", "uniform", "array<Light, UNIFORM_LIGHTS_MAX>", ("HAS_LIGHTS", "LIGHTS_UNIFORM")),
+        _b(0, 1, "lights", "storage", "array<Light>", ("HAS_LIGHTS", "!LIGHTS_UNIFORM")),
+    ),
+    # group 1 of every mesh pass: one object's uniforms, mesh arrays and maps (mesh_common.wgsl)
+    "object": (
+        _b(1, 0, "object", "uniform", "Object"),
+        _b(1, 1, "positions", "storage", "array<f32>"),
+        _b(1, 2, "normals", "storage", "array<f32>", ("NEEDS_NORMALS",)),
+        _b(1, 3, "indices", "storage", "array<u32>", ("NEEDS_INDICES",)),
+        _b(1, 5, "uvs", "storage", "array<f32>", ("UV_MESH",)),
+        _b(1, 6, "base_texture", "texture", "texture_2d<f32>", ("HAS_TEXTURE",)),
+        _b(1, 7, "env_map", "texture", "texture_2d_array<f32>", ("HAS_ENV",)),
+        _b(1, 8, "derivs", "storage", "array<f32>", ("HAS_BUMP",), "per-vertex dP/du, dP/dv (object space), tight f32 sextuples"),
+        _b(1, 9, "bump_texture", "texture", "texture_2d<f32>", ("HAS_BUMP",)),
+        _b(1, 10, "uvs2", "storage", "array<f32>", ("HAS_LIGHTMAP",)),
+        _b(1, 11, "lightmap_texture", "texture", "texture_2d<f32>", ("HAS_LIGHTMAP",)),
+    ),
+    # the Gouraud/flat intensities: read by the render pass (render_mesh.wgsl), written by the
+    # compute pass (cs_shade_mesh.wgsl)
+    "stored_colors": (_b(1, 4, "colors", "storage", "array<vec4f>", ("!SHADING_PHONG", "!VISIBILITY")),),
+    "shaded_colors": (_b(1, 4, "colors", "storage_rw", "array<vec4f>"),),
+    "background": (
+        _b(0, 0, "frame", "uniform", "Frame"),
+        _b(0, 1, "env_map", "texture", "texture_2d_array<f32>"),
+    ),
+    "shade_points": (
+        _b(1, 0, "points", "storage", "array<ShadePoint>"),
+        _b(1, 1, "materials", "storage", "array<Material>"),
+        _b(1, 2, "terms", "storage_rw", "array<ShadeTerms>"),
+    ),
+    "displace": (
+        _b(0, 0, "params", "uniform", "DisplaceParams"),
+        _b(0, 1, "positions", "storage", "array<f32>"),
+        _b(0, 2, "normals", "storage", "array<f32>"),
+        _b(0, 3, "uvs", "storage", "array<f32>"),
+        _b(0, 4, "derivs", "storage", "array<f32>"),
+        _b(0, 5, "indices", "storage", "array<u32>"),
+        _b(0, 6, "height", "texture", "texture_2d<f32>"),
+        _b(0, 7, "out_vertices", "storage_rw", "array<f32>", note="p (3), n (3), uv (2)"),
+    ),
+    "mipmap": (
+        _b(0, 0, "src", "texture", "texture_2d<f32>"),
+        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<rgba32float, write>"),
+    ),
+    "equirect": (
+        _b(0, 0, "src", "texture", "texture_2d<f32>"),
+        _b(0, 1, "dst", "storage_texture", "texture_storage_2d_array<rgba32float, write>"),
+    ),
+    "sample_texture": (
+        _b(0, 0, "tex", "texture", "texture_2d<f32>"),
+        _b(0, 1, "queries", "storage", "array<vec4f>"),
+        _b(0, 2, "results", "storage_rw", "array<vec4f>"),
+    ),
+    "uvmap_points": (
+        _b(0, 0, "mapping", "uniform", "UvMapping"),
+        _b(0, 1, "pn", "storage", "array<vec4f>", note="P, N interleaved"),
+        _b(0, 2, "uvs", "storage_rw", "array<vec4f>", note="(u, v, face or 0, 0)"),
+    ),
+}
+
+# the sets each entry file includes (directly or through its includes)
+ENTRY_SETS: dict[str, tuple[str, ...]] = {
+    "render_mesh.wgsl": ("frame", "object", "stored_colors"),
+    "cs_shade_mesh.wgsl": ("frame", "object", "shaded_colors"),
+    "cs_shade_points.wgsl": ("frame", "shade_points"),
+    "render_background.wgsl": ("background",),
+    "cs_displace.wgsl": ("displace",),
+    "cs_mipmap.wgsl": ("mipmap",),
+    "cs_equirect_to_cube.wgsl": ("equirect",),
+    "cs_sample_texture.wgsl": ("sample_texture",),
+    "cs_uvmap_points.wgsl": ("uvmap_points",),
+}
+
+
+def include_name(set_name: str) -> str:
+    """The generated include of a set."""
+    return f"bindings/{set_name}.wgsl"
+
+
+def wgsl(set_name: str) -> str:
+    """The WGSL declarations of a set, each under the #if lines of its features."""
+    out = [f"// generated by wgpu_illum/gpu/bindings.py (set {set_name!r}) - do not edit"]
+    for b in SETS[set_name]:
+        out += [f"#if {f}" for f in b.when] + [b.wgsl()] + ["#endif"] * len(b.when)
+    return "\n".join(out) + "\n"
+
+
+def declared(entry: str, group: int, features=()) -> list[Binding]:
+    """The bindings of ``group`` that ``wgsl/<entry>`` assembled with ``features`` declares."""
+    features = frozenset(features)
+    return [b for s in ENTRY_SETS[entry] for b in SETS[s] if b.group == group and b.kept(features)]
+
+
+def entries(entry: str, group: int, features, resources: dict) -> list[dict]:
+    """The bind-group entries of ``group`` for a pipeline of ``wgsl/<entry>`` with ``features``.
+    ``resources``: binding name -> a buffer (bound whole), a buffer resource dict (``{"buffer":
+    b, "offset": ..., "size": ...}``) or a texture view; names the features leave out may be
+    missing or None."""
+    out = []
+    for b in declared(entry, group, features):
+        r = resources[b.name]
+        if b.space in _BUFFERS and not isinstance(r, dict):
+            r = {"buffer": r}
+        out.append({"binding": b.binding, "resource": r})
+    return out
