@@ -133,3 +133,88 @@ def test_no_adapter_message_names_the_packages(monkeypatch):
     assert "mesa-vulkan-drivers" in str(e.value) and "libvulkan1" in str(e.value)
     with pytest.raises(NoAdapterError):
         gpu.Context(adapter_name="no-such-adapter-xyz")
+
+
+# -- the strict preprocessor ---------------------------------------------------------------------
+
+def _assemble_text(monkeypatch, text, features=()):
+    """assemble() of a one-file source ``t.wgsl`` holding ``text``."""
+    from wgpu_illum.gpu import shaders
+    original = shaders.read_source
+    monkeypatch.setattr(shaders, "read_source", lambda name: text if name == "t.wgsl" else original(name))
+    return assemble("t.wgsl", features)
+
+
+@pytest.mark.parametrize("text, line", [
+    ("a\n#if HAS_LIGHT\nb\n#endif\n", 2),                           # a typo of HAS_LIGHTS
+    ("a\n#if HAS_LIGHTS\nb\n#elif !HAS_SPOTS\nc\n#endif\n", 4),      # in an #elif
+    ("#if HAS_TEXTURE\n#if NO_SUCH_NAME\nb\n#endif\n#endif\n", 2),   # inside a block that is not kept
+])
+def test_unknown_if_name_fails_with_file_and_line(monkeypatch, text, line):
+    from wgpu_illum.gpu.shaders import ShaderSourceError
+    with pytest.raises(ShaderSourceError) as e:
+        _assemble_text(monkeypatch, text)
+    msg = str(e.value)
+    assert msg.startswith(f"wgsl/t.wgsl:{line}: #"), msg
+    assert "unknown feature" in msg and "FEATURES" in msg
+
+
+def test_unknown_feature_asked_for_fails(monkeypatch):
+    from wgpu_illum.gpu.shaders import ShaderSourceError
+    with pytest.raises(ShaderSourceError, match=r"wgsl/t.wgsl: unknown feature 'HAS_SPOTS' \(did you mean 'HAS_SPOT'\?\)"):
+        _assemble_text(monkeypatch, "a\n", {"HAS_SPOTS"})
+
+
+@pytest.mark.parametrize("text, message", [
+    ("#elif HAS_SPOT\n#endif\n", "wgsl/t.wgsl:1: #elif without #if"),
+    ("#if HAS_SPOT\n#else\n#elif HAS_LIGHTS\n#endif\n", "wgsl/t.wgsl:3: #elif after #else"),
+    ("#if HAS_SPOT\n#else\n#else\n#endif\n", "wgsl/t.wgsl:3: #else after #else"),
+    ("a\n#endif\n", "wgsl/t.wgsl:2: #endif without #if"),
+    ("#if HAS_SPOT\n#if HAS_LIGHTS\n#endif\n", "wgsl/t.wgsl:1: #if without #endif"),
+    ("a\n#ifdef HAS_SPOT\n#endif\n", "wgsl/t.wgsl:2: unknown directive '#ifdef HAS_SPOT'"),
+    ("#if HAS_SPOT\n#iff HAS_LIGHTS\n#endif\n", "wgsl/t.wgsl:2: unknown directive '#iff HAS_LIGHTS'"),
+])
+def test_malformed_directives_fail_with_file_and_line(monkeypatch, text, message):
+    from wgpu_illum.gpu.shaders import ShaderSourceError
+    with pytest.raises(ShaderSourceError) as e:
+        _assemble_text(monkeypatch, text)
+    assert str(e.value) == message
+
+
+_ELIF = """top
+#if HAS_SPOT
+spot
+#elif HAS_DIRECTIONAL
+directional
+#if HAS_TEXTURE
+directional textured
+#elif !HAS_ENV
+directional plain
+#else
+directional env
+#endif
+#elif !HAS_LIGHTS
+unlit
+#else
+point
+#endif
+bottom
+"""
+
+
+@pytest.mark.parametrize("features, kept", [
+    ({"HAS_SPOT", "HAS_DIRECTIONAL"}, ["spot"]),                         # the first true branch only
+    ({"HAS_DIRECTIONAL"}, ["directional", "directional plain"]),
+    ({"HAS_DIRECTIONAL", "HAS_TEXTURE", "HAS_ENV"}, ["directional", "directional textured"]),
+    ({"HAS_DIRECTIONAL", "HAS_ENV"}, ["directional", "directional env"]),
+    ({"HAS_TEXTURE"}, ["unlit"]),                                         # a nested #elif of a branch not kept
+    ({"HAS_LIGHTS"}, ["point"]),
+])
+def test_elif_chains_and_nesting(monkeypatch, features, kept):
+    src = _assemble_text(monkeypatch, _ELIF, features)
+    assert src.code.splitlines() == ["top", *kept, "bottom"]
+    lines = _ELIF.splitlines()
+    for k, text in enumerate(src.code.splitlines(), start=1):     # the line map points at the source
+        f, n = src.line_map[k - 1]
+        assert f == "t.wgsl" and lines[n - 1] == text
+        assert src.locate(k) == f"wgsl/t.wgsl:{n}"
