@@ -124,7 +124,7 @@ def _gpu_light_count(plan: FramePlan) -> int:
 
 
 def _fixed_kinds(plan: FramePlan, n_fixed: int) -> tuple:
-    """The kinds of the first ``n_fixed`` lights (LIGHT_KIND_i of wgsl/light_loop.wgsl), from the
+    """The kinds of the first ``n_fixed`` lights (the LIGHT_KIND_i overrides, gpu/unrolled.py), from the
     very records the frame uploads; () for a pass that keeps the run-time loop."""
     return tuple(int(k) for k in plan.lights["kind"][:n_fixed]) if n_fixed else ()
 
