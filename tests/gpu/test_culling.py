@@ -4,7 +4,9 @@ outside, not cut by the near plane), with the NumPy rasteriser culling the same 
 import numpy as np
 import pytest
 
-from wgpu_illum.mesh.data import MeshData, closed_orientation, make_primitive
+from wgpu_illum.mesh.data import MeshData
+from wgpu_illum.mesh.normals import closed_orientation
+from wgpu_illum.mesh.primitives import make_primitive
 from wgpu_illum.plan.frame import MeshCache, make_plan
 from wgpu_illum.reference.raster import compare_coverage, rasterize
 from wgpu_illum.gpu.renderer import Renderer

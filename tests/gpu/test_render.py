@@ -101,7 +101,7 @@ def test_mirrored_object_keeps_outward_normals_and_winding(renderer):
 
 def test_normal_matrix_is_the_inverse_transpose():
     # ellipsoid x^2/a^2 + y^2/b^2 + z^2/c^2 = 1: the outward normal is (x/a^2, y/b^2, z/c^2)
-    from wgpu_illum.mesh.data import make_primitive
+    from wgpu_illum.mesh.primitives import make_primitive
     m = make_primitive("sphere", {"segments": 16, "rings": 8})
     a, b, c = 2.0, 0.5, -1.5            # non-uniform and mirroring
     model = cam.model_matrix((0, 0, 0), (0, 0, 0), (a, b, c))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wgpu_illum.core.geometry import surface_derivatives
-from wgpu_illum.mesh.data import make_primitive
+from wgpu_illum.mesh.primitives import make_primitive
 from wgpu_illum.reference.displace import displace
 from wgpu_illum.core.geometry import subdivision_pattern
 from wgpu_illum.scene.model import (Camera, Displacement, Material, Object, Output, PointLight, Primitive, Scene, load_scene)

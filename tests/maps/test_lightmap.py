@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_illum.mesh.data import dilate, lightmap_coverage, make_primitive, with_lightmap_uvs
+from wgpu_illum.mesh.lightmap_uv import dilate, lightmap_coverage, with_lightmap_uvs
+from wgpu_illum.mesh.primitives import make_primitive
 from wgpu_illum.scene.model import (Camera, LightMap, Material, Object, Output, PointLight, Primitive, Scene, Texture, Transform, load_scene)
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -86,7 +87,7 @@ def _glb_two_uvs(path):
 
 
 def test_gltf_second_uv_set_is_used(renderer, tmp_path, within_reference):
-    from wgpu_illum.mesh.data import load_mesh
+    from wgpu_illum.mesh.loaders import load_mesh
     uv1 = _glb_two_uvs(tmp_path / "q.glb")
     m = load_mesh(tmp_path / "q.glb")
     np.testing.assert_array_equal(m.uvs2, uv1)

@@ -1,4 +1,4 @@
-"""Tests of wgpu_illum.mesh.data: primitives, normals and mesh-file loading (CPU only)."""
+"""Tests of wgpu_illum.mesh: primitives, normals and mesh-file loading (CPU only)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,11 @@ from hypothesis import strategies as st
 
 from wgpu_illum.scene import model as scene_mod
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.mesh.data import (MAX_TRIANGLES, NORMAL_MODES, PRIMITIVE_DEFAULTS, MeshData, face_normals, load_mesh, make_primitive, prepare_mesh, vertex_normals)
+from wgpu_illum.core.enums import NORMAL_MODES
+from wgpu_illum.mesh.data import MAX_TRIANGLES, MeshData
+from wgpu_illum.mesh.loaders import load_mesh
+from wgpu_illum.mesh.normals import prepare_mesh, vertex_normals
+from wgpu_illum.mesh.primitives import PRIMITIVE_DEFAULTS, make_primitive
 
 trimesh = pytest.importorskip("trimesh")
 
@@ -30,9 +34,22 @@ def signed_volume(mesh: MeshData) -> float:
     return np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0
 
 
+def face_normals(mesh: MeshData) -> np.ndarray:
+    """(m, 3) float64 unit geometric normals cross(p1 - p0, p2 - p0) / |...| of the mesh's faces,
+    zero for a zero-area face (|cross| <= 1e-10 x longest edge^2, the rule of mesh.normals)."""
+    p = mesh.positions.astype(np.float64)[mesh.faces.astype(np.intp)]
+    e = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], p[:, 2] - p[:, 1]], axis=1)
+    cross = np.cross(e[:, 0], e[:, 1])
+    mag = np.linalg.norm(cross, axis=1)
+    valid = mag > 1e-10 * np.max(np.einsum("mij,mij->mi", e, e), axis=1)
+    out = np.zeros_like(cross)
+    out[valid] = cross[valid] / mag[valid, None]
+    return out
+
+
 def assert_outward(mesh: MeshData):
     """Every non-degenerate face's geometric normal agrees with its vertices' analytic normals."""
-    fn = mesh.face_normals()
+    fn = face_normals(mesh)
     nondegenerate = np.linalg.norm(fn, axis=1) > 0
     assert nondegenerate.all(), "primitives should not contain zero-area faces"
     vn = mesh.normals.astype(np.float64)[mesh.faces.astype(np.intp)]      # (m, 3, 3)
@@ -113,7 +130,7 @@ def test_closed_primitives_are_watertight_and_outward(kind, params):
 def test_plane_faces_up_with_exact_area_and_bounds():
     m = make_primitive("plane", {"size": (3, 0.5), "divisions": (4, 7)})
     np.testing.assert_array_equal(m.normals, np.tile([0, 1, 0], (len(m.normals), 1)))
-    np.testing.assert_allclose(m.face_normals(), np.tile([0, 1, 0], (len(m.faces), 1)))
+    np.testing.assert_allclose(face_normals(m), np.tile([0, 1, 0], (len(m.faces), 1)))
     assert len(m.faces) == 2 * 4 * 7
     assert total_area(m) == pytest.approx(1.5, rel=1e-6)
     lo, hi = m.bounds()
@@ -151,7 +168,7 @@ def test_box_area_volume_and_hard_normals():
     assert total_area(m) == pytest.approx(2 * (x * y + y * z + z * x), rel=1e-6, abs=1e-6)
     assert signed_volume(m) == pytest.approx(x * y * z, rel=1e-6)
     # every vertex normal is an axis, equal to its face's geometric normal
-    fn = m.face_normals()
+    fn = face_normals(m)
     for k in range(3):
         np.testing.assert_allclose(m.normals[m.faces[:, k]], fn, atol=1e-6)
     assert set(map(tuple, np.abs(m.normals).astype(int))) == {(1, 0, 0), (0, 1, 0), (0, 0, 1)}
@@ -351,11 +368,6 @@ HAND_POS = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0],      # A
 HAND_FACES = np.array([[0, 1, 2], [0, 3, 4], [0, 4, 5]])
 
 
-def test_face_normals_and_areas_by_hand():
-    fn = face_normals(HAND_POS, HAND_FACES)
-    np.testing.assert_allclose(fn, [[0, 0, 1], [1, 0, 0], [0, 1, 0]], atol=1e-15)
-
-
 @pytest.mark.parametrize("weighting,expected,expected4", [
     # sum of unit normals (1, 1, 1)
     ("uniform", np.array([1, 1, 1]) / math.sqrt(3), np.array([1, 1, 0]) / math.sqrt(2)),
@@ -404,8 +416,6 @@ def test_zero_area_faces_isolated_and_cancelling_vertices():
                                    vertex_normals(HAND_POS, HAND_FACES, w), atol=1e-12)
         vn = vertex_normals(pos, faces, w)
         np.testing.assert_array_equal(vn[6:], 0.0)   # only zero-area faces / unused
-    fn = face_normals(pos, faces)
-    np.testing.assert_array_equal(fn[3:], 0.0)
     # two coincident triangles of opposite winding cancel: zero normal
     tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
     for w in ("uniform", "area", "angle"):
@@ -499,7 +509,7 @@ def test_load_obj_with_vn_keeps_file_normals(tmp_path):
             (1, 1, 0): (0, 0, 1)}
     for pos, nrm in zip(m.positions, m.normals):
         np.testing.assert_allclose(nrm, want[tuple(pos.tolist())], atol=1e-6)
-    assert (np.einsum("ij,ij->i", m.face_normals(), [[0, 0, 1]] * 2) > 0).all()
+    assert (np.einsum("ij,ij->i", face_normals(m), [[0, 0, 1]] * 2) > 0).all()
     assert_unit(m.normals)
     # "file" keeps them, "uniform" replaces them with the geometric +z
     np.testing.assert_array_equal(prepare_mesh(m, "file").normals, m.normals)
@@ -569,7 +579,7 @@ def test_load_stl(tmp_path):
     m = load_mesh(p)
     assert not m.normals_from_file
     assert len(m.faces) == len(sphere.faces) and len(m.positions) == 3 * len(sphere.faces)
-    fn = m.face_normals()
+    fn = face_normals(m)
     assert (np.einsum("ij,ij->i", fn, m.positions[m.faces[:, 0]]) > 0).all()
     # unwelded (weld=False) uniform normals of an STL are its face normals
     flat = prepare_mesh(m, "uniform", weld=False)
@@ -610,7 +620,7 @@ def test_load_glb_scene_flattens_with_transforms(tmp_path):
     # every face still points away from its own centre (winding fixed for the mirror)
     centre = np.where(m.positions[m.faces[:, 0], 0:1] > 0, [[3, 0, 0]], [[-3, 0, 0]])
     fc = m.positions.astype(np.float64)[m.faces.astype(np.intp)].mean(axis=1)
-    assert (np.einsum("ij,ij->i", m.face_normals(), fc - centre) > 0).all()
+    assert (np.einsum("ij,ij->i", face_normals(m), fc - centre) > 0).all()
     # normals went through the inverse transpose: they match the ellipsoid's outward normal
     left = m.positions[:, 0] < 0
     d = (m.positions[left].astype(np.float64) - [-3, 0, 0]) / [1, 4, 1]   # grad of x^2+y^2/4+z^2

@@ -1,5 +1,5 @@
 """Malformed meshes: every one rejected with a one-line InputError or repaired as documented in the
-module docstring of wgpu_illum/mesh/data.py ("Malformed meshes"), and all of it before any GPU work.
+module docstring of wgpu_illum/mesh/loaders.py ("Malformed meshes"), and all of it before any GPU work.
 
 CPU only, except the last tests, which draw the repaired meshes (16 x 12) to show the GPU gets
 finite, in-range data.
@@ -16,10 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_illum.mesh import data as meshmod
+from wgpu_illum.mesh import data as meshdata
+from wgpu_illum.mesh import loaders
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.testing.fuzz import write_mesh
-from wgpu_illum.mesh.data import (MAX_INDEX, MAX_TRIANGLES, MAX_VERTICES, check_mesh_size, load_mesh, make_primitive, prepare_mesh)
+from wgpu_illum.mesh.data import MAX_INDEX, MAX_TRIANGLES, MAX_VERTICES, check_mesh_size
+from wgpu_illum.mesh.loaders import load_mesh
+from wgpu_illum.mesh.normals import prepare_mesh
+from wgpu_illum.mesh.primitives import make_primitive
 
 TETRA_V = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]
 TETRA_F = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
@@ -147,13 +151,13 @@ def test_load_mesh_checks_counts_before_building_arrays(tmp_path, monkeypatch):
     or normals computed."""
     def boom(*a, **k):
         raise AssertionError("arrays were built before the size check")
-    monkeypatch.setattr(meshmod, "MAX_VERTICES", 3)
-    monkeypatch.setattr(meshmod, "_normals_welded", boom)
-    monkeypatch.setattr(meshmod, "_unitize", boom)
+    monkeypatch.setattr(meshdata, "MAX_VERTICES", 3)
+    monkeypatch.setattr(loaders, "welded_vertex_normals", boom)
+    monkeypatch.setattr(loaders, "_unitize", boom)
     msg = error(write(tmp_path, "m.obj", write_mesh("obj", TETRA_V, TETRA_F)))
     assert "has 4 vertices; at most 3 are allowed" in msg
-    monkeypatch.setattr(meshmod, "MAX_VERTICES", 10)
-    monkeypatch.setattr(meshmod, "MAX_TRIANGLES", 3)
+    monkeypatch.setattr(meshdata, "MAX_VERTICES", 10)
+    monkeypatch.setattr(meshdata, "MAX_TRIANGLES", 3)
     assert "has 4 triangles; at most 3" in error(write(tmp_path, "n.off", write_mesh("off", TETRA_V, TETRA_F)))
 
 
@@ -222,7 +226,7 @@ def test_unusual_names(tmp_path, monkeypatch):
 
 
 def test_file_too_large_is_refused_from_its_size(tmp_path, monkeypatch):
-    monkeypatch.setattr(meshmod, "MAX_MESH_FILE_BYTES", 50)
+    monkeypatch.setattr(loaders, "MAX_MESH_FILE_BYTES", 50)
     p = write(tmp_path, "m.obj", write_mesh("obj", TETRA_V, TETRA_F))
     assert os.path.getsize(p) > 50
     assert f"is too large: {os.path.getsize(p)} bytes (at most 50)" in error(p)
@@ -237,9 +241,10 @@ def test_zero_area_faces_are_kept_with_zero_normals(tmp_path):
     f = TETRA_F + [(4, 4, 4), (0, 1, 5)]                 # repeated index; collinear
     m = load_mesh(write(tmp_path, "m.ply", write_mesh("ply", v, f)))
     assert m.face_count == 6
-    fn = m.face_normals()
-    assert np.all(fn[4:] == 0) and np.allclose(np.linalg.norm(fn[:4], axis=1), 1)
-    assert np.all(m.normals[4] == 0)                      # only in a degenerate face
+    assert np.all(m.normals[4:] == 0)                     # only in a degenerate face
+    # the zero-area faces add nothing to the normals of the tetrahedron's vertices
+    tetra = load_mesh(write(tmp_path, "t.ply", write_mesh("ply", TETRA_V, TETRA_F)))
+    np.testing.assert_array_equal(m.normals[:4], tetra.normals)
     assert_clean(m)
     for mode in ("uniform", "angle", "area"):
         assert_clean(prepare_mesh(m, mode))

@@ -33,22 +33,9 @@ import numpy as np
 
 from wgpu_illum.core import layout
 from wgpu_illum.core.geometry import bounding_sphere
+from wgpu_illum.mesh.normals import edge_spread
 
 DEFAULT_BUDGET = 1.0 / 255.0
-
-
-def edge_spread(mesh) -> tuple[float, float]:
-    """(largest angle between the normals of an edge's two vertices, longest edge) in object space."""
-    f = mesh.faces.astype(np.int64)
-    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    n = mesh.normals.astype(np.float64)
-    a, b = n[e[:, 0]], n[e[:, 1]]
-    ok = (np.linalg.norm(a, axis=1) > 0) & (np.linalg.norm(b, axis=1) > 0)
-    cos = np.clip(np.sum(a[ok] * b[ok], axis=1) / (np.linalg.norm(a[ok], axis=1) * np.linalg.norm(b[ok], axis=1)), -1, 1)
-    ang = float(np.arccos(cos).max()) if cos.size else 0.0
-    p = mesh.positions.astype(np.float64)
-    length = float(np.linalg.norm(p[e[:, 0]] - p[e[:, 1]], axis=1).max()) if len(e) else 0.0
-    return ang, length
 
 
 def predicted_gouraud_error(obj, lights, frame, spread=None) -> float:
