@@ -213,7 +213,8 @@ def cmd_time(args) -> int:
 
 def cmd_render(args) -> int:
     from wgpu_illum.images.write import check_output_path, write_image
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     from wgpu_illum.gpu.renderer import Renderer
     from wgpu_illum.scene.model import load_scene
 
@@ -222,9 +223,9 @@ def cmd_render(args) -> int:
     scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
     w, h = args.size if args.size else (None, None)
     scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
-    meshes = MeshCache()
-    make_plan(scene, meshes)                            # loads and checks every mesh before any GPU work
-    renderer = Renderer(meshes=meshes)
+    assets = AssetCache()
+    make_plan(scene, assets)                            # loads and checks every file before any GPU work
+    renderer = Renderer(meshes=assets)
     t1 = time.perf_counter()
     res = renderer.render_frame(scene)
     t2 = time.perf_counter()

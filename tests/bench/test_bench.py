@@ -52,9 +52,10 @@ def test_summarize_and_axes():
 
 
 def test_bench_scene_is_the_issue_scene():
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     scene = bench.bench_scene()
-    plan = make_plan(scene, MeshCache())
+    plan = make_plan(scene, AssetCache())
     assert (plan.width, plan.height) == (1024, 1024)
     sphere = plan.objects[0].mesh
     assert sphere.faces.shape[0] == 80_000

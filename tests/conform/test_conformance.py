@@ -48,11 +48,12 @@ def test_gpu_coverage_matches_numpy_rasteriser(renderer, k):
 
 def test_rasteriser_classifies_a_known_triangle():
     # an orthographic view of a box face: pixels well inside FULL, outside EMPTY, on the edge PARTIAL
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     s = Scene(camera=Camera(type="orthographic", eye=(0, 0, 5), height=4.0),
               objects=[Object(primitive=Primitive("plane", {"size": [2, 2]}), transform=Transform(rotate=(90, 0, 0)))],
               output=Output(width=40, height=40))
-    cov = rasterize(make_plan(s, MeshCache()))
+    cov = rasterize(make_plan(s, AssetCache()))
     assert cov.kind[20 - 5, 20 + 5] in (FULL, PARTIAL) and cov.kind[20 - 5, 20 + 4] == FULL
     assert cov.kind[2, 2] == EMPTY
     # the square spans pixels 10..29: its boundary x = 10 passes through no pixel centre

@@ -27,7 +27,8 @@ _OK, _WHY = glref.gl_available()
 if not _OK:
     pytest.skip(f"Mesa fixed-function GL (PyOpenGL + OSMesa) unavailable: {_WHY}", allow_module_level=True)
 
-from wgpu_illum.plan.frame import MeshCache, make_plan  # noqa: E402
+from wgpu_illum.plan.assets import AssetCache  # noqa: E402
+from wgpu_illum.plan.frame import make_plan  # noqa: E402
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)  # noqa: E402
 
 
@@ -114,7 +115,7 @@ def test_no_lookup_tables(results):
 
 
 def _vertex_check(scene, clamp=True):
-    plan = make_plan(scene, MeshCache())
+    plan = make_plan(scene, AssetCache())
     gl = glref.gl_render(scene, plan=plan, image=False, clamp=clamp)
     out = []
     for obj, glv in zip(plan.objects, gl.vertex_colors):

@@ -7,7 +7,8 @@ import pytest
 from wgpu_illum.mesh.data import MeshData
 from wgpu_illum.mesh.normals import closed_orientation
 from wgpu_illum.mesh.primitives import make_primitive
-from wgpu_illum.plan.frame import MeshCache, make_plan
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import make_plan
 from wgpu_illum.reference.raster import compare_coverage, rasterize
 from wgpu_illum.gpu.renderer import Renderer
 from wgpu_illum.scene.model import (Camera, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
@@ -60,18 +61,18 @@ def _scene(eye=(0.0, 1.2, 4.0), near=0.1, scale=(1, 1, 1), w=96, h=72, shading="
 
 
 def test_plan_culls_only_closed_objects_seen_from_outside():
-    plan = make_plan(_scene(), MeshCache())
+    plan = make_plan(_scene(), AssetCache())
     assert [o.cull_back for o in plan.objects] == [True, True, False]
     # a mirroring scale reverses the winding on upload: still cullable, and still exact (below)
-    plan = make_plan(_scene(scale=(1, -1, 1)), MeshCache())
+    plan = make_plan(_scene(scale=(1, -1, 1)), AssetCache())
     assert plan.objects[0].cull_back
     # the eye inside the sphere's bounds: near clipping could open it, no culling
-    plan = make_plan(_scene(eye=(-0.8, 0.0, 0.5)), MeshCache())
+    plan = make_plan(_scene(eye=(-0.8, 0.0, 0.5)), AssetCache())
     assert not plan.objects[0].cull_back
     # the near plane reaching into the sphere's bounding sphere
-    plan = make_plan(_scene(eye=(-0.8, 0.0, 1.8), near=0.5), MeshCache())
+    plan = make_plan(_scene(eye=(-0.8, 0.0, 1.8), near=0.5), AssetCache())
     assert not plan.objects[0].cull_back
-    assert not any(o.cull_back for o in make_plan(_scene(), MeshCache(), cull_backfaces=False).objects)
+    assert not any(o.cull_back for o in make_plan(_scene(), AssetCache(), cull_backfaces=False).objects)
 
 
 @pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
@@ -120,7 +121,7 @@ def test_rasteriser_culls_back_faces_of_a_culled_object():
     box = make_primitive("box", {})
     scene = Scene(camera=Camera(eye=(0.6, 0.8, 4.0), target=(0, 0, 0)), lights=[PointLight()],
                   objects=[Object(primitive=Primitive("box"))], output=Output(width=48, height=48))
-    plan = make_plan(scene, MeshCache())
+    plan = make_plan(scene, AssetCache())
     assert plan.objects[0].cull_back
     front = rasterize(plan)
     o = plan.objects[0]

@@ -391,12 +391,13 @@ def test_pixels_per_triangle_estimate():
     culled doubles it."""
     import dataclasses
 
-    from wgpu_illum.plan.frame import MeshCache, make_plan, pixels_per_triangle
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan, pixels_per_triangle
     s = Scene(camera=Camera(eye=(0, 0, 4), target=(0, 0, 0), fov_y=90.0),
               objects=[Object(primitive=Primitive("plane", {"size": (2.0, 2.0), "divisions": (1, 1)}),
                               transform=Transform(rotate=(90, 0, 0)))],
               output=Output(width=100, height=100))
-    plan = make_plan(s, MeshCache())
+    plan = make_plan(s, AssetCache())
     o = plan.objects[0]
     assert o.mesh.faces.shape[0] == 2 and not o.cull_back
     # tan(45 deg) = 1: the square spans ndc [-1/4, 1/4]^2, a 25 x 25 pixel box

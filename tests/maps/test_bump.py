@@ -54,14 +54,15 @@ def test_flat_normal_map_is_the_identity(renderer, tmp_path):
 
 
 def test_bump_needs_phong_and_uvs(tmp_path):
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     b = BumpMap(path=str(ROOT / "assets" / "textures" / "studs.exr"))
     s = _sphere_scene(b)
     s.objects[0].shading = "flat"
     with pytest.raises(InputError, match="a bump or normal map needs shading = 'phong'"):
-        make_plan(s, MeshCache())
+        make_plan(s, AssetCache())
     (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     s = _sphere_scene(b)
     s.objects[0] = Object(mesh=str(tmp_path / "t.obj"))
     with pytest.raises(InputError, match="needs mesh uvs"):
-        make_plan(s, MeshCache())
+        make_plan(s, AssetCache())

@@ -98,6 +98,6 @@ def test_adaptive_level_follows_the_view(renderer, within_reference):
         s.camera.eye = (0, 0.4, dist)
         s.objects[0].displacement = Displacement(path=STUDS, scale=0.08, level=5, adaptive=True, tolerance=2.0)
         res = renderer.render_frame(s, visibility=True)
-        levels.append(res.plan.objects[0].displace["level"])
+        levels.append(res.plan.objects[0].displace.level)
         within_reference(res)
     assert levels[0] > levels[1] >= levels[2] and levels[0] <= 5

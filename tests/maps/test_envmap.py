@@ -85,20 +85,22 @@ def test_envmap_scene_matches_reference(renderer):
 
 
 def test_envmap_needs_phong(face_paths):
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     s = Scene(materials={"default": Material(env=EnvMap(faces=face_paths))},
               objects=[Object(primitive=Primitive("sphere"), shading="gouraud")])
     with pytest.raises(InputError, match=r"objects\[0\]\.shading: an environment map needs shading = 'phong'"):
-        make_plan(s, MeshCache())
+        make_plan(s, AssetCache())
 
 
 def test_cube_faces_must_match(tmp_path, face_paths):
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     write_image(tmp_path / "odd.exr", np.ones((8, 4, 4), np.float32))
     s = Scene(materials={"default": Material(env=EnvMap(faces=face_paths[:5] + [str(tmp_path / "odd.exr")]))},
               objects=[Object(primitive=Primitive("sphere"))])
     with pytest.raises(InputError, match="square and all the same size"):
-        make_plan(s, MeshCache())
+        make_plan(s, AssetCache())
 
 
 @pytest.mark.parametrize("vertical", [False, True])
@@ -114,13 +116,14 @@ def test_cross_layouts(renderer, tmp_path, vertical, within_reference):
                                                                            env=EnvMap(cross=str(tmp_path / "cross.exr")))},
               objects=[Object(primitive=Primitive("sphere", {"segments": 48, "rings": 24}))], output=Output(width=64, height=64))
     res = renderer.render_frame(s, visibility=True)
-    np.testing.assert_array_equal(res.plan.objects[0].env["faces"], faces)
+    np.testing.assert_array_equal(res.plan.objects[0].env.faces, faces)
     within_reference(res)
     write_image(tmp_path / "bad.exr", np.ones((8, 10, 4), np.float32))
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     s.materials["default"].env = EnvMap(cross=str(tmp_path / "bad.exr"))
     with pytest.raises(InputError, match="a cube cross must be 4:3"):
-        make_plan(s, MeshCache())
+        make_plan(s, AssetCache())
 
 
 def test_environment_background(renderer):

@@ -86,11 +86,12 @@ def test_cylinder_mapped_cylinder_reproduces_its_texture(renderer, tmp_path):
 
 def test_texture_errors_before_gpu_work(tmp_path):
     from wgpu_illum.core.errors import InputError
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     p = tmp_path / "s.toml"
     p.write_text('[materials.m.texture]\npath = "missing.png"\n[[objects]]\nmaterial = "m"\n[objects.primitive]\nkind = "sphere"\n')
     with pytest.raises(InputError) as e:
-        make_plan(load_scene(p), MeshCache())
+        make_plan(load_scene(p), AssetCache())
     assert "s.toml: materials.m.texture.path:" in str(e.value) and "not found" in str(e.value)
 
 

@@ -304,15 +304,16 @@ def test_restricted_mode_applies_at_validation_and_resolve(layout):
 
 
 def test_restricted_mode_stops_make_plan_before_any_mesh_is_read(layout, monkeypatch):
-    from wgpu_illum.plan import frame as plan
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan import assets
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
 
     def no_read(*a, **k):
         raise AssertionError("a mesh was read")
-    monkeypatch.setattr(plan, "load_mesh", no_read)
+    monkeypatch.setattr(assets, "load_mesh", no_read)
     s = load_scene(scene_file(layout / "scenes", "link_out.obj"), validate=False, restrict_paths=True)
     with pytest.raises(InputError, match=r"objects\[0\]\.mesh: path outside the scene folder"):
-        make_plan(s, MeshCache())
+        make_plan(s, AssetCache())
 
 
 def test_restricted_mode_for_code_built_scenes(tmp_path, monkeypatch):

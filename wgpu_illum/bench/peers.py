@@ -38,8 +38,9 @@ class PeerUnavailable(Exception):
 
 def _meshes(scene: Scene):
     """(object, material, MeshData, model matrix) per object, through the renderer's own mesh code."""
-    from wgpu_illum.plan.frame import MeshCache, make_plan
-    plan = make_plan(scene, MeshCache())
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
+    plan = make_plan(scene, AssetCache())
     out = []
     for obj, op in zip(scene.objects, plan.objects):
         t = obj.transform

@@ -476,12 +476,13 @@ class FillFloor:
     conventional fast path), one uniform (MVP, colour) per object, front to back."""
 
     def __init__(self, ctx, scene, color_format: str = "rgba32float"):
-        from wgpu_illum.plan.frame import MeshCache, make_plan
+        from wgpu_illum.plan.assets import AssetCache
+        from wgpu_illum.plan.frame import make_plan
         from wgpu_illum.gpu.renderer import stage_buffer
         self.ctx = ctx
         wgpu = ctx.wgpu
         device = ctx.device
-        plan = make_plan(scene, MeshCache())
+        plan = make_plan(scene, AssetCache())
         self.w, self.h = plan.width, plan.height
         self.format = color_format
         module = device.create_shader_module(code=FLOOR_WGSL, label="fill floor")

@@ -16,7 +16,8 @@ def validate(renderer=None, budgets=(DEFAULT_BUDGET, 0.02), progress=None, segme
     """Measured max |Gouraud - Phong| (over pixels both cover) against the prediction, on spheres
     of several tessellations and shininesses; returns rows with the choice and whether it met the
     budget."""
-    from wgpu_illum.plan.frame import MeshCache, make_plan
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
     from wgpu_illum.gpu.renderer import Renderer
     from wgpu_illum.scene.model import Camera, Material, Object, Output, PointLight, Primitive, Scene
     renderer = renderer or Renderer()
@@ -31,7 +32,7 @@ def validate(renderer=None, budgets=(DEFAULT_BUDGET, 0.02), progress=None, segme
             p = renderer.render_frame(s, shading="phong", visibility=True)
             both = (g.visibility[..., 0] > 0) & (p.visibility[..., 0] > 0)
             measured = float(np.abs(g.color[..., :3] - p.color[..., :3])[both].max())
-            plan = make_plan(s, MeshCache())
+            plan = make_plan(s, AssetCache())
             pred = predicted_gouraud_error(plan.objects[0], plan.lights, plan.frame)
             for budget in budgets:
                 choice = "gouraud" if pred <= budget else "phong"

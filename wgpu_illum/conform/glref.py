@@ -73,7 +73,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wgpu_illum.core import layout
-from wgpu_illum.plan.frame import FramePlan, MeshCache, make_plan
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import FramePlan, make_plan
 from wgpu_illum.scene.model import Scene, SpotLight
 
 GL_MAX_SHININESS = 128.0
@@ -348,7 +349,7 @@ def gl_render(scene: Scene, *, plan: FramePlan | None = None, image: bool = True
     ctx = GLContext.get()
     GL = ctx.GL
     if plan is None:
-        plan = make_plan(scene, MeshCache())
+        plan = make_plan(scene, AssetCache())
     check_gl_compatible(scene, plan, ctx.max_lights)
     w, h = plan.width, plan.height
     ctx.make_current(w, h)

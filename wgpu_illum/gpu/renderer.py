@@ -27,7 +27,9 @@ from wgpu_illum.core import layout
 from wgpu_illum.gpu.varyings import FLAT_LIGHTS_MAX, FLAT_MATERIAL_LOCATIONS, light_locations
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.plan.frame import FramePlan, MeshCache, ObjectPlan, make_plan, pixels_per_triangle
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import FramePlan, ObjectPlan, make_plan, pixels_per_triangle
+from wgpu_illum.plan.maps import EnvPlan
 from wgpu_illum.scene.model import Scene
 
 COLOR_FORMAT = "rgba32float"
@@ -139,9 +141,9 @@ def _texture_features(obj: ObjectPlan) -> set:
     t = obj.texture
     if t is None:
         return set()
-    f = {"HAS_TEXTURE", "NEEDS_NORMALS", "UV_MESH" if t["uv"] == "mesh" else "UV_INTERMEDIATE",
-         {"nearest": "TEX_NEAREST", "linear": "TEX_BILINEAR", "trilinear": "TEX_TRILINEAR"}[t["filter"]]}
-    if t["modulate"] == "kd+ka":
+    f = {"HAS_TEXTURE", "NEEDS_NORMALS", "UV_MESH" if t.uv == "mesh" else "UV_INTERMEDIATE",
+         {"nearest": "TEX_NEAREST", "linear": "TEX_BILINEAR", "trilinear": "TEX_TRILINEAR"}[t.filter]}
+    if t.modulate == "kd+ka":
         f.add("TEX_MODULATE_KA")
     return f
 
@@ -160,7 +162,7 @@ class Renderer:
     CPU adapter); the image is the same either way.
     """
 
-    def __init__(self, context: Context | None = None, meshes: MeshCache | None = None, specialise: bool = True,
+    def __init__(self, context: Context | None = None, meshes: AssetCache | None = None, specialise: bool = True,
                  light_cull: float | None = None, cull_backfaces: bool = True, flat_varyings: bool | None = None):
         self.ctx = context or Context.default()
         self.specialise = specialise
@@ -175,7 +177,7 @@ class Renderer:
         # draw only the front faces of closed, outward meshes that the near plane does not cut
         # (plan.backface_cullable: exact); False draws every face of every object
         self.cull_backfaces = cull_backfaces
-        self.meshes = meshes if meshes is not None else MeshCache()
+        self.meshes = meshes if meshes is not None else AssetCache()
         self._mesh_buffers: dict = {}
         self._object_slots: dict = {}
         self._targets: dict = {}
@@ -416,7 +418,7 @@ class Renderer:
                 if obj.lightmap is not None:
                     feats.add("HAS_LIGHTMAP")
                 if obj.bump is not None and mode == "phong":
-                    feats |= {"HAS_BUMP", "UV_MESH"} | ({"BUMP_NORMAL_MAP"} if obj.bump["kind"] == "normal" else set())
+                    feats |= {"HAS_BUMP", "UV_MESH"} | ({"BUMP_NORMAL_MAP"} if obj.bump.kind == "normal" else set())
             feats = frozenset(feats)
         module, _ = self.ctx.shader("render_mesh.wgsl", feats)
 
@@ -454,17 +456,17 @@ class Renderer:
 
     def _texture_gpu(self, obj: ObjectPlan):
         from wgpu_illum.gpu.textures import GpuTexture
-        key = obj.texture["key"]
+        key = obj.texture.key
         if key not in self._textures:
-            self._textures[key] = GpuTexture(self.ctx, obj.texture["image"], mipmaps=True, label=str(key[1]))
+            self._textures[key] = GpuTexture(self.ctx, obj.texture.image, mipmaps=True, label=str(key[1]))
         return self._textures[key]
 
-    def _cube_gpu(self, obj: ObjectPlan | None = None, env: dict | None = None):
+    def _cube_gpu(self, obj: ObjectPlan | None = None, env: EnvPlan | None = None):
         from wgpu_illum.gpu.textures import GpuCube
         e = env if env is not None else obj.env
-        key = e["key"]
+        key = e.key
         if key not in self._textures:
-            self._textures[key] = GpuCube(self.ctx, faces=e["faces"], equirect=e["equirect"], size=e["size"])
+            self._textures[key] = GpuCube(self.ctx, faces=e.faces, equirect=e.equirect, size=e.size)
         return self._textures[key]
 
     def _draw_background(self, rp, plan: FramePlan, fmt: str, samples: int):
@@ -492,12 +494,12 @@ class Renderer:
         from wgpu_illum.core.geometry import subdivision_pattern
         from wgpu_illum.gpu.textures import GpuTexture
         d = obj.displace
-        key = obj.mesh_key + ("displaced", d["key"], d["scale"], d["level"])
+        key = obj.mesh_key + ("displaced", d.key, d.scale, d.level)
         if key not in self._displaced:
             ctx = self.ctx
             S = ctx.wgpu.BufferUsage
             m = obj.mesh
-            n = 1 << d["level"]
+            n = 1 << d.level
             pts, tris = subdivision_pattern(n)
             per = len(pts)
             nf = m.faces.shape[0]
@@ -505,8 +507,8 @@ class Renderer:
             params = np.zeros(4, np.uint32)
             params[0], params[1] = n, nf
             params = params.view(np.float32)
-            params[2] = d["scale"]
-            tex = GpuTexture(ctx, d["image"], mipmaps=False, label="displacement")
+            params[2] = d.scale
+            tex = GpuTexture(ctx, d.image, mipmaps=False, label="displacement")
             bufs = [ctx.buffer(params, S.UNIFORM)] + [ctx.buffer(np.ascontiguousarray(a, np.float32), S.STORAGE)
                                                      for a in (m.positions, m.normals, m.uvs, np.concatenate([pu, pv], 1))]
             bufs.append(ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE))
@@ -535,16 +537,16 @@ class Renderer:
 
     def _lightmap_gpu(self, obj: ObjectPlan):
         from wgpu_illum.gpu.textures import GpuTexture
-        key = ("lightmap",) + tuple(obj.lightmap["key"])
+        key = ("lightmap",) + tuple(obj.lightmap.key)
         if key not in self._textures:
-            self._textures[key] = GpuTexture(self.ctx, obj.lightmap["image"], mipmaps=False, label="light map")
+            self._textures[key] = GpuTexture(self.ctx, obj.lightmap.image, mipmaps=False, label="light map")
         return self._textures[key]
 
     def _bump_gpu(self, obj: ObjectPlan):
         from wgpu_illum.gpu.textures import GpuTexture
-        key = ("bump",) + tuple(obj.bump["key"])
+        key = ("bump",) + tuple(obj.bump.key)
         if key not in self._textures:
-            self._textures[key] = GpuTexture(self.ctx, obj.bump["image"], mipmaps=False, label="bump map")
+            self._textures[key] = GpuTexture(self.ctx, obj.bump.image, mipmaps=False, label="bump map")
         return self._textures[key]
 
     def _object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, with_colors: bool):

@@ -4,24 +4,29 @@ Everything here is CPU work in float64 that ends in the structured arrays of ``l
 lights moved to eye space, per-object model-view and normal matrices, materials.  The renderer
 uploads these bytes; the image-level reference (``reference/image.py``) shades from the very same
 records, so both sides start from identical float32 inputs.
+
+:func:`make_plan` works in two steps: :func:`load_assets` reads and checks every file the scene
+names (meshes, images, environment maps) and generates light-map uvs, through an
+:class:`~wgpu_illum.plan.assets.AssetCache`; the records are then built from what it loaded,
+without touching a file.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from wgpu_illum.core import camera as cam
+from wgpu_illum.core.enums import ENV_COMBINES, WRAP_MODES
 from wgpu_illum.core.geometry import bounding_sphere
 from wgpu_illum.core import layout
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.mesh.data import MeshData
-from wgpu_illum.mesh.loaders import load_mesh
-from wgpu_illum.mesh.normals import prepare_mesh
-from wgpu_illum.mesh.primitives import make_primitive
-from wgpu_illum.scene.model import DirectionalLight, Material, PointLight, Scene, SpotLight
+from wgpu_illum.mesh.data import MAX_TRIANGLES, MeshData
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.maps import BumpPlan, DisplacementPlan, EnvPlan, LightMapPlan, TexturePlan
+from wgpu_illum.scene.model import DirectionalLight, Material, Scene, SpotLight
 
 
 @dataclass
@@ -36,11 +41,11 @@ class ObjectPlan:
     record: np.ndarray             # () Object record (float32 matrices as uploaded)
     culled: list = field(default_factory=list)       # light indices culled for this object
     auto_predicted: float | None = None   # shading = "auto": the predicted Gouraud error (auto.py)
-    texture: dict | None = None    # base-colour map: key, image, filter, modulate, uv ("mesh" | "intermediate")
-    env: dict | None = None        # cube environment map: key, faces | equirect, size
-    bump: dict | None = None       # bump / normal map: key, image, kind
-    displace: dict | None = None   # displacement map: key, image, scale, level (applied by the renderer)
-    lightmap: dict | None = None   # light map: key, image (dilated), mode
+    texture: TexturePlan | None = None    # base-colour map
+    env: EnvPlan | None = None            # cube environment map
+    bump: BumpPlan | None = None          # bump / normal map
+    displace: DisplacementPlan | None = None   # displacement map (applied by the renderer)
+    lightmap: LightMapPlan | None = None  # light map
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
     cull_back: bool = False        # draw with cull_mode "back" (exact for this object; see backface_cullable)
 
@@ -67,102 +72,11 @@ class FramePlan:
     objects: list = field(default_factory=list)
     light_indices: np.ndarray | None = None   # (sum of counts,) uint32 when light culling is on
     light_cull: float | None = None
-    background_env: dict | None = None        # the environment drawn as the background
+    background_env: EnvPlan | None = None     # the environment drawn as the background
 
     @property
     def light_kinds(self) -> set:
         return {int(k) for k in self.lights["kind"]}
-
-
-class MeshCache:
-    """Prepared meshes by what defines them (file + mtime, or primitive + parameters)."""
-
-    def __init__(self):
-        self._meshes: dict = {}
-
-    def get(self, scene: Scene, i: int, obj, mirrored: bool) -> tuple[MeshData, tuple]:
-        src = scene.source or "<scene>"
-        if obj.mesh is not None:
-            path = scene.resolve_path(obj.mesh)
-            try:
-                stamp = path.stat().st_mtime_ns
-            except OSError:
-                stamp = None
-            base_key = ("file", str(path), stamp, obj.normals)
-        else:
-            base_key = ("primitive", obj.primitive.kind, _freeze(obj.primitive.params), obj.normals)
-        key = base_key + (mirrored,)
-        if key not in self._meshes:
-            if base_key not in self._meshes:
-                if obj.mesh is not None:
-                    raw = load_mesh(path, source=src, field=f"objects[{i}].mesh")
-                else:
-                    raw = make_primitive(obj.primitive.kind, obj.primitive.params, source=src,
-                                         field=f"objects[{i}].primitive")
-                self._meshes[base_key] = prepare_mesh(raw, obj.normals)
-            mesh = self._meshes[base_key]
-            if mirrored:
-                mesh = MeshData(mesh.positions, mesh.normals, np.ascontiguousarray(mesh.faces[:, [0, 2, 1]]),
-                                mesh.uvs, mesh.normals_from_file, mesh.uvs2)
-            self._meshes[key] = mesh
-        return self._meshes[key], key
-
-    def image(self, scene: Scene, field: str, t) -> tuple[tuple, np.ndarray]:
-        """A texture image (linear float32 RGBA), loaded once per file, mtime and colour space."""
-        from wgpu_illum.images.read import load_image
-        path = scene.resolve_path(t.path, field=field)
-        try:
-            stamp = path.stat().st_mtime_ns
-        except OSError:
-            stamp = None
-        key = ("image", str(path), stamp, t.colorspace)
-        if key not in self._meshes:
-            self._meshes[key] = load_image(path, t.colorspace, source=scene.source or "<scene>", field=field)
-        return key, self._meshes[key]
-
-    def lightmap_mesh(self, key, mesh) -> tuple[MeshData, tuple]:
-        """The mesh with light-map uvs (kept, or generated by xatlas), cached."""
-        from wgpu_illum.mesh.lightmap_uv import with_lightmap_uvs
-        k = key + ("uv2",)
-        if k not in self._meshes:
-            self._meshes[k] = with_lightmap_uvs(mesh)
-        return self._meshes[k], k
-
-    def dilated(self, ikey, img, mesh_key, mesh, margin) -> np.ndarray:
-        from wgpu_illum.mesh.lightmap_uv import dilate, lightmap_coverage
-        k = ("dilated", ikey, mesh_key, margin)
-        if k not in self._meshes:
-            h, w = img.shape[:2]
-            cov = lightmap_coverage(mesh.uvs2, mesh.faces, w, h)
-            self._meshes[k] = dilate(img, cov, margin) if margin else img
-        return self._meshes[k]
-
-    def orientation(self, key, mesh) -> int:
-        """mesh.closed_orientation of a prepared mesh, cached with it."""
-        k = ("orientation",) + key
-        if k not in self._meshes:
-            from wgpu_illum.mesh.normals import closed_orientation
-            self._meshes[k] = closed_orientation(mesh.positions, mesh.faces)
-        return self._meshes[k]
-
-    def spread(self, key, mesh) -> tuple[float, float]:
-        """mesh.normals.edge_spread of a prepared mesh, cached with it."""
-        k = ("spread",) + key
-        if k not in self._meshes:
-            from wgpu_illum.mesh.normals import edge_spread
-            self._meshes[k] = edge_spread(mesh)
-        return self._meshes[k]
-
-    def __len__(self):
-        return len(self._meshes)
-
-
-def _freeze(v):
-    if isinstance(v, dict):
-        return tuple(sorted((k, _freeze(x)) for k, x in v.items()))
-    if isinstance(v, (list, tuple)):
-        return tuple(_freeze(x) for x in v)
-    return v
 
 
 def _rgb(v) -> np.ndarray:
@@ -336,9 +250,119 @@ def uvmap_record(t, mesh: MeshData) -> tuple[str, np.ndarray]:
     return "intermediate", rec
 
 
-def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_cull: float | None = None,
+
+# --------------------------------------------------------------------------------------------
+# Loading: every file the scene names, checked, before any record is built
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class ObjectAssets:
+    """What one scene object takes from files, checked: its mesh as drawn (with light-map uvs
+    where it has a light map) and its maps."""
+
+    mesh: MeshData
+    mesh_key: tuple
+    mirrored: bool                 # its transform mirrors (the mesh's winding is reversed)
+    model: np.ndarray              # (4, 4) float64 object -> world
+    uvmap: np.ndarray | None = None           # the texture's UvMapping record
+    texture: TexturePlan | None = None
+    env: EnvPlan | None = None
+    bump: BumpPlan | None = None
+    displace: DisplacementPlan | None = None  # level: the largest allowed (adaptive: see make_plan)
+    lightmap: LightMapPlan | None = None
+
+
+def load_assets(scene: Scene, assets: AssetCache, max_texture: int = 16384) -> tuple[list[ObjectAssets], EnvPlan | None]:
+    """Load and check every file ``scene`` names: each object's mesh and maps (in object order,
+    see :func:`load_object_assets`), then the background environment.  Raises InputError on the
+    first bad one."""
+    objects = [load_object_assets(scene, i, obj, assets, max_texture) for i, obj in enumerate(scene.objects)]
+    background = None
+    if getattr(scene, "background_env", None) is not None:
+        from wgpu_illum.images.read import load_cube
+        bkey, bfaces, beq = load_cube(scene.background_env, scene, "background_env", max_texture)
+        background = EnvPlan(bkey, bfaces, beq, int(scene.background_env.size))
+    return objects, background
+
+
+def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_texture: int) -> ObjectAssets:
+    """Scene object ``i``'s mesh (light-map uvs generated by xatlas where its material has a light
+    map) and maps, loaded and checked in a fixed order: mesh, light map, texture, displacement,
+    bump, environment."""
+    src = scene.source or "<scene>"
+    t = obj.transform
+    model = cam.model_matrix(t.translate, t.rotate, t.scale)
+    mirrored = bool(np.linalg.det(model[:3, :3]) < 0)
+    mesh, key = assets.mesh(scene, i, obj, mirrored)
+    a = ObjectAssets(mesh, key, mirrored, model)
+    material = scene.materials[obj.material]
+    lm = getattr(material, "lightmap", None)
+    if lm is not None and getattr(obj, "displacement", None) is not None:
+        raise InputError(src, f"objects[{i}].displacement", f"a displacement map and a light map (material "
+                         f"'{obj.material}') on one object are not supported together (the subdivided mesh "
+                         "has no light-map uvs)")
+    if lm is not None:
+        a.mesh, a.mesh_key = assets.lightmap_mesh(key, mesh)
+        lkey, limg = assets.image(scene, f"materials.{obj.material}.lightmap.path", lm)
+        a.lightmap = LightMapPlan(lkey + (a.mesh_key, lm.margin),
+                                  assets.dilated(lkey, limg, a.mesh_key, a.mesh, lm.margin), lm.mode)
+    t = getattr(material, "texture", None)
+    if t is not None:
+        ikey, img = assets.image(scene, f"materials.{obj.material}.texture.path", t)
+        uv, a.uvmap = uvmap_record(t, a.mesh)
+        a.texture = TexturePlan(ikey, img, t.filter, t.modulate, uv, (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]))
+    if getattr(obj, "displacement", None) is not None:
+        a.displace = _load_displacement(scene, i, obj.displacement, a.mesh, assets)
+    if getattr(material, "bump", None) is not None:
+        a.bump = _load_bump(scene, i, obj, material.bump, a.mesh, assets)
+    e = getattr(material, "env", None)
+    if e is not None:
+        from wgpu_illum.images.read import load_cube
+        if obj.shading != "phong":
+            raise InputError(src, f"objects[{i}].shading", "an environment map needs shading = 'phong' "
+                             f"(per-vertex reflections smear it; material '{obj.material}') (got {obj.shading!r})")
+        ekey, faces, eq = load_cube(e, scene, f"materials.{obj.material}.env", max_texture)
+        a.env = EnvPlan(ekey, faces, eq, int(e.size))
+    return a
+
+
+def _load_displacement(scene: Scene, i: int, dm, mesh: MeshData, assets: AssetCache) -> DisplacementPlan:
+    """A displacement map's image, once the mesh has uvs and its largest level stays within
+    MAX_TRIANGLES."""
+    src = scene.source or "<scene>"
+    if mesh.uvs is None:
+        raise InputError(src, f"objects[{i}].displacement", "a displacement map needs mesh uvs, "
+                         "and this mesh has none")
+    n = 1 << int(dm.level)
+    if mesh.faces.shape[0] * n * n > MAX_TRIANGLES:
+        raise InputError(src, f"objects[{i}].displacement.level", f"{mesh.faces.shape[0]} triangles x 4^{dm.level} "
+                         f"= {mesh.faces.shape[0] * n * n} exceeds {MAX_TRIANGLES} (lower the level)")
+    dkey, dimg = assets.image(scene, f"objects[{i}].displacement.path", dm)
+    return DisplacementPlan(dkey, dimg, float(dm.scale), int(dm.level))
+
+
+def _load_bump(scene: Scene, i: int, obj, bm, mesh: MeshData, assets: AssetCache) -> BumpPlan:
+    """A bump or normal map's image, once the object is Phong-shaded and its mesh has uvs."""
+    src = scene.source or "<scene>"
+    bfield = f"materials.{obj.material}.bump"
+    if obj.shading != "phong":
+        raise InputError(src, f"objects[{i}].shading", "a bump or normal map needs shading = 'phong' "
+                         f"(a per-vertex normal perturbation is lost; material '{obj.material}') (got {obj.shading!r})")
+    if mesh.uvs is None:
+        raise InputError(src, f"objects[{i}].mesh", f"{bfield} needs mesh uvs to build the tangent "
+                         "frame, and this mesh has none")
+    bkey, bimg = assets.image(scene, f"{bfield}.path", bm)
+    return BumpPlan(bkey, bimg, bm.kind)
+
+
+# --------------------------------------------------------------------------------------------
+# The plan: records from what load_assets loaded
+# --------------------------------------------------------------------------------------------
+
+def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_cull: float | None = None,
               cull_backfaces: bool = True) -> FramePlan:
-    """Validate ``scene`` and turn it into GPU records.  Raises InputError before any GPU work.
+    """Validate ``scene``, load its files (:func:`load_assets`) and turn it into GPU records.
+    Raises InputError before any GPU work.
     cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only."""
     scene.validate()
     out = scene.output
@@ -347,6 +371,27 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
         if getattr(out, name) > max_texture:
             raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
                              f"texture size (got {getattr(out, name)})")
+    plan = _frame_plan(scene)
+    loaded, plan.background_env = load_assets(scene, assets, max_texture)
+    for i, a in enumerate(loaded):
+        plan.objects.append(_object_plan(scene, i, a, plan, assets, cull_backfaces))
+    if light_cull is not None:
+        if not (light_cull >= 0 and math.isfinite(light_cull)):
+            raise InputError(src, "light_cull", f"must be a finite number >= 0 (got {light_cull})")
+        plan.light_cull = float(light_cull)
+        indices = []
+        for o in plan.objects:
+            kept, o.culled, o.cull_error = cull_lights(o, plan.lights, light_cull)
+            o.record["light_offset"] = len(indices)
+            o.record["light_count"] = len(kept)
+            indices += kept
+        plan.light_indices = np.asarray(indices + [0], dtype=np.uint32)
+    return plan
+
+
+def _frame_plan(scene: Scene) -> FramePlan:
+    """The camera, the Frame record and the lights of ``scene``, with no objects yet."""
+    out = scene.output
     c = scene.camera
     aspect = out.width / out.height
     view = cam.look_at(c.eye, c.target, c.up)
@@ -362,112 +407,58 @@ def make_plan(scene: Scene, meshes: MeshCache, max_texture: int = 16384, light_c
     frame["ambient"] = _rgb(scene.ambient)
     frame["num_lights"] = len(scene.lights)
     frame["viewer"] = layout.VIEWER_INFINITE if scene.viewer == "infinite" else layout.VIEWER_LOCAL
-    plan = FramePlan(out.width, out.height, out.samples, tuple(out.background), view, proj, frame,
+    return FramePlan(out.width, out.height, out.samples, tuple(out.background), view, proj, frame,
                      light_records(scene, view))
-    for i, obj in enumerate(scene.objects):
-        t = obj.transform
-        model = cam.model_matrix(t.translate, t.rotate, t.scale)
-        mirrored = np.linalg.det(model[:3, :3]) < 0
-        mesh, key = meshes.get(scene, i, obj, bool(mirrored))
-        mv = view @ model                        # float64: large world coordinates cancel here
-        rec = layout.zeros("Object")
-        rec["model_view"] = mv.T
-        nm = np.eye(4)
-        nm[:3, :3] = cam.normal_matrix(mv)
-        rec["normal_matrix"] = nm.T
-        material = scene.materials[obj.material]
-        rec["material"] = material_record(material)
-        shading = obj.shading
-        rec["object_id"] = i
-        rec["num_vertices"] = mesh.positions.shape[0]
-        rec["num_faces"] = mesh.faces.shape[0]
-        op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, shading, material.specular_model, mv, rec)
-        lm = getattr(material, "lightmap", None)
-        if lm is not None and getattr(obj, "displacement", None) is not None:
-            raise InputError(src, f"objects[{i}].displacement", f"a displacement map and a light map (material "
-                             f"'{obj.material}') on one object are not supported together (the subdivided mesh "
-                             "has no light-map uvs)")
-        if lm is not None:
-            mesh, key = meshes.lightmap_mesh(key, mesh)
-            op.mesh, op.mesh_key = mesh, key
-            rec["num_vertices"] = mesh.positions.shape[0]
-            rec["num_faces"] = mesh.faces.shape[0]
-            lkey, limg = meshes.image(scene, f"materials.{obj.material}.lightmap.path", lm)
-            rec["lightmap_mode"] = 0 if lm.mode == "multiply" else 1
-            rec["lightmap_intensity"] = float(lm.intensity)
-            op.lightmap = {"key": lkey + (key, lm.margin), "image": meshes.dilated(lkey, limg, key, mesh, lm.margin),
-                           "mode": lm.mode}
-        t = getattr(material, "texture", None)
-        if t is not None:
-            from wgpu_illum.core.enums import WRAP_MODES
-            ikey, img = meshes.image(scene, f"materials.{obj.material}.texture.path", t)
-            uv, uvrec = uvmap_record(t, mesh)
-            rec["uvmap"] = uvrec
-            rec["tex_wrap_u"], rec["tex_wrap_v"] = WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]]
-            op.texture = {"key": ikey, "image": img, "filter": t.filter, "modulate": t.modulate, "uv": uv,
-                          "wrap": (WRAP_MODES[t.wrap[0]], WRAP_MODES[t.wrap[1]])}
-        dm = getattr(obj, "displacement", None)
-        if dm is not None:
-            if mesh.uvs is None:
-                raise InputError(src, f"objects[{i}].displacement", "a displacement map needs mesh uvs, "
-                                 "and this mesh has none")
-            n = 1 << int(dm.level)
-            from wgpu_illum.mesh.data import MAX_TRIANGLES
-            if mesh.faces.shape[0] * n * n > MAX_TRIANGLES:
-                raise InputError(src, f"objects[{i}].displacement.level", f"{mesh.faces.shape[0]} triangles x 4^{dm.level} "
-                                 f"= {mesh.faces.shape[0] * n * n} exceeds {MAX_TRIANGLES} (lower the level)")
-            dkey, dimg = meshes.image(scene, f"objects[{i}].displacement.path", dm)
-            level = int(dm.level)
-            if dm.adaptive:
-                level = adaptive_level(mesh, mv, proj, out.width, out.height, float(dm.tolerance), level)
-            op.displace = {"key": dkey, "image": dimg, "scale": float(dm.scale), "level": level}
-        bm = getattr(material, "bump", None)
-        if bm is not None:
-            bfield = f"materials.{obj.material}.bump"
-            if op.shading != "phong":
-                raise InputError(src, f"objects[{i}].shading", "a bump or normal map needs shading = 'phong' "
-                                 f"(a per-vertex normal perturbation is lost; material '{obj.material}') (got {op.shading!r})")
-            if mesh.uvs is None:
-                raise InputError(src, f"objects[{i}].mesh", f"{bfield} needs mesh uvs to build the tangent "
-                                 "frame, and this mesh has none")
-            bkey, bimg = meshes.image(scene, f"{bfield}.path", bm)
-            rec["bump_scale"] = float(bm.scale)
-            op.bump = {"key": bkey, "image": bimg, "kind": bm.kind}
-        e = getattr(material, "env", None)
-        if e is not None:
-            from wgpu_illum.core.enums import ENV_COMBINES
-            from wgpu_illum.images.read import load_cube
-            if op.shading != "phong":
-                raise InputError(src, f"objects[{i}].shading", "an environment map needs shading = 'phong' "
-                                 f"(per-vertex reflections smear it; material '{obj.material}') (got {op.shading!r})")
-            ekey, faces, eq = load_cube(e, scene, f"materials.{obj.material}.env", max_texture)
-            rec["env_combine"] = ENV_COMBINES[e.combine]
-            rec["env_reflectivity"] = float(e.reflectivity)
-            rec["env_refraction"] = float(e.refraction)
-            op.env = {"key": ekey, "faces": faces, "equirect": eq, "size": int(e.size)}
-        if shading == "auto":
-            from wgpu_illum.plan.auto import DEFAULT_BUDGET, choose
-            budget = getattr(scene, "auto_error", None)
-            op.shading, op.auto_predicted = choose(op, plan.lights, plan.frame,
-                                                   DEFAULT_BUDGET if budget is None else float(budget),
-                                                   meshes.spread(key, mesh))
-        if cull_backfaces:
-            op.cull_back = backface_cullable(meshes.orientation(op.mesh_key, op.mesh), bool(mirrored),
-                                             op.displace is not None, mv, proj, op.mesh)
-        plan.objects.append(op)
-    if getattr(scene, "background_env", None) is not None:
-        from wgpu_illum.images.read import load_cube
-        bkey, bfaces, beq = load_cube(scene.background_env, scene, "background_env", max_texture)
-        plan.background_env = {"key": bkey, "faces": bfaces, "equirect": beq, "size": int(scene.background_env.size)}
-    if light_cull is not None:
-        if not (light_cull >= 0 and math.isfinite(light_cull)):
-            raise InputError(src, "light_cull", f"must be a finite number >= 0 (got {light_cull})")
-        plan.light_cull = float(light_cull)
-        indices = []
-        for o in plan.objects:
-            kept, o.culled, o.cull_error = cull_lights(o, plan.lights, light_cull)
-            o.record["light_offset"] = len(indices)
-            o.record["light_count"] = len(kept)
-            indices += kept
-        plan.light_indices = np.asarray(indices + [0], dtype=np.uint32)
-    return plan
+
+
+def _object_plan(scene: Scene, i: int, a: ObjectAssets, plan: FramePlan, assets: AssetCache,
+                 cull_backfaces: bool) -> ObjectPlan:
+    """Scene object ``i`` as an ObjectPlan: its Object record, maps, shading and culling."""
+    obj = scene.objects[i]
+    mesh, key, proj = a.mesh, a.mesh_key, plan.projection
+    mv = plan.view @ a.model                 # float64: large world coordinates cancel here
+    rec = layout.zeros("Object")
+    rec["model_view"] = mv.T
+    nm = np.eye(4)
+    nm[:3, :3] = cam.normal_matrix(mv)
+    rec["normal_matrix"] = nm.T
+    material = scene.materials[obj.material]
+    rec["material"] = material_record(material)
+    rec["object_id"] = i
+    rec["num_vertices"] = mesh.positions.shape[0]
+    rec["num_faces"] = mesh.faces.shape[0]
+    op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading, material.specular_model, mv, rec,
+                    texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap)
+    _map_records(rec, material, a)
+    dm = getattr(obj, "displacement", None)
+    if dm is not None and dm.adaptive:
+        level = adaptive_level(mesh, mv, proj, plan.width, plan.height, float(dm.tolerance), a.displace.level)
+        op.displace = replace(a.displace, level=level)
+    if obj.shading == "auto":
+        from wgpu_illum.plan.auto import DEFAULT_BUDGET, choose
+        budget = getattr(scene, "auto_error", None)
+        op.shading, op.auto_predicted = choose(op, plan.lights, plan.frame,
+                                               DEFAULT_BUDGET if budget is None else float(budget),
+                                               assets.spread(key, mesh))
+    if cull_backfaces:
+        op.cull_back = backface_cullable(assets.orientation(op.mesh_key, op.mesh), a.mirrored,
+                                         op.displace is not None, mv, proj, op.mesh)
+    return op
+
+
+def _map_records(rec: np.ndarray, material: Material, a: ObjectAssets) -> None:
+    """The Object record's fields of the material's light map, texture, bump and environment."""
+    lm = getattr(material, "lightmap", None)
+    if lm is not None:
+        rec["lightmap_mode"] = 0 if lm.mode == "multiply" else 1
+        rec["lightmap_intensity"] = float(lm.intensity)
+    if a.texture is not None:
+        rec["uvmap"] = a.uvmap
+        rec["tex_wrap_u"], rec["tex_wrap_v"] = a.texture.wrap
+    if a.bump is not None:
+        rec["bump_scale"] = float(material.bump.scale)
+    if a.env is not None:
+        e = material.env
+        rec["env_combine"] = ENV_COMBINES[e.combine]
+        rec["env_reflectivity"] = float(e.reflectivity)
+        rec["env_refraction"] = float(e.refraction)

@@ -133,10 +133,10 @@ def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
     from wgpu_illum.core.geometry import surface_derivatives
     from wgpu_illum.reference import bump as BM
     from wgpu_illum.reference.texture import sample_bilinear
-    key = ("bumpchain",) + tuple(obj.bump["key"])
+    key = ("bumpchain",) + tuple(obj.bump.key)
     levels = _CHAINS.get(key)
     if levels is None:
-        levels = _CHAINS[key] = [obj.bump["image"].astype(np.float64)]
+        levels = _CHAINS[key] = [obj.bump.image.astype(np.float64)]
     dkey = ("derivs",) + tuple(obj.mesh_key)
     d = _CHAINS.get(dkey)
     if d is None:
@@ -150,7 +150,7 @@ def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
     scale = float(obj.record["bump_scale"])
 
     def normal_at(uvq, nq, puq, pvq):
-        if obj.bump["kind"] == "normal":
+        if obj.bump.kind == "normal":
             return BM.normal_map_normal(nq, puq, pvq, sample_bilinear(levels, 0, uvq, BM.REPEAT)[..., :3], scale)
         return BM.bump_normal(nq, puq, pvq, BM.height_gradient(levels, uvq), scale)
     nb = normal_at(uv, n, pu, pv)
@@ -172,7 +172,7 @@ def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
                 spread = np.maximum(spread, np.linalg.norm(a - nb, axis=-1))
     # the lookups' arithmetic (16 eps of the texel magnitude, through the gradient's size factor)
     h, w = levels[0].shape[:2]
-    if obj.bump["kind"] == "normal":          # the texel enters once, as 2 rgb - 1
+    if obj.bump.kind == "normal":          # the texel enters once, as 2 rgb - 1
         arith = 16 * EPS * (2 * np.abs(levels[0]).max() + 1) * (abs(scale) + 1) * np.ones(len(nb))
     else:
         arith = 16 * EPS * np.abs(levels[0]).max() * max(w, h) * abs(scale) * (np.linalg.norm(pu, axis=-1) + np.linalg.norm(pv, axis=-1))
@@ -296,7 +296,7 @@ def _uv_of(obj, fid, lam):
     from wgpu_illum.reference import uvmap
     faces = obj.mesh.faces[fid].astype(np.int64)
     p = np.einsum("qi,qik->qk", lam, obj.mesh.positions.astype(np.float64)[faces])
-    if obj.texture["uv"] == "mesh":
+    if obj.texture.uv == "mesh":
         return np.einsum("qi,qik->qk", lam, obj.mesh.uvs.astype(np.float64)[faces]), p
     n = np.einsum("qi,qik->qk", lam, obj.mesh.normals.astype(np.float64)[faces])
     return uvmap.intermediate_uv(obj.record["uvmap"], p, n), p
@@ -313,8 +313,8 @@ def _lods(obj, fid, P, plan, xs, ys, size):
     own_x = (xs % 2).astype(int)
     own_y = (ys % 2).astype(int)
     m = obj.record["uvmap"]
-    wrapmap = obj.texture["uv"] == "intermediate" and int(m["surface"]) in (uvmap.SURFACES["cylinder"], uvmap.SURFACES["sphere"])
-    boxmap = obj.texture["uv"] == "intermediate" and int(m["surface"]) == uvmap.SURFACES["box"]
+    wrapmap = obj.texture.uv == "intermediate" and int(m["surface"]) in (uvmap.SURFACES["cylinder"], uvmap.SURFACES["sphere"])
+    boxmap = obj.texture.uv == "intermediate" and int(m["surface"]) == uvmap.SURFACES["box"]
 
     cands = []                    # (fine x, fine y), (fine x, coarse y), (coarse x, fine y), (coarse x, coarse y)
     for xrow in ("own", "top"):
@@ -348,17 +348,17 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
     from wgpu_illum.reference import texture as T
     from wgpu_illum.reference.texture import mip_chain
     tex = obj.texture
-    key = ("chain",) + tuple(tex["key"])
+    key = ("chain",) + tuple(tex.key)
     chain = _CHAINS.get(key)
     if chain is None:
-        chain = _CHAINS[key] = mip_chain(tex["image"].astype(np.float64))
+        chain = _CHAINS[key] = mip_chain(tex.image.astype(np.float64))
     h, w = chain[0].shape[:2]
-    wrap = tex["wrap"]
+    wrap = tex.wrap
     uv, pobj = _uv_of(obj, fid, bary)
     # uv's error: interpolation of the mesh uvs (or of position and normal for intermediate
     # mappings, propagated by finite differences), plus atan2/acos's allowance for cylinder/sphere
     faces = obj.mesh.faces.astype(np.int64)
-    if tex["uv"] == "mesh":
+    if tex.uv == "mesh":
         duv = interpolation_allowance(obj.mesh.uvs.astype(np.float64), faces, fid, grads, px, py) + 4 * EPS * np.abs(uv).max(-1)
     else:
         from wgpu_illum.reference import uvmap
@@ -381,15 +381,15 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
         duv += 64 * EPS * (1 + np.abs(uv).max(-1))
 
     def look(uvq, lod):
-        if tex["filter"] == "nearest":
+        if tex.filter == "nearest":
             return T.sample_nearest(chain, 0, uvq, wrap)
-        if tex["filter"] == "linear":
+        if tex.filter == "linear":
             return T.sample_bilinear(chain, 0, uvq, wrap)
         return T.sample_trilinear(chain, lod, uvq, wrap)
 
     lod = np.zeros(len(uv))
     lods = None
-    if tex["filter"] == "trilinear":
+    if tex.filter == "trilinear":
         lods = _lods(obj, fid, P, plan, xs, ys, (w, h))
         # the reference value at fine derivatives (candidate 0: what lavapipe computes, measured:
         # max error 2e-5 against 0.02 for the coarse ones); the bound spans all four
@@ -419,7 +419,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
     emission = material["emission"].astype(np.float64).copy()
     material["emission"] = 0.0
     t, dt = _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads)
-    ka_mod = obj.texture["modulate"] == "kd+ka"
+    ka_mod = obj.texture.modulate == "kd+ka"
     if obj.shading == "phong":
         p, n, dp, dn = phong_inputs(P, N, dP, dN, faces, fid, bary, grads, px, py)
         if obj.bump is not None:
@@ -473,10 +473,10 @@ def cube_of(obj) -> tuple[np.ndarray, np.ndarray | None]:
     conversion (else None: the faces are uploaded exactly)."""
     from wgpu_illum.reference.cubemap import equirect_to_cube
     e = obj.env
-    key = tuple(e["key"])
+    key = tuple(e.key)
     if key not in _CUBES:
-        _CUBES[key] = (np.asarray(e["faces"], np.float64), None) if e["faces"] is not None else \
-            equirect_to_cube(e["equirect"], e["size"], with_bound=True)
+        _CUBES[key] = (np.asarray(e.faces, np.float64), None) if e.faces is not None else \
+            equirect_to_cube(e.equirect, e.size, with_bound=True)
     return _CUBES[key]
 
 
@@ -523,7 +523,7 @@ def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
     the bilinear arithmetic."""
     from wgpu_illum.reference.texture import WRAP_MODES, sample_bilinear
     faces = obj.mesh.faces.astype(np.int64)
-    levels = [obj.lightmap["image"].astype(np.float64)]
+    levels = [obj.lightmap.image.astype(np.float64)]
     uv2, _ = interpolate(obj.mesh.uvs2.astype(np.float64), faces, fid, bary)
     duv = interpolation_allowance(obj.mesh.uvs2.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
     wrap = (WRAP_MODES["clamp"], WRAP_MODES["clamp"])
@@ -534,7 +534,7 @@ def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
         spread = np.maximum(spread, np.abs(sample_bilinear(levels, 0, uv2 + duv[:, None] * np.array(d, float), wrap)[:, :3] - L).max(-1))
     dL = (2 * spread + 8 * EPS * np.abs(levels[0]).max())[:, None] * inten
     L = L * inten
-    if obj.lightmap["mode"] == "multiply":
+    if obj.lightmap.mode == "multiply":
         out = c * L
         bnd = b * (np.abs(L) + dL) + np.abs(c) * dL
     else:
@@ -551,10 +551,10 @@ def background(plan, sel):
     from wgpu_illum.reference import cubemap as CM
     from wgpu_illum.reference.cubemap import equirect_to_cube
     e = plan.background_env
-    key = ("bg",) + tuple(e["key"])
+    key = ("bg",) + tuple(e.key)
     if key not in _CUBES:
-        _CUBES[key] = (np.asarray(e["faces"], np.float64), None) if e["faces"] is not None else \
-            equirect_to_cube(e["equirect"], e["size"], with_bound=True)
+        _CUBES[key] = (np.asarray(e.faces, np.float64), None) if e.faces is not None else \
+            equirect_to_cube(e.equirect, e.size, with_bound=True)
     cube, cube_bound = _CUBES[key]
     ys, xs = np.nonzero(sel)
     ndc_x = (xs + 0.5) / plan.width * 2 - 1
