@@ -762,8 +762,3 @@ def render(scene: Scene | str, **kw) -> np.ndarray:
     if _default_renderer is None:
         _default_renderer = Renderer()
     return _default_renderer.render(scene, **kw)
-
-
-def check_samples(samples: int, source="<api>"):
-    if samples not in (1, 4):
-        raise InputError(source, "samples", f"must be 1 or 4 (got {samples})")
