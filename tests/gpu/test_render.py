@@ -101,7 +101,7 @@ def test_mirrored_object_keeps_outward_normals_and_winding(renderer):
 
 def test_normal_matrix_is_the_inverse_transpose():
     # ellipsoid x^2/a^2 + y^2/b^2 + z^2/c^2 = 1: the outward normal is (x/a^2, y/b^2, z/c^2)
-    from wgpu_illum.mesh.data import make_primitive
+    from wgpu_illum.mesh.primitives import make_primitive
     m = make_primitive("sphere", {"segments": 16, "rings": 8})
     a, b, c = 2.0, 0.5, -1.5            # non-uniform and mirroring
     model = cam.model_matrix((0, 0, 0), (0, 0, 0), (a, b, c))
@@ -395,12 +395,13 @@ def test_pixels_per_triangle_estimate():
     culled doubles it."""
     import dataclasses
 
-    from wgpu_illum.plan.frame import MeshCache, make_plan, pixels_per_triangle
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan, pixels_per_triangle
     s = Scene(camera=Camera(eye=(0, 0, 4), target=(0, 0, 0), fov_y=90.0),
               objects=[Object(primitive=Primitive("plane", {"size": (2.0, 2.0), "divisions": (1, 1)}),
                               transform=Transform(rotate=(90, 0, 0)))],
               output=Output(width=100, height=100))
-    plan = make_plan(s, MeshCache())
+    plan = make_plan(s, AssetCache())
     o = plan.objects[0]
     assert o.mesh.faces.shape[0] == 2 and not o.cull_back
     # tan(45 deg) = 1: the square spans ndc [-1/4, 1/4]^2, a 25 x 25 pixel box

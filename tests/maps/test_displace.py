@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wgpu_illum.core.geometry import surface_derivatives
-from wgpu_illum.mesh.data import make_primitive
+from wgpu_illum.mesh.primitives import make_primitive
 from wgpu_illum.reference.displace import displace
 from wgpu_illum.core.geometry import subdivision_pattern
 from wgpu_illum.scene.model import (Camera, Displacement, Material, Object, Output, PointLight, Primitive, Scene, load_scene)
@@ -98,6 +98,6 @@ def test_adaptive_level_follows_the_view(renderer, within_reference):
         s.camera.eye = (0, 0.4, dist)
         s.objects[0].displacement = Displacement(path=STUDS, scale=0.08, level=5, adaptive=True, tolerance=2.0)
         res = renderer.render_frame(s, visibility=True)
-        levels.append(res.plan.objects[0].displace["level"])
+        levels.append(res.plan.objects[0].displace.level)
         within_reference(res)
     assert levels[0] > levels[1] >= levels[2] and levels[0] <= 5
