@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 import wgpu_illum as wi
-from wgpu_illum.scene.model import BumpMap, Displacement, EnvMap, LightMap, Texture
+from wgpu_illum.scene.model import (BumpMap, Displacement, EnvMap, LightMap, Texture)
 
 ROOT = Path(__file__).resolve().parents[1]
 TEX = ROOT / "assets" / "textures"

@@ -10,7 +10,8 @@ from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError, WgpuIll
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.images.write import write_image
 from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
-from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform, load_scene)
+from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
+from wgpu_illum.scene.files import load_scene
 
 __version__ = "0.1.0"
 

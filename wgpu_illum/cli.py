@@ -17,7 +17,7 @@ from pathlib import Path
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
 from wgpu_illum.core.text import size_argument
-from wgpu_illum.scene.model import SHADING_MODES
+from wgpu_illum.scene.declaration import SHADING_MODES
 
 
 
@@ -91,7 +91,7 @@ def cmd_check(args) -> int:
     from wgpu_illum.images.write import write_image
     from wgpu_illum.reference.image import edge_mask, reshade
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
     if args.heatmap:
         from wgpu_illum.images.write import check_output_path
         check_output_path(args.heatmap)
@@ -191,7 +191,7 @@ def cmd_conform(args) -> int:
 def cmd_time(args) -> int:
     import numpy as np
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
     scene = load_scene(args.scene).with_overrides(width=args.size[0], height=args.size[1])
     r = Renderer()
     modes = args.shading or [None, "flat", "gouraud", "phong"]
@@ -215,7 +215,7 @@ def cmd_render(args) -> int:
     from wgpu_illum.images.write import check_output_path, write_image
     from wgpu_illum.plan.frame import MeshCache, make_plan
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
 
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work

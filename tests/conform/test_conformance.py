@@ -12,7 +12,7 @@ import pytest
 from wgpu_illum.conform import suites as C
 from wgpu_illum.conform import hardcases, precision
 from wgpu_illum.reference.raster import EMPTY, FULL, PARTIAL, compare_coverage, rasterize
-from wgpu_illum.scene.model import Camera, Object, Output, PointLight, Primitive, Scene, Transform
+from wgpu_illum.scene.model import (Camera, Object, Output, PointLight, Primitive, Scene, Transform)
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -162,7 +162,7 @@ def test_pipeline_validation_error_is_a_gpu_error(ctx):
 
 
 def _sphere_scene():
-    from wgpu_illum.scene.model import Object, Output, PointLight, Primitive, Scene
+    from wgpu_illum.scene.model import (Object, Output, PointLight, Primitive, Scene)
     return Scene(lights=[PointLight(position=(2.0, 2.0, 3.0))], ambient=(0.1, 0.1, 0.1),
                  objects=[Object(primitive=Primitive("sphere", {"segments": 8, "rings": 4}), shading="phong")],
                  output=Output(width=16, height=12))
@@ -202,7 +202,7 @@ def _in_subprocess(body: str) -> subprocess.CompletedProcess:
         os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
         from wgpu_illum.core.errors import GPUError
         from wgpu_illum.gpu.renderer import Renderer
-        from wgpu_illum.scene.model import Object, Output, PointLight, Primitive, Scene
+        from wgpu_illum.scene.model import (Object, Output, PointLight, Primitive, Scene)
         scene = Scene(lights=[PointLight(position=(2.0, 2.0, 3.0))],
                       objects=[Object(primitive=Primitive("sphere", {"segments": 8, "rings": 4}))],
                       output=Output(width=16, height=12))

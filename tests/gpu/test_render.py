@@ -10,7 +10,8 @@ import wgpu_illum as wi
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core import layout
 from wgpu_illum.reference.image import edge_mask, reshade
-from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform, load_scene)
+from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
+from wgpu_illum.scene.files import load_scene
 
 ASSETS = __import__("pathlib").Path(__file__).resolve().parents[2] / "assets"
 

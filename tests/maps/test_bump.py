@@ -8,7 +8,8 @@ import pytest
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.images.write import write_image
 from wgpu_illum.reference.image import reshade
-from wgpu_illum.scene.model import (BumpMap, Camera, Material, Object, Output, PointLight, Primitive, Scene, load_scene)
+from wgpu_illum.scene.model import (BumpMap, Camera, Material, Object, Output, PointLight, Primitive, Scene)
+from wgpu_illum.scene.files import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 

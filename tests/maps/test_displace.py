@@ -10,7 +10,8 @@ from wgpu_illum.core.geometry import surface_derivatives
 from wgpu_illum.mesh.data import make_primitive
 from wgpu_illum.reference.displace import displace
 from wgpu_illum.core.geometry import subdivision_pattern
-from wgpu_illum.scene.model import (Camera, Displacement, Material, Object, Output, PointLight, Primitive, Scene, load_scene)
+from wgpu_illum.scene.model import (Camera, Displacement, Material, Object, Output, PointLight, Primitive, Scene)
+from wgpu_illum.scene.files import load_scene
 from wgpu_illum.images.read import load_image
 
 ROOT = Path(__file__).resolve().parents[2]

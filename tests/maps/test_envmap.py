@@ -10,7 +10,8 @@ from wgpu_illum.core.errors import InputError
 from wgpu_illum.images.write import write_image
 from wgpu_illum.reference import cubemap as CM
 from wgpu_illum.reference.image import reshade
-from wgpu_illum.scene.model import Camera, EnvMap, Material, Object, Output, Primitive, Scene, load_scene
+from wgpu_illum.scene.model import (Camera, EnvMap, Material, Object, Output, Primitive, Scene)
+from wgpu_illum.scene.files import load_scene
 from wgpu_illum.gpu.textures import GpuCube
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from wgpu_illum.mesh.data import dilate, lightmap_coverage, make_primitive, with_lightmap_uvs
-from wgpu_illum.scene.model import (Camera, LightMap, Material, Object, Output, PointLight, Primitive, Scene, Texture, Transform, load_scene)
+from wgpu_illum.scene.model import (Camera, LightMap, Material, Object, Output, PointLight, Primitive, Scene, Texture, Transform)
+from wgpu_illum.scene.files import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 LM = str(ROOT / "assets" / "textures" / "lightmap.exr")

@@ -9,7 +9,8 @@ import pytest
 
 from wgpu_illum.reference.image import reshade
 from wgpu_illum.reference.raster import compare_coverage, rasterize
-from wgpu_illum.scene.model import (Camera, Material, Object, Output, Primitive, Scene, Texture, Transform, load_scene)
+from wgpu_illum.scene.model import (Camera, Material, Object, Output, Primitive, Scene, Texture, Transform)
+from wgpu_illum.scene.files import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from wgpu_illum.scene import model as scene_mod
+from wgpu_illum.scene import declaration as scene_mod
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.mesh.data import (MAX_TRIANGLES, NORMAL_MODES, PRIMITIVE_DEFAULTS, MeshData, face_normals, load_mesh, make_primitive, prepare_mesh, vertex_normals)
 

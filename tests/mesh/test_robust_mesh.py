@@ -323,7 +323,7 @@ def test_bad_mesh_rejected_before_any_gpu_work(tmp_path, monkeypatch, capsys):
 def test_repaired_meshes_render_finite(tmp_path, renderer):
     """The kept-as-is cases (zero-area, duplicate, non-manifold, zero normals) draw finite pixels in
     every shading mode."""
-    from wgpu_illum.scene.model import Camera, Object, Output, PointLight, Scene
+    from wgpu_illum.scene.model import (Camera, Object, Output, PointLight, Scene)
     v = TETRA_V + [(2.0, 2.0, 2.0), (0.5, 0.0, 0.0), (0.5, -1.0, 0.5)]
     f = TETRA_F + [(4, 4, 4), (0, 1, 5), (0, 1, 6), (1, 0, 6), (0, 2, 1)]
     p = write(tmp_path, "m.ply", write_mesh("ply", v, f, [(0.0, 0.0, 0.0)] * len(v)))

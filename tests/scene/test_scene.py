@@ -21,7 +21,10 @@ from hypothesis import strategies as st
 
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.testing.fuzz import to_toml as fuzz_to_toml
-from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform, load_scene, scene_from_dict, scene_to_dict, validate_scene)
+from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform, scene_to_dict)
+from wgpu_illum.scene.read import scene_from_dict
+from wgpu_illum.scene.validate import validate_scene
+from wgpu_illum.scene.files import load_scene
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "scene-format.md"
 
@@ -355,7 +358,7 @@ BAD = [
      "must not be parallel to target - eye (got up [0, -2, -10], target - eye [0, -1, -5])"),
     ("camera.up", [0, 0.1, 0.5], "camera.up", "must not be parallel"),
     ("camera.up", [0, 0, 0], "camera.up", "must be non-zero"),
-    ("camera", {"eye": [1e308, 0, 0], "target": [-1e308, 0, 0]}, "camera.target", "must be finite"),
+    ("camera", {"eye": [1e308, 0, 0], "target": [-1e308, 0, 0]}, "camera.eye", "components must be in [-1e+30, 1e+30]"),
     ("camera.fov_y", 0, "camera.fov_y", "must be in (0, 180) degrees (got 0)"),
     ("camera.fov_y", 180, "camera.fov_y", "must be in (0, 180) degrees (got 180)"),
     ("camera.fov_y", -5, "camera.fov_y", "must be in (0, 180)"),

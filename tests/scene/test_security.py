@@ -16,7 +16,10 @@ from pathlib import Path
 import pytest
 
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.scene.model import (MAX_LIGHTS, MAX_NESTING, MAX_OBJECTS, MAX_SCENE_BYTES, Object, Primitive, Scene, load_scene, scene_from_dict, scene_to_dict)
+from wgpu_illum.scene.model import (Object, Primitive, Scene, scene_to_dict)
+from wgpu_illum.scene.read import MAX_NESTING, scene_from_dict
+from wgpu_illum.scene.files import MAX_SCENE_BYTES, load_scene
+from wgpu_illum.scene.declaration import MAX_LIGHTS, MAX_OBJECTS
 
 PACKAGE = Path(__file__).resolve().parents[2] / "wgpu_illum"
 SOURCES = sorted(PACKAGE.rglob("*.py"))

@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from wgpu_illum.core.camera import model_matrix
-from wgpu_illum.scene.model import DirectionalLight, PointLight, Scene, SpotLight
+from wgpu_illum.scene.model import (DirectionalLight, PointLight, Scene, SpotLight)
 
 
 class PeerUnavailable(Exception):

@@ -18,7 +18,7 @@ def validate(renderer=None, budgets=(DEFAULT_BUDGET, 0.02), progress=None, segme
     budget."""
     from wgpu_illum.plan.frame import MeshCache, make_plan
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import Camera, Material, Object, Output, PointLight, Primitive, Scene
+    from wgpu_illum.scene.model import (Camera, Material, Object, Output, PointLight, Primitive, Scene)
     renderer = renderer or Renderer()
     rows = []
     for seg in segments:

@@ -266,7 +266,7 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
             cases.append(ImageCase(f"{fname.replace(' ', '-').replace(',', '')}-{shading}", fname, s, note))
     # maps: the example scenes, each loaded once; shadings None = as written (Phong-only maps)
     from pathlib import Path
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
     scenes = Path(__file__).resolve().parents[2] / "assets" / "scenes"
     map_cases = (
         ("textures.toml", "texture-maps", "texture map", ("flat", "gouraud", "phong"),
@@ -289,7 +289,7 @@ def default_suite(size=(128, 96)) -> list[ImageCase]:
 
 
 def scene_cases(paths, size=None) -> list[ImageCase]:
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
     cases = []
     for p in paths:
         s = load_scene(p)

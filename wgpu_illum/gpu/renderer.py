@@ -755,7 +755,7 @@ def render(scene: Scene | str, **kw) -> np.ndarray:
     """Render a Scene (or a scene file path) with a process-wide Renderer; (H, W, 4) float32 RGBA."""
     global _default_renderer
     if not isinstance(scene, Scene):
-        from wgpu_illum.scene.model import load_scene
+        from wgpu_illum.scene.files import load_scene
         scene = load_scene(scene)
     if _default_renderer is None:
         _default_renderer = Renderer()

@@ -18,7 +18,7 @@ from wgpu_illum.core.geometry import bounding_sphere
 from wgpu_illum.core import layout
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.mesh.data import MeshData, load_mesh, make_primitive, prepare_mesh
-from wgpu_illum.scene.model import DirectionalLight, Material, PointLight, Scene, SpotLight
+from wgpu_illum.scene.model import (DirectionalLight, Material, PointLight, Scene, SpotLight)
 
 
 @dataclass

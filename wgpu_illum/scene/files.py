@@ -1,0 +1,176 @@
+"""Scene files: reading a TOML or JSON scene file safely (load_scene), before scene/read.py turns it into a Scene.
+
+Hostile input
+-------------
+Loading never runs code from the file (TOML / JSON only: no pickle, no eval) and every problem is
+an :class:`~wgpu_illum.core.errors.InputError` with a one-line message.  Besides the ranges of each
+field (scene/declaration.py, checked by scene/validate.py), the loader enforces:
+
+* the scene file must be a regular file (not a folder, a FIFO or a device: those are refused
+  without reading, so a FIFO cannot block the loader) of at most ``MAX_SCENE_BYTES`` (16 MiB);
+* at most ``MAX_NESTING`` (32) levels of arrays and tables (a legitimate scene needs 5);
+* at most ``MAX_LIGHTS`` (1024) lights and ``MAX_OBJECTS`` (4096) objects;
+* a mesh path must be a non-empty string without NUL characters that the file system can encode;
+* positions (``camera.eye``, ``camera.target``, light ``position``, ``transform.translate``) have
+  components in [-1e30, 1e30], ``transform.scale`` components magnitudes in [1e-30, 1e30], and
+  directions (light ``direction``, ``camera.up``, ``target - eye``) lengths in [1e-30, 1e30]: the
+  plan composes them in float64 and the GPU reads float32, so larger values would overflow and a
+  shorter direction would normalise to NaN; likewise ``camera.near`` / ``far`` in [-1e30, 1e30],
+  ``camera.height`` (orthographic) in [1e-30, 1e30], ``camera.fov_y`` >= 1e-30 degrees and
+  attenuation coefficients <= 1e30;
+* colours (light ``color`` / ``ambient`` / ``diffuse`` / ``specular``, material ``k_a`` / ``k_d`` /
+  ``k_s`` / ``emission``, the global ``ambient``, ``output.background``) have components <= 1e9 and
+  a light's ``intensity`` is <= 1e9, so that every term of the model (at most 1e9 x 1e18 x 1e6 for
+  the attenuation floor, summed over 1024 lights) stays finite in float32.
+
+Restricted mode (``restrict_paths=True``): see scene/paths.py.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import stat
+import tomllib
+from pathlib import Path
+
+from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.text import fmt_value, one_line
+from wgpu_illum.scene.model import Scene
+from wgpu_illum.scene.read import scene_from_dict
+
+_SUFFIXES = (".toml", ".json")
+_TOML_POSITION = re.compile(r"^(?P<msg>.*?)\s*\(at line (?P<line>\d+), column (?P<col>\d+)\)\s*$", re.S)
+_TOML_AT_END = re.compile(r"^(?P<msg>.*?)\s*\(at end of document\)\s*$", re.S)
+
+
+def _value_error(e: ValueError) -> str:
+    m = re.search(r"Exceeds the limit \((\d+) digits\)", str(e))
+    if m:
+        return f"an integer literal has more than {m.group(1)} digits"
+    return one_line(e)
+
+
+def _json_object(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(k)
+        out[k] = v
+    return out
+
+
+class _DuplicateKey(Exception):
+    pass
+
+
+def _parse(text: str, suffix: str, source: str):
+    if suffix == ".toml":
+        try:
+            return tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            m = _TOML_POSITION.match(str(e))
+            if m:
+                raise InputError(source, None, f"TOML syntax error at line {m['line']}, column "
+                                 f"{m['col']}: {one_line(m['msg'])}") from None
+            m = _TOML_AT_END.match(str(e))
+            if m:
+                line = text.count("\n") + 1
+                col = len(text) - (text.rfind("\n") + 1) + 1
+                raise InputError(source, None, f"TOML syntax error at line {line}, column {col} "
+                                 f"(end of file): {one_line(m['msg'])}") from None
+            raise InputError(source, None, f"TOML syntax error: {one_line(e)}") from None
+        except RecursionError:
+            raise InputError(source, None, "TOML syntax error: nested too deeply") from None
+        except ValueError as e:           # e.g. an integer literal with too many digits
+            raise InputError(source, None, f"TOML error: {_value_error(e)}") from None
+    try:
+        return json.loads(text, object_pairs_hook=_json_object)
+    except json.JSONDecodeError as e:
+        raise InputError(source, None, f"JSON syntax error at line {e.lineno}, column {e.colno}: "
+                         f"{one_line(e.msg)}") from None
+    except _DuplicateKey as e:
+        raise InputError(source, None, f"JSON error: duplicate key {e.args[0]!r}") from None
+    except RecursionError:
+        raise InputError(source, None, "JSON syntax error: nested too deeply") from None
+    except ValueError as e:               # e.g. an integer literal with too many digits
+        raise InputError(source, None, f"JSON error: {_value_error(e)}") from None
+
+
+MAX_SCENE_BYTES = 16 * 2**20
+
+
+def _read_scene_bytes(path: Path, source: str) -> bytes:
+    """The file's bytes: a regular file of at most MAX_SCENE_BYTES.  Opened non-blocking, so a
+    FIFO is refused instead of waited on; a folder, device or socket is refused before reading."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise InputError(source, None, "file not found") from None
+    except IsADirectoryError:
+        raise InputError(source, None, "is a directory, not a scene file") from None
+    except (OSError, ValueError) as e:          # ValueError: a NUL in the name
+        raise InputError(source, None, f"cannot read: {one_line(getattr(e, 'strerror', None) or e)}") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise InputError(source, None, "is a directory, not a scene file")
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a device" if stat.S_ISCHR(st.st_mode)
+                    or stat.S_ISBLK(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode) else "special")
+            raise InputError(source, None, f"not a regular file ({kind})")
+        if st.st_size > MAX_SCENE_BYTES:
+            raise InputError(source, None, f"file too large: {st.st_size} bytes (at most "
+                             f"{MAX_SCENE_BYTES} bytes)")
+        chunks, size = [], 0
+        while size <= MAX_SCENE_BYTES:
+            chunk = os.read(fd, min(1 << 20, MAX_SCENE_BYTES + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        if size > MAX_SCENE_BYTES:
+            raise InputError(source, None, f"file too large: more than {MAX_SCENE_BYTES} bytes")
+        return b"".join(chunks)
+    except OSError as e:
+        raise InputError(source, None, f"cannot read: {one_line(e.strerror or e)}") from None
+    finally:
+        os.close(fd)
+
+
+def parse_scene_bytes(raw: bytes, suffix: str, source: str) -> dict:
+    """A scene file's bytes (UTF-8, an optional BOM) parsed as TOML or JSON (``suffix``) to the plain
+    top-level table; InputError for bad UTF-8, a syntax error or a top level that is not a table."""
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
+        raise InputError(source, None, f"not valid UTF-8: byte 0x{raw[e.start]:02x} at line {line}, "
+                         f"column {col}") from None
+    data = _parse(text, suffix, source)
+    if not isinstance(data, dict):
+        raise InputError(source, None, f"expected a table at the top level (got {fmt_value(data)})")
+    return data
+
+
+def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths: bool = False) -> Scene:
+    """Read a scene file (``.toml`` or ``.json``, by extension) into a :class:`Scene`.
+
+    Every problem with the file (missing, not a regular file, larger than 16 MiB, unreadable, not
+    UTF-8, a syntax error, nested too deeply, an unknown field, a wrong type and, when ``validate``
+    is true, a value out of range) raises :class:`InputError` whose message is one line naming the
+    file and the field.  ``restrict_paths``: refuse mesh paths that resolve outside the scene
+    file's folder (restricted mode: see scene/paths.py).
+    """
+    path = Path(path)
+    source = str(path)
+    suffix = path.suffix.lower()
+    if suffix not in _SUFFIXES:
+        what = f"'{path.suffix}'" if path.suffix else "(no extension)"
+        raise InputError(source, None, f"unsupported scene format {what} (use .toml or .json)")
+    data = parse_scene_bytes(_read_scene_bytes(path, source), suffix, source)
+    return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate,
+                           restrict_paths=restrict_paths)
