@@ -40,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--restrict-paths", action="store_true",
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
                         "(for services rendering scenes they did not write)")
+    sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
     m = sub.add_parser("model-check", help="GPU model vs float64 twin on random shading points, per term")
@@ -254,6 +255,12 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_schema(args) -> int:
+    from wgpu_illum.scene.schema import json_schema
+    print(json.dumps(json_schema(), indent=2))
+    return 0
+
+
 # exit status per error kind (README: "Exit statuses")
 EXIT_CODES = ((InputError, 2), (NoAdapterError, 3), (GPUError, 4), (OSError, 5))
 
@@ -264,7 +271,7 @@ def main(argv=None) -> int:
         if args.command == "bench":
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time, "conform": cmd_conform}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
