@@ -17,7 +17,7 @@ from pathlib import Path
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
 from wgpu_illum.core.text import size_argument
-from wgpu_illum.scene.model import SHADING_MODES
+from wgpu_illum.scene.declaration import SHADING_MODES
 
 
 
@@ -40,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--restrict-paths", action="store_true",
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
                         "(for services rendering scenes they did not write)")
+    sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
     m = sub.add_parser("model-check", help="GPU model vs float64 twin on random shading points, per term")
@@ -91,7 +92,7 @@ def cmd_check(args) -> int:
     from wgpu_illum.images.write import write_image
     from wgpu_illum.reference.image import edge_mask, reshade
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
     if args.heatmap:
         from wgpu_illum.images.write import check_output_path
         check_output_path(args.heatmap)
@@ -191,7 +192,7 @@ def cmd_conform(args) -> int:
 def cmd_time(args) -> int:
     import numpy as np
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
     scene = load_scene(args.scene).with_overrides(width=args.size[0], height=args.size[1])
     r = Renderer()
     modes = args.shading or [None, "flat", "gouraud", "phong"]
@@ -216,7 +217,7 @@ def cmd_render(args) -> int:
     from wgpu_illum.plan.assets import AssetCache
     from wgpu_illum.plan.frame import make_plan
     from wgpu_illum.gpu.renderer import Renderer
-    from wgpu_illum.scene.model import load_scene
+    from wgpu_illum.scene.files import load_scene
 
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work
@@ -255,6 +256,12 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_schema(args) -> int:
+    from wgpu_illum.scene.schema import json_schema
+    print(json.dumps(json_schema(), indent=2))
+    return 0
+
+
 # exit status per error kind (README: "Exit statuses")
 EXIT_CODES = ((InputError, 2), (NoAdapterError, 3), (GPUError, 4), (OSError, 5))
 
@@ -265,7 +272,7 @@ def main(argv=None) -> int:
         if args.command == "bench":
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time, "conform": cmd_conform}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
