@@ -13,7 +13,6 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
 from wgpu_illum.core.text import size_argument
@@ -133,7 +132,7 @@ def cmd_check(args) -> int:
         rgb[q > 1] = 1.0
         rgb[~covered] = 0.0
         rgba = np.concatenate([rgb, np.ones(q.shape + (1,))], -1)
-        from wgpu_illum.images.write import srgb_to_linear
+        from wgpu_illum.images.color import srgb_to_linear
         rgba[..., :3] = srgb_to_linear(rgba[..., :3])
         print(write_image(args.heatmap, rgba.astype(np.float32)))
     return 0 if worst_all <= 1 and bg_bad == 0 else 1
@@ -267,8 +266,8 @@ EXIT_CODES = ((InputError, 2), (NoAdapterError, 3), (GPUError, 4), (OSError, 5))
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
     try:
+        args = build_parser().parse_args(argv)
         if args.command == "bench":
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
@@ -277,6 +276,9 @@ def main(argv=None) -> int:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return status
+    except KeyboardInterrupt:                # Ctrl-C: one line, the shell's status for SIGINT
+        print("wgpu-illum: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

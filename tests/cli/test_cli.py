@@ -76,7 +76,7 @@ def assert_rendered(proc, out: Path, size: tuple[int, int]):
     assert proc.stdout == f"{out}\n"                      # the path, and nothing else, on stdout
     assert "Traceback" not in proc.stderr
     assert out.is_file()
-    assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.")) == []
+    assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith((f".{out.name}.", ".wgpu-illum-"))) == []
     img = read_image(out)
     assert img.shape == (size[1], size[0], 4)
     return img

@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.images.write import (check_output_path, linear_to_srgb, read_image, srgb_to_linear, to_png8, write_image)
+from wgpu_illum.images import write as output
+from wgpu_illum.images.color import linear_to_srgb, srgb_to_linear
+from wgpu_illum.images.write import check_output_path, read_image, to_png8, write_image
 
 oiio = pytest.importorskip("OpenImageIO")
 
@@ -84,8 +86,10 @@ def srgb_reference(x: float) -> float:
     return 12.92 * x if x <= 0.0031308 else 1.055 * x ** (1 / 2.4) - 0.055
 
 
-def temp_leftovers(folder: Path, name: str) -> list[str]:
-    return sorted(p.name for p in folder.iterdir() if p.name.startswith(f".{name}."))
+def temp_leftovers(folder: Path, name: str | None = None) -> list[str]:
+    """Our temporary files in ``folder`` (and, for the old naming, hidden ``.NAME.*`` ones)."""
+    return sorted(p.name for p in folder.iterdir()
+                  if p.name.startswith(output.TEMP_PREFIX) or (name and p.name.startswith(f".{name}.")))
 
 
 def random_rgba(shape=(13, 17), seed=0, scale=1.0) -> np.ndarray:
@@ -416,7 +420,8 @@ def test_sigkill_mid_write_keeps_existing_file(tmp_path, hook):
             time.sleep(0.02)
         # the temporary file exists next to the target while the write is in progress
         tmps = temp_leftovers(tmp_path, "big.exr")
-        assert len(tmps) == 1 and tmps[0].endswith(".exr")
+        assert len(tmps) == 1 and tmps[0].endswith(output.TEMP_SUFFIX)
+        assert f"-{proc.pid}-" in tmps[0]                 # named for its writer, so a later write can tell
         if hook == "before-replace":
             assert ready.read_text() == str(tmp_path / tmps[0])
             assert (tmp_path / tmps[0]).stat().st_size > len(original)
@@ -432,8 +437,13 @@ def test_sigkill_mid_write_keeps_existing_file(tmp_path, hook):
     assert proc.returncode == -signal.SIGKILL
     assert target.read_bytes() == original
     np.testing.assert_array_equal(read_image(target), random_rgba((16, 16), seed=10))
-    # a SIGKILL cannot be cleaned up after; what is left is only the hidden temporary file
+    # a SIGKILL cannot be cleaned up after; what is left is only the hidden temporary file ...
     assert sorted(os.listdir(tmp_path)) == sorted(["big.exr", "ready", *tmps])
+    # ... which the next write to that folder removes once it is stale (its writer is gone)
+    old = time.time() - 2 * output.STALE_TEMP_SECONDS
+    os.utime(tmp_path / tmps[0], (old, old))
+    write_image(tmp_path / "next.png", random_rgba((4, 4), seed=11))
+    assert sorted(os.listdir(tmp_path)) == sorted(["big.exr", "next.png", "ready"])
 
 
 # --------------------------------------------------------------------------------------------

@@ -79,7 +79,8 @@ def test_mip_lod_formula():
 
 
 def test_load_image_colour_spaces_and_errors(tmp_path):
-    from wgpu_illum.images.write import linear_to_srgb, write_image
+    from wgpu_illum.images.color import linear_to_srgb
+    from wgpu_illum.images.write import write_image
     lin = np.random.default_rng(3).uniform(0, 1, (5, 7, 4)).astype(np.float32)
     lin[..., 3] = 1.0
     write_image(tmp_path / "a.png", lin)

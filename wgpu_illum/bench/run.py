@@ -1380,7 +1380,7 @@ def plot_peer_images(images: dict, path: str) -> str | None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from wgpu_illum.images.write import linear_to_srgb
+    from wgpu_illum.images.color import linear_to_srgb
     n = len(images)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 4.0), dpi=100)
     axes = np.atleast_1d(axes)

@@ -105,7 +105,7 @@ def flip_mean(reference_rgb, test_rgb) -> float | None:
         import flip_evaluator as flip
     except ImportError:
         return None
-    from wgpu_illum.images.write import linear_to_srgb
+    from wgpu_illum.images.color import linear_to_srgb
     r = np.ascontiguousarray(linear_to_srgb(reference_rgb), dtype=np.float32)
     t = np.ascontiguousarray(linear_to_srgb(test_rgb), dtype=np.float32)
     _, mean, _ = flip.evaluate(r, t, "LDR", inputsRGB=True, applyMagma=False)
@@ -121,7 +121,7 @@ def heatmap_rgba(ratio: np.ndarray, covered: np.ndarray, partial: np.ndarray | N
     """err/bound (H, W) as a linear RGBA heat map: log scale, dark blue 1e-4, green 1e-2, red 1
     (= the bound), white above the bound; grey where ``partial`` (not held to the bound), black
     where not covered."""
-    from wgpu_illum.images.write import srgb_to_linear
+    from wgpu_illum.images.color import srgb_to_linear
     q = np.asarray(ratio, np.float64)
     t = np.clip((np.log10(np.maximum(q, 1e-12)) + 4.0) / 4.0, 0.0, 1.0)
     k = t * (len(_RAMP) - 1)

@@ -7,6 +7,7 @@ import math
 import numbers
 import os
 import re
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -68,6 +69,20 @@ def show_path(path) -> str:
     if not text.isprintable():
         text = repr(text)
     return text if len(text) <= 160 else f"{text[:90]}...{text[-60:]}"
+
+
+def file_kind(mode: int) -> str:
+    """What a path that is not a regular file is, for a message: "a folder", "a FIFO", "a device",
+    "a socket" or "special" (from ``os.stat().st_mode``)."""
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "special"
 
 
 def parse_size(text: str, max_side: int = 16384) -> tuple[int, int]:

@@ -14,21 +14,15 @@ import numpy as np
 
 from wgpu_illum.core.enums import COLORSPACES
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.images.codec import c_stderr_captured, check_regular_file
+from wgpu_illum.images.color import srgb_to_linear
 
 LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
 
 
-def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384) -> np.ndarray:
-    """(H, W, 4) float32 linear RGBA.  InputError (naming ``source`` and ``field``) for a missing,
-    unreadable, truncated or oversized file, or an unsupported channel count."""
-    import OpenImageIO as oiio
-    from wgpu_illum.images.write import srgb_to_linear
-    p = Path(path)
-    src = source or str(p)
-    if colorspace not in COLORSPACES:
-        raise InputError(src, field, f"colorspace must be one of {', '.join(COLORSPACES)} (got {colorspace!r})")
-    if not p.is_file():
-        raise InputError(src, field, f"image file not found: {p}")
+def _decode(oiio, p: Path, src, field, max_size: int):
+    """(texels as float, spec, stored as integers?) of the file's first subimage, its size and
+    channel count checked from the header before any texel is decoded."""
     cfg = oiio.ImageSpec()
     cfg.attribute("oiio:UnassociatedAlpha", 1)
     inp = oiio.ImageInput.open(str(p), cfg)
@@ -47,10 +41,25 @@ def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_s
         if data is None:
             err = inp.geterror() or oiio.geterror()
             raise InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
-        cs = str(spec.getattribute("oiio:ColorSpace") or "").lower()
         is_int = spec.format.basetype in (oiio.UINT8, oiio.UINT16, oiio.INT8, oiio.INT16)
+        return data, spec, is_int
     finally:
         inp.close()
+
+
+def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384) -> np.ndarray:
+    """(H, W, 4) float32 linear RGBA.  InputError (naming ``source`` and ``field``) for a missing,
+    unreadable, truncated or oversized file, or an unsupported channel count."""
+    import OpenImageIO as oiio
+    p = Path(path)
+    src = source or str(p)
+    if colorspace not in COLORSPACES:
+        raise InputError(src, field, f"colorspace must be one of {', '.join(COLORSPACES)} (got {colorspace!r})")
+    check_regular_file(p, src, field)
+    with c_stderr_captured():                        # libpng's own error lines stay off stderr
+        data, spec, is_int = _decode(oiio, p, src, field, max_size)
+    h, w, nc = spec.height, spec.width, spec.nchannels
+    cs = str(spec.getattribute("oiio:ColorSpace") or "").lower()
     img = np.asarray(data, dtype=np.float64).reshape(h, w, nc)
     if not np.isfinite(img).all():
         raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")

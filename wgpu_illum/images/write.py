@@ -1,25 +1,52 @@
-"""Writing images: PNG (8-bit, sRGB-encoded) and EXR (float), atomically.
+"""Writing images: PNG (8-bit, sRGB-encoded) and EXR (float), atomically and verified.
 
-The image goes to a temporary file in the destination folder first and is moved over the target
-with ``os.replace`` only once OpenImageIO has closed it without error, so a failed or interrupted
-write never leaves a partial file and never destroys an existing one.
+The image goes to a temporary file in the destination folder first.  Before it is moved over the
+target with ``os.replace``, the file is closed, fsynced and read back whole, and its pixels must
+equal what was written: a short write that the encoder did not report (OpenImageIO's PNG writer
+on a full file system or past ``ulimit -f``) is an I/O error, and the old image stays as it was.
+So a failed or interrupted write never leaves a partial file and never destroys an existing one.
+
+Temporary files are named ``.wgpu-illum-<pid>-<8 hex>.tmp`` (32 bytes at most, so one fits
+wherever the target's name fits); a write removes the ones in its folder that a killed process left
+behind (their process is gone and they are over a minute old).  ``check_output_path`` checks the
+target before any GPU work: format, folder, not a folder itself, a name the file system takes, a
+folder we may write.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
-import tempfile
+import re
+import secrets
+import stat
+import time
 from pathlib import Path
 
 import numpy as np
 
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.text import file_kind
+from wgpu_illum.images.codec import c_stderr_captured
+from wgpu_illum.images.color import linear_to_srgb
 
 FORMATS = {".png": "png", ".exr": "exr"}
+_OIIO_FORMAT = {"png": "png", "exr": "openexr"}
+TEMP_PREFIX = ".wgpu-illum-"
+TEMP_SUFFIX = ".tmp"
+_TEMP_RE = re.compile(rf"^{re.escape(TEMP_PREFIX)}(\d+)-[0-9a-f]{{8}}{re.escape(TEMP_SUFFIX)}$")
+#: a leftover temporary file younger than this is left alone (another process may be writing it)
+STALE_TEMP_SECONDS = 60.0
+
+
+def _temp_name() -> str:
+    return f"{TEMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}{TEMP_SUFFIX}"
 
 
 def check_output_path(path) -> str:
-    """The format of ``path`` by extension; InputError for anything else or a missing folder."""
+    """The format of ``path`` by extension, after every check that can be made before rendering:
+    InputError for another extension, a missing or unwritable folder, a target that is a folder (or
+    a FIFO, device, socket), or a name or path the file system cannot take."""
     p = Path(path)
     fmt = FORMATS.get(p.suffix.lower())
     if fmt is None:
@@ -27,18 +54,62 @@ def check_output_path(path) -> str:
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(str(p), "output", f"folder does not exist: {parent}")
+    name_max = os.pathconf(parent, "PC_NAME_MAX")
+    path_max = os.pathconf(parent, "PC_PATH_MAX")
+    n = len(os.fsencode(p.name))
+    if n > name_max:
+        raise InputError(str(p), "output", f"file name too long: {n} bytes (at most {name_max} here)")
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise InputError(str(p), "output", f"cannot use this path: {e.strerror}") from None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise InputError(str(p), "output", f"is {file_kind(st.st_mode)}, not an image file")
+    longest = os.fsencode(str(parent.resolve() / ("x" * max(len(p.name), len(_temp_name())))))
+    if len(longest) >= path_max:
+        raise InputError(str(p), "output", f"path too long: {len(longest)} bytes with the temporary file "
+                                           f"(at most {path_max - 1} here)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(str(p), "output", f"folder is not writable: {parent}")
     return fmt
 
 
-def linear_to_srgb(x: np.ndarray) -> np.ndarray:
-    """IEC 61966-2-1 sRGB encoding of linear values, clipped to [0, 1]."""
-    x = np.clip(np.nan_to_num(np.asarray(x, dtype=np.float64), nan=0.0), 0.0, 1.0)
-    return np.clip(np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055), 0.0, 1.0)
+def remove_stale_temps(folder) -> list[str]:
+    """Delete the temporary files a killed writer left in ``folder``: ours by name, their process
+    gone, over STALE_TEMP_SECONDS old.  Returns the names removed."""
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    now = time.time()
+    for e in entries:
+        m = _TEMP_RE.match(e.name)
+        if not m:
+            continue
+        try:
+            if not e.is_file(follow_symlinks=False) or now - e.stat(follow_symlinks=False).st_mtime < STALE_TEMP_SECONDS:
+                continue
+            pid = int(m.group(1))
+            if pid == os.getpid() or _alive(pid):
+                continue
+            os.unlink(e.path)
+            removed.append(e.name)
+        except OSError:
+            continue
+    return removed
 
 
-def srgb_to_linear(x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=np.float64)
-    return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4))
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def to_png8(rgba: np.ndarray) -> np.ndarray:
@@ -50,7 +121,9 @@ def to_png8(rgba: np.ndarray) -> np.ndarray:
 
 
 def write_image(path, rgba: np.ndarray) -> Path:
-    """Write (H, W, 4) linear float RGBA to ``path`` (.png or .exr), atomically.  Returns the path."""
+    """Write (H, W, 1|3|4) linear float RGBA to ``path`` (.png or .exr), atomically, verified by
+    reading it back.  Returns the path.  InputError for a bad path or array; OSError (naming the
+    path) when the file system does not take the whole file."""
     import OpenImageIO as oiio
 
     path = Path(path)
@@ -58,40 +131,78 @@ def write_image(path, rgba: np.ndarray) -> Path:
     rgba = np.asarray(rgba)
     if rgba.ndim != 3 or rgba.shape[2] not in (1, 3, 4):
         raise InputError(str(path), "image", f"must be an (H, W, 1|3|4) array (got shape {rgba.shape})")
-    h, w = rgba.shape[:2]
+    h, w, nc = rgba.shape
     if fmt == "png":
-        data, spec = to_png8(rgba), oiio.ImageSpec(w, h, rgba.shape[2], "uint8")
+        data, spec = to_png8(rgba), oiio.ImageSpec(w, h, nc, "uint8")
         spec.attribute("oiio:ColorSpace", "sRGB")
         spec.attribute("oiio:UnassociatedAlpha", 1)     # our alpha is not premultiplied
     else:
-        data, spec = np.ascontiguousarray(rgba, dtype=np.float32), oiio.ImageSpec(w, h, rgba.shape[2], "float")
+        data, spec = np.ascontiguousarray(rgba, dtype=np.float32), oiio.ImageSpec(w, h, nc, "float")
         spec.attribute("compression", "zip")
         spec.attribute("oiio:ColorSpace", "lin_rec709")
-    spec.channelnames = ("R", "G", "B", "A")[: rgba.shape[2]]
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
+    spec.channelnames = ("R", "G", "B", "A")[:nc] if nc != 1 else ("Y",)
+    folder = path.parent if str(path.parent) else Path(".")
+    remove_stale_temps(folder)
+    tmp = str(folder / _temp_name())
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))    # the umask applies
     try:
-        os.chmod(tmp, 0o666 & ~umask)                    # mkstemp makes 0600; outputs follow the umask
-        out = oiio.ImageOutput.create(tmp)
-        if out is None or not out.open(tmp, spec):
-            raise OSError(f"{path}: cannot open for writing: {oiio.geterror()}")
-        ok = out.write_image(data)
-        err = out.geterror() if not ok else ""
-        if not out.close() or not ok:
-            raise OSError(f"{path}: write failed: {err or out.geterror()}")
-        del out
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
+        _encode(oiio, _OIIO_FORMAT[fmt], tmp, spec, data, path)
+        _verify(oiio, tmp, data, path)
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
+    with contextlib.suppress(OSError):                 # the rename itself, durable
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
     return path
+
+
+def _encode(oiio, format_name: str, tmp: str, spec, data: np.ndarray, path: Path) -> None:
+    with c_stderr_captured() as said:
+        out = oiio.ImageOutput.create(format_name)
+        if out is None or not out.open(str(tmp), spec):
+            raise OSError(f"{path}: cannot open for writing: {oiio.geterror() or said()}")
+        ok = out.write_image(data)
+        err = out.geterror() if not ok else ""
+        closed = out.close()
+        err = err or out.geterror()
+        del out
+    if not (ok and closed):
+        why = (err or said() or "the encoder gave no reason").splitlines()[0].replace(str(tmp), str(path))
+        raise OSError(f"{path}: write failed: {why}")
+    with open(tmp, "rb") as f:
+        os.fsync(f.fileno())
+
+
+def _verify(oiio, tmp: str, data: np.ndarray, path: Path) -> None:
+    """Read the closed temporary file back: it must decode to exactly ``data``."""
+    short = OSError(f"{path}: write failed: the file on disk is incomplete (a full file system or a file size "
+                    "limit?); an existing file there is kept")
+    if os.stat(tmp).st_size == 0:
+        raise short
+    cfg = oiio.ImageSpec()
+    cfg.attribute("oiio:UnassociatedAlpha", 1)
+    with c_stderr_captured():
+        inp = oiio.ImageInput.open(str(tmp), cfg)
+        if inp is None:
+            oiio.geterror()
+            raise short
+        try:
+            back = inp.read_image(0, 0, 0, data.shape[2], data.dtype.name if data.dtype == np.uint8 else "float")
+            inp.geterror()
+        finally:
+            inp.close()
+    if back is None:
+        raise short
+    back = np.asarray(back).reshape(data.shape)
+    same = np.array_equal(back.view(np.uint8), np.ascontiguousarray(data).view(np.uint8))
+    if not same:
+        raise short
 
 
 def read_image(path) -> np.ndarray:

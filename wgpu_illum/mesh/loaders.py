@@ -72,7 +72,7 @@ import numpy as np
 
 from wgpu_illum.core.camera import normal_matrix3
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.core.text import fmt_value, one_line, show_path
+from wgpu_illum.core.text import file_kind, fmt_value, one_line, show_path
 from wgpu_illum.mesh.data import MeshData, check_mesh_size
 from wgpu_illum.mesh.gltf import gltf_texcoords
 from wgpu_illum.mesh.normals import welded_vertex_normals
@@ -152,9 +152,7 @@ def _check_file(file: _MeshFile) -> None:
             fail(f"mesh file not found: {shown} ({one_line(reason)})")
         fail(f"cannot access mesh file {shown}: {one_line(reason)}")
     if not stat.S_ISREG(st.st_mode):
-        kind = ("" if stat.S_ISDIR(st.st_mode) else " (a FIFO)" if stat.S_ISFIFO(st.st_mode)
-                else " (a device)" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                else " (a socket)" if stat.S_ISSOCK(st.st_mode) else "")
+        kind = "" if stat.S_ISDIR(st.st_mode) or file_kind(st.st_mode) == "special" else f" ({file_kind(st.st_mode)})"
         fail(f"mesh path is not a file{kind}: {shown}")
     if st.st_size > MAX_MESH_FILE_BYTES:
         fail(f"mesh file {shown} is too large: {st.st_size} bytes (at most {MAX_MESH_FILE_BYTES})")

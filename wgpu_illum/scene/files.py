@@ -36,7 +36,7 @@ import tomllib
 from pathlib import Path
 
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.core.text import fmt_value, one_line
+from wgpu_illum.core.text import file_kind, fmt_value, one_line
 from wgpu_illum.scene.model import Scene
 from wgpu_illum.scene.read import scene_from_dict
 
@@ -118,9 +118,7 @@ def _read_scene_bytes(path: Path, source: str) -> bytes:
         if stat.S_ISDIR(st.st_mode):
             raise InputError(source, None, "is a directory, not a scene file")
         if not stat.S_ISREG(st.st_mode):
-            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a device" if stat.S_ISCHR(st.st_mode)
-                    or stat.S_ISBLK(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode) else "special")
-            raise InputError(source, None, f"not a regular file ({kind})")
+            raise InputError(source, None, f"not a regular file ({file_kind(st.st_mode)})")
         if st.st_size > MAX_SCENE_BYTES:
             raise InputError(source, None, f"file too large: {st.st_size} bytes (at most "
                              f"{MAX_SCENE_BYTES} bytes)")
