@@ -18,7 +18,9 @@ import statistics
 import sys
 
 import wgpu_illum.gpu.shaders as shaders
-from wgpu_illum.bench.run import FillFloor, bench_scene, head_to_head
+from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.bench.floor import FillFloor
+from wgpu_illum.bench.timing import head_to_head
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.gpu.renderer import Renderer
 

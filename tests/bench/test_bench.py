@@ -1,5 +1,6 @@
-"""The bench (wgpu_illum/bench/run.py, peers.py): a tiny run through the same code path, the JSON's
-fields, the Pareto front, and the optional peers (skipped where their packages are missing)."""
+"""The bench (wgpu_illum/bench/: run.py the command; configs, timing, accuracy, contest, report, plot;
+peers.py): a tiny run through the same code path, the JSON's fields, the Pareto front, and the
+optional peers (skipped where their packages are missing)."""
 
 import dataclasses
 import json
@@ -7,6 +8,9 @@ import json
 import numpy as np
 import pytest
 
+from wgpu_illum.bench import configs, contest, report, timing
+from wgpu_illum.bench.floor import FillFloor
+from wgpu_illum.bench.plot import plot as bench_plot
 from wgpu_illum.bench import run as bench
 
 TINY = ["--size", "48x48", "--density", "1k", "--gt-density", "1k", "--gt-ss", "2", "--frames", "2",
@@ -23,45 +27,45 @@ def test_pareto_front_hand_made():
            (None, 0.5),    # no error measured: never on it
            (0.5, float("nan")),
            (5.0, 1.0)]     # dominated by (4, 1)
-    assert bench.pareto_front(pts) == [True, True, False, True, False, True, False, False, False]
-    assert bench.pareto_front([]) == []
-    assert bench.pareto_front([(1.0, 1.0)]) == [True]
+    assert configs.pareto_front(pts) == [True, True, False, True, False, True, False, False, False]
+    assert configs.pareto_front([]) == []
+    assert configs.pareto_front([(1.0, 1.0)]) == [True]
 
 
 def test_summarize_and_axes():
-    s = bench.summarize([3.0, 1.0, 2.0, 10.0])
+    s = timing.summarize([3.0, 1.0, 2.0, 10.0])
     assert s["median"] == 2.5 and s["min"] == 1.0 and s["max"] == 10.0 and s["n"] == 4
     assert s["q1"] <= s["median"] <= s["q3"]
-    axes = bench.parse_axes(["shading=phong,gouraud", "lights=1,16", "size=64x32", "specialise=false"])
+    axes = configs.parse_axes(["shading=phong,gouraud", "lights=1,16", "size=64x32", "specialise=false"])
     assert axes == {"shading": ["phong", "gouraud"], "lights": [1, 16], "size": [(64, 32)], "specialise": [False]}
-    cfgs = bench.product_configs(axes, bench.Config())
+    cfgs = configs.product_configs(axes, configs.Config())
     assert len(cfgs) == 4 and {c.width for c in cfgs} == {64} and not any(c.specialise for c in cfgs)
     for bad in (["shading=gooraud"], ["lights=300"], ["nope=1"], ["format=rgb8"], ["samples=2"], ["lights"]):
         with pytest.raises(ValueError):
-            bench.parse_axes(bad)
-    assert bench.sphere_triangles("80k") == 80_000 and bench.sphere_triangles("1.3M") == 1_280_000
-    default = bench.sweep_configs("default", bench.Config())
+            configs.parse_axes(bad)
+    assert configs.sphere_triangles("80k") == 80_000 and configs.sphere_triangles("1.3M") == 1_280_000
+    default = configs.sweep_configs("default", configs.Config())
     assert len(default) == len(set(default))
-    assert {c.shading for c in default} == set(bench.SHADING_VALUES)
-    assert bench.Config(samples=4).effective_format == "rgba16float"
+    assert {c.shading for c in default} == set(configs.SHADING_VALUES)
+    assert configs.Config(samples=4).effective_format == "rgba16float"
     # the flat-varyings axis, and the default sweep's point without them
-    assert bench.parse_axes(["flat_varyings=true,false,auto"]) == {"flat_varyings": [True, False, None]}
+    assert configs.parse_axes(["flat_varyings=true,false,auto"]) == {"flat_varyings": [True, False, None]}
     with pytest.raises(ValueError, match="flat_varyings must be true, false or auto"):
-        bench.parse_axes(["flat_varyings=maybe"])
-    assert [c.label(bench.Config()) for c in default if c.flat_varyings is False] == ["phong uniform loads"]
+        configs.parse_axes(["flat_varyings=maybe"])
+    assert [c.label(configs.Config()) for c in default if c.flat_varyings is False] == ["phong uniform loads"]
 
 
 def test_bench_scene_is_the_issue_scene():
     from wgpu_illum.plan.frame import MeshCache, make_plan
-    scene = bench.bench_scene()
+    scene = configs.bench_scene()
     plan = make_plan(scene, MeshCache())
     assert (plan.width, plan.height) == (1024, 1024)
     sphere = plan.objects[0].mesh
     assert sphere.faces.shape[0] == 80_000
     kinds = [type(light).__name__ for light in scene.lights]
     assert kinds == ["PointLight", "SpotLight"] and scene.lights[0].attenuation != (1.0, 0.0, 0.0)
-    assert len(bench.bench_scene(lights=256).lights) == 256
-    assert len(bench.bench_scene(lights=1).lights) == 1
+    assert len(configs.bench_scene(lights=256).lights) == 256
+    assert len(configs.bench_scene(lights=1).lights) == 1
 
 
 def test_tiny_run_json(tmp_path, ctx):
@@ -107,8 +111,8 @@ def test_tiny_run_json(tmp_path, ctx):
 
 
 def test_fill_floor_draws_the_geometry(ctx):
-    scene = bench.bench_scene(size=(40, 40), density="1k")
-    floor = bench.FillFloor(ctx, scene)
+    scene = configs.bench_scene(size=(40, 40), density="1k")
+    floor = FillFloor(ctx, scene)
     img, gpu_ms = floor.frame(gpu_timing=True)
     assert img.shape == (40, 40, 4) and img.dtype == np.float32
     grey = np.all(np.isclose(img[..., :3], 0.5), axis=-1)
@@ -133,7 +137,7 @@ def test_peer_mesa_gl_is_our_gouraud(ctx):
     pytest.importorskip("OpenGL")
     from wgpu_illum.bench import peers
     from wgpu_illum.gpu.renderer import Renderer
-    scene = bench.bench_scene("gouraud", "1k", (64, 64))
+    scene = configs.bench_scene("gouraud", "1k", (64, 64))
     try:
         gl = peers.MesaGLPeer(scene)
     except peers.PeerUnavailable as e:
@@ -155,7 +159,7 @@ def test_peer_pygfx_frame():
     pytest.importorskip("pygfx")
     pytest.importorskip("rendercanvas.offscreen")
     from wgpu_illum.bench import peers
-    p = peers.PygfxPeer(bench.bench_scene("phong", "1k", (32, 32)))
+    p = peers.PygfxPeer(configs.bench_scene("phong", "1k", (32, 32)))
     try:
         img = p.frame()
     finally:
@@ -202,21 +206,21 @@ def test_register_adds_bench_subcommand():
 # ------------------------------------------------------------------------------------------------
 
 def test_axes_cull_and_auto():
-    axes = bench.parse_axes(["cull=none,1e-2", "shading=auto,phong", "auto_error=4/255,none"])
+    axes = configs.parse_axes(["cull=none,1e-2", "shading=auto,phong", "auto_error=4/255,none"])
     assert axes == {"cull": [None, 0.01], "shading": ["auto", "phong"], "auto_error": [4 / 255, None]}
-    cfgs = bench.product_configs(axes, bench.Config())
+    cfgs = configs.product_configs(axes, configs.Config())
     # auto_error only applies to auto: the phong duplicates it would make are dropped
     assert len(cfgs) == 6 and len(set(cfgs)) == 6
     assert all(c.auto_error is None for c in cfgs if c.shading != "auto")
     for bad in (["cull=-1e-2"], ["cull=abc"], ["cull=inf"], ["cull=nan"], ["auto_error=x/255"], ["auto_error=1/0"],
                 ["shading=auto2"]):
         with pytest.raises(ValueError):
-            bench.parse_axes(bad)
+            configs.parse_axes(bad)
     assert bench.main(TINY + ["--axes", "cull=lots", "--no-plot", "--json", ""]) == 2
 
 
 def test_config_name_label_cull_auto():
-    base = bench.Config()
+    base = configs.Config()
     exact, cull = base.replace(lights=32), base.replace(lights=32, cull=1e-2)
     auto4, auto16 = base.replace(shading="auto", auto_error=4 / 255), base.replace(shading="auto", auto_error=16 / 255)
     names = {c.name() for c in (base, exact, cull, base.replace(lights=32, cull=3e-2), auto4, auto16,
@@ -228,15 +232,15 @@ def test_config_name_label_cull_auto():
     assert base.replace(shading="auto").label(base) == "auto"
     assert cull.varied(base) == "cull" and exact.varied(base) == "lights" and auto4.varied(base) == "density"
     assert cull.scene().auto_error is None and auto4.scene().auto_error == 4 / 255
-    assert bench.record_label({"config": dataclasses.asdict(auto4), "shadings": ["gouraud", "phong"]}, base) == \
+    assert report.record_label({"config": dataclasses.asdict(auto4), "shadings": ["gouraud", "phong"]}, base) == \
         "auto 4/255->gouraud,phong"
-    default = bench.sweep_configs("default", base)
+    default = configs.sweep_configs("default", base)
     for s in ("phong", "gouraud"):
-        assert {c.cull for c in default if c.shading == s and c.lights == 32} == {None, *bench.CULL_THRESHOLDS}
-    assert sorted(c.auto_error for c in default if c.shading == "auto") == sorted(bench.AUTO_ERRORS)
-    full = bench.sweep_configs("full", base)
+        assert {c.cull for c in default if c.shading == s and c.lights == 32} == {None, *configs.CULL_THRESHOLDS}
+    assert sorted(c.auto_error for c in default if c.shading == "auto") == sorted(configs.AUTO_ERRORS)
+    full = configs.sweep_configs("full", base)
     for n in (64, 256):
-        assert {c.cull for c in full if c.shading == "phong" and c.lights == n} == {None, *bench.CULL_THRESHOLDS}
+        assert {c.cull for c in full if c.shading == "phong" and c.lights == n} == {None, *configs.CULL_THRESHOLDS}
     assert len(full) == len(set(full))
 
 
@@ -267,25 +271,25 @@ def test_tiny_run_cull_auto_memory(tmp_path, capsys, ctx):
         else:
             assert rec["shadings"] == ["phong", "phong"] and rec["auto_predicted"] == [None, None]
         assert rec["peak_rss_mib"] > 0 and rec["rss_before_mib"] > 0
-        assert rec["peak_rss_kind"] in (bench.PEAK_RSS_RESET, bench.PEAK_RSS_PROCESS)
+        assert rec["peak_rss_kind"] in (timing.PEAK_RSS_RESET, timing.PEAK_RSS_PROCESS)
     assert "peak_rss" in data["meta"] and "cull" in data["meta"]
     table = capsys.readouterr().out
     assert "peak MiB" in table and "cull bd" in table and "cull 3e-2" in table
-    auto_label = bench.record_label(recs[("auto", None)], bench.Config(**data["base"]))
+    auto_label = report.record_label(recs[("auto", None)], configs.Config(**data["base"]))
     assert "->" in auto_label and auto_label[:40] in table
     if png.exists():
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_peak_rss_resets_and_falls_back(monkeypatch):
-    assert bench.peak_rss_mib(False) > 0
-    if bench.reset_peak_rss():
-        before = bench.rss_mib()
+    assert timing.peak_rss_mib(False) > 0
+    if timing.reset_peak_rss():
+        before = timing.rss_mib()
         a = np.ones(64 << 17)                       # 64 MiB, touched
-        peak = bench.peak_rss_mib(True)
+        peak = timing.peak_rss_mib(True)
         del a
         assert peak >= before + 60
-        assert bench.reset_peak_rss() and bench.peak_rss_mib(True) < peak - 30   # reset: the 64 MiB are gone
+        assert timing.reset_peak_rss() and timing.peak_rss_mib(True) < peak - 30   # reset: the 64 MiB are gone
     import builtins
     real_open = builtins.open
 
@@ -295,32 +299,32 @@ def test_peak_rss_resets_and_falls_back(monkeypatch):
         return real_open(path, *a, **kw)
 
     monkeypatch.setattr(builtins, "open", no_clear_refs)
-    assert bench.reset_peak_rss() is False
-    assert bench.peak_rss_mib(False) > 0            # the process's peak (ru_maxrss)
+    assert timing.reset_peak_rss() is False
+    assert timing.peak_rss_mib(False) > 0            # the process's peak (ru_maxrss)
 
 
 def test_plot_synthetic_sweep(tmp_path):
     """The plot of a made-up default-like sweep (no GPU): scaling panels with the peak memory on a
     second axis, auto points and the light-culling panel."""
     pytest.importorskip("matplotlib")
-    base = bench.Config(width=64, height=64, density="1k")
+    base = configs.Config(width=64, height=64, density="1k")
     cfgs = [base.replace(shading=s) for s in ("phong", "gouraud")]
     cfgs += [base.replace(shading=s, lights=n) for s in ("phong", "gouraud") for n in (1, 8, 32)]
-    cfgs += [base.replace(shading=s, lights=32, cull=t) for s in ("phong", "gouraud") for t in bench.CULL_THRESHOLDS]
+    cfgs += [base.replace(shading=s, lights=32, cull=t) for s in ("phong", "gouraud") for t in configs.CULL_THRESHOLDS]
     cfgs += [base.replace(shading=s, width=w, height=w) for s in ("phong", "gouraud") for w in (32, 128)]
-    cfgs += [base.replace(shading="auto", auto_error=e) for e in bench.AUTO_ERRORS]
+    cfgs += [base.replace(shading="auto", auto_error=e) for e in configs.AUTO_ERRORS]
     recs = []
     for i, c in enumerate(cfgs):
         ms = 5.0 + c.lights * (0.3 if c.cull is None else 0.05) + c.width * c.height / 2000 + 0.1 * i
         err = 1e-3 * (2 if c.shading == "gouraud" else 1) + (c.cull or 0)
-        recs.append({"config": dataclasses.asdict(c), "wall_ms": bench.summarize([ms, ms * 1.1]),
+        recs.append({"config": dataclasses.asdict(c), "wall_ms": timing.summarize([ms, ms * 1.1]),
                      "err_gt": {"rms": err}, "err_ref": {"rms": 1e-7 + (c.cull or 0)},
                      "peak_rss_mib": 150 + c.width * c.height / 1e3,
                      "shadings": ["gouraud", "phong"] if c.shading == "auto" else [c.shading] * 2})
     result = {"meta": {"adapter": "made up", "frames": 2, "warmup": 1}, "base": dataclasses.asdict(base),
               "configs": recs, "peers": None}
     png = tmp_path / "s.png"
-    assert bench.plot(result, str(png)) == str(png)
+    assert bench_plot(result, str(png)) == str(png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 
@@ -329,7 +333,7 @@ def test_head_to_head_shuffles_the_order_per_round():
     (a frame's time depends on the frame before it; a fixed order would bias the same ones)."""
     seen = []
     fns = {n: (lambda n=n: seen.append(n)) for n in "abcde"}
-    times = bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
+    times = timing.head_to_head(fns, rounds=6, warmup=1, seed=3)
     timed = seen[5:]                                       # after one warm-up frame each, in dict order
     assert seen[:5] == list("abcde")
     # every timed frame follows an untimed (settling) frame of the same contestant
@@ -339,18 +343,18 @@ def test_head_to_head_shuffles_the_order_per_round():
     assert len(set(rounds)) > 1
     assert {n: len(v) for n, v in times.items()} == {n: 6 for n in "abcde"}
     seen.clear()
-    bench.head_to_head(fns, rounds=6, warmup=1, seed=3)
+    timing.head_to_head(fns, rounds=6, warmup=1, seed=3)
     assert [tuple(seen[5:][10 * i: 10 * i + 10: 2]) for i in range(6)] == rounds      # seeded: reproducible
     seen.clear()
     got = []
-    bench.head_to_head({n: (lambda n=n: (seen.append(n), n * 2)[1]) for n in "abcde"}, rounds=2, warmup=0,
+    timing.head_to_head({n: (lambda n=n: (seen.append(n), n * 2)[1]) for n in "abcde"}, rounds=2, warmup=0,
                        settle=0, on_result=lambda name, value: got.append((name, value)))
     assert len(seen) == 10 and sorted(got) == sorted((n, n * 2) for n in "abcde" for _ in range(2))
 
 
 def test_fill_floor_uint8_is_its_float_frame(ctx):
-    scene = bench.bench_scene(size=(40, 40), density="1k")
-    floor = bench.FillFloor(ctx, scene, "rgba8unorm")
+    scene = configs.bench_scene(size=(40, 40), density="1k")
+    floor = FillFloor(ctx, scene, "rgba8unorm")
     b, _ = floor.frame(dtype="uint8")
     f, _ = floor.frame()
     assert b.dtype == np.uint8 and np.array_equal(b.astype(np.float32) / np.float32(255), f)
@@ -361,8 +365,9 @@ def test_peer_groups_name_real_contestants():
     """Every name in a comparison group is a contestant run_peers can make, and no contestant of
     ours is left out of every group (it would not be timed)."""
     import inspect
-    src = inspect.getsource(bench.run_peers)
-    names = [n for g in bench.PEER_GROUPS.values() for n in g]
+    src = "".join(inspect.getsource(f) for f in (contest.run_peers, contest._add_ours, contest._add_pygfx,
+                                                  contest._add_mesa_gl))
+    names = [n for g in contest.PEER_GROUPS.values() for n in g]
     assert len(names) == len(set(names))
     for n in names:
         assert f'"{n}"' in src

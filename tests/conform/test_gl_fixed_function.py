@@ -183,7 +183,7 @@ def test_bench_gl_peer_with_face_culling():
     OSMesa context (the plain peer's frames do not change when the culling peer draws between)."""
     import numpy as np
 
-    from wgpu_illum.bench.run import bench_scene
+    from wgpu_illum.bench.configs import bench_scene
     from wgpu_illum.bench.peers import MesaGLPeer
     scene = bench_scene("gouraud", density="4k", size=(96, 96))
     plain = MesaGLPeer(scene)

@@ -370,7 +370,7 @@ def test_flat_varyings_only_for_objects_of_large_triangles():
     1024x1024 frame (measured: flat varyings make the 256x256 frame 1.5x slower for the sphere
     and the 1024x1024 one 1.55x faster)."""
     import wgpu_illum.gpu.renderer as R
-    from wgpu_illum.bench.run import bench_scene
+    from wgpu_illum.bench.configs import bench_scene
     from wgpu_illum.gpu.context import Context
     from wgpu_illum.plan.frame import pixels_per_triangle
     ctx = Context.default()

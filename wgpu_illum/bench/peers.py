@@ -267,20 +267,3 @@ def numpy_reference(plan, visibility):
     t0 = time.perf_counter()
     ref, bound, covered = reshade(plan, visibility)
     return ref, bound, covered, time.perf_counter() - t0
-
-
-def available() -> dict:
-    """Which optional peers can be imported here: name -> None (ok) or the reason."""
-    out = {}
-    try:
-        import pygfx  # noqa: F401
-        import rendercanvas.offscreen  # noqa: F401
-        out["pygfx"] = None
-    except ImportError as e:
-        out["pygfx"] = f"pygfx not installed ({e})"
-    try:
-        _import_gl()
-        out["gl"] = None
-    except PeerUnavailable as e:
-        out["gl"] = str(e)
-    return out
