@@ -1,4 +1,4 @@
-"""The one-line message of every named bad input of the fuzzer (testing/fuzz.py named_cases), for a
+"""The one-line message of every named bad input of the fuzzer (testing/fuzz/named.py named_cases), for a
 before/after comparison of a change to the scene reader or validation.
 
     python tools/named_messages.py --write out/messages-before.json
@@ -18,13 +18,18 @@ from pathlib import Path
 
 
 def collect() -> dict[str, dict]:
-    try:
-        fuzz = importlib.import_module("wgpu_illum.testing.fuzz")
+    try:        # the fuzzer's package; before it, the module testing/fuzz.py, and before that wgpu_illum/fuzz.py
+        named = importlib.import_module("wgpu_illum.testing.fuzz.named")
+        named_cases, run_case = named.named_cases, named.run_case
     except ModuleNotFoundError:
-        fuzz = importlib.import_module("wgpu_illum.fuzz")
+        try:
+            fuzz = importlib.import_module("wgpu_illum.testing.fuzz")
+        except ModuleNotFoundError:
+            fuzz = importlib.import_module("wgpu_illum.fuzz")
+        named_cases, run_case = fuzz.named_cases, fuzz.run_case
     out = {}
-    for what, case, expected in fuzz.named_cases():
-        o = fuzz.run_case(case)
+    for what, case, expected in named_cases():
+        o = run_case(case)
         msg = re.sub(r"/\S*wgpu-illum-fuzz-[^/\s]+", "<tmp>", o.stderr.strip())
         out[what] = {"status": o.status, "ok": o.ok, "message": msg, "expected": expected}
     return out

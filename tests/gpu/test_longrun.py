@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from wgpu_illum.core.errors import GPUError
-from wgpu_illum.testing.fuzz import animate, longrun, longrun_scene, native_counts, rss_bytes
+from wgpu_illum.testing.fuzz.longrun import animate, longrun, longrun_scene, native_counts, rss_bytes
 
 FRAMES = 1000
 WARMUP = 100

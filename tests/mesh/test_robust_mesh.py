@@ -18,7 +18,7 @@ import pytest
 
 from wgpu_illum.mesh import data as meshmod
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.testing.fuzz import write_mesh
+from wgpu_illum.testing.fuzz.files import write_mesh
 from wgpu_illum.mesh.data import (MAX_INDEX, MAX_TRIANGLES, MAX_VERTICES, check_mesh_size, load_mesh, make_primitive, prepare_mesh)
 
 TETRA_V = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]

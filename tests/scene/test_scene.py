@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.testing.fuzz import to_toml as fuzz_to_toml
+from wgpu_illum.testing.fuzz.files import to_toml as fuzz_to_toml
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform, load_scene, scene_from_dict, scene_to_dict, validate_scene)
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "scene-format.md"

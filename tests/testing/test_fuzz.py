@@ -1,7 +1,8 @@
 """Fuzzed scene and mesh files through the command line's own path (``wgpu_illum.cli.main``, in
 process, with stderr captured): every case must render or give the documented one-line error with
 exit status 2 - never a traceback, a hang (each case has a time limit), a GPU error or a malformed
-message.  See wgpu_illum/testing/fuzz.py for the generators and the judge; ``make fuzz`` runs 10**4 cases.
+message.  See wgpu_illum/testing/fuzz/ (strategies.py and mutations.py: the generators; runner.py:
+the judge); ``make fuzz`` runs 10**4 cases.
 
 A fixed set of 1000 generated cases (hypothesis, derandomised) and the named bad inputs run here;
 most are rejected before any GPU work, so the whole file takes well under a minute on lavapipe.
@@ -11,7 +12,10 @@ from __future__ import annotations
 
 import pytest
 
-from wgpu_illum.testing import fuzz
+from wgpu_illum.testing.fuzz.campaign import run
+from wgpu_illum.testing.fuzz.files import Case, Nested, to_json, to_toml
+from wgpu_illum.testing.fuzz.named import named_cases
+from wgpu_illum.testing.fuzz.runner import alarm_after, run_case
 
 CASES = 1000
 
@@ -20,7 +24,7 @@ CASES = 1000
 def seeded_run(ctx):
     """The derandomised run; on the first bad case hypothesis shrinks it and the test fails with
     the minimal case and what went wrong."""
-    return fuzz.run(CASES, derandomize=True, shrink=True, time_limit=30.0)
+    return run(CASES, derandomize=True, shrink=True, time_limit=30.0)
 
 
 def test_seeded_fuzz_cases_render_or_fail_cleanly(seeded_run):
@@ -47,9 +51,9 @@ def test_no_python_warnings_reach_stderr(seeded_run):
     assert not seeded_run.warnings, seeded_run.warnings.most_common(5)
 
 
-@pytest.mark.parametrize("what, case, expected", fuzz.named_cases(), ids=[c[0] for c in fuzz.named_cases()])
+@pytest.mark.parametrize("what, case, expected", named_cases(), ids=[c[0] for c in named_cases()])
 def test_named_bad_inputs(ctx, what, case, expected):
-    outcome = fuzz.run_case(case)
+    outcome = run_case(case)
     assert outcome.ok, (outcome.kind, outcome.detail[:500])
     if expected == "rendered":
         assert outcome.status == "rendered", outcome.stderr
@@ -68,7 +72,7 @@ def test_judge_flags_a_traceback(monkeypatch):
     def broken(argv=None):
         raise KeyError("boom")
     monkeypatch.setattr(cli, "main", broken)
-    o = fuzz.run_case(fuzz.Case("junk", "toml", b""))
+    o = run_case(Case("junk", "toml", b""))
     assert o.status == "crash" and o.kind == "traceback KeyError" and "boom" in o.detail
 
 
@@ -81,9 +85,9 @@ def test_judge_flags_two_lines_and_other_exit_codes(monkeypatch):
         print("wgpu-illum: error: a\nsecond line", file=sys.stderr)
         return 2
     monkeypatch.setattr(cli, "main", two_lines)
-    assert fuzz.run_case(fuzz.Case("junk", "toml", b"")).kind == "bad error line"
+    assert run_case(Case("junk", "toml", b"")).kind == "bad error line"
     monkeypatch.setattr(cli, "main", lambda argv=None: 4)
-    assert fuzz.run_case(fuzz.Case("junk", "toml", b"")).kind == "exit 4 (GPU error)"
+    assert run_case(Case("junk", "toml", b"")).kind == "exit 4 (GPU error)"
 
 
 def test_judge_flags_a_hang(monkeypatch):
@@ -92,7 +96,7 @@ def test_judge_flags_a_hang(monkeypatch):
     from wgpu_illum import cli
     monkeypatch.setattr(cli, "main", lambda argv=None: time.sleep(30))
     t0 = time.perf_counter()
-    o = fuzz.run_case(fuzz.Case("junk", "toml", b""), time_limit=0.5)
+    o = run_case(Case("junk", "toml", b""), time_limit=0.5)
     assert o.kind == "timeout" and time.perf_counter() - t0 < 5
 
 
@@ -102,12 +106,12 @@ def test_writers_round_trip():
     data = {"a": [1, 2.5, "x\"y\\\n\x7f"], "t": {"k y": {"z": True}}, "lights": [{"type": "point"}, {"type": "spot"}],
             "n": float("nan"), "i": float("-inf"), "big": 10**30}
     for tables in (True, False):
-        back = tomllib.loads(fuzz.to_toml(data, tables))
+        back = tomllib.loads(to_toml(data, tables))
         assert back["a"] == data["a"] and back["t"] == data["t"] and back["lights"] == data["lights"]
         assert back["big"] == 10**30 and back["i"] == float("-inf")
-    back = json.loads(fuzz.to_json(data))
+    back = json.loads(to_json(data))
     assert back["a"] == data["a"] and back["lights"] == data["lights"]
-    deep = fuzz.to_json({"x": fuzz.Nested(100_000)})
+    deep = to_json({"x": Nested(100_000)})
     assert len(deep) > 200_000
 
 
@@ -115,7 +119,7 @@ def test_largest_valid_output_size_fails_cleanly(ctx, tmp_path, capsys):
     from wgpu_illum import cli
     scene = tmp_path / "s.toml"
     scene.write_text('[[objects]]\nprimitive = "box"\n')
-    with fuzz._time_limit(60):
+    with alarm_after(60):
         rc = cli.main(["render", str(scene), "-o", str(tmp_path / "o.png"), "--size", "16384x16384", "--quiet"])
     err = capsys.readouterr().err
     assert rc in (2, 4) and len(err.splitlines()) == 1 and err.startswith("wgpu-illum: error: "), err

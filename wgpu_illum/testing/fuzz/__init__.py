@@ -1,0 +1,57 @@
+"""Fuzzing: hostile scene files and mesh files through the same path as the command line.
+
+Every case is a folder holding a scene file (TOML or JSON) and, when the scene refers to them, mesh
+files, links, a FIFO or a folder.  The case is run in-process exactly as the command line runs it::
+
+    wgpu_illum.cli.main(["render", SCENE, "-o", OUT.png, "--size", "16x12", "--quiet"])
+
+with stdout and stderr captured, and it passes when the outcome is one of the two documented ones:
+
+* **rendered**: exit status 0, the PNG exists with the requested size, nothing on stderr, the path
+  (and only it) on stdout, no temporary file left beside it;
+* **rejected**: exit status 2 and exactly one stderr line ``wgpu-illum: error: ...`` (printable,
+  naming the scene file), nothing on stdout, no output file.
+
+Anything else is a **crash**: an exception escaping ``main`` (a traceback), another exit status
+(4 would be a GPU error, 5 an I/O error), an error logged by wgpu (a GPU fault), a malformed error
+line, or a case that runs longer than the per-case limit (``SIGALRM``; a hang in native code that
+never returns to Python is caught by ``faulthandler``, which dumps the stacks and ends the
+process).
+
+The cases come from hypothesis strategies (:func:`cases`):
+
+* ``valid``: a well-formed scene (camera, 0-3 lights of each kind, materials, 0-3 objects from
+  cheap primitives or small generated mesh files) - most of them render;
+* ``mutated``: a valid scene with 1-4 edits: a value of the wrong type, a field deleted, an unknown
+  field (near-misses such as ``atenuation`` or ``fov`` get a "did you mean"), NaN, +-Inf, negative,
+  zero, tiny and huge numbers (1e308, 10**9, 2**64, 10**400), enormous sizes (width 10**9,
+  segments 10**7, divisions [10**7, 1]), long strings, many copies of a light or an object, deep
+  nesting (10..10**5 levels of arrays or tables), hostile mesh paths (``..``, absolute, ``~user``,
+  NUL, lone surrogates, 5000 characters, a folder, a FIFO, a link to ``/dev/zero``, a link loop);
+* ``bytes``: a valid file edited at the byte level: truncated, bytes inserted or replaced (invalid
+  UTF-8, NUL, brackets, quotes, digits), a chunk duplicated, a UTF-8 BOM, UTF-16;
+* ``mesh``: a valid scene whose object is a malformed mesh file (OBJ, OFF, PLY, STL): NaN/Inf and
+  beyond-float32 vertices, indices out of range or negative, zero-area, duplicate and non-manifold
+  faces, zero or NaN normals, lying header counts (10**9 vertices), truncation, no faces;
+* ``junk``: no scene at all: random bytes, random text, empty, whitespace, a top-level array.
+
+Output size.  Most cases run with ``--size 16x12`` (the scene's own size is then overridden, so
+width 10**9 in the file is still rejected, but a valid 16384 x 16384 is not rendered).  About one
+in five runs *without* ``--size`` to exercise the scene's own output settings; those cases are
+kept cheap: a case runs without ``--size`` only when its file was not edited at the byte level and
+the output size it asks for is at most 64 x 64 (or is not a valid size at all, and so is
+rejected); any other case is run with ``--size`` (the validator allows up to 16384 x 16384, which
+is valid input but far too slow to render per fuzz case on a CPU: 8192 x 8192 takes ~30 s and
+9 GB here, and 16384 x 16384 currently fails outright - its 4 GiB colour target exceeds lavapipe's
+2 GiB limit, see tests/testing/test_fuzz.py::test_largest_valid_output_size_fails_cleanly).
+
+The package: ``files`` (a case and the writers of its files), ``strategies`` and ``mutations``
+(the hypothesis strategies; hypothesis is a test dependency, imported only by these two and by
+``campaign.run``), ``named`` (the named bad inputs), ``runner`` (one case run and judged),
+``campaign`` (many cases and their counts), ``longrun`` (one Renderer over many frames), ``cli``.
+
+``python -m wgpu_illum.testing.fuzz --cases N [--seed S]`` runs N cases with a progress line and prints the
+counts (``make fuzz`` runs 10**4).  ``python -m wgpu_illum.testing.fuzz --longrun 1000`` draws 1000 frames
+with one Renderer while the lights and the camera move, printing process memory and GPU object
+counts every 100 frames.
+"""

@@ -1,0 +1,307 @@
+"""One fuzz case run as the command line runs it (``wgpu_illum.cli.main`` in-process, with stdout
+and stderr captured, under a time limit) and judged: rendered, rejected with one clean error line,
+or a crash (see the package doc)."""
+
+from __future__ import annotations
+
+import contextlib
+import faulthandler
+import io
+import logging
+import os
+import re
+import shutil
+import signal
+import stat
+import sys
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from wgpu_illum.testing.fuzz.files import Case
+
+__all__ = ["Outcome", "run_case"]
+
+#: The size the cases are rendered at when ``--size`` is given.
+FUZZ_SIZE = (16, 12)
+#: Seconds one case may take (the first case also creates the device and compiles pipelines).
+CASE_TIME_LIMIT = 30.0
+
+
+@dataclass
+class Outcome:
+    status: str                  # "rendered" | "rejected" | "crash"
+    kind: str                    # the error category (rejected), or what went wrong (crash)
+    rc: int | None = None
+    stderr: str = ""
+    detail: str = ""             # a traceback, or why the outcome is wrong
+    seconds: float = 0.0
+    warnings: list = field(default_factory=list)   # Python warnings printed to stderr ("file:line: Category")
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("rendered", "rejected")
+
+
+class CaseTimeout(BaseException):
+    """Raised by SIGALRM when a case runs longer than its limit (BaseException: no ``except
+    Exception`` in the code under test may swallow it)."""
+
+
+_CATEGORIES = [
+    ("syntax error", re.compile(r"(TOML|JSON) (syntax )?error")),
+    ("nested too deeply", re.compile(r"nested too deeply")),
+    ("not UTF-8", re.compile(r"not valid UTF-8")),
+    ("not a regular file", re.compile(r"not a regular file|is a directory|too large|cannot read:")),
+    ("mesh path outside the folder", re.compile(r"outside the scene folder")),
+    ("mesh file", re.compile(r"mesh file|mesh path|\.mesh: ")),
+    ("too many triangles", re.compile(r"triangles|vertices; at most")),
+    ("unknown field", re.compile(r"unknown (field|parameter)")),
+    ("missing field", re.compile(r": missing")),
+    ("wrong type", re.compile(r": expected ")),
+    ("not finite", re.compile(r"must be finite")),
+    ("no such material", re.compile(r"no material named")),
+    ("mesh / primitive", re.compile(r"exactly one of mesh / primitive")),
+    ("too many", re.compile(r"at most \d+ (lights|objects)")),
+    ("out of range", re.compile(r"must |must$")),
+]
+
+
+def categorise(line: str) -> str:
+    """The coarse error kind of an error line."""
+    for name, rx in _CATEGORIES:
+        if rx.search(line):
+            return name
+    return "other"
+
+
+_WARNING_LINE = re.compile(r"^(?P<file>.+?):(?P<line>\d+): (?P<cat>\w*Warning): (?P<msg>.*)$")
+
+
+def split_warnings(stderr: str) -> tuple[list, list]:
+    """Python warnings (``file:line: SomeWarning: msg`` and the source line below it) apart from
+    the other stderr lines: (["file:line: Category: msg", ...], [other lines])."""
+    found, rest = [], []
+    lines = stderr.split("\n")
+    if lines and lines[-1] == "":
+        lines = lines[:-1]
+    i = 0
+    while i < len(lines):
+        m = _WARNING_LINE.match(lines[i])
+        if m:
+            found.append(f"{m['file'].rsplit('site-packages/', 1)[-1].rsplit('/wgpu_illum/', 1)[-1]}:"
+                         f"{m['line']}: {m['cat']}: {m['msg'][:80]}")
+            i += 1
+            if i < len(lines) and lines[i].startswith("  "):
+                i += 1
+            continue
+        rest.append(lines[i])
+        i += 1
+    return found, rest
+
+
+def _png_size(path: Path) -> tuple[int, int] | None:
+    data = path.read_bytes()[:24]
+    if data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
+        return None
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def _write_case(case: Case, root: Path) -> tuple[Path, Path]:
+    """Lay the case out under ``root`` (``root/case/scene.EXT``, meshes beside it); returns (scene,
+    output path)."""
+    folder = root / "case"
+    folder.mkdir(parents=True)
+    for name, data in case.files.items():
+        p = (folder / name)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(data)
+    for name, kind in case.special.items():
+        p = folder / name
+        if kind == "fifo":
+            os.mkfifo(p)
+        elif kind == "dir":
+            p.mkdir()
+        elif kind == "zero":
+            p.symlink_to("/dev/zero")
+        elif kind == "loop":
+            p.symlink_to(p.name)
+    scene = folder / f"scene.{case.fmt}"
+    if case.scene_special == "sparse":                       # 17 MiB, no disk used
+        with open(scene, "wb") as f:
+            f.truncate(17 * 2**20)
+    elif case.scene_special == "dir":
+        scene.mkdir()
+    elif case.scene_special == "fifo":
+        os.mkfifo(scene)
+    elif case.scene_special == "zero":
+        scene.symlink_to("/dev/zero")
+    else:
+        scene.write_bytes(case.text)
+    out_dir = root / "out"
+    out_dir.mkdir()
+    return scene, out_dir / "out.png"
+
+
+class _LogCatcher(logging.Handler):
+    def __init__(self):
+        super().__init__(logging.ERROR)
+        self.records = []
+
+    def emit(self, record):
+        self.records.append(record.getMessage())
+
+
+@contextlib.contextmanager
+def alarm_after(seconds: float):
+    """SIGALRM after ``seconds`` (main thread only) and, at 3x, faulthandler ends the process (a
+    hang in native code)."""
+    if seconds <= 0 or not hasattr(signal, "setitimer"):
+        yield
+        return
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_alarm(signum, frame):
+        raise CaseTimeout(f"case ran longer than {seconds:g} s")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    # (to the real stderr: a captured sys.stderr, as under pytest's capsys, has no file descriptor)
+    faulthandler.dump_traceback_later(3 * seconds + 5, exit=True, file=sys.__stderr__)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+        faulthandler.cancel_dump_traceback_later()
+
+
+@contextlib.contextmanager
+def _warnings_to_stderr():
+    """Warnings as a fresh ``wgpu-illum`` process shows them: each location once per case, printed
+    on (the redirected) sys.stderr - also under pytest, which otherwise records them."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = show
+        yield
+
+
+def _render_problems(case: Case, out: Path, so: str, rest: list, leftovers: list, err: str) -> list:
+    """What is wrong with a case that exited 0: no PNG of the asked size, stderr, stdout, leftovers."""
+    problems = []
+    if not out.is_file():
+        problems.append("no output file")
+    elif case.use_size and _png_size(out) != FUZZ_SIZE:
+        problems.append(f"PNG size {_png_size(out)} != {FUZZ_SIZE}")
+    if rest:
+        problems.append(f"stderr not empty: {err[:200]!r}")
+    if so != f"{out}\n":
+        problems.append(f"stdout {so[:200]!r}")
+    if leftovers:
+        problems.append(f"files left beside the output: {leftovers}")
+    return problems
+
+
+def _reject_problems(scene: Path, out: Path, so: str, rest: list, leftovers: list, err: str) -> list:
+    """What is wrong with a case that exited 2: not one printable error line naming the scene,
+    stdout not empty, an output file written."""
+    problems = []
+    if len(rest) != 1 or not err.endswith("\n"):
+        problems.append(f"expected exactly one line on stderr, got {err[:300]!r}")
+    line = rest[0] if rest else ""
+    if not line.startswith("wgpu-illum: error: "):
+        problems.append(f"line does not start with 'wgpu-illum: error: ': {line[:200]!r}")
+    if not line.isprintable():
+        problems.append(f"line has unprintable characters: {line[:300]!r}")
+    if str(scene) not in line:
+        problems.append(f"line does not name the scene file: {line[:300]!r}")
+    if so:
+        problems.append(f"stdout not empty: {so[:200]!r}")
+    if out.exists() or leftovers:
+        problems.append("an output file was written")
+    return problems
+
+
+def judge(case: Case, scene: Path, out: Path, rc: int | None, so: str, err: str, dt: float) -> Outcome:
+    """The outcome of a case that returned exit status ``rc`` with ``so`` / ``err`` on stdout /
+    stderr: rendered, rejected (by category), or a crash (see the package doc)."""
+    warned, rest = split_warnings(err)
+    leftovers = [p.name for p in out.parent.iterdir() if p.name != out.name]
+    if rc == 0:
+        problems = _render_problems(case, out, so, rest, leftovers, err)
+        if problems:
+            return Outcome("crash", "bad render", rc, err, "; ".join(problems), dt, warned)
+        return Outcome("rendered", "rendered", rc, err, "", dt, warned)
+    if rc == 2:
+        problems = _reject_problems(scene, out, so, rest, leftovers, err)
+        if problems:
+            return Outcome("crash", "bad error line", rc, err, "; ".join(problems), dt, warned)
+        line = rest[0]
+        return Outcome("rejected", categorise(line[len("wgpu-illum: error: "):]), rc, line + "\n", "",
+                       dt, warned)
+    kind = {4: "exit 4 (GPU error)", 5: "exit 5 (I/O error)", 3: "exit 3 (no adapter)"}.get(rc, f"exit {rc}")
+    return Outcome("crash", kind, rc, err, err[:2000], dt)
+
+
+def run_case(case: Case, *, time_limit: float = CASE_TIME_LIMIT, workdir: str | os.PathLike | None = None,
+             extra_args=()) -> Outcome:
+    """Run one case through ``wgpu_illum.cli.main`` and judge the outcome (see the module doc)."""
+    from wgpu_illum import cli
+    from wgpu_illum.gpu.context import _import_wgpu
+    _import_wgpu()                # before logging.getLogger("wgpu"): wgpu-py asserts its own logger class
+
+    root = Path(tempfile.mkdtemp(prefix="wgpu-illum-fuzz-", dir=workdir))
+    t0 = time.perf_counter()
+    try:
+        scene, out = _write_case(case, root)
+        argv = ["render", str(scene), "-o", str(out), "--quiet", *extra_args]
+        if case.use_size:
+            argv += ["--size", f"{FUZZ_SIZE[0]}x{FUZZ_SIZE[1]}"]
+        stdout, stderr = io.StringIO(), io.StringIO()
+        catcher = _LogCatcher()
+        wgpu_logger = logging.getLogger("wgpu")
+        wgpu_logger.addHandler(catcher)
+        rc, tb = None, None
+        try:
+            with alarm_after(time_limit), contextlib.redirect_stdout(stdout), \
+                    contextlib.redirect_stderr(stderr), _warnings_to_stderr():
+                rc = cli.main(argv)
+        except CaseTimeout as e:
+            return Outcome("crash", "timeout", None, stderr.getvalue(), str(e), time.perf_counter() - t0)
+        except SystemExit as e:
+            rc = e.code if isinstance(e.code, int) else 1
+        except BaseException as e:  # noqa: BLE001 - that is the point: nothing may escape
+            if isinstance(e, KeyboardInterrupt):
+                raise
+            tb = traceback.format_exc()
+            return Outcome("crash", f"traceback {type(e).__name__}", None, stderr.getvalue(), tb,
+                           time.perf_counter() - t0)
+        finally:
+            wgpu_logger.removeHandler(catcher)
+        dt = time.perf_counter() - t0
+        err, so = stderr.getvalue(), stdout.getvalue()
+        if catcher.records:
+            return Outcome("crash", "wgpu logged an error", rc, err, "\n".join(catcher.records)[:2000], dt)
+        return judge(case, scene, out, rc, so, err, dt)
+    finally:
+        _rmtree(root)
+
+
+def _rmtree(root: Path):
+    def onerror(func, path, exc):
+        try:
+            os.chmod(path, stat.S_IRWXU)
+            func(path)
+        except OSError:
+            pass
+    shutil.rmtree(root, onerror=onerror)
