@@ -142,8 +142,9 @@ def cmd_conform(args) -> int:
     import json
     from pathlib import Path
 
-    from wgpu_illum.conform import suites as C
     from wgpu_illum.conform import hardcases, precision
+    from wgpu_illum.conform import report as R
+    from wgpu_illum.conform import suites as C
     from wgpu_illum.gpu.renderer import Renderer
     if args.points < 0:
         raise InputError("<command line>", "--points", f"must be >= 0 (got {args.points})")
@@ -175,11 +176,11 @@ def cmd_conform(args) -> int:
         report.extra["precision plot"] = png or "(matplotlib not installed: pip install matplotlib)"
     hard_ok = all(r["ok"] for r in report.extra.get("hard_cases", []))
     report.extra["result"] = "conforms" if report.ok and hard_ok else "BOUND VIOLATED"
-    C.write_report(report, out)
+    R.write_report(report, out)
     if report.terms:
-        print(C.format_terms(report))
+        print(R.format_terms(report))
     if report.images:
-        print(C.format_images(report))
+        print(R.format_images(report))
     for k, v in report.extra.items():
         if isinstance(v, str):
             print(f"\n{k}: {v}" if "\n" not in v else f"\n{k}:\n{v}")

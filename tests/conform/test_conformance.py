@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_illum.conform import suites as C
+from wgpu_illum.conform.report import figures
 from wgpu_illum.conform import hardcases, precision
 from wgpu_illum.reference.raster import EMPTY, FULL, PARTIAL, compare_coverage, rasterize
 from wgpu_illum.scene.model import Camera, Object, Output, PointLight, Primitive, Scene, Transform
@@ -81,8 +82,8 @@ def test_conform_report_on_part_of_the_default_suite(tmp_path, renderer):
 def test_figures_flag_a_violation():
     r = np.linspace(0.1, 1.0, 50)
     b = np.full(50, 1e-6)
-    assert C.figures(r + 5e-7, r, b).ok
-    f = C.figures(r + 2e-6, r, b)
+    assert figures(r + 5e-7, r, b).ok
+    f = figures(r + 2e-6, r, b)
     assert not f.ok and f.over == 1.0 and f.worst_ratio == pytest.approx(2.0, rel=1e-3)
 
 

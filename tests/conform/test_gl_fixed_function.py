@@ -23,10 +23,25 @@ import pytest  # noqa: E402
 
 from wgpu_illum.conform import glref  # noqa: E402
 
-_OK, _WHY = glref.gl_available()
+
+def _gl_available() -> tuple[bool, str]:
+    """(True, "<GL_RENDERER>, <GL_VERSION>") when Mesa's fixed-function GL can render here into a
+    float32 colour buffer, else (False, the reason and what to install)."""
+    try:
+        ctx = glref.GLContext.get()
+        return True, f"{ctx.renderer}, {ctx.version}"
+    except glref.GLUnavailable as e:
+        return False, str(e)
+    except Exception as e:  # noqa: BLE001 - whatever PyOpenGL/OSMesa raise, say it and go on
+        first = str(e).splitlines()[0] if str(e) else ""
+        return False, f"OSMesa context failed ({type(e).__name__}: {first}); apt-get install libosmesa6"
+
+
+_OK, _WHY = _gl_available()
 if not _OK:
     pytest.skip(f"Mesa fixed-function GL (PyOpenGL + OSMesa) unavailable: {_WHY}", allow_module_level=True)
 
+from wgpu_illum.core.layout import LIGHT_SPOT  # noqa: E402
 from wgpu_illum.plan.frame import MeshCache, make_plan  # noqa: E402
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)  # noqa: E402
 
@@ -99,6 +114,49 @@ def test_per_pixel_agreement(results, name):
     assert p["gl_vs_gpu"]["err_over_bound"] <= 1, p
 
 
+# What Mesa's old software T&L (swtnl) would have computed: for showing the tolerance would see it
+
+SHINE_TABLE_SIZE = 256      # src/mesa/main/light.c (before the swtnl removal): pow(x, n) sampled
+EXP_TABLE_SIZE = 512        # ... and the spot exponent table, both linearly interpolated
+
+
+def table_pow(x, n, size: int):
+    """Linear interpolation of x^n in a table of ``size`` entries over [0, 1] (swtnl style)."""
+    x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
+    f = x * (size - 1)
+    k = np.minimum(np.floor(f).astype(np.int64), size - 2)
+    t = f - k
+    lo, hi = (k / (size - 1)) ** n, ((k + 1) / (size - 1)) ** n
+    return lo + t * (hi - lo)
+
+
+def swtnl_vertex_colors(plan, obj) -> np.ndarray:
+    """The model with (N.H)^n_s and cos_alpha^a from swtnl-style interpolated tables (and lights
+    with f_rad f_ang < 1e-3 skipped, as swtnl's t_vb_lighttmp.h did)."""
+    from wgpu_illum.reference import lighting as ref
+    from wgpu_illum.reference.image import vertex_stage
+    P, N, _, _ = vertex_stage(obj)
+    m = obj.record["material"]
+    g = ref.make_geometry(plan.frame["viewer"], P, N)
+    c = ref.ambient_emission(m, plan.frame["ambient"]) + np.zeros_like(P)
+    for light in np.asarray(plan.lights)[: int(plan.frame["num_lights"])]:
+        inc = ref.get_incident_light(light, P)
+        if int(light["kind"]) == LIGHT_SPOT and float(light["spot_exponent"]) > 0:
+            cos_a = np.sum(-inc.direction * ref._f(light["direction"]), -1)
+            f_ang = np.where(cos_a >= float(light["cos_cutoff"]),
+                             table_pow(cos_a, float(light["spot_exponent"]), EXP_TABLE_SIZE), 0.0)
+        else:
+            f_ang = inc.f_ang
+        att = inc.f_rad * f_ang
+        ndl = np.sum(g.normal * inc.direction, -1)
+        nh = np.sum(g.normal * ref.safe_normalize(inc.direction + g.view), -1)
+        spec = np.where(ndl > 0, table_pow(nh, float(m["n_s"]), SHINE_TABLE_SIZE), 0.0)
+        term = (m["k_a"] * inc.ambient + m["k_d"] * inc.diffuse * np.maximum(ndl, 0)[:, None]
+                + m["k_s"] * inc.specular * spec[:, None])
+        c += np.where((att >= 1e-3)[:, None], att[:, None] * term, 0.0)
+    return c
+
+
 def test_no_lookup_tables(results):
     """Mesa's old swtnl took (N.H)^n_s and cos^a from 256- and 512-entry interpolated tables; at
     non-integer exponents that is 5x - 90x our bound, so agreement within it shows Mesa (gallium,
@@ -107,7 +165,7 @@ def test_no_lookup_tables(results):
         a = results[name]["_arrays"]
         worst = 0.0
         for obj, vb in zip(a["plan"].objects, a["vertex_bounds"]):
-            sw = np.clip(glref.swtnl_vertex_colors(a["plan"], obj), 0, 1)
+            sw = np.clip(swtnl_vertex_colors(a["plan"], obj), 0, 1)
             worst = max(worst, float(np.max(np.abs(sw - np.clip(vb["color"], 0, 1)) / vb["bound_gl"])))
         assert worst > 3, f"{name}: the table emulation stays within the bound ({worst:.3g})"
         assert results[name]["vertex"]["gl_vs_ref"]["err_over_bound"] <= 1

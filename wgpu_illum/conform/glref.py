@@ -141,19 +141,6 @@ def _load():
     return _GL
 
 
-def gl_available() -> tuple[bool, str]:
-    """(True, "<GL_RENDERER>, <GL_VERSION>") when Mesa's fixed-function GL can render here into a
-    float32 colour buffer, else (False, the reason and what to install)."""
-    try:
-        ctx = GLContext.get()
-        return True, f"{ctx.renderer}, {ctx.version}"
-    except GLUnavailable as e:
-        return False, str(e)
-    except Exception as e:  # noqa: BLE001 - whatever PyOpenGL/OSMesa raise, say it and go on
-        first = str(e).splitlines()[0] if str(e) else ""
-        return False, f"OSMesa context failed ({type(e).__name__}: {first}); apt-get install libosmesa6"
-
-
 def osmesa_context(osmesa, unavailable: type = GLUnavailable):
     """A new OSMesa context (RGBA, 24-bit depth buffer), for GLContext here and peers.MesaGLPeer;
     raises ``unavailable``, with the install hint, where none can be made."""
@@ -417,25 +404,6 @@ def gl_render(scene: Scene, *, plan: FramePlan | None = None, image: bool = True
 # wgpu-illum's side: per-vertex colours, float64 and GPU
 # ------------------------------------------------------------------------------------------------
 
-def reference_vertex_colors(plan: FramePlan, exact: bool = False):
-    """Per object: (colour (n, 3) float64, bound (n, 3)) of the float64 model at the eye-space
-    vertices (``reference.image.vertex_stage``) and the WGSL-rule bound of a float32 evaluation
-    (``reference.bounds.shade_bounds`` with the vertex transform's error)."""
-    from wgpu_illum.reference import bounds as B
-    from wgpu_illum.reference import lighting as ref
-    from wgpu_illum.reference.image import vertex_stage
-    out = []
-    for obj in plan.objects:
-        P, N, dP, dN = vertex_stage(obj, exact)
-        material = obj.record["material"]
-        g = ref.make_geometry(plan.frame["viewer"], P, N)
-        c = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
-        nn = np.maximum(np.linalg.norm(N, axis=-1), 1e-300)
-        b = B.shade_bounds(P, N, material, plan.frame, plan.lights, dP, dN / nn)
-        out.append((c, b["total"], b["ambiguous"]))
-    return out
-
-
 def gpu_vertex_colors(renderer, scene: Scene):
     """Per object: the GPU's own per-vertex Gouraud intensities (n, 4) float32, from the renderer's
     ``cs_shade_vertices`` pass (``render_frame(vertex_colors=True)``).  Objects that are not Gouraud
@@ -602,51 +570,6 @@ def compare(scene: Scene, renderer, *, clamp: bool = True) -> dict:
     out["_arrays"] = {"plan": plan, "gl": gl, "gpu_vertex": gpu_v, "vertex_bounds": vb, "result": res,
                       "pixel_ref": pref, "pixel_bound": pbound, "interior": interior}
     return out
-
-
-# ------------------------------------------------------------------------------------------------
-# What Mesa's old software T&L (swtnl) would have computed: for showing the tolerance would see it
-# ------------------------------------------------------------------------------------------------
-
-SHINE_TABLE_SIZE = 256      # src/mesa/main/light.c (before the swtnl removal): pow(x, n) sampled
-EXP_TABLE_SIZE = 512        # ... and the spot exponent table, both linearly interpolated
-
-
-def table_pow(x, n, size: int):
-    """Linear interpolation of x^n in a table of ``size`` entries over [0, 1] (swtnl style)."""
-    x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
-    f = x * (size - 1)
-    k = np.minimum(np.floor(f).astype(np.int64), size - 2)
-    t = f - k
-    lo, hi = (k / (size - 1)) ** n, ((k + 1) / (size - 1)) ** n
-    return lo + t * (hi - lo)
-
-
-def swtnl_vertex_colors(plan: FramePlan, obj) -> np.ndarray:
-    """The model with (N.H)^n_s and cos_alpha^a from swtnl-style interpolated tables (and lights
-    with f_rad f_ang < 1e-3 skipped, as swtnl's t_vb_lighttmp.h did)."""
-    from wgpu_illum.reference import lighting as ref
-    from wgpu_illum.reference.image import vertex_stage
-    P, N, _, _ = vertex_stage(obj)
-    m = obj.record["material"]
-    g = ref.make_geometry(plan.frame["viewer"], P, N)
-    c = ref.ambient_emission(m, plan.frame["ambient"]) + np.zeros_like(P)
-    for light in np.asarray(plan.lights)[: int(plan.frame["num_lights"])]:
-        inc = ref.get_incident_light(light, P)
-        if int(light["kind"]) == layout.LIGHT_SPOT and float(light["spot_exponent"]) > 0:
-            cos_a = np.sum(-inc.direction * ref._f(light["direction"]), -1)
-            f_ang = np.where(cos_a >= float(light["cos_cutoff"]),
-                             table_pow(cos_a, float(light["spot_exponent"]), EXP_TABLE_SIZE), 0.0)
-        else:
-            f_ang = inc.f_ang
-        att = inc.f_rad * f_ang
-        ndl = np.sum(g.normal * inc.direction, -1)
-        nh = np.sum(g.normal * ref.safe_normalize(inc.direction + g.view), -1)
-        spec = np.where(ndl > 0, table_pow(nh, float(m["n_s"]), SHINE_TABLE_SIZE), 0.0)
-        term = (m["k_a"] * inc.ambient + m["k_d"] * inc.diffuse * np.maximum(ndl, 0)[:, None]
-                + m["k_s"] * inc.specular * spec[:, None])
-        c += np.where((att >= 1e-3)[:, None], att[:, None] * term, 0.0)
-    return c
 
 
 # ------------------------------------------------------------------------------------------------

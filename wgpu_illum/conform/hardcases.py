@@ -8,8 +8,7 @@ is within the bound everywhere, has no NaN/Inf, and its intended behaviour holds
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -85,129 +84,135 @@ def _two_models(case_fn):
     return out
 
 
+def _grazing() -> PointCase:
+    """Grazing light: N.L = +1e-7, -1e-7, 0 exactly and +-1e-4 (N = +y, the light's direction tilted)."""
+    eps = np.array([1e-7, -1e-7, 0.0, 1e-4, -1e-4])
+    pts, mats, lights, frame = _setup(len(eps), {"kind": layout.LIGHT_DIRECTIONAL})
+    d = np.stack([np.sqrt(1 - eps ** 2), eps, np.zeros_like(eps)], -1)
+    pts["position"] = (0, 0, -3)
+    pts["normal"] = (0, 1, 0)
+    pts["light"] = np.arange(len(eps))
+    lights = np.repeat(lights, len(eps))
+    lights["direction"] = d
+    frame["num_lights"] = len(eps)
+
+    def check(g, r):
+        if (g["diffuse"][[1, 2, 4], :3] != 0).any():
+            return "diffuse must be 0 for N.L <= 0"
+        if (g["specular"][[2, 4], :3] != 0).any():
+            return "specular must be 0 for N.L <= 0"
+    return PointCase("grazing light N.L = +-1e-7, 0, +-1e-4",
+                     "diffuse = k_d I_l max(N.L, 0): 0 or ~1e-7 k_d I_l; specular only where N.L > 0 "
+                     "(at |N.L| within the dot product's error either side is accepted)",
+                     pts, mats, lights, frame, check)
+
+
+def _l_minus_v() -> PointCase:
+    """L = -V: the half vector is 0, so Blinn's specular is 0 even for n_s = 0."""
+    pts, mats, lights, frame = _setup(2, {"position": (0, 0, -10)}, {"n_s": 0.0})
+    pts["position"] = (0, 0, -5)
+    pts["normal"] = [(0, 0, -1), (0, 0.6, -0.8)]
+
+    def check(g, r):
+        if (g["specular"][:, :3] != 0).any():
+            return "Blinn specular must be 0 when H = 0"
+    return PointCase("L = -V (H = 0)", "H = safe_normalize(0) = 0: N.H = 0, Blinn specular 0 even for n_s = 0",
+                     pts, mats, lights, frame, check)
+
+
+def _shininess() -> PointCase:
+    """n_s from 0 to 1e4 near the highlight's peak."""
+    ns = np.array([0.0, 1e-3, 1.0, 10.0, 128.0, 1000.0, 1e4])
+    n_ang = 16
+    pts, mats, lights, frame = _setup(len(ns) * n_ang, {"position": (0, 4, -4)})
+    mats = np.repeat(mats, len(ns))
+    mats["n_s"] = ns
+    mats["k_d"] = 0.0
+    pts["material"] = np.repeat(np.arange(len(ns)), n_ang)
+    pts["position"] = (0, 0, -4)
+    a = np.tile(np.linspace(-0.2, 0.2, n_ang), len(ns))
+    pts["normal"] = np.stack([np.sin(a), np.cos(a), np.zeros_like(a)], -1)
+    return PointCase("n_s from 0 to 1e4", "(x)^n_s with x near the highlight peak; the bound grows "
+                     "~ ln2 n_s 2^-21 (pow = exp2(n log2 x)); n_s = 0 gives k_s I_l wherever x > 0",
+                     pts, mats, lights, frame)
+
+
+def _cone(cutoff_deg, exponents, name, intended) -> PointCase:
+    """Points around a spotlight's cone boundary (``cutoff_deg``), one light per spot exponent."""
+    from wgpu_illum.plan.frame import cos_degrees
+    angles = np.array([0.0, cutoff_deg * 0.5, cutoff_deg - 1e-3, cutoff_deg, cutoff_deg + 1e-3, 120.0, 180.0])
+    m = len(angles)
+    pts, mats, lights, frame = _setup(m * len(exponents), {
+        "kind": layout.LIGHT_SPOT, "position": (0, 0, -5), "direction": (0, 0, -1),
+        "cos_cutoff": cos_degrees(cutoff_deg)}, n_lights=len(exponents))
+    lights["spot_exponent"] = exponents
+    pts["light"] = np.repeat(np.arange(len(exponents)), m)
+    a = np.radians(np.tile(angles, len(exponents)))
+    dirs = np.stack([np.sin(a), np.zeros_like(a), -np.cos(a)], -1)
+    dirs[np.isclose(np.tile(angles, len(exponents)), 90.0)] = (1, 0, 0)   # exact rim
+    pts["position"] = dirs * 2.0 + (0, 0, -5)
+    pts["normal"] = -dirs
+    return PointCase(name, intended, pts, mats, lights, frame)
+def _distance() -> PointCase:
+    """The light at the point (d = 0) and far away (d = 1e6), under each attenuation."""
+    d = np.array([0.0, 1e-30, 1e-20, 1e-7, 1e-3, 1.0, 1e3, 1e6])
+    k = len(d)
+    atts = np.array([(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0.5, 0.5), (0.5, 0.5, 0.5)], float)
+    pts, mats, lights, frame = _setup(k * len(atts), {"position": (1, 2, -3), "ambient": 0.2}, n_lights=len(atts))
+    lights["attenuation"] = atts
+    pts["light"] = np.repeat(np.arange(len(atts)), k)
+    dd = np.tile(d, len(atts))
+    pts["position"] = np.asarray((1.0, 2.0, -3.0)) + dd[:, None] * np.array([0.0, 0.6, 0.8])
+    pts["normal"] = (0, 0.6, 0.8)
+
+    def check(g, r):
+        at_light = dd == 0
+        if (g["diffuse"][at_light, :3] != 0).any() or (g["specular"][at_light, :3] != 0).any():
+            return "a light at the point (L = 0) gives no diffuse or specular"
+        if (g["factors"][:, 0] > 1.0000001e6).any():
+            return "f_rad must stay <= 1e6 (denominator floor)"
+    return PointCase("d -> 0 and d = 1e6; a0 = 0 with a1, a2 > 0",
+                     "f_rad = 1/max(a0 + a1 d + a2 d^2, 1e-6): finite, <= 1e6; L = 0 at d = 0 (no diffuse, "
+                     "no specular, per-light ambient attenuated)", pts, mats, lights, frame, check)
+
+
+def _intensities() -> PointCase:
+    """Light intensities 1e-6 .. 1e6 (HDR)."""
+    I = 10.0 ** np.arange(-6, 7)
+    pts, mats, lights, frame = _setup(len(I), {"position": (0, 3, -2)}, n_lights=len(I))
+    lights["diffuse"] = I[:, None]
+    lights["specular"] = I[:, None]
+    lights["ambient"] = I[:, None] * 1e-2
+    pts["light"] = np.arange(len(I))
+    pts["position"] = (0.2, 0, -3)
+    pts["normal"] = (0, 1, 0.3)
+    return PointCase("light intensities 1e-6 .. 1e6 (HDR)", "linear in I_l: the same relative error at every "
+                     "intensity, no overflow, no flush of the small ones", pts, mats, lights, frame)
+
+
+def _normals() -> PointCase:
+    """Zero, tiny, huge and NaN normals."""
+    pts, mats, lights, frame = _setup(6, {"position": (0, 3, -2)})
+    pts["position"] = (0, 0, -3)
+    pts["normal"] = [(0, 0, 0), (1e-30, 0, 0), (1e30, 1e30, 0), (np.nan, 0, 0), (np.inf, 0, 0), (-0.0, 1e-38, 0)]
+
+    def check(g, r):
+        if (g["diffuse"][[0, 3, 4], :3] != 0).any():
+            return "a zero or non-finite normal shades with emission + ambient only"
+    return PointCase("zero, tiny, huge and NaN normals", "safe_normalize: zero and non-finite -> 0 "
+                     "(ambient + emission only); tiny and huge keep their direction", pts, mats, lights, frame, check)
+
+
 def point_cases() -> list[PointCase]:
-    cases: list[PointCase] = []
-
-    # grazing light: N.L = +1e-7, -1e-7, 0 exactly (N = +y, light direction tilted by eps)
-    def grazing():
-        eps = np.array([1e-7, -1e-7, 0.0, 1e-4, -1e-4])
-        pts, mats, lights, frame = _setup(len(eps), {"kind": layout.LIGHT_DIRECTIONAL})
-        d = np.stack([np.sqrt(1 - eps ** 2), eps, np.zeros_like(eps)], -1)
-        pts["position"] = (0, 0, -3)
-        pts["normal"] = (0, 1, 0)
-        pts["light"] = np.arange(len(eps))
-        lights = np.repeat(lights, len(eps))
-        lights["direction"] = d
-        frame["num_lights"] = len(eps)
-
-        def check(g, r):
-            if (g["diffuse"][[1, 2, 4], :3] != 0).any():
-                return "diffuse must be 0 for N.L <= 0"
-            if (g["specular"][[2, 4], :3] != 0).any():
-                return "specular must be 0 for N.L <= 0"
-        return PointCase("grazing light N.L = +-1e-7, 0, +-1e-4",
-                         "diffuse = k_d I_l max(N.L, 0): 0 or ~1e-7 k_d I_l; specular only where N.L > 0 "
-                         "(at |N.L| within the dot product's error either side is accepted)",
-                         pts, mats, lights, frame, check)
-    cases += _two_models(grazing)
-
-    def l_minus_v():
-        pts, mats, lights, frame = _setup(2, {"position": (0, 0, -10)}, {"n_s": 0.0})
-        pts["position"] = (0, 0, -5)
-        pts["normal"] = [(0, 0, -1), (0, 0.6, -0.8)]
-
-        def check(g, r):
-            if (g["specular"][:, :3] != 0).any():
-                return "Blinn specular must be 0 when H = 0"
-        return PointCase("L = -V (H = 0)", "H = safe_normalize(0) = 0: N.H = 0, Blinn specular 0 even for n_s = 0",
-                         pts, mats, lights, frame, check)
-    cases.append(l_minus_v())
-
-    def shininess():
-        ns = np.array([0.0, 1e-3, 1.0, 10.0, 128.0, 1000.0, 1e4])
-        n_ang = 16
-        pts, mats, lights, frame = _setup(len(ns) * n_ang, {"position": (0, 4, -4)})
-        mats = np.repeat(mats, len(ns))
-        mats["n_s"] = ns
-        mats["k_d"] = 0.0
-        pts["material"] = np.repeat(np.arange(len(ns)), n_ang)
-        pts["position"] = (0, 0, -4)
-        a = np.tile(np.linspace(-0.2, 0.2, n_ang), len(ns))
-        pts["normal"] = np.stack([np.sin(a), np.cos(a), np.zeros_like(a)], -1)
-        return PointCase("n_s from 0 to 1e4", "(x)^n_s with x near the highlight peak; the bound grows "
-                         "~ ln2 n_s 2^-21 (pow = exp2(n log2 x)); n_s = 0 gives k_s I_l wherever x > 0",
-                         pts, mats, lights, frame)
-    cases += _two_models(shininess)
-
-    def cone(cutoff_deg, exponents, name, intended):
-        from wgpu_illum.plan.frame import cos_degrees
-        angles = np.array([0.0, cutoff_deg * 0.5, cutoff_deg - 1e-3, cutoff_deg, cutoff_deg + 1e-3, 120.0, 180.0])
-        m = len(angles)
-        pts, mats, lights, frame = _setup(m * len(exponents), {
-            "kind": layout.LIGHT_SPOT, "position": (0, 0, -5), "direction": (0, 0, -1),
-            "cos_cutoff": cos_degrees(cutoff_deg)}, n_lights=len(exponents))
-        lights["spot_exponent"] = exponents
-        pts["light"] = np.repeat(np.arange(len(exponents)), m)
-        a = np.radians(np.tile(angles, len(exponents)))
-        dirs = np.stack([np.sin(a), np.zeros_like(a), -np.cos(a)], -1)
-        dirs[np.isclose(np.tile(angles, len(exponents)), 90.0)] = (1, 0, 0)   # exact rim
-        pts["position"] = dirs * 2.0 + (0, 0, -5)
-        pts["normal"] = -dirs
-        return PointCase(name, intended, pts, mats, lights, frame)
-    cases.append(cone(30.0, [0.0, 1.0, 20.0, 128.0, 200.0, 1000.0], "points on the cone boundary, exponents 0..1000",
-                      "inside iff V_obj . V_light >= cos theta_l; on the boundary either side is accepted "
-                      "within cos_alpha's error; exponent 0 gives f_ang = 1 inside"))
-    cases.append(cone(0.0, [0.0, 10.0], "cutoff 0", "only the cone axis is lit (cos_alpha >= 1)"))
-    cases.append(cone(90.0, [0.0, 3.0], "cutoff 90", "the half space; the rim (cos_alpha = 0) is inside, "
-                      "f_ang = 1 there for exponent 0, 0^a = 0 for a > 0"))
-
-    def distance():
-        d = np.array([0.0, 1e-30, 1e-20, 1e-7, 1e-3, 1.0, 1e3, 1e6])
-        k = len(d)
-        atts = np.array([(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0.5, 0.5), (0.5, 0.5, 0.5)], float)
-        pts, mats, lights, frame = _setup(k * len(atts), {"position": (1, 2, -3), "ambient": 0.2}, n_lights=len(atts))
-        lights["attenuation"] = atts
-        pts["light"] = np.repeat(np.arange(len(atts)), k)
-        dd = np.tile(d, len(atts))
-        pts["position"] = np.asarray((1.0, 2.0, -3.0)) + dd[:, None] * np.array([0.0, 0.6, 0.8])
-        pts["normal"] = (0, 0.6, 0.8)
-
-        def check(g, r):
-            at_light = dd == 0
-            if (g["diffuse"][at_light, :3] != 0).any() or (g["specular"][at_light, :3] != 0).any():
-                return "a light at the point (L = 0) gives no diffuse or specular"
-            if (g["factors"][:, 0] > 1.0000001e6).any():
-                return "f_rad must stay <= 1e6 (denominator floor)"
-        return PointCase("d -> 0 and d = 1e6; a0 = 0 with a1, a2 > 0",
-                         "f_rad = 1/max(a0 + a1 d + a2 d^2, 1e-6): finite, <= 1e6; L = 0 at d = 0 (no diffuse, "
-                         "no specular, per-light ambient attenuated)", pts, mats, lights, frame, check)
-    cases.append(distance())
-
-    def intensities():
-        I = 10.0 ** np.arange(-6, 7)
-        pts, mats, lights, frame = _setup(len(I), {"position": (0, 3, -2)}, n_lights=len(I))
-        lights["diffuse"] = I[:, None]
-        lights["specular"] = I[:, None]
-        lights["ambient"] = I[:, None] * 1e-2
-        pts["light"] = np.arange(len(I))
-        pts["position"] = (0.2, 0, -3)
-        pts["normal"] = (0, 1, 0.3)
-        return PointCase("light intensities 1e-6 .. 1e6 (HDR)", "linear in I_l: the same relative error at every "
-                         "intensity, no overflow, no flush of the small ones", pts, mats, lights, frame)
-    cases.append(intensities())
-
-    def normals():
-        pts, mats, lights, frame = _setup(6, {"position": (0, 3, -2)})
-        pts["position"] = (0, 0, -3)
-        pts["normal"] = [(0, 0, 0), (1e-30, 0, 0), (1e30, 1e30, 0), (np.nan, 0, 0), (np.inf, 0, 0), (-0.0, 1e-38, 0)]
-
-        def check(g, r):
-            if (g["diffuse"][[0, 3, 4], :3] != 0).any():
-                return "a zero or non-finite normal shades with emission + ambient only"
-        return PointCase("zero, tiny, huge and NaN normals", "safe_normalize: zero and non-finite -> 0 "
-                         "(ambient + emission only); tiny and huge keep their direction", pts, mats, lights, frame, check)
-    cases.append(normals())
-    return cases
+    """The hand-made point cases: each of the model's edges, in both specular models where it matters."""
+    return (_two_models(_grazing) + [_l_minus_v()] + _two_models(_shininess) + [
+        _cone(30.0, [0.0, 1.0, 20.0, 128.0, 200.0, 1000.0], "points on the cone boundary, exponents 0..1000",
+              "inside iff V_obj . V_light >= cos theta_l; on the boundary either side is accepted "
+              "within cos_alpha's error; exponent 0 gives f_ang = 1 inside"),
+        _cone(0.0, [0.0, 10.0], "cutoff 0", "only the cone axis is lit (cos_alpha >= 1)"),
+        _cone(90.0, [0.0, 3.0], "cutoff 90", "the half space; the rim (cos_alpha = 0) is inside, "
+              "f_ang = 1 there for exponent 0, 0^a = 0 for a > 0"),
+        _distance(), _intensities(), _normals()])
 
 
 def generated_cases(n: int = 20_000, seed: int = 7) -> PointCase:

@@ -51,7 +51,6 @@ def translated(scene: Scene, offset) -> Scene:
 def world_f32_error(plan, visibility, truth, covered) -> float:
     """Max abs shading error a world-space float32 pipeline would have at the same pixels: vertex
     and light positions taken to world space and then to eye space in float32 (simulated)."""
-    from wgpu_illum.core.camera import look_at
     from wgpu_illum.reference.image import interpolate
     out = np.zeros_like(truth)
     view32 = plan.view.astype(np.float32)
