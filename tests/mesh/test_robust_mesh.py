@@ -20,7 +20,7 @@ from wgpu_illum.mesh import data as meshdata
 from wgpu_illum.mesh import loaders
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.constants import workgroups
-from wgpu_illum.testing.fuzz import write_mesh
+from wgpu_illum.testing.fuzz.files import write_mesh
 from wgpu_illum.mesh.data import MAX_INDEX, MAX_TRIANGLES, MAX_VERTICES, check_mesh_size
 from wgpu_illum.mesh.loaders import load_mesh
 from wgpu_illum.mesh.normals import prepare_mesh

@@ -22,7 +22,7 @@ from wgpu_illum.scene import declaration, model
 from wgpu_illum.scene.files import parse_scene_bytes
 from wgpu_illum.scene.read import scene_from_dict
 from wgpu_illum.scene.schema import DOC_TABLES, doc_blocks, json_schema, update_doc
-from wgpu_illum.testing.fuzz import named_cases
+from wgpu_illum.testing.fuzz.named import named_cases
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "scene-format.md"
