@@ -225,7 +225,7 @@ def cmd_render(args) -> int:
     scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
     assets = AssetCache()
     make_plan(scene, assets)                            # loads and checks every file before any GPU work
-    renderer = Renderer(meshes=assets)
+    renderer = Renderer(assets=assets)
     t1 = time.perf_counter()
     res = renderer.render_frame(scene)
     t2 = time.perf_counter()

@@ -6,8 +6,8 @@
 2. GPU errors surface as :class:`wgpu_illum.core.errors.GPUError` saying what was being done.  (A WGSL
    compile error through ``Context.checked`` is tested in test_shaders.py; here it goes through
    ``Context.shader``.)  Cases where wgpu-py 0.32 does *not* give a GPUError today are kept as
-   strict xfails, so they turn into failures - and get their marker removed - once renderer.py /
-   gpu.py handle them.
+   strict xfails, so they turn into failures - and get their marker removed - once the renderer /
+   the context handle them.
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ def test_validation_error_in_a_frame_is_a_gpu_error_and_the_device_survives(ctx)
     r = Renderer(ctx)
     scene = _sphere_scene()
     good = r.render(scene)
-    mesh = next(iter(r._mesh_buffers.values()))
+    mesh = next(iter(r.resources.mesh_buffers.values()))
     mesh["n_indices"] += 300
     with pytest.raises(GPUError) as e:
         r.render(scene)
@@ -193,7 +193,7 @@ def test_destroyed_render_target_is_a_gpu_error(ctx):
     r = Renderer(ctx)
     scene = _sphere_scene()
     r.render(scene)
-    for t in r._targets.values():
+    for t in r.targets.cache.values():
         t["color"].destroy()
     with pytest.raises(GPUError, match="GPU error while"):
         r.render(scene)
@@ -235,7 +235,7 @@ def test_device_loss_is_a_gpu_error():
 @pytest.mark.gpu
 def test_destroyed_buffer_before_submit_is_a_gpu_error():
     proc = _in_subprocess("""
-        for m in r._mesh_buffers.values():
+        for m in r.resources.mesh_buffers.values():
             m["positions"].destroy()
     """)
     assert proc.returncode == 0 and "RESULT GPUError" in proc.stdout, (proc.returncode, proc.stdout, proc.stderr[-300:])

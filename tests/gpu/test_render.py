@@ -275,13 +275,14 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, pipelines_aske
     light_loop.wgsl unrolls the loop into FIXED_LIGHT_COUNT_MAX slots, 8 lights fill them all)
     compute what the loop over frame.num_lights computes; above FIXED_LIGHT_COUNT_MAX the loop is
     used, and light culling keeps its per-object list."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
     ctx = Context.default()
     scene = scene_with_lights(n_lights)
     fixed = R.Renderer(ctx).render_frame(scene)
     fixed_keys = pipelines_asked.take("render_phong")
-    monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
+    monkeypatch.setattr(P, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene)
     loop_keys = pipelines_asked.take("render_phong")
     kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
@@ -304,9 +305,10 @@ def test_flat_varyings_give_the_same_image(monkeypatch, pipelines_asked, n_light
     take its locations) render what the uniform loads render: flat inputs are not interpolated,
     and the arithmetic is the same (on lavapipe the images are equal to the bit; the bound is the
     other fixed-count tests' 1 ulp of contraction freedom)."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
-    monkeypatch.setattr(R, "FLAT_MIN_PIXELS_PER_TRIANGLE", 0.0)     # every object, however small
+    monkeypatch.setattr(P, "FLAT_MIN_PIXELS_PER_TRIANGLE", 0.0)     # every object, however small
     ctx = Context.default()
     scene = scene_with_lights(n_lights)
     flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
@@ -316,7 +318,7 @@ def test_flat_varyings_give_the_same_image(monkeypatch, pipelines_asked, n_light
     np.testing.assert_allclose(flat.color, plain.color, rtol=2.5e-7, atol=1e-7)
     assert with_flat and without and not any(x.startswith("FLAT_") for f in without for x in f)
     for f in with_flat:
-        assert ("FLAT_LIGHTS" in f) == (1 <= n_lights <= R.FLAT_LIGHTS_MAX)
+        assert ("FLAT_LIGHTS" in f) == (1 <= n_lights <= P.FLAT_LIGHTS_MAX)
         assert {x for x in f if x.startswith("FLAT_LIGHT_")} == \
             ({f"FLAT_LIGHT_{i}" for i in range(n_lights)} if "FLAT_LIGHTS" in f else set())
         assert ("FLAT_MATERIAL" in f) == (n_lights != 4)
@@ -328,9 +330,10 @@ def test_flat_varyings_give_the_same_image(monkeypatch, pipelines_asked, n_light
 def test_flat_varyings_beside_the_map_varyings(monkeypatch, scene_file):
     """With texture, bump, environment and light maps (their varyings at locations 2-8) and MSAA
     (default.toml), flat lights and material give the uniform loads' image."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
-    monkeypatch.setattr(R, "FLAT_MIN_PIXELS_PER_TRIANGLE", 0.0)
+    monkeypatch.setattr(P, "FLAT_MIN_PIXELS_PER_TRIANGLE", 0.0)
     scene = load_scene(ASSETS / "scenes" / scene_file).with_overrides(width=96, height=64)
     ctx = Context.default()
     flat = R.Renderer(ctx, flat_varyings=True).render_frame(scene)
@@ -343,6 +346,7 @@ def test_flat_varyings_stay_within_the_device_limit(monkeypatch):
     """The renderer adds FLAT_LIGHTS / FLAT_MATERIAL only where every location they take is below
     the device's max-inter-stage-shader-variables, and only to specialised passes; the default
     follows the adapter (on for a CPU adapter such as lavapipe)."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
     ctx = Context.default()
@@ -358,10 +362,10 @@ def test_flat_varyings_stay_within_the_device_limit(monkeypatch):
                            (31, 9, {"FLAT_MATERIAL"})]:
         monkeypatch.setitem(ctx.limits, "max-inter-stage-shader-variables", limit)
         feats = set()
-        r._flat_varyings(feats, n if n <= R.FIXED_LIGHT_COUNT_MAX else 0)
+        r.pipelines.add_flat_varyings(feats, n if n <= P.FIXED_LIGHT_COUNT_MAX else 0)
         assert feats == want, (limit, n, feats)
     feats = set()
-    R.Renderer(ctx, flat_varyings=True, specialise=False)._flat_varyings(feats, 2)
+    R.Renderer(ctx, flat_varyings=True, specialise=False).pipelines.add_flat_varyings(feats, 2)
     assert feats == set()
 
 
@@ -373,6 +377,7 @@ def test_flat_varyings_only_for_objects_of_large_triangles():
     80k-triangle sphere goes without, the ground plane (2,048 triangles) with; both in a
     1024x1024 frame (measured: flat varyings make the 256x256 frame 1.5x slower for the sphere
     and the 1024x1024 one 1.55x faster)."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.bench.run import bench_scene
     from wgpu_illum.gpu.context import Context
@@ -384,8 +389,8 @@ def test_flat_varyings_only_for_objects_of_large_triangles():
         plan = r.render_frame(scene).plan
         for o in plan.objects:
             px = pixels_per_triangle(o, plan)
-            assert (px >= R.FLAT_MIN_PIXELS_PER_TRIANGLE) == want[o.name], (size, o.name, px)
-            _, feats = r._render_pipeline("phong", o.specular_model, plan, "rgba32float", 1, o, o.cull_back)
+            assert (px >= P.FLAT_MIN_PIXELS_PER_TRIANGLE) == want[o.name], (size, o.name, px)
+            _, feats = r.pipelines.render("phong", o.specular_model, plan, "rgba32float", 1, o, o.cull_back)
             assert ("FLAT_LIGHTS" in feats) == want[o.name] and ("FLAT_MATERIAL" in feats) == want[o.name]
 
 
@@ -454,15 +459,15 @@ def test_uniform_light_array_matches_the_limits():
     LIGHT_KIND_i override per fixed light."""
     import re
 
-    import wgpu_illum.gpu.renderer as R
+    import wgpu_illum.gpu.pipelines as P
     from wgpu_illum.gpu.shaders import read_source
     assert "var<uniform> lights: array<Light, UNIFORM_LIGHTS_MAX>;" in read_source("bindings/frame.wgsl")
     m = re.search(r"const UNIFORM_LIGHTS_MAX: u32 = (\d+)u;", read_source("layout.wgsl"))
-    assert m and int(m.group(1)) == R.UNIFORM_LIGHTS_MAX >= R.FIXED_LIGHT_COUNT_MAX
-    assert R.UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize <= 65536 < (R.UNIFORM_LIGHTS_MAX + 1) * layout.dtype("Light").itemsize
+    assert m and int(m.group(1)) == P.UNIFORM_LIGHTS_MAX >= P.FIXED_LIGHT_COUNT_MAX
+    assert P.UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize <= 65536 < (P.UNIFORM_LIGHTS_MAX + 1) * layout.dtype("Light").itemsize
     loop = read_source("fixed_light_kinds.wgsl")
     kinds = sorted(int(i) for i in re.findall(r"override LIGHT_KIND_(\d+): u32", loop))
-    assert kinds == list(range(R.FIXED_LIGHT_COUNT_MAX))
+    assert kinds == list(range(P.FIXED_LIGHT_COUNT_MAX))
     assert sorted(int(i) for i in re.findall(r"return LIGHT_KIND_(\d+);", loop)) == kinds
 
 
@@ -471,6 +476,7 @@ def test_uniform_lights_in_the_run_time_loop(monkeypatch, pipelines_asked, shadi
     """Beyond the fixed count (12 lights) and with light culling's per-object lists, specialised
     passes still read the uniform array (LIGHTS_UNIFORM) in their run-time loop, and render what
     the storage array renders; the all-features pipeline keeps the storage array."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
     ctx = Context.default()
@@ -484,7 +490,7 @@ def test_uniform_lights_in_the_run_time_loop(monkeypatch, pipelines_asked, shadi
         assert feats and all("LIGHTS_UNIFORM" in f and "LIGHT_COUNT_FIXED" not in f
                              and ("LIGHT_LIST" in f) == (cull is not None) for f in feats)
         with monkeypatch.context() as m:
-            m.setattr(R, "LIGHTS_UNIFORM", False)
+            m.setattr(P, "LIGHTS_UNIFORM", False)
             b = R.Renderer(ctx).render_frame(scene, light_cull=cull)
         assert not any("LIGHTS_UNIFORM" in k[1] for k in pipelines_asked.take(entry))
         np.testing.assert_allclose(a.color, b.color, rtol=2.5e-7, atol=1e-7)
@@ -495,13 +501,14 @@ def test_uniform_lights_in_the_run_time_loop(monkeypatch, pipelines_asked, shadi
 
 def test_uniform_lights_match_storage_lights(monkeypatch, pipelines_asked):
     """The uniform light array (LIGHTS_UNIFORM) and the storage array give the same image."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
     ctx = Context.default()
     scene = make_scene(96, 72)
     a = R.Renderer(ctx).render_frame(scene).color
     uniform = pipelines_asked.take("render_phong")
-    monkeypatch.setattr(R, "LIGHTS_UNIFORM", False)
+    monkeypatch.setattr(P, "LIGHTS_UNIFORM", False)
     b = R.Renderer(ctx).render_frame(scene).color
     storage = pipelines_asked.take("render_phong")
     assert uniform and all("LIGHTS_UNIFORM" in k[1] and "LIGHT_COUNT_FIXED" in k[1] for k in uniform)
@@ -526,11 +533,12 @@ def test_few_lights_after_many_on_one_renderer():
 @pytest.mark.parametrize("shading", ["gouraud", "flat"])
 def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, pipelines_asked, shading):
     """The Gouraud and flat compute passes are specialised like the Phong render pass
-    (Renderer._fix_light_count: LIGHT_COUNT_FIXED + LIGHTS_UNIFORM): the per-vertex / per-face
+    (Pipelines.fix_light_count: LIGHT_COUNT_FIXED + LIGHTS_UNIFORM): the per-vertex / per-face
     intensities equal the run-time loop's, to WGSL's contraction freedom (1 ulp), and light
     culling keeps the loop over the object's own list.  The frames interpolate those intensities
     with the rasteriser's own rounding, which a 1-ulp change of a vertex can move by more than an
     ulp (reference/image.py: INTERP_EPS), so each frame is held to the image-level reference."""
+    import wgpu_illum.gpu.pipelines as P
     import wgpu_illum.gpu.renderer as R
     from wgpu_illum.gpu.context import Context
     ctx = Context.default()
@@ -545,7 +553,7 @@ def test_fixed_light_count_compute_pass_matches_the_loop(monkeypatch, pipelines_
     keys = pipelines_asked.take(entry)
     assert keys and all("LIGHT_LIST" in k[1] and "LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
     assert culled.color.shape == fixed.color.shape
-    monkeypatch.setattr(R, "FIXED_LIGHT_COUNT_MAX", 0)
+    monkeypatch.setattr(P, "FIXED_LIGHT_COUNT_MAX", 0)
     loop = R.Renderer(ctx).render_frame(scene, vertex_colors=True, visibility=True)
     keys = pipelines_asked.take(entry)
     assert keys and all("LIGHT_COUNT_FIXED" not in k[1] and k[-2:] == (0, ()) for k in keys)
@@ -590,27 +598,27 @@ def test_color_dtype_errors_name_the_field(renderer):
 def test_staged_readback_equals_read_texture(renderer, fmt, size):
     """The colour readback copied in the frame's own submission into the target's staging
     buffer gives the bytes queue.read_texture gives of the same target."""
-    from wgpu_illum.gpu.renderer import CHANNEL_DTYPE
+    from wgpu_illum.gpu.readback import CHANNEL_DTYPE, read_texture
     w, h = size
     scene = make_scene(w, h)
     res = renderer.render_frame(scene, color_format=fmt, dtype={"rgba8unorm": "uint8", "rgba16float": "float16"}
                                 .get(fmt, "float32"))
-    key = next(k for k in renderer._targets if k[:2] == (w, h) and k[4] == fmt)
-    target = renderer._targets[key]
+    key = next(k for k in renderer.targets.cache if k[:2] == (w, h) and k[4] == fmt)
+    target = renderer.targets.cache[key]
     assert "stage" in target
     kind = CHANNEL_DTYPE[fmt]
-    direct = renderer._read_texture(target["color"], w, h, 4 * kind.itemsize, kind)
+    direct = read_texture(renderer.ctx, target["color"], w, h, 4 * kind.itemsize, kind)
     assert np.array_equal(res.color.view(np.uint8), direct.view(np.uint8))
 
 
 def test_staging_buffer_goes_with_its_target(renderer):
     """A renderer re-used at a new size destroys the old target's staging buffer with it."""
     a = renderer.render_frame(make_scene(40, 30)).color
-    old = [t for k, t in renderer._targets.items() if k[:2] == (40, 30)]
+    old = [t for k, t in renderer.targets.cache.items() if k[:2] == (40, 30)]
     assert old and all("stage" in t for t in old)
     stage = old[0]["stage"]
     renderer.render_frame(make_scene(48, 36))
-    assert not any(k[:2] == (40, 30) for k in renderer._targets)
+    assert not any(k[:2] == (40, 30) for k in renderer.targets.cache)
     with pytest.raises(Exception):
         stage.map_sync(renderer.ctx.wgpu.MapMode.READ)     # destroyed
     assert np.array_equal(renderer.render_frame(make_scene(40, 30)).color, a)

@@ -478,7 +478,7 @@ class FillFloor:
     def __init__(self, ctx, scene, color_format: str = "rgba32float"):
         from wgpu_illum.plan.assets import AssetCache
         from wgpu_illum.plan.frame import make_plan
-        from wgpu_illum.gpu.renderer import stage_buffer
+        from wgpu_illum.gpu.readback import stage_buffer
         self.ctx = ctx
         wgpu = ctx.wgpu
         device = ctx.device
@@ -528,7 +528,7 @@ class FillFloor:
 
     def frame(self, gpu_timing: bool = False, dtype: str = "float32"):
         """One frame: (image as ``dtype``, as Renderer.render_frame(dtype=), GPU ms or None)."""
-        from wgpu_illum.gpu.renderer import copy_to_stage, read_stage
+        from wgpu_illum.gpu.readback import copy_to_stage, read_stage
         device, queue = self.ctx.device, self.ctx.queue
         enc = device.create_command_encoder(label="fill floor")
         ts = None

@@ -1,7 +1,7 @@
 """Geometry definitions shared by the GPU path and the float64 twin.
 
 ``subdivision_pattern`` is the numbering of the points and triangles of one subdivided face: the
-GPU's displacement pass (gpu/renderer.py, wgsl/cs_displace.wgsl) writes its vertices in this order
+GPU's displacement pass (gpu/displace.py, wgsl/cs_displace.wgsl) writes its vertices in this order
 and the twin (reference/displace.py) builds its mesh in it, so their outputs can be compared
 vertex by vertex.  It is the shared convention, not the computation the two sides check each
 other on (positions, normals and uvs are computed separately by each).

@@ -58,7 +58,7 @@ class Context:
         self.adapter = adapter
         features = [f for f in ("timestamp-query",) if f in adapter.features]
         # every inter-stage variable the adapter has (WebGPU's default is 16): the Phong pass hands
-        # its lights to the fragment stage as flat varyings where they fit (renderer.py: FLAT_LIGHTS)
+        # its lights to the fragment stage as flat varyings where they fit (gpu/pipelines.py: FLAT_LIGHTS)
         limits = {k: v for k, v in adapter.limits.items() if k == "max-inter-stage-shader-variables"}
         self.device = adapter.request_device_sync(required_features=features, required_limits=limits)
         self.queue = self.device.queue

@@ -1,0 +1,150 @@
+"""Encoding one frame: its compute and render passes into a command encoder.
+
+Passes of one frame::
+
+    compute  cs_shade_vertices   per Gouraud object: I at each vertex -> colour buffer
+    compute  cs_shade_faces      per flat object: I at each face centroid -> colour buffer
+    render   vs_/fs_background (with an environment background), then
+             vs_/fs_phong | vs_/fs_gouraud | vs_/fs_flat, depth-tested, into rgba32float
+             (rgba16float with MSAA: rgba32float is not multisample-resolvable on lavapipe)
+    render   vs_/fs_visibility (on request, and under MSAA for depth) into rgba32uint:
+             object, face, barycentrics
+    copy     colour -> the target's staging buffer, in the same submission (gpu/readback.py);
+             depth and visibility textures -> buffers (rows padded to 256 bytes) -> NumPy
+
+Each pass function takes the frame's (object, slot, mesh buffers) triples, the renderer's
+:class:`~wgpu_illum.gpu.pipelines.Pipelines` and
+:class:`~wgpu_illum.gpu.resources.GpuResources`, and the :class:`Timestamps` of a timed frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wgpu_illum.core.constants import workgroups
+from wgpu_illum.gpu.context import Context
+from wgpu_illum.gpu.pipelines import Pipelines
+from wgpu_illum.gpu.resources import GpuResources
+from wgpu_illum.gpu.targets import VIS_FORMAT
+from wgpu_illum.plan.frame import FramePlan
+
+
+class Timestamps:
+    """Timestamp queries around each pass of a frame (a renderer keeps one, made on its first
+    timed frame): ``start()`` per frame, ``writes(name)`` per pass, ``resolve`` into the
+    encoder, ``read`` after the submission."""
+
+    QUERIES = 6          # begin and end of at most three passes
+
+    def __init__(self, ctx: Context):
+        S = ctx.wgpu.BufferUsage
+        self.query_set = ctx.device.create_query_set(type="timestamp", count=self.QUERIES)
+        self.buffer = ctx.buffer(size=8 * self.QUERIES, usage=S.QUERY_RESOLVE | S.COPY_SRC)
+        self.names: list = []
+
+    def start(self) -> "Timestamps":
+        self.names = []
+        return self
+
+    def writes(self, name: str) -> dict:
+        """The timestamp_writes of the pass ``name`` (the next two queries)."""
+        k = len(self.names)
+        self.names.append(name)
+        return {"query_set": self.query_set, "beginning_of_pass_write_index": 2 * k,
+                "end_of_pass_write_index": 2 * k + 1}
+
+    def resolve(self, encoder) -> None:
+        encoder.resolve_query_set(self.query_set, 0, 2 * len(self.names), self.buffer, 0)
+
+    def read(self, ctx: Context) -> dict:
+        """Per pass name, its GPU milliseconds."""
+        t = np.frombuffer(ctx.read_buffer(self.buffer, 16 * len(self.names)), dtype=np.uint64)
+        return {n: float(t[2 * k + 1] - t[2 * k]) * 1e-6 for k, n in enumerate(self.names)}
+
+
+def _writes(stamps: Timestamps | None, name: str):
+    return None if stamps is None else stamps.writes(name)
+
+
+def encode_compute(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, stamps=None) -> None:
+    """1. Per-vertex (Gouraud) and per-face (flat) shading in compute, into the objects' colour
+    buffers; no pass at all without such an object."""
+    compute = [(o, s, m) for o, s, m in objs if o.shading in ("gouraud", "flat")]
+    if not compute:
+        return
+    cp = encoder.begin_compute_pass(label="shade vertices/faces", timestamp_writes=_writes(stamps, "compute"))
+    for obj, slot, mesh in compute:
+        pipeline, feats = pipes.compute(obj, plan)
+        cp.set_pipeline(pipeline)
+        cp.set_bind_group(0, res.frame_group(pipeline, feats))
+        cp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "cs_shade_mesh.wgsl"))
+        n = obj.mesh.positions.shape[0] if obj.shading == "gouraud" else obj.mesh.faces.shape[0]
+        cp.dispatch_workgroups(workgroups(n))
+    cp.end()
+
+
+def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
+                   stamps=None) -> None:
+    """2. The shading render pass: the background, then every object front to back, into the
+    target's colour (resolved from its multisampled colour under MSAA) and depth."""
+    fmt, samples = target["format"], plan.samples
+    color_att = {"clear_value": tuple(float(x) for x in plan.background), "load_op": "clear", "store_op": "store"}
+    if samples > 1:
+        color_att.update(view=target["msaa"].create_view(), resolve_target=target["color"].create_view(),
+                         store_op="discard")
+        depth_view = target["msaa_depth"].create_view()
+    else:
+        color_att["view"] = target["color"].create_view()
+        depth_view = target["depth"].create_view()
+    # front to back (by eye-space depth of the object's origin): early depth test saves shading
+    draw_order = sorted(objs, key=lambda o: -o[0].model_view[2, 3])
+    rp = encoder.begin_render_pass(
+        color_attachments=[color_att], timestamp_writes=_writes(stamps, "render"),
+        depth_stencil_attachment={"view": depth_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
+                                  "depth_store_op": "store"})
+    if plan.background_env is not None:
+        pipeline = pipes.background(fmt, samples)
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, res.background_group(pipeline, plan.background_env))
+        rp.draw(3)
+    for obj, slot, mesh in draw_order:
+        pipeline, feats = pipes.render(obj.shading, obj.specular_model, plan, fmt, samples, obj, obj.cull_back)
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, res.frame_group(pipeline, feats))
+        rp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
+        if obj.shading == "flat":
+            rp.draw(mesh["n_indices"])
+        else:
+            rp.set_index_buffer(mesh["indices"], "uint32")
+            rp.draw_indexed(mesh["n_indices"])
+    rp.end()
+
+
+def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
+                      stamps=None) -> None:
+    """3. The visibility pass into the target's "vis" texture and its single-sample depth (also
+    the depth source under MSAA)."""
+    rp = encoder.begin_render_pass(
+        color_attachments=[{"view": target["vis"].create_view(), "clear_value": (0, 0, 0, 0),
+                            "load_op": "clear", "store_op": "store"}], timestamp_writes=_writes(stamps, "visibility"),
+        depth_stencil_attachment={"view": target["depth"].create_view(), "depth_clear_value": 1.0,
+                                  "depth_load_op": "clear", "depth_store_op": "store"})
+    for obj, slot, mesh in objs:
+        pipeline, feats = pipes.render("visibility", "", plan, VIS_FORMAT, 1, cull=obj.cull_back)
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, res.frame_group(pipeline, feats))
+        rp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
+        rp.draw(mesh["n_indices"])
+    rp.end()
+
+
+def encode_frame(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
+                 stamps: Timestamps | None = None) -> None:
+    """Every pass of the frame, in order (the visibility pass where the target has its texture),
+    and the timestamps' resolve."""
+    encode_compute(encoder, pipes, res, plan, objs, stamps)
+    encode_shading(encoder, pipes, res, plan, objs, target, stamps)
+    if "vis" in target:
+        encode_visibility(encoder, pipes, res, plan, objs, target, stamps)
+    if stamps is not None:
+        stamps.resolve(encoder)

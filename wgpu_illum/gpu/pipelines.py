@@ -1,0 +1,223 @@
+"""Pipelines: which WGSL features a pass is compiled with, and the pipelines built from them.
+
+A pass's feature set (its shading mode, the frame's light kinds, the object's maps, the
+fixed-count and flat-varyings decisions below) defines its WGSL text; the pipeline is cached in
+the Context by that set and whatever else its creation takes (entry point, target format,
+samples, culling, the light-count override constants).  :class:`Pipelines` holds a renderer's
+two choices, ``specialise`` and ``flat_varyings``, and asks the Context for each pass's pipeline.
+"""
+
+from __future__ import annotations
+
+from wgpu_illum.core import layout
+from wgpu_illum.core.constants import FIXED_LIGHT_COUNT_MAX
+from wgpu_illum.gpu.context import Context
+from wgpu_illum.gpu.targets import DEPTH_FORMAT
+from wgpu_illum.gpu.unrolled import light_kind_override
+from wgpu_illum.gpu.varyings import FLAT_LIGHTS_MAX, FLAT_MATERIAL_LOCATIONS, light_locations
+from wgpu_illum.plan.frame import FramePlan, ObjectPlan, pixels_per_triangle
+
+# Phong pipelines of scenes with up to FIXED_LIGHT_COUNT_MAX (core/constants.py) lights (and no
+# light culling) are compiled for their exact light count (wgsl/light_loop.wgsl: LIGHT_COUNT_FIXED);
+# more lights use the loop over frame.num_lights, so that a scene adding lights one by one does not
+# compile a pipeline each time.
+# Specialised passes of scenes with up to UNIFORM_LIGHTS_MAX lights read them from a uniform
+# array<Light, UNIFORM_LIGHTS_MAX> (wgsl/bindings_frame.wgsl: LIGHTS_UNIFORM; the WGSL const is
+# generated from the same layout.uniform_lights_max), as many records as WebGPU's guaranteed
+# 64 KiB uniform binding holds; more lights, and the all-features pipeline, read the storage
+# array.  False only to measure the difference.
+LIGHTS_UNIFORM = True
+UNIFORM_LIGHTS_MAX = layout.uniform_lights_max()
+# A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the
+# frame's ambient in the vertex stage and hand them to the fragment stage as flat varyings
+# (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL), at the locations of wgpu_illum/gpu/varyings.py.
+# On lavapipe a fragment shader loads each uniform lane by lane; see Renderer(flat_varyings=...).
+# ... for an object whose triangles cover at least this many pixels each (plan.pixels_per_triangle):
+# flat varyings cost the rasteriser's per-triangle set-up, uniform loads cost per fragment
+FLAT_MIN_PIXELS_PER_TRIANGLE = 4.0
+
+
+def shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
+    """The WGSL features of one pass.  ``specialise=False`` gives the all-features variant (every
+    light kind, the specular model chosen per material at run time), for measuring what
+    specialisation gains."""
+    f = {f"SHADING_{shading.upper()}"}
+    if not specialise:
+        f |= {"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"}
+        return f | ({"LIGHT_LIST"} if plan.light_indices is not None else set())
+    kinds = plan.light_kinds
+    if len(plan.lights):
+        f.add("HAS_LIGHTS")
+    if layout.LIGHT_SPOT in kinds:
+        f.add("HAS_SPOT")
+    if layout.LIGHT_DIRECTIONAL in kinds:
+        f.add("HAS_DIRECTIONAL")
+    f.add("SPECULAR_PHONG" if specular_model == "phong" else "SPECULAR_BLINN")
+    if plan.light_indices is not None and len(plan.lights):
+        f.add("LIGHT_LIST")
+    return f
+
+
+def texture_features(obj: ObjectPlan) -> set:
+    """The WGSL features of an object's base-colour texture (none without one)."""
+    t = obj.texture
+    if t is None:
+        return set()
+    f = {"HAS_TEXTURE", "NEEDS_NORMALS", "UV_MESH" if t.uv == "mesh" else "UV_INTERMEDIATE",
+         {"nearest": "TEX_NEAREST", "linear": "TEX_BILINEAR", "trilinear": "TEX_TRILINEAR"}[t.filter]}
+    if t.modulate == "kd+ka":
+        f.add("TEX_MODULATE_KA")
+    return f
+
+
+def map_features(mode: str, obj: ObjectPlan) -> set:
+    """The WGSL features of an object's maps in a render pass of ``mode`` (environment and bump
+    maps in Phong passes only)."""
+    f = texture_features(obj)
+    if obj.env is not None and mode == "phong":
+        f.add("HAS_ENV")
+    if obj.lightmap is not None:
+        f.add("HAS_LIGHTMAP")
+    if obj.bump is not None and mode == "phong":
+        f |= {"HAS_BUMP", "UV_MESH"} | ({"BUMP_NORMAL_MAP"} if obj.bump.kind == "normal" else set())
+    return f
+
+
+def gpu_lights(plan: FramePlan):
+    """The Light records the light buffer holds: the frame's lights, or with light culling
+    (LIGHT_LIST) every object's surviving lights, copied out in object order
+    (plan.lights[plan.light_indices]; Object.light_offset/light_count index into it), so that the
+    shader reads lights[offset + k] without going through an index buffer."""
+    if plan.light_indices is None:
+        return plan.lights
+    return plan.lights[plan.light_indices]
+
+
+def gpu_light_count(plan: FramePlan) -> int:
+    """len(gpu_lights(plan)), without copying the records (asked once per pass)."""
+    return len(plan.lights) if plan.light_indices is None else len(plan.light_indices)
+
+
+def fixed_kinds(plan: FramePlan, n_fixed: int) -> tuple:
+    """The kinds of the first ``n_fixed`` lights (the LIGHT_KIND_i overrides, gpu/unrolled.py), from the
+    very records the frame uploads; () for a pass that keeps the run-time loop."""
+    return tuple(int(k) for k in plan.lights["kind"][:n_fixed]) if n_fixed else ()
+
+
+def light_constants(plan: FramePlan, n_fixed: int) -> dict:
+    """Pipeline-overridable constants of a pass specialised to the frame's lights."""
+    c = {"LIGHT_COUNT": n_fixed}
+    for i, k in enumerate(fixed_kinds(plan, n_fixed)):
+        c[light_kind_override(i)] = k
+    return c
+
+
+class Pipelines:
+    """A renderer's pipeline choices and the pipelines of its passes (cached in the Context).
+
+    specialise: compile for what the scene uses (False: the all-features variant).
+    flat_varyings: let specialised Phong passes pass lights and material as flat varyings.
+    """
+
+    def __init__(self, ctx: Context, specialise: bool, flat_varyings: bool):
+        self.ctx = ctx
+        self.specialise = specialise
+        self.flat_varyings = flat_varyings
+
+    def compute(self, obj: ObjectPlan, plan: FramePlan):
+        """The Gouraud (cs_shade_vertices) or flat (cs_shade_faces) compute pipeline of ``obj``
+        and its features."""
+        feats = shading_features(obj.shading, obj.specular_model, plan, self.specialise)
+        feats.add("NEEDS_NORMALS" if obj.shading == "gouraud" else "NEEDS_INDICES")
+        if obj.texture is not None:
+            feats.add("SPLIT_TERMS")
+        n_fixed = self.fix_light_count(feats, plan)
+        feats = frozenset(feats)
+        entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
+        module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
+
+        def create():
+            constants = {"constants": light_constants(plan, n_fixed)} if n_fixed else {}
+            return self.ctx.device.create_compute_pipeline(
+                layout="auto", compute={"module": module, "entry_point": entry, **constants})
+        return self.ctx.pipeline((entry, feats, n_fixed, fixed_kinds(plan, n_fixed)), create), feats
+
+    def fix_light_count(self, feats: set, plan: FramePlan) -> int:
+        """Specialise a pass to the frame's lights where that is allowed: LIGHTS_UNIFORM (the
+        uniform light array) for at most UNIFORM_LIGHTS_MAX lights; LIGHT_COUNT_FIXED for at most
+        FIXED_LIGHT_COUNT_MAX lights and no per-object light lists, returning the count, the value
+        of the pipeline's LIGHT_COUNT override; 0 where the pass keeps the run-time loop.  The
+        same rule for the Phong render pass and the Gouraud/flat compute passes."""
+        if "HAS_LIGHTS" not in feats or not self.specialise:
+            return 0
+        if LIGHTS_UNIFORM and gpu_light_count(plan) <= UNIFORM_LIGHTS_MAX:
+            feats.add("LIGHTS_UNIFORM")
+        if "LIGHT_LIST" not in feats and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
+            feats.add("LIGHT_COUNT_FIXED")
+            return len(plan.lights)
+        return 0
+
+    def add_flat_varyings(self, feats: set, n_fixed: int, obj: ObjectPlan | None = None,
+                          plan: FramePlan | None = None) -> None:
+        """Add to a Phong pass's ``feats`` what can travel from its vertex to its fragment stage
+        as flat varyings, where the renderer allows it (``flat_varyings``), the pass is
+        specialised and ``obj`` (when given) has triangles of at least FLAT_MIN_PIXELS_PER_TRIANGLE
+        pixels: FLAT_LIGHTS and FLAT_LIGHT_0 .. FLAT_LIGHT_{n-1} for a pass fixed to
+        1..FLAT_LIGHTS_MAX lights; FLAT_MATERIAL unless those lights reach its locations (4 flat
+        lights do); every location below the device's max-inter-stage-shader-variables."""
+        if not (self.flat_varyings and self.specialise):
+            return
+        if obj is not None and pixels_per_triangle(obj, plan) < FLAT_MIN_PIXELS_PER_TRIANGLE:
+            return
+        limit = int(self.ctx.limits.get("max-inter-stage-shader-variables", 16))
+        taken = set()
+        if 0 < n_fixed <= FLAT_LIGHTS_MAX and light_locations(n_fixed - 1).stop <= limit:
+            feats.add("FLAT_LIGHTS")
+            feats.update(f"FLAT_LIGHT_{i}" for i in range(n_fixed))
+            taken = {loc for i in range(n_fixed) for loc in light_locations(i)}
+        if not taken & set(FLAT_MATERIAL_LOCATIONS) and FLAT_MATERIAL_LOCATIONS.stop <= limit:
+            feats.add("FLAT_MATERIAL")
+
+    def render(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
+               cull: bool = False):
+        """The render pipeline of a pass of ``mode`` (phong, gouraud, flat or visibility) for
+        ``obj`` (its maps; None: none) into a ``fmt`` target of ``samples``, and its features."""
+        n_fixed = 0
+        if mode == "visibility":
+            feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
+        else:
+            feats = {f"SHADING_{mode.upper()}"}
+            if mode == "phong":
+                feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
+                n_fixed = self.fix_light_count(feats, plan)
+                self.add_flat_varyings(feats, n_fixed, obj, plan)
+            elif mode == "flat":
+                feats.add("NEEDS_INDICES")
+            if obj is not None:
+                feats |= map_features(mode, obj)
+            feats = frozenset(feats)
+        module, _ = self.ctx.shader("render_mesh.wgsl", feats)
+
+        def create():
+            return self.ctx.device.create_render_pipeline(
+                layout="auto",
+                vertex={"module": module, "entry_point": f"vs_{mode}", "buffers": []},
+                primitive={"topology": "triangle-list", "cull_mode": "back" if cull else "none", "front_face": "ccw"},
+                depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"},
+                multisample={"count": samples},
+                fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}],
+                          **({"constants": light_constants(plan, n_fixed)} if n_fixed else {})},
+            )
+        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed, fixed_kinds(plan, n_fixed)),
+                                 create), feats
+
+    def background(self, fmt: str, samples: int):
+        """The environment-background pipeline: a full-screen triangle, no depth write."""
+        ctx = self.ctx
+        module, _ = ctx.shader("render_background.wgsl", ())
+        return ctx.pipeline(("render_background", fmt, samples), lambda: ctx.device.create_render_pipeline(
+            layout="auto", vertex={"module": module, "entry_point": "vs_background", "buffers": []},
+            primitive={"topology": "triangle-list", "cull_mode": "none"},
+            depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": False, "depth_compare": "always"},
+            multisample={"count": samples},
+            fragment={"module": module, "entry_point": "fs_background", "targets": [{"format": fmt}]}))
