@@ -622,3 +622,26 @@ def test_staging_buffer_goes_with_its_target(renderer):
     with pytest.raises(Exception):
         stage.map_sync(renderer.ctx.wgpu.MapMode.READ)     # destroyed
     assert np.array_equal(renderer.render_frame(make_scene(40, 30)).color, a)
+
+
+@pytest.mark.parametrize("shading,visibility,names", [("phong", False, ["render"]),
+                                                      ("gouraud", True, ["compute", "render", "visibility"])])
+def test_gpu_timing_names_the_frames_passes(ctx, shading, visibility, names):
+    """render_frame(gpu_timing=True): GPU milliseconds per pass that ran (no compute pass
+    without a Gouraud or flat object), from one query set that the renderer keeps: a second
+    timed frame adds no buffer; without the adapter's timestamp-query, no gpu_ms."""
+    from wgpu_illum.gpu.renderer import Renderer
+    r = Renderer(ctx)
+    scene = make_scene(48, 36, shading=shading)
+    first = r.render_frame(scene, gpu_timing=True, visibility=visibility)
+    buffers = r.stats()["buffers"]
+    second = r.render_frame(scene, gpu_timing=True, visibility=visibility)
+    assert r.stats()["buffers"] == buffers
+    assert np.array_equal(first.color, second.color)
+    if "timestamp-query" not in ctx.features:
+        assert "gpu_ms" not in second.timings
+        return
+    for res in (first, second):
+        assert list(res.timings["gpu_ms"]) == names
+        assert all(ms >= 0 for ms in res.timings["gpu_ms"].values())
+    assert "gpu_ms" not in r.render_frame(scene, visibility=visibility).timings
