@@ -11,7 +11,7 @@
 #include "bindings/frame.wgsl"
 #if LIGHT_COUNT_FIXED
 // With LIGHT_COUNT_FIXED (light_loop.wgsl): the kind of each of the frame's lights, LIGHT_POINT,
-// LIGHT_DIRECTIONAL or LIGHT_SPOT, set by the renderer (renderer.py: _light_constants) from the
+// LIGHT_DIRECTIONAL or LIGHT_SPOT, set by the renderer (gpu/pipelines.py: light_constants) from the
 // same plan as the records above, whose own kind field they equal.  With the loop unrolled,
 // get_incident_light's kind tests fold and each light keeps only its own code: lavapipe runs both
 // sides of every `if` under a lane mask, so a point light beside a spotlight otherwise pays for

@@ -4,7 +4,7 @@
 //
 // Needs the module-scope bindings `frame` and, when the scene has lights, `lights`
 // (declared by bindings_frame.wgsl); with LIGHT_LIST (light culling) also `object`: the light
-// buffer then holds every object's surviving lights in turn (renderer.py: _gpu_lights), and the
+// buffer then holds every object's surviving lights in turn (gpu/pipelines.py: gpu_lights), and the
 // loop visits the object's own, lights[object.light_offset ..].
 // Twin: shade() in wgpu_illum/reference/lighting.py.
 
@@ -12,7 +12,7 @@
 
 #if LIGHT_COUNT_FIXED
 // The number of lights, fixed per pipeline (a pipeline-overridable constant; equals
-// frame.num_lights, set by the renderer in wgpu_illum/gpu/renderer.py: _render_pipeline).  With the trip
+// frame.num_lights, set by the renderer in wgpu_illum/gpu/pipelines.py: Pipelines.render).  With the trip
 // count known at pipeline creation the loop below is unrolled (1.33x for 1 light, 1.39x for 2 on a
 // Phong render pass on lavapipe; see also LIGHTS_UNIFORM in bindings_frame.wgsl).
 override LIGHT_COUNT: u32 = 1u;

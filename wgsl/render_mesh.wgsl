@@ -40,8 +40,8 @@ struct PhongVarying {
 // offset, since a fragment shader may run with lane 0 inactive; a vertex shader loads it once, and
 // a flat input costs the fragment stage one broadcast per 4x4 block.  Flat inputs are not
 // interpolated, so the values arrive bit for bit and the image is the same.  Chosen by
-// renderer.py (_flat_varyings), which keeps the locations below the device's
-// max-inter-stage-shader-variables.  The packing is here; wgpu_illum/varyings.py writes the
+// gpu/pipelines.py (Pipelines.add_flat_varyings), which keeps the locations below the device's
+// max-inter-stage-shader-variables.  The packing is here; wgpu_illum/gpu/varyings.py writes the
 // locations, FLAT_LIGHTS_MAX, the fragment stage's copies (flat_lights, flat_material,
 // flat_ambient) and the functions that fill them: store_flat_varyings, load_flat_varyings.
 #if FLAT_LIGHTS

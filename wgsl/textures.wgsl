@@ -30,7 +30,7 @@ fn wrap_index(i: i32, n: i32, mode: u32) -> i32 {
 
 // The size of mip level `level`: max(1, size0 >> level), as WebGPU defines it.  (Computed, not
 // queried: textureDimensions(t, level) with a level that varies across invocations returns lane
-// 0's answer on lavapipe - measured, see tests/test_textures.py.)
+// 0's answer on lavapipe - measured, see tests/maps/test_textures.py.)
 fn level_size(t: texture_2d<f32>, level: i32) -> vec2i {
     return max(vec2i(1), vec2i(textureDimensions(t, 0)) >> vec2u(u32(level)));
 }

@@ -128,6 +128,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from wgpu_illum.core import layout  # noqa: E402
+from wgpu_illum.core import enums
 from wgpu_illum.gpu.points import shade_points_gpu  # noqa: E402
 from wgpu_illum.reference import bounds as B  # noqa: E402
 from wgpu_illum.reference import lighting as R  # noqa: E402
@@ -140,8 +141,8 @@ tiny_or_big = st.sampled_from([0.0, 1e-30, 1e-7, 1e-3, 1.0, 1e3, 1e6])
 @settings(max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(p=vec, n=vec, light=vec, axis=vec, scale=tiny_or_big, n_s=st.sampled_from([0.0, 0.5, 1.0, 64.0, 128.0, 1e3, 1e4]),
        exponent=st.sampled_from([0.0, 1.0, 129.0, 1000.0]), cutoff=st.sampled_from([0.0, 30.0, 90.0]),
-       kind=st.sampled_from([layout.LIGHT_POINT, layout.LIGHT_DIRECTIONAL, layout.LIGHT_SPOT]),
-       model=st.sampled_from([layout.SPECULAR_PHONG, layout.SPECULAR_BLINN]),
+       kind=st.sampled_from([enums.LIGHT_POINT, enums.LIGHT_DIRECTIONAL, enums.LIGHT_SPOT]),
+       model=st.sampled_from([enums.SPECULAR_PHONG, enums.SPECULAR_BLINN]),
        att=st.sampled_from([(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0.3, 0.7)]), viewer=st.sampled_from([0, 1]),
        intensity=st.sampled_from([1e-6, 1.0, 1e6]))
 def test_property_hard_inputs_within_bounds(ctx, p, n, light, axis, scale, n_s, exponent, cutoff, kind, model, att,
@@ -155,7 +156,7 @@ def test_property_hard_inputs_within_bounds(ctx, p, n, light, axis, scale, n_s, 
     lights["position"] = light
     a = np.asarray(axis, np.float64)
     lights["direction"] = a / np.linalg.norm(a) if np.linalg.norm(a) > 0 else (0, 0, -1)
-    lights["cos_cutoff"] = cos_degrees(cutoff) if kind == layout.LIGHT_SPOT else -1.0
+    lights["cos_cutoff"] = cos_degrees(cutoff) if kind == enums.LIGHT_SPOT else -1.0
     lights["spot_exponent"] = exponent
     lights["diffuse"] = lights["specular"] = intensity
     lights["ambient"] = 0.1 * intensity

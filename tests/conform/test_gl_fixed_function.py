@@ -43,7 +43,7 @@ if not _OK:
 
 from wgpu_illum.plan.assets import AssetCache  # noqa: E402
 from wgpu_illum.plan.frame import make_plan  # noqa: E402
-from wgpu_illum.core.layout import LIGHT_SPOT  # noqa: E402
+from wgpu_illum.core.enums import LIGHT_SPOT  # noqa: E402
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)  # noqa: E402
 
 

@@ -9,6 +9,7 @@ import pytest
 import wgpu_illum as wi
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.reference.image import edge_mask, reshade
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
 from wgpu_illum.scene.files import load_scene
@@ -287,8 +288,8 @@ def test_fixed_light_count_pipeline_matches_the_loop(monkeypatch, pipelines_aske
     loop = R.Renderer(ctx).render_frame(scene)
     loop_keys = pipelines_asked.take("render_phong")
     kinds = tuple(int(k) for k in fixed.plan.lights["kind"])
-    assert kinds[:3] == (layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL)
-    assert len(kinds) == n_lights and set(kinds) == {layout.LIGHT_POINT, layout.LIGHT_SPOT, layout.LIGHT_DIRECTIONAL}
+    assert kinds[:3] == (enums.LIGHT_POINT, enums.LIGHT_SPOT, enums.LIGHT_DIRECTIONAL)
+    assert len(kinds) == n_lights and set(kinds) == {enums.LIGHT_POINT, enums.LIGHT_SPOT, enums.LIGHT_DIRECTIONAL}
     # keyed (and compiled) by the light count and each light's kind (LIGHT_KIND_i)
     assert fixed_keys and all("LIGHT_COUNT_FIXED" in k[1] and k[-2:] == (len(scene.lights), kinds)
                               for k in fixed_keys)

@@ -14,6 +14,7 @@ np.seterr(all="ignore")  # extremes below are meant to overflow in intermediate 
 import pytest
 
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.conform import modelcheck
 from wgpu_illum.conform.hardcases import _setup
 from wgpu_illum.gpu.points import shade_points_gpu
@@ -22,7 +23,7 @@ from wgpu_illum.reference import lighting as ref
 from wgpu_illum.gpu.shaders import read_source
 
 
-def _case(n_points, light_kw, mat_kw=None, viewer=layout.VIEWER_LOCAL, ambient=(0, 0, 0)):
+def _case(n_points, light_kw, mat_kw=None, viewer=enums.VIEWER_LOCAL, ambient=(0, 0, 0)):
     """hardcases._setup with a unit material (k_a 0, k_d = k_s = 1, n_s 10) and no ambient light."""
     return _setup(n_points, light_kw, {"k_a": 0.0, "k_d": 1.0, "k_s": 1.0, "n_s": 10.0, **(mat_kw or {})},
                   viewer, ambient=ambient)
@@ -37,7 +38,7 @@ def _run(ctx, pts, mats, lights, frame):
 
 # -- random points over the whole domain -------------------------------------------------------------
 
-@pytest.mark.parametrize("viewer", [layout.VIEWER_LOCAL, layout.VIEWER_INFINITE])
+@pytest.mark.parametrize("viewer", [enums.VIEWER_LOCAL, enums.VIEWER_INFINITE])
 def test_random_points_within_derived_bounds(ctx, viewer):
     pts, mats, lights, frame = modelcheck.random_case(100_000, seed=11 + viewer, viewer=viewer)
     g, r, b = _run(ctx, pts, mats, lights, frame)
@@ -86,7 +87,7 @@ def test_spot_cone_inside_and_outside(ctx):
     theta = 30.0
     cosc = math.cos(math.radians(theta))
     angles = np.array([theta - 0.01, theta - 1e-3, theta + 1e-3, theta + 0.01, 0.0, 89.0])
-    pts, mats, lights, frame = _case(len(angles), {"kind": layout.LIGHT_SPOT, "position": (0, 0, 0),
+    pts, mats, lights, frame = _case(len(angles), {"kind": enums.LIGHT_SPOT, "position": (0, 0, 0),
                                                    "direction": (0, 0, -1), "cos_cutoff": cosc,
                                                    "spot_exponent": 5.0})
     a = np.radians(angles)
@@ -108,7 +109,7 @@ def test_no_specular_when_n_dot_l_nonpositive(ctx):
     rng = np.random.default_rng(3)
     pts["position"] = np.c_[rng.uniform(-1, 1, (n, 2)), np.full(n, -5.0)]
     pts["normal"] = (0, 0, 1)
-    for model in (layout.SPECULAR_PHONG, layout.SPECULAR_BLINN):
+    for model in (enums.SPECULAR_PHONG, enums.SPECULAR_BLINN):
         mats["specular_model"] = model
         g, r, b = _run(ctx, pts, mats, lights, frame)
         assert (g["factors"][:, 2] < 0).all()
@@ -124,10 +125,10 @@ def test_no_specular_when_n_dot_l_nonpositive(ctx):
 def test_phong_and_blinn_highlight_peak(ctx):
     # mirror configuration: L = V = N -> V.R = N.H = 1 -> specular = k_s I_l exactly (any n_s)
     pts, mats, lights, frame = _case(1, {"position": (0, 0, 0)}, {"n_s": 500.0, "k_d": 0.0},
-                                     viewer=layout.VIEWER_INFINITE)
+                                     viewer=enums.VIEWER_INFINITE)
     pts["position"] = (0, 0, -3)
     pts["normal"] = (0, 0, 1)
-    for model in (layout.SPECULAR_PHONG, layout.SPECULAR_BLINN):
+    for model in (enums.SPECULAR_PHONG, enums.SPECULAR_BLINN):
         mats["specular_model"] = model
         g, r, b = _run(ctx, pts, mats, lights, frame)
         assert r["specular"][0, 0] == pytest.approx(1.0, abs=1e-12)
@@ -178,7 +179,7 @@ def test_shininess_zero_is_constant_specular(ctx):
     pts, mats, lights, frame = _case(3, {"position": (0, 5, -5)}, {"n_s": 0.0, "k_d": 0.0})
     pts["position"] = (0, 0, -5)
     pts["normal"] = [(0, 1, 0), (0, 1, 0.2), (1, 0.05, 0)]
-    for model in (layout.SPECULAR_PHONG, layout.SPECULAR_BLINN):
+    for model in (enums.SPECULAR_PHONG, enums.SPECULAR_BLINN):
         mats["specular_model"] = model
         g, r, b = _run(ctx, pts, mats, lights, frame)
         np.testing.assert_array_equal(g["specular"][:, 0] > 0, r["specular"][:, 0] > 0)
@@ -192,7 +193,7 @@ def test_spot_edge_cases(ctx, cutoff, exponent):
     from wgpu_illum.plan.frame import cos_degrees
     cosc = cos_degrees(cutoff)
     angles = np.array([0.0, 30.0, 89.9, 90.0, 90.1, 135.0])
-    pts, mats, lights, frame = _case(len(angles), {"kind": layout.LIGHT_SPOT, "position": (0, 0, -5),
+    pts, mats, lights, frame = _case(len(angles), {"kind": enums.LIGHT_SPOT, "position": (0, 0, -5),
                                                    "direction": (0, 0, -1), "cos_cutoff": cosc,
                                                    "spot_exponent": exponent})
     a = np.radians(angles)
@@ -214,7 +215,7 @@ def test_cutoff_180_is_a_point_light():
     from wgpu_illum.plan.frame import light_records
     from wgpu_illum.scene.model import Scene, SpotLight
     recs = light_records(Scene(lights=[SpotLight(cutoff=180.0, exponent=50.0)]), look_at((0, 0, 5), (0, 0, 0), (0, 1, 0)))
-    assert recs["kind"][0] == layout.LIGHT_POINT
+    assert recs["kind"][0] == enums.LIGHT_POINT
 
 
 def test_output_never_nan_or_inf_on_extremes(ctx):

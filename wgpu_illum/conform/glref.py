@@ -57,7 +57,7 @@ JIT in float32::
 pow is llvmpipe's exp2(y log2 x) - the same primitive lavapipe uses for WGSL's pow - so the error
 bound of the WGSL model (``reference/bounds.py``) also bounds Mesa's result; the known
 differences from the wgpu-illum model are listed in :data:`KNOWN_DIFFERENCES` and measured by
-``tests/test_gl_fixed_function.py``.
+``tests/conform/test_gl_fixed_function.py``.
 
 Requires PyOpenGL and libOSMesa (Debian: ``apt-get install libosmesa6``); ``PYOPENGL_PLATFORM``
 must be ``osmesa`` (set here when unset) before OpenGL is first imported.
@@ -72,7 +72,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.frame import FramePlan, make_plan
 from wgpu_illum.scene.model import Scene, SpotLight
@@ -247,7 +247,7 @@ def _setup_lights(GL, scene: Scene, plan: FramePlan):
     GL.glEnable(GL.GL_LIGHTING)
     GL.glLightModelfv(GL.GL_LIGHT_MODEL_AMBIENT, _v4(plan.frame["ambient"]))
     GL.glLightModeli(GL.GL_LIGHT_MODEL_LOCAL_VIEWER,
-                     GL.GL_TRUE if int(plan.frame["viewer"]) == layout.VIEWER_LOCAL else GL.GL_FALSE)
+                     GL.GL_TRUE if int(plan.frame["viewer"]) == enums.VIEWER_LOCAL else GL.GL_FALSE)
     GL.glLightModeli(GL.GL_LIGHT_MODEL_TWO_SIDE, GL.GL_FALSE)
     GL.glLightModeli(GL.GL_LIGHT_MODEL_COLOR_CONTROL, GL.GL_SINGLE_COLOR)
     GL.glDisable(GL.GL_COLOR_MATERIAL)
@@ -265,11 +265,11 @@ def _setup_lights(GL, scene: Scene, plan: FramePlan):
         GL.glLightf(L, GL.GL_LINEAR_ATTENUATION, a1)
         GL.glLightf(L, GL.GL_QUADRATIC_ATTENUATION, a2)
         kind = int(rec["kind"])
-        if kind == layout.LIGHT_DIRECTIONAL:
+        if kind == enums.LIGHT_DIRECTIONAL:
             GL.glLightfv(L, GL.GL_POSITION, _v4(rec["direction"], 0.0))   # towards the light, w = 0
         else:
             GL.glLightfv(L, GL.GL_POSITION, _v4(rec["position"], 1.0))
-        if kind == layout.LIGHT_SPOT:
+        if kind == enums.LIGHT_SPOT:
             GL.glLightfv(L, GL.GL_SPOT_DIRECTION, _v4(rec["direction"])[:3])
             GL.glLightf(L, GL.GL_SPOT_CUTOFF, float(light.cutoff))
             GL.glLightf(L, GL.GL_SPOT_EXPONENT, float(light.exponent))
@@ -459,7 +459,7 @@ def vertex_bounds(plan: FramePlan, obj, exact: bool = False) -> dict:
     extra = np.zeros_like(color)
     rim = np.zeros(P.shape[0], bool)
     for light in np.asarray(lights)[: int(frame["num_lights"])]:
-        if int(light["kind"]) != layout.LIGHT_SPOT:
+        if int(light["kind"]) != enums.LIGHT_SPOT:
             continue
         open_cone = light.copy()
         open_cone["cos_cutoff"] = -2.0                 # the value inside the cone, everywhere
@@ -599,7 +599,7 @@ def shininess_zero_colors(plan: FramePlan, obj, variant: str = "mesa"):
     for light in np.asarray(plan.lights)[: int(plan.frame["num_lights"])]:
         inc = ref.get_incident_light(light, P)
         kind = int(light["kind"])
-        attenuated = kind == layout.LIGHT_SPOT or (kind != layout.LIGHT_DIRECTIONAL and
+        attenuated = kind == enums.LIGHT_SPOT or (kind != enums.LIGHT_DIRECTIONAL and
                                                    tuple(float(a) for a in light["attenuation"]) != (1.0, 0.0, 0.0))
         ndl = np.sum(g.normal * inc.direction, -1)
         x = np.maximum(ndl, 0.0)

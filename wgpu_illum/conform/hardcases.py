@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
 
@@ -46,11 +47,11 @@ class CaseResult:
         return self.nonfinite == 0 and self.worst_ratio <= 1 and self.failure is None
 
 
-def _setup(n, light=None, material=None, viewer=layout.VIEWER_LOCAL, n_lights=1, ambient=0.05):
+def _setup(n, light=None, material=None, viewer=enums.VIEWER_LOCAL, n_lights=1, ambient=0.05):
     """Inputs for cs_shade_points / shade_points: n zero points, n_lights point lights (white,
     unattenuated, then ``light`` applied), one Blinn material (then ``material``), a frame."""
     lights = layout.zeros("Light", n_lights)
-    lights["kind"] = layout.LIGHT_POINT
+    lights["kind"] = enums.LIGHT_POINT
     lights["diffuse"] = 1.0
     lights["specular"] = 1.0
     lights["attenuation"] = (1, 0, 0)
@@ -62,7 +63,7 @@ def _setup(n, light=None, material=None, viewer=layout.VIEWER_LOCAL, n_lights=1,
     mats["k_d"] = 0.8
     mats["k_s"] = 0.5
     mats["n_s"] = 32.0
-    mats["specular_model"] = layout.SPECULAR_BLINN
+    mats["specular_model"] = enums.SPECULAR_BLINN
     for k, v in (material or {}).items():
         mats[k] = v
     pts = layout.zeros("ShadePoint", n)
@@ -76,7 +77,7 @@ def _setup(n, light=None, material=None, viewer=layout.VIEWER_LOCAL, n_lights=1,
 def _two_models(case_fn):
     """The same case for Phong and for Blinn."""
     out = []
-    for model, mname in ((layout.SPECULAR_PHONG, "phong"), (layout.SPECULAR_BLINN, "blinn")):
+    for model, mname in ((enums.SPECULAR_PHONG, "phong"), (enums.SPECULAR_BLINN, "blinn")):
         c = case_fn()
         c.materials["specular_model"] = model
         c.name = f"{c.name} ({mname})"
@@ -87,7 +88,7 @@ def _two_models(case_fn):
 def _grazing() -> PointCase:
     """Grazing light: N.L = +1e-7, -1e-7, 0 exactly and +-1e-4 (N = +y, the light's direction tilted)."""
     eps = np.array([1e-7, -1e-7, 0.0, 1e-4, -1e-4])
-    pts, mats, lights, frame = _setup(len(eps), {"kind": layout.LIGHT_DIRECTIONAL})
+    pts, mats, lights, frame = _setup(len(eps), {"kind": enums.LIGHT_DIRECTIONAL})
     d = np.stack([np.sqrt(1 - eps ** 2), eps, np.zeros_like(eps)], -1)
     pts["position"] = (0, 0, -3)
     pts["normal"] = (0, 1, 0)
@@ -143,7 +144,7 @@ def _cone(cutoff_deg, exponents, name, intended) -> PointCase:
     angles = np.array([0.0, cutoff_deg * 0.5, cutoff_deg - 1e-3, cutoff_deg, cutoff_deg + 1e-3, 120.0, 180.0])
     m = len(angles)
     pts, mats, lights, frame = _setup(m * len(exponents), {
-        "kind": layout.LIGHT_SPOT, "position": (0, 0, -5), "direction": (0, 0, -1),
+        "kind": enums.LIGHT_SPOT, "position": (0, 0, -5), "direction": (0, 0, -1),
         "cos_cutoff": cos_degrees(cutoff_deg)}, n_lights=len(exponents))
     lights["spot_exponent"] = exponents
     pts["light"] = np.repeat(np.arange(len(exponents)), m)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
 
@@ -24,7 +25,7 @@ def _unit(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def random_case(n: int, seed: int = 0, viewer: int = layout.VIEWER_LOCAL, n_lights: int = 16, n_materials: int = 32):
+def random_case(n: int, seed: int = 0, viewer: int = enums.VIEWER_LOCAL, n_lights: int = 16, n_materials: int = 32):
     """(points, materials, lights, frame): random, seeded; every point uses one light."""
     rng = np.random.default_rng(seed)
     mats = layout.zeros("Material", n_materials)
@@ -44,7 +45,7 @@ def random_case(n: int, seed: int = 0, viewer: int = layout.VIEWER_LOCAL, n_ligh
     lights["direction"] = _unit(rng.normal(size=(n_lights, 3)))
     cut = rng.uniform(0, 90, n_lights)
     cut[::5] = 90.0
-    lights["cos_cutoff"] = np.where(kind == layout.LIGHT_SPOT, np.cos(np.radians(cut)), -1.0)
+    lights["cos_cutoff"] = np.where(kind == enums.LIGHT_SPOT, np.cos(np.radians(cut)), -1.0)
     expo = rng.uniform(0, 200, n_lights)
     expo[::4] = 0.0
     lights["spot_exponent"] = expo
@@ -61,7 +62,7 @@ def random_case(n: int, seed: int = 0, viewer: int = layout.VIEWER_LOCAL, n_ligh
     pts["material"] = rng.integers(0, n_materials, n)
     # points around their light, at distances 1e-3 .. 1e3, often inside spot cones
     dist = 10.0 ** rng.uniform(-3, 3, n)
-    toward = np.where((kind[li] == layout.LIGHT_SPOT)[:, None] & (rng.uniform(size=(n, 1)) < 0.6),
+    toward = np.where((kind[li] == enums.LIGHT_SPOT)[:, None] & (rng.uniform(size=(n, 1)) < 0.6),
                       _unit(lights["direction"][li] + rng.normal(0, 0.5, (n, 3))), _unit(rng.normal(size=(n, 3))))
     p = lights["position"][li].astype(np.float64) + dist[:, None] * toward
     p[:, 2] -= 4.0                         # mostly in front of the eye
@@ -94,7 +95,7 @@ def compare(gpu, cpu, bnd, points, materials) -> list[TermStat]:
     out = []
     for term in TERMS:
         if term.startswith("specular"):
-            sel = model == (layout.SPECULAR_PHONG if term.endswith("phong") else layout.SPECULAR_BLINN)
+            sel = model == (enums.SPECULAR_PHONG if term.endswith("phong") else enums.SPECULAR_BLINN)
             g, r, b = gpu["specular"][sel, :3], cpu["specular"][sel, :3], bnd["specular"][sel]
             a = amb[sel]
         elif term in ("f_rad", "f_ang"):
@@ -124,7 +125,7 @@ def run(n: int = 100_000, seed: int = 0, ctx=None):
     from wgpu_illum.gpu.points import shade_points_gpu
     results = {}
     nonfinite = 0
-    for viewer, name in ((layout.VIEWER_LOCAL, "local"), (layout.VIEWER_INFINITE, "infinite")):
+    for viewer, name in ((enums.VIEWER_LOCAL, "local"), (enums.VIEWER_INFINITE, "infinite")):
         pts, mats, lights, frame = random_case(n, seed + viewer, viewer)
         g = shade_points_gpu(pts, mats, lights, frame, ctx)
         nonfinite += int((~np.isfinite(g["total"])).sum())

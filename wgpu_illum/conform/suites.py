@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from wgpu_illum.conform.report import Figures, Report, figures, flip_mean, heatmap_rgba, write_report
-from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref_lighting
 from wgpu_illum.reference.image import edge_mask, reshade
@@ -42,7 +42,7 @@ def point_report(n: int = 100_000, seed: int = 0, ctx=None) -> dict:
     from wgpu_illum.conform.modelcheck import random_case
     from wgpu_illum.gpu.points import shade_points_gpu
     out = {}
-    for viewer, vname in ((layout.VIEWER_LOCAL, "local"), (layout.VIEWER_INFINITE, "infinite")):
+    for viewer, vname in ((enums.VIEWER_LOCAL, "local"), (enums.VIEWER_INFINITE, "infinite")):
         pts, mats, lights, frame = random_case(n, seed + viewer, viewer)
         g = shade_points_gpu(pts, mats, lights, frame, ctx)
         r = ref_lighting.shade_points(pts, mats, lights, frame)
@@ -51,8 +51,8 @@ def point_report(n: int = 100_000, seed: int = 0, ctx=None) -> dict:
         terms = {
             "ambient+emission": (g["ambient"][:, :3], r["ambient"][:, :3], b["ambient"]),
             "diffuse": (g["diffuse"][:, :3], r["diffuse"][:, :3], b["diffuse"]),
-            "specular phong": tuple(x[model == layout.SPECULAR_PHONG] for x in (g["specular"][:, :3], r["specular"][:, :3], b["specular"])),
-            "specular blinn": tuple(x[model == layout.SPECULAR_BLINN] for x in (g["specular"][:, :3], r["specular"][:, :3], b["specular"])),
+            "specular phong": tuple(x[model == enums.SPECULAR_PHONG] for x in (g["specular"][:, :3], r["specular"][:, :3], b["specular"])),
+            "specular blinn": tuple(x[model == enums.SPECULAR_BLINN] for x in (g["specular"][:, :3], r["specular"][:, :3], b["specular"])),
             "attenuation f_rad": (g["factors"][:, 0], r["factors"][:, 0], b["f_rad"]),
             "spot factor f_ang": (g["factors"][:, 1], r["factors"][:, 1], b["f_ang"]),
             "total": (g["total"][:, :3], r["total"][:, :3], b["total"]),

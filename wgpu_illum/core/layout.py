@@ -11,11 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-# the values of the enumerated fields (Light.kind, Material.specular_model, Frame.viewer), defined in
-# core/enums.py and read by many as layout.LIGHT_SPOT etc. beside the dtypes they fill
-from wgpu_illum.core.enums import (LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT,  # noqa: F401
-                                   SPECULAR_BLINN, SPECULAR_PHONG, VIEWER_INFINITE, VIEWER_LOCAL)
-
 # wgsl type -> (numpy base, shape, align, size)   (WGSL spec, "Alignment and Size")
 _SCALARS = {
     "f32": (np.float32, (), 4, 4),

@@ -10,6 +10,7 @@ two choices, ``specialise`` and ``flat_varyings``, and asks the Context for each
 from __future__ import annotations
 
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.core.constants import FIXED_LIGHT_COUNT_MAX
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.gpu.targets import DEPTH_FORMAT
@@ -48,9 +49,9 @@ def shading_features(shading: str, specular_model: str, plan: FramePlan, special
     kinds = plan.light_kinds
     if len(plan.lights):
         f.add("HAS_LIGHTS")
-    if layout.LIGHT_SPOT in kinds:
+    if enums.LIGHT_SPOT in kinds:
         f.add("HAS_SPOT")
-    if layout.LIGHT_DIRECTIONAL in kinds:
+    if enums.LIGHT_DIRECTIONAL in kinds:
         f.add("HAS_DIRECTIONAL")
     f.add("SPECULAR_PHONG" if specular_model == "phong" else "SPECULAR_BLINN")
     if plan.light_indices is not None and len(plan.lights):

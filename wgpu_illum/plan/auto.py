@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.core.constants import ATTEN_DENOM_MIN
 from wgpu_illum.core.geometry import bounding_sphere
 from wgpu_illum.mesh.normals import edge_spread
@@ -49,12 +49,12 @@ def predicted_gouraud_error(obj, lights, frame, spread=None) -> float:
     c, r = bounding_sphere(obj.mesh, obj.model_view)
     m = obj.record["material"]
     kd, ks, n_s = float(m["k_d"].max()), float(m["k_s"].max()), float(m["n_s"])
-    phong = int(m["specular_model"]) == layout.SPECULAR_PHONG
+    phong = int(m["specular_model"]) == enums.SPECULAR_PHONG
     d_eye = max(float(np.linalg.norm(c)) - r, 1e-9)
-    view_turn = 0.0 if int(frame["viewer"]) == layout.VIEWER_INFINITE else min(edge_eye / d_eye, math.pi)
+    view_turn = 0.0 if int(frame["viewer"]) == enums.VIEWER_INFINITE else min(edge_eye / d_eye, math.pi)
     total = 0.0
     for l in lights:
-        if int(l["kind"]) == layout.LIGHT_DIRECTIONAL:
+        if int(l["kind"]) == enums.LIGHT_DIRECTIONAL:
             f, light_turn = 1.0, 0.0
         else:
             d = max(float(np.linalg.norm(c - l["position"].astype(np.float64))) - r, 0.0)
@@ -70,11 +70,11 @@ def predicted_gouraud_error(obj, lights, frame, spread=None) -> float:
         spec_max = ks * float(l["specular"].max()) * f
         # the specular switches on at N.L = 0 with a jump: at most (N.H)^n <= sin(theta_LV/2)^n
         # (Blinn) or max(-cos theta_LV, 0)^n (Phong), theta_LV the angle between L and V at the centre
-        if int(l["kind"]) == layout.LIGHT_DIRECTIONAL:
+        if int(l["kind"]) == enums.LIGHT_DIRECTIONAL:
             Lc = l["direction"].astype(np.float64)
         else:
             Lc = l["position"].astype(np.float64) - c
-        Vc = np.array([0.0, 0.0, 1.0]) if int(frame["viewer"]) == layout.VIEWER_INFINITE else -c
+        Vc = np.array([0.0, 0.0, 1.0]) if int(frame["viewer"]) == enums.VIEWER_INFINITE else -c
         cos_lv = float(np.dot(Lc, Vc) / max(np.linalg.norm(Lc) * np.linalg.norm(Vc), 1e-300))
         theta_lv = math.acos(max(-1.0, min(1.0, cos_lv))) + D + view_turn
         jump_base = max(-math.cos(min(theta_lv, math.pi)), 0.0) if phong else math.sin(min(theta_lv, math.pi) / 2)

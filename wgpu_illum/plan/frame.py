@@ -21,6 +21,7 @@ import numpy as np
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core.geometry import bounding_sphere
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.core.constants import ATTEN_DENOM_MIN
 from wgpu_illum.core.enums import ENV_COMBINES, LIGHTMAP_MODES, SPECULAR_MODELS, VIEWER_MODES, WRAP_MODES
 from wgpu_illum.core.errors import InputError
@@ -105,16 +106,16 @@ def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
         rec["attenuation"] = _rgb(light.attenuation)
         rec["cos_cutoff"] = -1.0
         if isinstance(light, DirectionalLight):
-            rec["kind"] = layout.LIGHT_DIRECTIONAL
+            rec["kind"] = enums.LIGHT_DIRECTIONAL
             d = r3 @ np.asarray(light.direction, dtype=np.float64)
             rec["direction"] = -d / np.linalg.norm(d)      # towards the light
             rec["attenuation"] = (1.0, 0.0, 0.0)
         else:
             rec["position"] = (view @ np.append(np.asarray(light.position, dtype=np.float64), 1.0))[:3]
-            rec["kind"] = layout.LIGHT_POINT
+            rec["kind"] = enums.LIGHT_POINT
             if isinstance(light, SpotLight) and float(light.cutoff) < 180.0:
                 d = r3 @ np.asarray(light.direction, dtype=np.float64)
-                rec["kind"] = layout.LIGHT_SPOT
+                rec["kind"] = enums.LIGHT_SPOT
                 rec["direction"] = d / np.linalg.norm(d)
                 # cos(theta_l) in float64 on the CPU: WGSL's cos may be off by 4.9e-4
                 rec["cos_cutoff"] = cos_degrees(light.cutoff)
@@ -184,12 +185,12 @@ def cull_lights(obj: ObjectPlan, lights: np.ndarray, threshold: float) -> tuple[
     m = obj.record["material"]
     kept, culled, err = [], [], 0.0
     for i, l in enumerate(lights):
-        if int(l["kind"]) == layout.LIGHT_DIRECTIONAL:
+        if int(l["kind"]) == enums.LIGHT_DIRECTIONAL:
             kept.append(i)
             continue
         to = c - l["position"].astype(np.float64)
         dist = float(np.linalg.norm(to))
-        if int(l["kind"]) == layout.LIGHT_SPOT and dist > r:
+        if int(l["kind"]) == enums.LIGHT_SPOT and dist > r:
             axis = l["direction"].astype(np.float64)
             theta_c = math.acos(max(-1.0, min(1.0, float(np.dot(axis, to)) / dist / np.linalg.norm(axis))))
             beta = math.asin(min(r / dist, 1.0))

@@ -35,6 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.reference import lighting as ref
 
 EPS = 2.0 ** -23
@@ -96,13 +97,13 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
     nn = _norm(n)
     with np.errstate(divide="ignore", invalid="ignore"):
         dN = np.where(nn > 0, 10 * EPS + 2 * dn, 0.0)
-        if viewer == layout.VIEWER_INFINITE:
+        if viewer == enums.VIEWER_INFINITE:
             dV = np.zeros(p.shape[:-1])
         else:
             dV = 11 * EPS + 2 * dp / _norm(p)
         to_light = _f(light["position"]) - p
         d = _norm(to_light)
-        is_dir = kind == layout.LIGHT_DIRECTIONAL
+        is_dir = kind == enums.LIGHT_DIRECTIONAL
         dL = np.where(is_dir, 0.0, 11 * EPS + 2 * dp / d)
         e_d = 7 * EPS + dp / d
         e_rad = np.where(is_dir, 0.0, 2 * e_d + 6.5 * EPS)
@@ -116,7 +117,7 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
         inside_val, inside_b, _ = power_bound(cos_a, dcos, expo)
         inside_val = np.where(expo == 0, 1.0, inside_val)
         e_ang_inside = np.where(expo == 0, 0.0, inside_b / np.maximum(inside_val, 1e-300))
-        is_spot = kind == layout.LIGHT_SPOT
+        is_spot = kind == enums.LIGHT_SPOT
         cone_amb = is_spot & (np.abs(cos_a - cut) <= dcos)
         f_ang = inc.f_ang
         e_ang = np.where(is_spot & (f_ang > 0), e_ang_inside, 0.0)
@@ -138,7 +139,7 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
         dR = 2 * dndl + 2 * np.abs(ndl) * dN + dL + 9 * EPS
         dvr = dV + dR + 3 * EPS
     model = np.broadcast_to(np.asarray(material["specular_model"]), ndl.shape)
-    phong = model == layout.SPECULAR_PHONG
+    phong = model == enums.SPECULAR_PHONG
     x = np.where(phong, vr, nh)
     dx = np.where(phong, dvr, dnh)
     n_s = np.broadcast_to(_f(material["n_s"]), x.shape)

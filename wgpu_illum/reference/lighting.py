@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from wgpu_illum.core import layout
+from wgpu_illum.core import enums
 from wgpu_illum.core.constants import ATTEN_DENOM_MIN, F32_MAX_SAFE
 
 
@@ -123,14 +124,14 @@ def specular_base(model, n, l, v):
     n, l, v = _f(n), _f(l), _f(v)
     vr = _dot(v, 2.0 * _dot(n, l)[..., None] * n - l)
     nh = _dot(n, safe_normalize(l + v))
-    return np.where(np.asarray(model) == layout.SPECULAR_PHONG, vr, nh)
+    return np.where(np.asarray(model) == enums.SPECULAR_PHONG, vr, nh)
 
 
 def specular_term(model, k_s, light_color, n, l, v, n_s):
     """Twin of ``specular_term``: the material's model (per element here)."""
     phong = specular_phong(k_s, light_color, n, l, v, n_s)
     blinn = specular_blinn(k_s, light_color, n, l, v, n_s)
-    return np.where((np.asarray(model) == layout.SPECULAR_PHONG)[..., None], phong, blinn)
+    return np.where((np.asarray(model) == enums.SPECULAR_PHONG)[..., None], phong, blinn)
 
 
 def get_point_light(light, p):
@@ -172,7 +173,7 @@ def get_incident_light(light, p):
     for a, b, c in zip(pt, di, sp):
         a, b, c = np.broadcast_arrays(a, b, c)
         k = kind if a.ndim == len(shape) else kind[..., None]
-        out.append(np.where(k == layout.LIGHT_SPOT, c, np.where(k == layout.LIGHT_DIRECTIONAL, b, a)))
+        out.append(np.where(k == enums.LIGHT_SPOT, c, np.where(k == enums.LIGHT_DIRECTIONAL, b, a)))
     return IncidentLight(*out)
 
 
@@ -194,7 +195,7 @@ def ambient_emission(material, ambient):
 def view_vector(viewer, p):
     """Twin of ``view_vector``: -P/|P| (local viewer) or +z (infinite viewer)."""
     p = _f(p)
-    if int(viewer) == layout.VIEWER_INFINITE:
+    if int(viewer) == enums.VIEWER_INFINITE:
         return np.broadcast_to(np.array([0.0, 0.0, 1.0]), p.shape)
     return safe_normalize(-p)
 

@@ -14,22 +14,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from wgpu_illum.core import enums
 from wgpu_illum.core.enums import COLORSPACES, NORMAL_MODES
 
 SHADING_MODES = ("flat", "gouraud", "phong", "auto")     # auto: Gouraud or Phong per object (plan/auto.py)
 TEXTURE_FILTERS = ("nearest", "linear", "trilinear")
-TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
+TEXTURE_WRAPS = tuple(enums.WRAP_MODES)
 TEXTURE_MODULATES = ("kd", "kd+ka")
 UV_MAPPINGS = ("mesh", "planar", "cylindrical", "spherical", "box")
-UV_OMAPS = ("object_normal", "surface_normal", "centroid")
-SPECULAR_MODELS = ("phong", "blinn")
+UV_OMAPS = tuple(enums.OMAPS)
+SPECULAR_MODELS = tuple(enums.SPECULAR_MODELS)
 PRIMITIVE_KINDS = ("sphere", "plane", "box", "cylinder", "torus")
-VIEWER_MODES = ("local", "infinite")
+VIEWER_MODES = tuple(enums.VIEWER_MODES)
 CAMERA_TYPES = ("perspective", "orthographic")
-LIGHT_TYPES = ("point", "directional", "spot")
+LIGHT_TYPES = tuple(enums.LIGHT_KINDS)
 BUMP_KINDS = ("height", "normal")
-LIGHTMAP_MODES = ("multiply", "add")
-ENV_COMBINE_MODES = ("multiply", "mix", "add")
+LIGHTMAP_MODES = tuple(enums.LIGHTMAP_MODES)
+ENV_COMBINE_MODES = tuple(enums.ENV_COMBINES)
 MSAA_SAMPLES = (1, 4)
 
 MAX_IMAGE_SIZE = 16384
