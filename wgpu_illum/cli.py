@@ -121,21 +121,12 @@ def cmd_check(args) -> int:
     print(f"covered {int(covered.sum())} px, of which {int(edges.sum())} on face/object edges; "
           f"background pixels off: {bg_bad}")
     if args.heatmap:
-        # log scale: err/bound 1e-4 (dark blue) .. 1 (red, the bound); above 1: white
-        q = ratio.max(-1)
-        t = np.clip((np.log10(np.maximum(q, 1e-12)) + 4.0) / 4.0, 0.0, 1.0)
-        ramp = np.array([[0.05, 0.05, 0.3], [0.0, 0.4, 1.0], [0.0, 0.9, 0.4], [1.0, 0.9, 0.0], [1.0, 0.1, 0.0]])
-        k = t * (len(ramp) - 1)
-        i0 = np.minimum(k.astype(int), len(ramp) - 2)
-        f = (k - i0)[..., None]
-        rgb = ramp[i0] * (1 - f) + ramp[i0 + 1] * f
-        rgb[q > 1] = 1.0
-        rgb[~covered] = 0.0
-        rgba = np.concatenate([rgb, np.ones(q.shape + (1,))], -1)
-        from wgpu_illum.images.color import srgb_to_linear
-        rgba[..., :3] = srgb_to_linear(rgba[..., :3])
-        print(write_image(args.heatmap, rgba.astype(np.float32)))
-    return 0 if worst_all <= 1 and bg_bad == 0 else 1
+        from wgpu_illum.conform.report import heatmap_rgba
+        print(write_image(args.heatmap, heatmap_rgba(ratio.max(-1), covered)))
+    ok = worst_all <= 1 and bg_bad == 0
+    print(f"check: {'PASS' if ok else 'FAIL'}: worst err/bound {worst_all:.4g} (at most 1), "
+          f"{bg_bad} background pixels off (none allowed)")
+    return 0 if ok else 1
 
 
 def cmd_conform(args) -> int:
@@ -222,6 +213,9 @@ def cmd_render(args) -> int:
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work
     scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
+    if not scene.objects:                               # legal, and almost always a mistake: say so
+        print(f"wgpu-illum: warning: {args.scene}: the scene has no objects; the image is the background only",
+              file=sys.stderr)
     w, h = args.size if args.size else (None, None)
     scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
     assets = AssetCache()

@@ -113,10 +113,13 @@ def _alive(pid: int) -> bool:
 
 
 def to_png8(rgba: np.ndarray) -> np.ndarray:
-    """Linear float RGBA -> uint8 RGBA: colour sRGB-encoded, alpha linear, rounded to nearest."""
+    """Linear float (H, W, 1|3|4) -> uint8 of the same channels: colour (grey, RGB) sRGB-encoded,
+    alpha (the fourth channel) linear, rounded to nearest."""
     out = np.empty(rgba.shape, dtype=np.uint8)
-    out[..., :3] = np.round(linear_to_srgb(rgba[..., :3]) * 255.0).astype(np.uint8)
-    out[..., 3] = np.round(np.clip(np.nan_to_num(rgba[..., 3]), 0, 1) * 255.0).astype(np.uint8)
+    colour = min(rgba.shape[-1], 3)
+    out[..., :colour] = np.round(linear_to_srgb(rgba[..., :colour]) * 255.0).astype(np.uint8)
+    if rgba.shape[-1] == 4:
+        out[..., 3] = np.round(np.clip(np.nan_to_num(rgba[..., 3]), 0, 1) * 255.0).astype(np.uint8)
     return out
 
 

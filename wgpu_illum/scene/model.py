@@ -215,6 +215,10 @@ class Object:
     name: str | None = None
     displacement: Displacement | None = None   # displacement map (see Displacement)
 
+    def __post_init__(self):
+        if isinstance(self.primitive, str):       # the file format's shorthand: primitive = "sphere"
+            self.primitive = Primitive(self.primitive)
+
 
 @dataclass
 class Output:
@@ -222,6 +226,11 @@ class Output:
     height: int = 480
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # linear RGBA
     samples: int = 1                      # MSAA: 1 or 4
+
+    def __post_init__(self):
+        bg = self.background
+        if isinstance(bg, (list, tuple)) and len(bg) == 3:   # as in files: [r, g, b] means alpha 1
+            self.background = (*bg, 1.0)
 
 
 @dataclass

@@ -203,8 +203,12 @@ def _render_problems(case: Case, out: Path, so: str, rest: list, leftovers: list
         problems.append("no output file")
     elif case.use_size and _png_size(out) != FUZZ_SIZE:
         problems.append(f"PNG size {_png_size(out)} != {FUZZ_SIZE}")
-    if rest:
+    ours = [line for line in rest if line.startswith("wgpu-illum: warning: ")]
+    if len(ours) != len(rest):
         problems.append(f"stderr not empty: {err[:200]!r}")
+    for line in ours:                        # a warning (e.g. a scene with no objects) is one printable line
+        if not line.isprintable():
+            problems.append(f"warning has unprintable characters: {line[:300]!r}")
     if so != f"{out}\n":
         problems.append(f"stdout {so[:200]!r}")
     if leftovers:
