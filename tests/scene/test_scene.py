@@ -506,7 +506,7 @@ def test_numpy_vectors_are_accepted():
      "objects[0].transform.scale", "non-zero"),
     (Scene(output=Output(width=64.0)), "output.width", "must be an integer in [1, 16384] (got 64)"),
     (Scene(output=Output(width=True)), "output.width", "must be an integer"),
-    (Scene(output=Output(background=(0, 0, 0))), "output.background", "expected 4 numbers [r, g, b, a]"),
+    (Scene(output=Output(background=(0, 0))), "output.background", "expected 4 numbers [r, g, b, a]"),
     (Scene(ambient=(0, 0, -1)), "ambient", "must be >= 0"),
     (Scene(viewer="far"), "viewer", "must be one of 'local', 'infinite'"),
     (Scene(materials=[]), "materials", "expected a dict of materials"),
