@@ -202,3 +202,12 @@ def test_fifo_texture_is_not_a_regular_file(tmp_path):
         load_image(fifo, source="s.toml", field="materials.m.texture.path")
     with pytest.raises(InputError, match=r"image file not found"):
         load_image(tmp_path / "missing.png", source="s.toml", field="f")
+
+
+def test_writing_without_a_stderr_file_descriptor(tmp_path):
+    """A daemon with file descriptor 2 closed still writes (the decoder-noise capture steps aside)."""
+    code = ("import os, sys\nimport numpy as np\nos.close(2)\nfrom wgpu_illum.images.write import write_image\n"
+            "write_image(sys.argv[1], np.zeros((4, 4, 4), np.float32))\nprint('ok')\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "x.png")], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.stdout == "ok\n" and (tmp_path / "x.png").is_file()

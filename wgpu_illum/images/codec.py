@@ -21,7 +21,11 @@ def c_stderr_captured():
     a user sees is ours.  Yields a function that returns the captured text (for a message).  The
     redirection is process-wide for its duration, which is one decode."""
     sys.stderr.flush()
-    saved = os.dup(2)
+    try:
+        saved = os.dup(2)
+    except OSError:                          # no file descriptor 2 (a daemon): nothing to keep quiet
+        yield lambda: ""
+        return
     buf = tempfile.TemporaryFile()
     os.dup2(buf.fileno(), 2)
 
