@@ -61,6 +61,7 @@ segments, at most MAX_TRIANGLES triangles) before any array is built.
 from __future__ import annotations
 
 import errno
+import io
 import logging
 import os
 import stat
@@ -72,10 +73,13 @@ import numpy as np
 
 from wgpu_illum.core.camera import normal_matrix3
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.paths import FileRefused, PathPolicy, read_regular_file
 from wgpu_illum.core.text import file_kind, fmt_value, one_line, show_path
 from wgpu_illum.mesh.data import MeshData, check_mesh_size
-from wgpu_illum.mesh.gltf import gltf_texcoords
+from wgpu_illum.mesh.gltf import external_uris, glb_container, gltf_texcoords, parse_json
 from wgpu_illum.mesh.normals import welded_vertex_normals
+from wgpu_illum.mesh.prescan import obj_index_problem, stl_problem
+from wgpu_illum.mesh.sidefiles import SideFiles, obj_mtllib
 
 #: Mesh files larger than this are refused from their size, before reading.
 MAX_MESH_FILE_BYTES = 2**30
@@ -96,7 +100,7 @@ class _MeshFile:
         raise InputError(self.source, self.field, message)
 
 
-def load_mesh(path, *, source=None, field=None) -> MeshData:
+def load_mesh(path, *, source=None, field=None, policy: PathPolicy | None = None) -> MeshData:
     """Load a triangle mesh file with trimesh (OBJ, PLY, STL, OFF, glTF/GLB, ...).
 
     A file holding a scene (glTF/GLB, a multi-object OBJ) is flattened: every mesh instance is
@@ -116,6 +120,10 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
     path : str or os.PathLike
     source, field : str or None
       The scene file and the field (e.g. ``"objects[2].mesh"``) named in errors.
+    policy : PathPolicy or None
+      Where the files the mesh names (glTF buffers, an OBJ's ``mtllib``) may be: the scene's rule
+      (restricted mode: inside the scene folder); None allows any path.  The mesh path itself is
+      the caller's to check (``Scene.resolve_path``).
 
     Returns
     -------
@@ -131,16 +139,18 @@ def load_mesh(path, *, source=None, field=None) -> MeshData:
     """
     path = Path(os.fspath(path))
     file = _MeshFile(path, show_path(path), source, field)
-    _check_file(file)
-    parts = _read_parts(file)
+    ext = _check_file(file)
+    data, side, gltf = _read_sources(file, ext, policy)
+    parts = _read_parts(file, ext, data, side)
     if not parts:
         file.fail(f"mesh file contains no triangles: {file.shown}")
-    return _join_parts(file, parts)
+    return _join_parts(file, parts, gltf, side)
 
 
-def _check_file(file: _MeshFile) -> None:
-    """Refuse a path that is not a readable regular file, a file over MAX_MESH_FILE_BYTES, or an
-    extension trimesh does not read - from the file system's answers, before reading it."""
+def _check_file(file: _MeshFile) -> str:
+    """The file's extension (lower case); refuse a path that is not a readable regular file, a file
+    over MAX_MESH_FILE_BYTES, or an extension trimesh does not read - from the file system's
+    answers, before reading it."""
     shown, fail = file.shown, file.fail
     try:
         st = os.stat(file.path)
@@ -161,11 +171,54 @@ def _check_file(file: _MeshFile) -> None:
 
     name = file.path.name
     ext = name.lower().rsplit(".", 1)[-1] if "." in name else ""
+    if not ext:
+        fail(f"mesh file {shown} has no extension: the format is named by it (one of: {_COMMON_FORMATS})")
     if ext not in mesh_formats():
         fail(f"unsupported mesh format {fmt_value('.' + ext)} for {shown} (supported: {_COMMON_FORMATS})")
+    return ext
 
 
-def _read_parts(file: _MeshFile) -> list[tuple]:
+def _read_sources(file: _MeshFile, ext: str, policy: PathPolicy | None):
+    """(the bytes trimesh parses, the checked side files, (glTF JSON, BIN chunk) or None): the
+    file read once (bounded, non-blocking), the files it names read through the policy, and the
+    format checks trimesh lacks (GLB chunk count, binary STL size, OBJ face indices)."""
+    try:
+        data = read_regular_file(file.path, MAX_MESH_FILE_BYTES)
+    except FileRefused as e:            # changed since the stat in _check_file
+        file.fail(f"cannot read mesh file {file.shown}: {e}")
+    side = SideFiles(file.path, policy, MAX_MESH_FILE_BYTES, len(data), file.fail)
+    gltf = None
+    try:
+        if ext == "glb":
+            data, js, bin_chunk = glb_container(data)
+            gltf = (js, bin_chunk)
+        elif ext == "gltf":
+            gltf = (parse_json(data), None)
+    except ValueError as e:
+        file.fail(f"cannot read mesh file {file.shown}: {one_line(e)}")
+    if gltf is not None:
+        for i, uri in external_uris(gltf[0], "buffers"):
+            side.read(uri, f"buffers[{i}].uri", required=True)
+    elif ext == "stl":
+        problem = stl_problem(data)
+        if problem:
+            file.fail(f"mesh file {file.shown} {problem}")
+    elif ext == "obj":
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            text = None                 # trimesh reports it; its resolver holds no side file
+        if text is not None:
+            mtl = obj_mtllib(text)
+            if mtl:
+                side.read(mtl, "mtllib", required=False)
+            problem = obj_index_problem(text)
+            if problem:
+                file.fail(f"mesh file {file.shown}: {problem}")
+    return data, side, gltf
+
+
+def _read_parts(file: _MeshFile, ext: str, data: bytes, side: SideFiles) -> list[tuple]:
     """The file's triangle meshes as (vertices, faces, normals or None, uvs or None) parts in
     float64 / int64, each moved by its node's world matrix; the counts are checked before each
     part's arrays are taken."""
@@ -181,7 +234,8 @@ def _read_parts(file: _MeshFile) -> list[tuple]:
             # warnings would break the one-line error contract; what matters is checked below
             with warnings.catch_warnings(), np.errstate(all="ignore"):
                 warnings.simplefilter("ignore")
-                scene = trimesh.load_scene(str(file.path), process=False)
+                scene = trimesh.load_scene(io.BytesIO(data), file_type=ext, process=False,
+                                           resolver=side.resolver())
         except Exception as e:  # trimesh raises many kinds of errors for bad files
             file.fail(f"cannot read mesh file {file.shown}: {one_line(f'{type(e).__name__}: {e}')}")
 
@@ -237,7 +291,7 @@ def _part(file: _MeshFile, geom, matrix) -> tuple:
     return v, f, vn, uv
 
 
-def _join_parts(file: _MeshFile, parts: list[tuple]) -> MeshData:
+def _join_parts(file: _MeshFile, parts: list[tuple], gltf, side: SideFiles) -> MeshData:
     """The parts as one MeshData: positions refused when not finite in float32, missing or bad
     file normals recomputed, uvs kept when every part has finite ones, glTF uv sets added."""
     counts = np.cumsum([0] + [len(v) for v, _, _, _ in parts])
@@ -269,7 +323,10 @@ def _join_parts(file: _MeshFile, parts: list[tuple]) -> MeshData:
         if not finite_uvs:
             uvs = None
 
-    uvs, uvs2 = _gltf_uv_sets(file.path, len(pos32), uvs)
+    if gltf is not None:
+        uvs, uvs2 = _gltf_uv_sets(gltf, side.files, len(pos32), uvs)
+    else:
+        uvs2 = None
     return MeshData(pos32, normals.astype(np.float32), faces.astype(np.uint32), uvs,
                     have_normals, uvs2)
 
@@ -284,18 +341,17 @@ def _unitize(v):
     return out, ok
 
 
-def _gltf_uv_sets(path: Path, n: int, uvs):
-    """(uvs, uvs2) of a glTF/GLB file of n vertices: TEXCOORD_1 as uvs2, and TEXCOORD_0 where
-    trimesh gave no uvs (it drops them from primitives without a material); (uvs, None) for
-    other formats or where the accessors cannot be read here."""
+def _gltf_uv_sets(gltf: tuple, files: dict, n: int, uvs):
+    """(uvs, uvs2) of a glTF/GLB file of n vertices (``gltf``: its JSON and BIN chunk, ``files``:
+    the checked buffers): TEXCOORD_1 as uvs2, and TEXCOORD_0 where trimesh gave no uvs (it drops
+    them from primitives without a material); uvs2 None where the accessors cannot be read here."""
     uvs2 = None
-    if path.suffix.lower() in (".glb", ".gltf"):
-        try:
-            sets = gltf_texcoords(path)
-        except (OSError, ValueError, KeyError, IndexError, TypeError):
-            sets = None                       # the uv sets are optional: trimesh read the geometry
-        if sets is not None and 1 in sets and len(sets[1]) == n:
-            uvs2 = sets[1]
-        if uvs is None and sets is not None and 0 in sets and len(sets[0]) == n:
-            uvs = sets[0]                     # trimesh drops TEXCOORD_0 from primitives without a material
+    try:
+        sets = gltf_texcoords(gltf[0], gltf[1], files)
+    except (ValueError, KeyError, IndexError, TypeError, AttributeError):
+        sets = None                       # the uv sets are optional: trimesh read the geometry
+    if sets is not None and 1 in sets and len(sets[1]) == n:
+        uvs2 = sets[1]
+    if uvs is None and sets is not None and 0 in sets and len(sets[0]) == n:
+        uvs = sets[0]                     # trimesh drops TEXCOORD_0 from primitives without a material
     return uvs, uvs2

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wgpu_illum.core.paths import PathPolicy
 from wgpu_illum.mesh.data import MeshData
 from wgpu_illum.mesh.lightmap_uv import dilate, lightmap_coverage, with_lightmap_uvs
 from wgpu_illum.mesh.loaders import load_mesh
@@ -38,7 +39,8 @@ class AssetCache:
         if key not in self._items:
             if base_key not in self._items:
                 if obj.mesh is not None:
-                    raw = load_mesh(path, source=src, field=f"objects[{i}].mesh")
+                    raw = load_mesh(path, source=src, field=f"objects[{i}].mesh",
+                                    policy=PathPolicy(scene.base_dir, scene.restrict_paths))
                 else:
                     raw = make_primitive(obj.primitive.kind, obj.primitive.params, source=src,
                                          field=f"objects[{i}].primitive")
