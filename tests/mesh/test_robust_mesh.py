@@ -82,7 +82,7 @@ def test_unused_non_finite_vertex_is_rejected_too(tmp_path):
     ("ply", 4, "face index out of range: indices must be in [0, 3] (got 4)"),
     ("ply", -1, "face index out of range"),
     ("off", 9, ""),
-    ("obj", 9, "cannot read mesh file"),               # trimesh's own IndexError, on one line
+    ("obj", 9, "line 9: face vertex index 10 is out of range: the file has 4 vertices"),
 ])
 def test_indices_out_of_range_are_rejected(tmp_path, fmt, index, fragment):
     msg = error(write(tmp_path, f"m.{fmt}", write_mesh(fmt, TETRA_V, TETRA_F + [(0, 1, index)])))

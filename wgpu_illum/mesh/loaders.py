@@ -14,7 +14,23 @@ file missing / a folder / a FIFO,  rejected: ``mesh file not found: P`` / ``mesh
 device or socket / unreadable      file: P`` (``(a FIFO)``...) / ``cannot access mesh file P: REASON``
 file larger than 1 GiB             rejected from its size, before reading: ``mesh file P is too
                                    large: N bytes (at most 1073741824)``
-unknown extension                  rejected: ``unsupported mesh format '.x' for P``
+unknown / no extension             rejected: ``unsupported mesh format '.x' for P (supported: ...)``
+                                   / ``mesh file P has no extension: ... (one of: obj, ...)``
+files the mesh names (glTF         read before trimesh parses, resolved against the mesh's folder
+``buffers[].uri``, OBJ ``mtllib``) through the scene's PathPolicy (restricted: inside the scene
+                                   folder, else ``mesh file P: buffers[1].uri 'U' resolves to R,
+                                   outside F: ...``); a folder, FIFO, device or socket is refused
+                                   in every mode (``...: not a regular file (a FIFO)``); the mesh
+                                   and its files share the 1 GiB cap; at most 64 named; a missing
+                                   buffer is an error, a missing .mtl is skipped (as trimesh did);
+                                   trimesh sees only these bytes (mesh/sidefiles.py)
+images (glTF ``images[].uri``,     never read (the renderer's textures come from the scene)
+.mtl ``map_*``)
+GLB with more than 16 chunks, a    rejected before trimesh walks the chunks: ``cannot read mesh
+chunk past the end, a lying length file P: GLB has more than 16 chunks ...``
+binary STL whose triangle count    rejected: ``mesh file P is neither a binary STL (its header
+does not match its size            declares N triangles, which take 84 + 50 x N = B bytes, and the
+                                   file has S) nor ASCII STL text (byte 0x.. at offset K)``
 unparsable (truncated, garbage,    rejected: ``cannot read mesh file P: ERROR`` (trimesh's error on
 lying header counts)               one line); a file that parses to nothing is "no triangles"; a
                                    header declaring more faces than the file holds reads those
@@ -26,8 +42,10 @@ float32 (> 3.4e38)                 (NaN, Inf or beyond float32), first: vertex K
                                    also when no face uses it; trimesh's OBJ reader drops vertices
                                    that no face uses)
 face index out of range or         rejected: ``... has a face index out of range: indices must be
-negative                           in [0, n-1] (got K)`` (PLY, OFF); for OBJ trimesh's own error:
-                                   ``cannot read mesh file P: IndexError: ...``
+negative                           in [0, n-1] (got K)`` (PLY, OFF); OBJ, before trimesh (which
+                                   wraps 0 to the last vertex): ``mesh file P: line L: face index 0
+                                   (vertex): OBJ indices count from 1`` / ``line L: face vertex
+                                   index K is out of range: the file has n vertices ...``
 more vertices than a 32-bit index  rejected from the counts, before the arrays are concatenated:
 can address (> 4294967295)         ``... has N vertices; a 32-bit index addresses at most
                                    4294967295``

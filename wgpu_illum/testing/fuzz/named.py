@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import struct
 
 from wgpu_illum.testing.fuzz.files import TETRA_F, TETRA_V, Case, write_mesh
 from wgpu_illum.testing.fuzz.runner import run_case
@@ -28,6 +29,13 @@ def _mesh_scene(path: str, data: bytes | None = None, special: str | None = None
     files = {path: data} if data is not None else {}
     return _toml(f'[[objects]]\nmesh = {json.dumps(path)}\n{extra}', files=files,
                  special={path: special} if special else {})
+
+
+def _glb_padded(chunks: int) -> bytes:
+    """A GLB of a JSON chunk followed by ``chunks - 1`` empty ones."""
+    js = json.dumps({"asset": {"version": "2.0"}}).encode().ljust(28)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + bytes(8) * (chunks - 1)
+    return b"glTF" + struct.pack("<II", 2, 12 + len(body)) + body
 
 
 def _file_cases() -> list[tuple[str, Case, str]]:
@@ -124,7 +132,19 @@ def _mesh_cases() -> list[tuple[str, Case, str]]:
         ("mesh index out of range (PLY)", _mesh_scene("m.ply", write_mesh("ply", TETRA_V, TETRA_F + [(0, 1, 7)])),
          "has a face index out of range: indices must be in [0, 3] (got 7)"),
         ("mesh index out of range (OBJ)", _mesh_scene("m.obj", write_mesh("obj", TETRA_V, TETRA_F + [(0, 1, 7)])),
-         "cannot read mesh file"),
+         "line 9: face vertex index 8 is out of range: the file has 4 vertices"),
+        ("mesh OBJ face index 0", _mesh_scene("m.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"),
+         "line 4: face index 0 (vertex): OBJ indices count from 1"),
+        ("mesh OBJ mtllib is a FIFO", Case("named", "toml", b'[[objects]]\nmesh = "m.obj"\n',
+                                          files={"m.obj": b"mtllib m.mtl\n" + _OBJ}, special={"m.mtl": "fifo"}),
+         "m.mtl): not a regular file (a FIFO)"),
+        ("mesh glTF buffer /dev/zero", _mesh_scene("m.gltf", json.dumps({"asset": {"version": "2.0"}, "buffers": [
+            {"uri": "/dev/zero", "byteLength": 8}]}).encode()),
+         "buffers[0].uri '/dev/zero' (/dev/zero): not a regular file (a device)"),
+        ("mesh GLB of 17 empty chunks", _mesh_scene("m.glb", _glb_padded(17)), "GLB has more than 16 chunks"),
+        ("mesh binary STL claims 2**32-1 triangles", _mesh_scene("m.stl", bytes(80) + b"\xff" * 54),
+         "is neither a binary STL (its header declares 4294967295 triangles"),
+        ("mesh without extension", _mesh_scene("mesh", _OBJ), "has no extension: the format is named by it (one of: obj,"),
         ("mesh without faces", _mesh_scene("m.off", write_mesh("off", TETRA_V, [])), "mesh file contains no triangles"),
         ("empty mesh file", _mesh_scene("m.obj", b""), "mesh file contains no triangles"),
         ("garbage mesh file", _mesh_scene("m.ply", b"\x00\xffgarbage" * 10), "cannot read mesh file"),
