@@ -151,6 +151,12 @@ REJECTED_BY = {
     'mesh vertex 1e39 (beyond float32)': 'mesh',
     'mesh index out of range (PLY)': 'mesh',
     'mesh index out of range (OBJ)': 'mesh',
+    'mesh OBJ face index 0': 'mesh',
+    'mesh OBJ mtllib is a FIFO': 'mesh',
+    'mesh glTF buffer /dev/zero': 'mesh',
+    'mesh GLB of 17 empty chunks': 'mesh',
+    'mesh binary STL claims 2**32-1 triangles': 'mesh',
+    'mesh without extension': 'mesh',
     'mesh without faces': 'mesh',
     'empty mesh file': 'mesh',
     'garbage mesh file': 'mesh',
@@ -189,7 +195,7 @@ def _rejected_by(case, expected: str, tmp_path: Path) -> str:
 
 def test_every_named_bad_input_is_rejected_by_the_schema_the_checks_or_the_file_level(tmp_path):
     got = {what: _rejected_by(case, expected, tmp_path) for what, case, expected in named_cases()}
-    assert len(got) == 72
+    assert len(got) == 78
     assert got == REJECTED_BY
 
 
