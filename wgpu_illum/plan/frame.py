@@ -304,7 +304,7 @@ def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_textur
                          f"'{obj.material}') on one object are not supported together (the subdivided mesh "
                          "has no light-map uvs)")
     if lm is not None:
-        a.mesh, a.mesh_key = assets.lightmap_mesh(key, mesh)
+        a.mesh, a.mesh_key = assets.lightmap_mesh(key, mesh, src, f"objects[{i}]")
         lkey, limg = assets.image(scene, f"materials.{obj.material}.lightmap.path", lm)
         a.lightmap = LightMapPlan(lkey + (a.mesh_key, lm.margin),
                                   assets.dilated(lkey, limg, a.mesh_key, a.mesh, lm.margin), lm.mode)
