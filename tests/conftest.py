@@ -12,6 +12,8 @@ included (2 cores, lavapipe): ``make test-quick`` (``pytest -m "not slow"``) is 
 import os
 
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+# the light-map uv disk cache of this test session: a fresh folder, never the user's ~/.cache
+os.environ["WGPU_ILLUM_CACHE_DIR"] = __import__("tempfile").mkdtemp(prefix="wgpu-illum-test-cache-")
 
 import pytest  # noqa: E402
 
