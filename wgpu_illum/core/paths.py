@@ -41,7 +41,13 @@ class PathPolicy:
 
 
 class FileRefused(Exception):
-    """A file that :func:`read_regular_file` does not read; ``str()`` is the one-line reason."""
+    """A file that :func:`read_regular_file` does not read; ``str()`` is the one-line reason.
+    ``kind`` says which: "missing", "folder", "special" (FIFO, device, socket), "size" (with
+    ``size``, or None when it grew while read) or "os" (the system's reason)."""
+
+    def __init__(self, reason: str, kind: str = "os", size: int | None = None):
+        super().__init__(reason)
+        self.kind, self.size = kind, size
 
 
 def read_regular_file(path: Path, limit: int) -> bytes:
@@ -53,17 +59,18 @@ def read_regular_file(path: Path, limit: int) -> bytes:
     try:
         fd = os.open(path, flags)
     except FileNotFoundError:
-        raise FileRefused("not found") from None
+        raise FileRefused("not found", "missing") from None
     except IsADirectoryError:
-        raise FileRefused("not a regular file (a folder)") from None
+        raise FileRefused("not a regular file (a folder)", "folder") from None
     except (OSError, ValueError) as e:          # ValueError: a NUL in the name
         raise FileRefused(" ".join(str(getattr(e, "strerror", None) or e).split())) from None
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            raise FileRefused(f"not a regular file ({file_kind(st.st_mode)})")
+            kind = "folder" if stat.S_ISDIR(st.st_mode) else "special"
+            raise FileRefused(f"not a regular file ({file_kind(st.st_mode)})", kind)
         if st.st_size > limit:
-            raise FileRefused(f"too large: {st.st_size} bytes (at most {limit})")
+            raise FileRefused(f"too large: {st.st_size} bytes (at most {limit})", "size", st.st_size)
         chunks, size = [], 0
         while size <= limit:
             chunk = os.read(fd, min(1 << 24, limit + 1 - size))
@@ -72,7 +79,7 @@ def read_regular_file(path: Path, limit: int) -> bytes:
             chunks.append(chunk)
             size += len(chunk)
         if size > limit:
-            raise FileRefused(f"too large: more than {limit} bytes (it grew while read)")
+            raise FileRefused(f"too large: more than {limit} bytes (it grew while read)", "size")
         return b"".join(chunks)
     except OSError as e:
         raise FileRefused(" ".join(str(e.strerror or e).split())) from None

@@ -31,12 +31,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import stat
 import tomllib
 from pathlib import Path
 
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.core.text import file_kind, fmt_value, one_line
+from wgpu_illum.core.paths import FileRefused, read_regular_file
+from wgpu_illum.core.text import fmt_value, one_line
 from wgpu_illum.scene.model import Scene
 from wgpu_illum.scene.read import scene_from_dict
 
@@ -102,40 +102,24 @@ MAX_SCENE_BYTES = 16 * 2**20
 
 
 def _read_scene_bytes(path: Path, source: str) -> bytes:
-    """The file's bytes: a regular file of at most MAX_SCENE_BYTES.  Opened non-blocking, so a
-    FIFO is refused instead of waited on; a folder, device or socket is refused before reading."""
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
+    """The file's bytes: a regular file of at most MAX_SCENE_BYTES (core/paths.py
+    ``read_regular_file``: opened non-blocking, so a FIFO is refused instead of waited on; a folder,
+    device or socket is refused before reading), or the InputError that says why not."""
     try:
-        fd = os.open(path, flags)
-    except FileNotFoundError:
-        raise InputError(source, None, "file not found") from None
-    except IsADirectoryError:
-        raise InputError(source, None, "is a directory, not a scene file") from None
-    except (OSError, ValueError) as e:          # ValueError: a NUL in the name
-        raise InputError(source, None, f"cannot read: {one_line(getattr(e, 'strerror', None) or e)}") from None
-    try:
-        st = os.fstat(fd)
-        if stat.S_ISDIR(st.st_mode):
-            raise InputError(source, None, "is a directory, not a scene file")
-        if not stat.S_ISREG(st.st_mode):
-            raise InputError(source, None, f"not a regular file ({file_kind(st.st_mode)})")
-        if st.st_size > MAX_SCENE_BYTES:
-            raise InputError(source, None, f"file too large: {st.st_size} bytes (at most "
-                             f"{MAX_SCENE_BYTES} bytes)")
-        chunks, size = [], 0
-        while size <= MAX_SCENE_BYTES:
-            chunk = os.read(fd, min(1 << 20, MAX_SCENE_BYTES + 1 - size))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-        if size > MAX_SCENE_BYTES:
-            raise InputError(source, None, f"file too large: more than {MAX_SCENE_BYTES} bytes")
-        return b"".join(chunks)
-    except OSError as e:
-        raise InputError(source, None, f"cannot read: {one_line(e.strerror or e)}") from None
-    finally:
-        os.close(fd)
+        return read_regular_file(path, MAX_SCENE_BYTES)
+    except FileRefused as e:
+        if e.kind == "missing":
+            why = "file not found"
+        elif e.kind == "folder":
+            why = "is a directory, not a scene file"
+        elif e.kind == "size":
+            why = (f"file too large: {e.size} bytes (at most {MAX_SCENE_BYTES} bytes)" if e.size is not None
+                   else f"file too large: more than {MAX_SCENE_BYTES} bytes")
+        elif e.kind == "special":
+            why = str(e)
+        else:
+            why = f"cannot read: {e}"
+        raise InputError(source, None, why) from None
 
 
 def parse_scene_bytes(raw: bytes, suffix: str, source: str) -> dict:
