@@ -1,7 +1,8 @@
 """Textures on the GPU: upload, mip levels built on the GPU, filtered lookups, cube maps.
 
 A texture is rgba32float with a full mip chain, level k+1 made from level k by ``cs_downsample``
-(wgsl/cs_mipmap.wgsl); lookups filter explicitly (wgsl/textures.wgsl).  Decoding image files is
+(wgsl/cs_mipmap.wgsl); lookups filter explicitly (wgsl/textures.wgsl).  Level 0 is uploaded from
+the image as stored (8-bit, 16-bit, half), converted to float32 band by band on the way.  Decoding image files is
 :mod:`wgpu_illum.images.read`'s.
 """
 
@@ -15,26 +16,48 @@ from wgpu_illum.core.enums import FILTERS, WRAP_MODES
 from wgpu_illum.gpu import bindings
 
 
-class GpuTexture:
-    """An rgba32float texture with mip levels (built on the GPU) and its CPU copy of level 0."""
+# Level 0 is uploaded in bands of rows of at most this many float32 bytes, each converted from the
+# stored texels (images.read.Texels.rows) just before its write and flushed with a submit, so that
+# neither a float copy of the image nor the queue's staging copies of it exist at once.
+UPLOAD_BAND_BYTES = 16 << 20
 
-    def __init__(self, ctx, rgba: np.ndarray, mipmaps: bool = True, label: str = "texture"):
+
+class GpuTexture:
+    """An rgba32float texture with mip levels (built on the GPU), from linear float32 RGBA or from
+    an image as stored (images.read.Texels: anything with ``shape`` and ``rows(y0, y1)``)."""
+
+    def __init__(self, ctx, image, mipmaps: bool = True, label: str = "texture"):
         wgpu = ctx.wgpu
         T = wgpu.TextureUsage
         self.ctx = ctx
-        h, w = rgba.shape[:2]
+        h, w = image.shape[:2]
         self.size = (w, h)
         self.levels = mip_count(w, h) if mipmaps else 1
-        self.level0 = np.ascontiguousarray(rgba, dtype=np.float32)
+        self.image = image if hasattr(image, "rows") else np.ascontiguousarray(image, dtype=np.float32)
         self.texture = ctx.device.create_texture(size=(w, h, 1), format="rgba32float", mip_level_count=self.levels,
                                                  usage=T.TEXTURE_BINDING | T.STORAGE_BINDING | T.COPY_DST | T.COPY_SRC,
                                                  label=label)
         ctx.counters["textures"] += 1
-        ctx.queue.write_texture({"texture": self.texture, "mip_level": 0, "origin": (0, 0, 0)}, self.level0.tobytes(),
-                                {"offset": 0, "bytes_per_row": 16 * w, "rows_per_image": h}, (w, h, 1))
+        band = max(1, UPLOAD_BAND_BYTES // (16 * w))
+        for y in range(0, h, band):
+            rows = self._rows(y, min(h, y + band))
+            ctx.queue.write_texture({"texture": self.texture, "mip_level": 0, "origin": (0, y, 0)}, rows,
+                                    {"offset": 0, "bytes_per_row": 16 * w, "rows_per_image": rows.shape[0]},
+                                    (w, rows.shape[0], 1))
+            if h > band:
+                ctx.queue.submit([])         # the queue's staging copy of this band is released
         if self.levels > 1:
             self._build_mips()
         self.view = self.texture.create_view()
+
+    def _rows(self, y0: int, y1: int) -> np.ndarray:
+        im = self.image
+        return np.ascontiguousarray(im.rows(y0, y1) if hasattr(im, "rows") else im[y0:y1])
+
+    @property
+    def level0(self) -> np.ndarray:
+        """Level 0 as linear float32 RGBA (on the CPU; decoded from the stored texels on demand)."""
+        return self._rows(0, self.size[1])
 
     def _build_mips(self):
         ctx = self.ctx

@@ -1,28 +1,126 @@
 """Texture images on the CPU: loading (OpenImageIO), colour spaces, cube-map layouts.
 
-Images are decoded to linear float on the CPU: 8- and 16-bit PNG/JPEG (and anything whose
-metadata says sRGB) through the IEC 61966-2-1 curve, EXR and HDR as stored (linear).  The size and
-channel count are checked from the header, before any pixel is decoded or memory allocated.  The
-GPU side of textures (upload, mip levels, cube conversion) is :mod:`wgpu_illum.gpu.textures`.
+Images are decoded at the precision the file stores (:class:`Texels`): 8- and 16-bit integer
+files stay integers, with a table of their linear float32 values (sRGB through the IEC 61966-2-1
+curve, computed once per code in float64 exactly as a per-texel decode would), half-float EXRs stay
+half, float files float32.  ``Texels.rows`` gives linear float32 rows on demand, so the GPU upload
+(:mod:`wgpu_illum.gpu.textures`) converts band by band and no float copy of a large image exists on
+the CPU.  Before any texel is decoded the header is checked: the size, the channel count and the
+memory the image needs (:func:`decode_bytes`, against :func:`image_budget`); after decoding, the
+texel range of the map kind (:data:`TEXEL_RANGES`).
 """
 
 from __future__ import annotations
 
+import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from wgpu_illum.core.enums import COLORSPACES
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.text import fmt_number
 from wgpu_illum.images.codec import c_stderr_captured, check_regular_file
 from wgpu_illum.images.color import srgb_to_linear
 
 LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
 
+# The memory one image may take, every copy counted (decode_bytes), in MiB; the environment
+# variable overrides it.  2048 admits an 8192x8192 texture (256 MiB stored as uint8 RGBA + 1365 MiB
+# of rgba32float mip chain on the GPU, which on lavapipe is host memory) and a 4096 cube from an
+# equirectangular image (1536 MiB); a 16384x16384 PNG (6.3 GiB) is refused from its header.
+IMAGE_BUDGET_ENV = "WGPU_ILLUM_IMAGE_BUDGET_MIB"
+IMAGE_BUDGET_MIB = 2048
+# GPU bytes per level-0 texel: rgba32float with a full mip chain (4/3 of level 0; an upper bound
+# for the maps uploaded without mip levels).
+GPU_BYTES_PER_TEXEL = 16 * 4 / 3
 
-def _decode(oiio, p: Path, src, field, max_size: int):
-    """(texels as float, spec, stored as integers?) of the file's first subimage, its size and
-    channel count checked from the header before any texel is decoded."""
+# The texels each map kind accepts (every channel), so that the output stays finite.  With every
+# scene cap at its maximum (docs/scene-format.md "Limits": k_d, k_s <= 1e9, a light's colour x
+# intensity <= 1e18, f_rad <= 1e6 (core.constants.ATTEN_DENOM_MIN), 1024 lights) the diffuse and
+# the specular sums are each <= 1024 x 1e9 x 1e18 x 1e6 = 1.02e36; a base texel t multiplies the
+# diffuse (and ambient) sum, so t x 1.02e36 + 1.02e36 + ... stays below f32's 3.4e38 for t <= 330:
+# base textures take [0, 256].  Light maps and environments are radiances: [0, 1e9], the cap of
+# every colour and intensity (scene.declaration.MAX_RADIANCE).  Heights (bump and displacement
+# maps) may be negative: [-1e6, 1e6], the range of their `scale`, keeps a displacement
+# (scale x height <= 1e12) far inside f32 and a bump's perturbed normal normalisable.
+TEXEL_RANGES = {"texture": (0.0, 256.0), "lightmap": (0.0, 1e9), "env": (0.0, 1e9), "height": (-1e6, 1e6)}
+TEXEL_WHAT = {"texture": "base texture", "lightmap": "light map", "env": "environment map",
+              "height": "bump or displacement map"}
+_STORED = {"uint8": np.uint8, "uint16": np.uint16, "half": np.float16}
+_BAND_BYTES = 16 << 20            # float64 rows decoded at a time for an sRGB float image
+
+
+def image_budget() -> tuple[int, str]:
+    """(bytes, where the value came from) of the per-image memory budget."""
+    raw = os.environ.get(IMAGE_BUDGET_ENV)
+    if raw is None:
+        return IMAGE_BUDGET_MIB << 20, "the default"
+    try:
+        mib = float(raw)
+    except ValueError:
+        mib = -1.0
+    if not (mib > 0 and np.isfinite(mib)):
+        raise InputError(IMAGE_BUDGET_ENV, None, f"must be a positive number of MiB (got {raw!r})")
+    return int(mib * (1 << 20)), IMAGE_BUDGET_ENV
+
+
+def decode_bytes(w: int, h: int, nc: int, itemsize: int, compact: bool, extra: int = 0) -> int:
+    """The memory an image takes, every stage that holds a copy: OpenImageIO's read (nc channels
+    as stored), the RGBA expansion (when nc < 4), the linear float32 copy (unless kept compact),
+    the GPU texture with its mip levels; plus ``extra`` (an environment's cube)."""
+    per = nc * itemsize + (4 * itemsize if nc < 4 else 0) + (0 if compact else 16) + GPU_BYTES_PER_TEXEL
+    return int(w * h * per) + extra
+
+
+@dataclass
+class Texels:
+    """An image as stored: (h, w, 4) RGBA ``data`` (uint8, uint16, float16 or float32) and, for
+    integer data, ``lut``: (2, 2^bits) float32 linear values of each code, colour and alpha."""
+
+    data: np.ndarray
+    lut: np.ndarray | None = None
+
+    @property
+    def shape(self) -> tuple:
+        return self.data.shape
+
+    @property
+    def nbytes(self) -> int:
+        return self.data.nbytes
+
+    def rows(self, y0: int, y1: int) -> np.ndarray:
+        """Rows [y0, y1) as linear float32 RGBA."""
+        d = self.data[y0:y1]
+        if self.lut is None:
+            return d.astype(np.float32)
+        out = np.empty(d.shape, np.float32)
+        out[..., :3] = self.lut[0][d[..., :3]]
+        out[..., 3] = self.lut[1][d[..., 3]]
+        return out
+
+    def linear(self) -> np.ndarray:
+        """The whole image as linear float32 RGBA (what load_image returns)."""
+        return self.rows(0, self.data.shape[0])
+
+    def astype(self, dtype) -> np.ndarray:
+        return self.linear().astype(dtype, copy=False)
+
+    def __array__(self, dtype=None, copy=None):
+        a = self.linear()
+        return a if dtype is None else a.astype(dtype, copy=False)
+
+
+def _stored_format(oiio, spec) -> str:
+    """The OpenImageIO type name the texels are read as: uint8, uint16 and half as stored,
+    anything else as float."""
+    return {oiio.UINT8: "uint8", oiio.UINT16: "uint16", oiio.HALF: "half"}.get(spec.format.basetype, "float")
+
+
+def _decode(oiio, p: Path, src, field, max_size: int, compact: bool, extra: int):
+    """(texels as stored, spec, stored format) of the file's first subimage, its size, channel
+    count and memory checked from the header before any texel is decoded."""
     cfg = oiio.ImageSpec()
     cfg.attribute("oiio:UnassociatedAlpha", 1)
     inp = oiio.ImageInput.open(str(p), cfg)
@@ -37,19 +135,79 @@ def _decode(oiio, p: Path, src, field, max_size: int):
                                          "(the device's maximum texture size)")
         if nc not in (1, 2, 3, 4):
             raise InputError(src, field, f"image {p.name} has {nc} channels; 1 (grey), 2 (grey+alpha), 3 (RGB) or 4 (RGBA) supported")
-        data = inp.read_image(0, 0, 0, nc, "float")
+        fmt = _stored_format(oiio, spec)
+        need = decode_bytes(w, h, nc, np.dtype(_STORED.get(fmt, np.float32)).itemsize, compact, extra)
+        budget, origin = image_budget()
+        if need > budget:
+            raise InputError(src, field, f"image {p.name} is {w}x{h}: decoding needs {-(-need >> 20)} MiB, over "
+                             f"the budget of {budget >> 20} MiB ({origin}; raise it with {IMAGE_BUDGET_ENV}=<MiB>)")
+        data = inp.read_image(0, 0, 0, nc, fmt)
         if data is None:
             err = inp.geterror() or oiio.geterror()
             raise InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
-        is_int = spec.format.basetype in (oiio.UINT8, oiio.UINT16, oiio.INT8, oiio.INT16)
-        return data, spec, is_int
+        return np.asarray(data).reshape(h, w, nc), spec, fmt
     finally:
         inp.close()
 
 
-def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384) -> np.ndarray:
-    """(H, W, 4) float32 linear RGBA.  InputError (naming ``source`` and ``field``) for a missing,
-    unreadable, truncated or oversized file, or an unsupported channel count."""
+def _rgba(d: np.ndarray, one) -> np.ndarray:
+    """(h, w, 4) RGBA of (h, w, nc) texels in their own dtype: grey to RGB, alpha ``one`` where
+    the file has none."""
+    h, w, nc = d.shape
+    if nc == 4:
+        return np.ascontiguousarray(d)
+    out = np.empty((h, w, 4), d.dtype)
+    out[..., :3] = d[..., :1] if nc < 3 else d[..., :3]
+    out[..., 3] = d[..., 1] if nc == 2 else one
+    return out
+
+
+_TABLES: dict = {}
+
+
+def code_table(fmt: str, srgb: bool) -> np.ndarray:
+    """(2, 2^bits) float32: the linear colour and the alpha of every code of an integer format,
+    each exactly what decoding a texel of that code gives: OpenImageIO's own conversion to float
+    (it is not u / 255 rounded), then in float64 the sRGB curve (colour only), then float32."""
+    key = (fmt, srgb)
+    if key not in _TABLES:
+        import OpenImageIO as oiio
+        n = 1 << (8 * np.dtype(_STORED[fmt]).itemsize)
+        buf = oiio.ImageBuf(oiio.ImageSpec(n, 1, 1, fmt))
+        buf.set_pixels(oiio.ROI(0, n, 0, 1, 0, 1, 0, 1), np.arange(n, dtype=_STORED[fmt]).reshape(1, n, 1))
+        v = np.asarray(buf.get_pixels(oiio.FLOAT), np.float64).ravel()
+        colour = srgb_to_linear(np.clip(v, 0, 1)) if srgb else v
+        _TABLES[key] = np.stack([colour, v]).astype(np.float32)
+    return _TABLES[key]
+
+
+def _srgb_decoded(rgba: np.ndarray) -> np.ndarray:
+    """Float RGBA with its colour decoded from sRGB (clipped to [0, 1], the curve in float64),
+    in bands of rows so the float64 temporaries stay small; float32."""
+    out = rgba if rgba.dtype == np.float32 else rgba.astype(np.float32)
+    band = max(1, _BAND_BYTES // (rgba.shape[1] * 3 * 8))
+    for y in range(0, rgba.shape[0], band):
+        out[y:y + band, :, :3] = srgb_to_linear(np.clip(rgba[y:y + band, :, :3].astype(np.float64), 0, 1))
+    return out
+
+
+def _check_range(tex: Texels, kind: str, name: str, src, field) -> None:
+    """InputError unless every texel is within TEXEL_RANGES[kind]."""
+    lo_ok, hi_ok = TEXEL_RANGES[kind]
+    vals = tex.lut if tex.lut is not None else tex.data
+    lo, hi = float(vals.min()), float(vals.max())
+    if lo < lo_ok or hi > hi_ok:
+        raise InputError(src, field, f"image {name} has texels in [{fmt_number(lo)}, {fmt_number(hi)}]; a "
+                         f"{TEXEL_WHAT[kind]}'s must be in [{fmt_number(lo_ok)}, {fmt_number(hi_ok)}] "
+                         "(the range that keeps the output finite)")
+
+
+def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384,
+                 kind: str = "texture", compact: bool = True, extra_bytes: int = 0) -> Texels:
+    """The image as stored (:class:`Texels`).  InputError (naming ``source`` and ``field``) for a
+    missing, unreadable, truncated or oversized file, an unsupported channel count, more memory
+    than the budget (``compact``: no float copy is made; ``extra_bytes``: what a derived texture
+    adds), NaN or Inf texels, or texels outside TEXEL_RANGES[kind]."""
     import OpenImageIO as oiio
     p = Path(path)
     src = source or str(p)
@@ -57,28 +215,31 @@ def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_s
         raise InputError(src, field, f"colorspace must be one of {', '.join(COLORSPACES)} (got {colorspace!r})")
     check_regular_file(p, src, field)
     with c_stderr_captured():                        # libpng's own error lines stay off stderr
-        data, spec, is_int = _decode(oiio, p, src, field, max_size)
-    h, w, nc = spec.height, spec.width, spec.nchannels
+        data, spec, fmt = _decode(oiio, p, src, field, max_size, compact, extra_bytes)
     cs = str(spec.getattribute("oiio:ColorSpace") or "").lower()
-    img = np.asarray(data, dtype=np.float64).reshape(h, w, nc)
-    if not np.isfinite(img).all():
-        raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")
+    is_int = spec.format.basetype in (oiio.UINT8, oiio.UINT16, oiio.INT8, oiio.INT16)
     if colorspace == "auto":
         srgb = ("srgb" in cs) or (is_int and p.suffix.lower() not in LINEAR_EXTENSIONS and "lin" not in cs)
     else:
         srgb = colorspace == "srgb"
-    rgba = np.ones((h, w, 4))
-    if nc in (1, 2):
-        rgba[..., :3] = img[..., :1]
-        if nc == 2:
-            rgba[..., 3] = img[..., 1]
+    if fmt in ("uint8", "uint16"):
+        tex = Texels(_rgba(data, np.iinfo(data.dtype).max), code_table(fmt, srgb))
     else:
-        rgba[..., :3] = img[..., :3]
-        if nc == 4:
-            rgba[..., 3] = img[..., 3]
-    if srgb:
-        rgba[..., :3] = srgb_to_linear(np.clip(rgba[..., :3], 0, 1))
-    return rgba.astype(np.float32)
+        if not (np.isfinite(data.min()) and np.isfinite(data.max())):     # (min and max propagate NaN)
+            raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")
+        rgba = _rgba(data, 1.0)
+        tex = Texels(_srgb_decoded(rgba) if srgb else rgba)
+    del data
+    _check_range(tex, kind, p.name, src, field)
+    return tex
+
+
+def load_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384,
+               kind: str = "texture", extra_bytes: int = 0) -> np.ndarray:
+    """(H, W, 4) float32 linear RGBA: :func:`decode_image`'s texels, decoded (the budget counts
+    the float copy)."""
+    return decode_image(path, colorspace, source=source, field=field, max_size=max_size, kind=kind,
+                        compact=False, extra_bytes=extra_bytes).linear()
 
 
 # Cross layouts, in face-size cells (column, row); each cell holds the face as the face table
@@ -115,8 +276,35 @@ def faces_to_cross(faces: np.ndarray, vertical: bool = False) -> np.ndarray:
     return out
 
 
+
+def cube_bytes(n: int) -> int:
+    """GPU bytes of an n x n cube map (six rgba32float layers, no mip levels)."""
+    return 6 * n * n * 16
+
+
+def cube_paths(env, scene, field: str) -> list:
+    """The resolved files of an EnvMap: six faces, a cross or an equirectangular image."""
+    if env.faces:
+        return [scene.resolve_path(f, field=f"{field}.faces[{k}]") for k, f in enumerate(env.faces)]
+    if getattr(env, "cross", None) is not None:
+        return [scene.resolve_path(env.cross, field=f"{field}.cross")]
+    return [scene.resolve_path(env.equirect, field=f"{field}.equirect")]
+
+
+def cube_key(env, scene, field: str) -> tuple:
+    """What defines an EnvMap's cube: its files and colour space, and for an equirectangular
+    image the cube's size (materials with equal keys share one conversion and one GPU cube)."""
+    paths = tuple(str(p) for p in cube_paths(env, scene, field))
+    if env.faces:
+        return ("cube",) + paths + (env.colorspace,)
+    if getattr(env, "cross", None) is not None:
+        return ("cross",) + paths + (env.colorspace,)
+    return ("equirect",) + paths + (env.colorspace, int(env.size))
+
 def load_cube(env, scene, field: str, max_size: int = 16384):
-    """(key, faces (6, n, n, 4) | None, equirect (h, w, 4) | None) of an EnvMap, checked before GPU work."""
+    """(key, faces (6, n, n, 4) | None, equirect (h, w, 4) | None) of an EnvMap, checked before GPU
+    work (environment texels: TEXEL_RANGES["env"]; the budget counts the cube an equirectangular
+    image becomes)."""
     src = scene.source or "<scene>"
     if env.faces:
         if len(env.faces) != 6:
@@ -124,17 +312,18 @@ def load_cube(env, scene, field: str, max_size: int = 16384):
         imgs = []
         for k, f in enumerate(env.faces):
             p = scene.resolve_path(f, field=f"{field}.faces[{k}]")
-            imgs.append(load_image(p, env.colorspace, source=src, field=f"{field}.faces[{k}]", max_size=max_size))
+            imgs.append(load_image(p, env.colorspace, source=src, field=f"{field}.faces[{k}]", max_size=max_size,
+                                   kind="env"))
         shapes = {im.shape[:2] for im in imgs}
         if len(shapes) != 1 or imgs[0].shape[0] != imgs[0].shape[1]:
             raise InputError(src, f"{field}.faces", "cube faces must be square and all the same size "
                              f"(got {', '.join(f'{s[1]}x{s[0]}' for s in (im.shape[:2] for im in imgs))})")
-        key = ("cube",) + tuple(str(scene.resolve_path(f)) for f in env.faces) + (env.colorspace,)
-        return key, np.stack(imgs), None
+        return cube_key(env, scene, field), np.stack(imgs), None
     if getattr(env, "cross", None) is not None:
         p = scene.resolve_path(env.cross, field=f"{field}.cross")
-        img = load_image(p, env.colorspace, source=src, field=f"{field}.cross", max_size=max_size)
-        return ("cross", str(p), env.colorspace), cross_to_faces(img, src, f"{field}.cross"), None
+        img = load_image(p, env.colorspace, source=src, field=f"{field}.cross", max_size=max_size, kind="env")
+        return cube_key(env, scene, field), cross_to_faces(img, src, f"{field}.cross"), None
     p = scene.resolve_path(env.equirect, field=f"{field}.equirect")
-    img = load_image(p, env.colorspace, source=src, field=f"{field}.equirect", max_size=max_size)
-    return ("equirect", str(p), env.colorspace, int(env.size)), None, img
+    img = load_image(p, env.colorspace, source=src, field=f"{field}.equirect", max_size=max_size, kind="env",
+                     extra_bytes=cube_bytes(int(env.size)))
+    return cube_key(env, scene, field), None, img

@@ -281,8 +281,7 @@ def load_assets(scene: Scene, assets: AssetCache, max_texture: int = 16384) -> t
     objects = [load_object_assets(scene, i, obj, assets, max_texture) for i, obj in enumerate(scene.objects)]
     background = None
     if getattr(scene, "background_env", None) is not None:
-        from wgpu_illum.images.read import load_cube
-        bkey, bfaces, beq = load_cube(scene.background_env, scene, "background_env", max_texture)
+        bkey, bfaces, beq = assets.cube(scene, scene.background_env, "background_env", max_texture)
         background = EnvPlan(bkey, bfaces, beq, int(scene.background_env.size))
     return objects, background
 
@@ -319,11 +318,10 @@ def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_textur
         a.bump = _load_bump(scene, i, obj, material.bump, a.mesh, assets)
     e = getattr(material, "env", None)
     if e is not None:
-        from wgpu_illum.images.read import load_cube
         if obj.shading != "phong":
             raise InputError(src, f"objects[{i}].shading", "an environment map needs shading = 'phong' "
                              f"(per-vertex reflections smear it; material '{obj.material}') (got {obj.shading!r})")
-        ekey, faces, eq = load_cube(e, scene, f"materials.{obj.material}.env", max_texture)
+        ekey, faces, eq = assets.cube(scene, e, f"materials.{obj.material}.env", max_texture)
         a.env = EnvPlan(ekey, faces, eq, int(e.size))
     return a
 
