@@ -20,7 +20,6 @@ import numpy as np
 
 from wgpu_illum.core.enums import COLORSPACES
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.core.text import fmt_number
 from wgpu_illum.images.codec import c_stderr_captured, check_regular_file
 from wgpu_illum.images.color import srgb_to_linear
 
@@ -197,9 +196,13 @@ def _check_range(tex: Texels, kind: str, name: str, src, field) -> None:
     vals = tex.lut if tex.lut is not None else tex.data
     lo, hi = float(vals.min()), float(vals.max())
     if lo < lo_ok or hi > hi_ok:
-        raise InputError(src, field, f"image {name} has texels in [{fmt_number(lo)}, {fmt_number(hi)}]; a "
-                         f"{TEXEL_WHAT[kind]}'s must be in [{fmt_number(lo_ok)}, {fmt_number(hi_ok)}] "
-                         "(the range that keeps the output finite)")
+        raise InputError(src, field, f"image {name} has texels in [{_num(lo)}, {_num(hi)}]; {TEXEL_WHAT[kind]} "
+                         f"texels must be in [{_num(lo_ok)}, {_num(hi_ok)}] (the range that keeps the output finite)")
+
+
+def _num(x: float) -> str:
+    """1e+09 as 1e9, 0.5 as 0.5."""
+    return f"{x:.6g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
 
 
 def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384,
