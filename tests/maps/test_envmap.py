@@ -141,3 +141,41 @@ def test_environment_background(renderer):
     res = renderer.render_frame(s, visibility=True)
     ref, bound, covered = reshade(res.plan, res.visibility)
     assert (np.abs(res.color[..., :3] - ref)[~covered] <= bound[~covered]).all()
+
+
+def _three_envs(tmp_path, size):
+    write_image(tmp_path / "e.exr", np.full((16, 32, 4), 0.5, np.float32))
+    mats = "".join(f'[materials.m{k}]\n[materials.m{k}.env]\nequirect = "e.exr"\nsize = {size}\n' for k in range(3))
+    objs = "".join(f'[[objects]]\nmaterial = "m{k}"\nshading = "phong"\nprimitive = {{ kind = "sphere" }}\n'
+                   f'transform = {{ translate = [{2 * k - 2}, 0, 0] }}\n' for k in range(3))
+    (tmp_path / "s.toml").write_text('[output]\nwidth = 16\nheight = 16\n[camera]\neye = [0, 0, 6]\n'
+                                     f'target = [0, 0, 0]\n[background_env]\nequirect = "e.exr"\nsize = {size}\n'
+                                     f'{mats}{objs}')
+    return load_scene(tmp_path / "s.toml")
+
+
+@pytest.mark.gpu
+def test_materials_with_one_environment_share_its_conversion(tmp_path, monkeypatch, ctx):
+    """Three materials and the background naming one equirect image and size: one decode, one
+    conversion, one GPU cube (issue 13 row 8)."""
+    from wgpu_illum.gpu.renderer import Renderer
+    from wgpu_illum.images import read
+    calls = []
+    real = read.load_cube
+    monkeypatch.setattr(read, "load_cube", lambda *a, **k: calls.append(a[2]) or real(*a, **k))
+    r = Renderer(ctx)
+    r.render_frame(_three_envs(tmp_path, 16))
+    assert calls == ["materials.m0.env"]
+    cubes = [t for t in r.resources.textures.values() if isinstance(t, GpuCube)]
+    assert len(cubes) == 1
+
+
+def test_the_image_budget_counts_the_cube(tmp_path, monkeypatch):
+    """A 32x16 equirect image with size = 4096 becomes a 1536 MiB cube: the budget counts it."""
+    from wgpu_illum.images.read import IMAGE_BUDGET_ENV
+    from wgpu_illum.plan.assets import AssetCache
+    from wgpu_illum.plan.frame import make_plan
+    monkeypatch.setenv(IMAGE_BUDGET_ENV, "1024")
+    with pytest.raises(InputError, match=r"materials.m0.env.equirect: image e.exr is 32x16: decoding needs 1537 MiB, "
+                                         r"over the budget of 1024 MiB \(WGPU_ILLUM_IMAGE_BUDGET_MIB"):
+        make_plan(_three_envs(tmp_path, 4096), AssetCache())

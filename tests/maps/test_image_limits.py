@@ -4,7 +4,6 @@ map kind, and the peak memory of a large texture."""
 
 import subprocess
 import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -100,16 +99,14 @@ def test_memory_budget_from_the_header(tmp_path, monkeypatch):
         R.load_image(tmp_path / "s.png")
 
 
-SCENE = """
+SCENE = """{top}
 [output]
 width = 8
 height = 8
 [camera]
 eye = [0, 2, 2]
 target = [0, 0, 0]
-[[lights]]
-type = "point"
-position = [0, 3, 0]
+{lights}
 [materials.m]
 {material}
 [[objects]]
@@ -120,7 +117,8 @@ primitive = {{ kind = "plane" }}
 
 
 def _plan(tmp_path, material):
-    (tmp_path / "s.toml").write_text(SCENE.format(material=material))
+    (tmp_path / "s.toml").write_text(SCENE.format(top="", material=material,
+                                                  lights='[[lights]]\ntype = "point"\nposition = [0, 3, 0]'))
     return make_plan(load_scene(tmp_path / "s.toml"), AssetCache())
 
 
@@ -166,26 +164,10 @@ def test_base_texture_at_the_limit_renders_finite(tmp_path, renderer):
     _write(tmp_path / "t.exr", img, "float")
     lights = "".join('[[lights]]\ntype = "point"\nposition = [0, 0.001, 0]\ncolor = [1e9, 1e9, 1e9]\n'
                      'intensity = 1e9\nambient = [1e9, 1e9, 1e9]\nattenuation = [1e-30, 0, 0]\n' for _ in range(1024))
-    (tmp_path / "s.toml").write_text(textwrap.dedent(f"""
-        ambient = [1e9, 1e9, 1e9]
-        [output]
-        width = 4
-        height = 4
-        [camera]
-        eye = [0, 2, 0.01]
-        target = [0, 0, 0]
-        {lights}
-        [materials.m]
-        k_a = [1e9, 1e9, 1e9]
-        k_d = [1e9, 1e9, 1e9]
-        k_s = [1e9, 1e9, 1e9]
-        emission = [1e9, 1e9, 1e9]
-        [materials.m.texture]
-        path = "t.exr"
-        [[objects]]
-        material = "m"
-        primitive = {{ kind = "plane" }}
-        """).replace("\n        ", "\n"))
+    cap = "[1e9, 1e9, 1e9]"
+    (tmp_path / "s.toml").write_text(SCENE.format(
+        top=f"ambient = {cap}", lights=lights,
+        material=f'k_a = {cap}\nk_d = {cap}\nk_s = {cap}\nemission = {cap}\n[materials.m.texture]\npath = "t.exr"'))
     res = renderer.render_frame(load_scene(tmp_path / "s.toml"))
     assert np.isfinite(res.color).all() and res.color[..., :3].max() > 1e35
 
