@@ -200,3 +200,41 @@ def test_peak_memory_of_a_4096_texture(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     peak_mib = int(r.stdout.split()[-1]) / 1024
     assert peak_mib < 800, peak_mib
+
+
+@pytest.mark.parametrize("material,parts", [
+    ('[materials.m.lightmap]\npath = "l.exr"\nmode = "multiply"\nintensity = 2.0', "light map x intensity 1e+06"),
+    ('[materials.m.texture]\npath = "t.exr"\n[materials.m.env]\nequirect = "l.exr"\ncombine = "multiply"\n'
+     'reflectivity = 0.5', "texture 200 x environment 500000"),
+])
+def test_maps_that_multiply_the_lit_colour_are_bounded_together(tmp_path, material, parts):
+    """A light map in multiply mode (or an environment with combine = multiply) multiplies the lit
+    colour as a base texel does, so their product gets the base texel's budget; alone, each was
+    within its own range and still overflowed to Inf at the scene caps."""
+    _write(tmp_path / "l.exr", np.full((4, 8, 3), 5e5, np.float32), "float")
+    _write(tmp_path / "t.exr", np.full((4, 8, 3), 200.0, np.float32), "float")
+    with pytest.raises(InputError) as e:
+        _plan(tmp_path, material)
+    msg = str(e.value)
+    assert "materials.m: the maps that multiply the lit colour reach " in msg and parts in msg, msg
+    assert f"at most {R.TEXEL_RANGES['texture'][1]:g} keeps the output finite" in msg
+
+
+def test_a_light_map_that_adds_is_not_a_factor(tmp_path):
+    _write(tmp_path / "l.exr", np.full((4, 8, 3), 5e5, np.float32), "float")
+    plan = _plan(tmp_path, '[materials.m.lightmap]\npath = "l.exr"\nmode = "add"\nintensity = 2.0')
+    assert plan.objects[0].lightmap.image.max() == 5e5
+
+
+@pytest.mark.gpu
+def test_light_map_at_the_limit_renders_finite(tmp_path, renderer):
+    _write(tmp_path / "l.exr", np.full((4, 4, 3), R.TEXEL_RANGES["texture"][1], np.float32), "float")
+    lights = "".join('[[lights]]\ntype = "point"\nposition = [0, 0.001, 0]\ncolor = [1e9, 1e9, 1e9]\n'
+                     'intensity = 1e9\nambient = [1e9, 1e9, 1e9]\nattenuation = [1e-30, 0, 0]\n' for _ in range(1024))
+    cap = "[1e9, 1e9, 1e9]"
+    (tmp_path / "s.toml").write_text(SCENE.format(
+        top=f"ambient = {cap}", lights=lights,
+        material=f'k_a = {cap}\nk_d = {cap}\nk_s = {cap}\nemission = {cap}\n[materials.m.lightmap]\npath = "l.exr"\n'
+                 'mode = "multiply"'))
+    res = renderer.render_frame(load_scene(tmp_path / "s.toml"))
+    assert np.isfinite(res.color).all() and res.color[..., :3].max() > 1e35
