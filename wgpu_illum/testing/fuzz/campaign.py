@@ -10,13 +10,18 @@ from dataclasses import dataclass, field
 from wgpu_illum.testing.fuzz.files import Case
 from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT, Outcome, run_case
 
-__all__ = ["run"]
+__all__ = ["run", "SHARES"]
+
+#: Each family's share of the cases, in percent (strategies.cases): the classic flavours (of the
+#: 70: valid 13, mutated 32, bytes 13, mesh 6, junk 6) and the hostile-file families of families.py.
+SHARES = {"classic": 70, "sidefile": 8, "image": 6, "texels": 6, "unwrap": 4, "output": 6}
 
 
 @dataclass
 class Stats:
     tried: int = 0
     rendered: int = 0
+    drawn: int = 0                                        # reported by a draw-only worker, not run
     rejected: Counter = field(default_factory=Counter)
     crashes: list = field(default_factory=list)          # (case, outcome)
     flavours: Counter = field(default_factory=Counter)
@@ -24,7 +29,8 @@ class Stats:
     sized: Counter = field(default_factory=Counter)
     messages: Counter = field(default_factory=Counter)   # fine-grained: field pattern + message head
     seconds: float = 0.0
-    slowest: tuple = (0.0, "")
+    slowest: list = field(default_factory=list)     # the ten slowest: (seconds, index, description)
+    largest: list = field(default_factory=list)     # the ten largest peak RSS: (bytes, index, description)
     warnings: Counter = field(default_factory=Counter)   # "file:line: Category: msg" -> cases
     warned_cases: int = 0
 
@@ -37,10 +43,14 @@ class Stats:
         if outcome.warnings:
             self.warned_cases += 1
             self.warnings.update(set(outcome.warnings))
-        if outcome.seconds > self.slowest[0]:
-            self.slowest = (outcome.seconds, case.describe()[:200])
+        index = getattr(case, "index", self.tried - 1)
+        _keep_top(self.slowest, (outcome.seconds, index, case.describe()[:200]))
+        if outcome.peak_rss:
+            _keep_top(self.largest, (outcome.peak_rss, index, case.describe()[:200]))
         if outcome.status == "rendered":
             self.rendered += 1
+        elif outcome.status == "drawn":
+            self.drawn += 1
         elif outcome.status == "rejected":
             self.rejected[outcome.kind] += 1
             self.messages[_message_pattern(outcome.stderr)] += 1
@@ -55,13 +65,26 @@ class Stats:
         for k, n in self.rejected.most_common():
             lines.append(f"    {n:7d}  {k}")
         kinds = Counter(o.kind for _, o in self.crashes)
-        lines.append(f"crashes:     {len(self.crashes)}" + (f"  ({_fmt_counter(kinds)})" if kinds else ""))
+        hangs = sum(n for k, n in kinds.items() if k.startswith("hang") or k == "timeout")
+        lines.append(f"crashes:     {len(self.crashes)}  (hangs {hangs})")
+        for k, n in kinds.most_common():
+            lines.append(f"    {n:7d}  {k}")
         lines.append(f"warnings:    {self.warned_cases} cases printed Python warnings before their outcome"
                      + (":" if self.warnings else ""))
         for k, n in self.warnings.most_common(12):
             lines.append(f"    {n:7d}  {k}")
-        lines.append(f"time:        {self.seconds:.1f} s in cases, slowest {self.slowest[0]:.2f} s")
+        lines.append(f"time:        {self.seconds:.1f} s in cases; the slowest ten:")
+        lines += [f"    {t:7.2f} s  case {i}: {d[:150]}" for t, i, d in self.slowest]
+        lines.append("peak RSS:    the largest ten (VmHWM during the case, the process's baseline included):")
+        lines += [f"    {b / 2**20:7.0f} MiB  case {i}: {d[:150]}" for b, i, d in self.largest]
         return "\n".join(lines)
+
+
+def _keep_top(top: list, item: tuple, k: int = 10) -> None:
+    """Keep ``top`` the ``k`` largest items (by their first element), largest first."""
+    top.append(item)
+    top.sort(key=lambda t: -t[0])
+    del top[k:]
 
 
 def _fmt_counter(c: Counter) -> str:
@@ -80,12 +103,13 @@ def _message_pattern(stderr: str) -> str:
 
 
 def run(n: int, seed: int | None = 0, *, time_limit: float = CASE_TIME_LIMIT, progress=None,
-        shrink: bool = False, derandomize: bool = False, stats: Stats | None = None) -> Stats:
+        shrink: bool = False, derandomize: bool = False, stats: Stats | None = None, families=None) -> Stats:
     """Run ``n`` hypothesis-generated cases; returns their :class:`Stats`.
 
     ``shrink``: raise on the first failing case (hypothesis then shrinks it and reports the minimal
     one: for tests); else every case is run and failures are collected in ``stats.crashes``.
-    ``progress(stats)`` is called after each case."""
+    ``progress(stats)`` is called after each case; ``families``: keys of strategies.SHARES (all by
+    default).  In-process: a segfault or a native hang ends the process - see isolate.py."""
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hseed
 
@@ -96,7 +120,7 @@ def run(n: int, seed: int | None = 0, *, time_limit: float = CASE_TIME_LIMIT, pr
 
     @settings(max_examples=n, deadline=None, database=None, derandomize=derandomize,
               suppress_health_check=list(HealthCheck), phases=phases, print_blob=shrink)
-    @given(cases())
+    @given(cases(tuple(families or SHARES)))
     def one(case):
         outcome = run_case(case, time_limit=time_limit)
         stats.add(case, outcome)

@@ -1,5 +1,6 @@
-"""The fuzzer's command line: ``python -m wgpu_illum.testing.fuzz --cases N [--seed S]``, or
-``--table`` (the named bad inputs' messages), or ``--longrun FRAMES``."""
+"""The fuzzer's command line: ``python -m wgpu_illum.testing.fuzz --cases N [--seed S]`` (in worker
+processes unless ``--no-isolate``; ``--worker`` is what the parent starts), or ``--table`` (the
+named bad inputs' messages), or ``--longrun FRAMES``."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import time
 from pathlib import Path
 
 import wgpu_illum.testing.fuzz as package
-from wgpu_illum.testing.fuzz.campaign import Stats, run
+from wgpu_illum.testing.fuzz.campaign import SHARES, Stats, run
+from wgpu_illum.testing.fuzz.isolate import MEMORY_LIMIT, supervise, work
 from wgpu_illum.testing.fuzz.longrun import longrun
 from wgpu_illum.testing.fuzz.named import bad_input_table
 from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT
@@ -25,11 +27,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cases", type=int, default=1000, help="number of fuzz cases (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="hypothesis seed (default 0)")
     p.add_argument("--time-limit", type=float, default=CASE_TIME_LIMIT, help="seconds per case")
-    p.add_argument("--save", help="write every crashing case into this folder")
+    p.add_argument("--save", help="write every crashing case into this folder (with --isolate: the cases "
+                                        "that killed their worker, as they were laid out)")
     p.add_argument("--messages", type=int, default=0, metavar="K",
                    help="also print the K most frequent error messages (abstracted)")
     p.add_argument("--table", action="store_true",
                    help="instead of fuzzing: run the named bad inputs and print the message each gets")
+    p.add_argument("--isolate", action=argparse.BooleanOptionalAction, default=True,
+                   help="run the cases in worker processes, so a segfault, a native hang or a runaway "
+                        "allocation is a recorded crash (default; --no-isolate: in this process)")
+    p.add_argument("--memory-limit", type=float, default=MEMORY_LIMIT / 2**30, metavar="GIB",
+                   help="with --isolate: a worker whose resident set passes this is killed and its case "
+                        f"is a crash (default {MEMORY_LIMIT / 2**30:g})")
+    p.add_argument("--families", help="comma-separated families to draw from (default all: "
+                                      + ", ".join(f"{k} {v}%" for k, v in SHARES.items()) + ")")
+    p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--skip", type=int, default=0, help=argparse.SUPPRESS)
+    p.add_argument("--workdir", help=argparse.SUPPRESS)
+    p.add_argument("--draw-only", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--longrun", type=int, metavar="FRAMES",
                    help="instead of fuzzing: draw FRAMES frames with one Renderer, printing memory and "
                         "GPU object counts every 100 frames")
@@ -103,9 +118,22 @@ def main(argv=None) -> int:
         return print_table()
     if args.longrun:
         return print_longrun(args.longrun)
+    families = tuple(args.families.split(",")) if args.families else None
+    if families and not set(families) <= set(SHARES):
+        print(f"fuzz: --families: unknown {sorted(set(families) - set(SHARES))} (known: {', '.join(SHARES)})",
+              file=sys.stderr)
+        return 2
+    if args.worker:
+        return work(args.cases, args.seed, args.skip, time_limit=args.time_limit, workdir=args.workdir,
+                    families=families, draw_only=args.draw_only)
 
     t0 = time.perf_counter()
-    stats = run(args.cases, args.seed, time_limit=args.time_limit, progress=progress_printer(args.cases, t0))
+    progress = progress_printer(args.cases, t0)
+    if args.isolate:
+        stats = supervise(args.cases, args.seed, time_limit=args.time_limit, families=families,
+                          memory_limit=int(args.memory_limit * 2**30), progress=progress, save=args.save)
+    else:
+        stats = run(args.cases, args.seed, time_limit=args.time_limit, progress=progress, families=families)
     print(file=sys.stderr)
     print(stats.summary())
     print(f"wall:        {time.perf_counter() - t0:.1f} s  (seed {args.seed})")
@@ -116,7 +144,7 @@ def main(argv=None) -> int:
     for k, (case, outcome) in enumerate(stats.crashes):
         print(f"\nCRASH {k}: {outcome.kind} (exit {outcome.rc})\n  case: {case.describe()}\n  "
               + outcome.detail.replace("\n", "\n  "))
-        if args.save:
+        if args.save and not args.isolate:
             save_crash(Path(args.save) / f"crash-{k}", case, outcome)
     return 1 if stats.crashes else 0
 

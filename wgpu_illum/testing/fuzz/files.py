@@ -1,6 +1,10 @@
 """What a fuzz case is (:class:`Case`) and how its files are spelt: the TOML and JSON writers
 (with :class:`Nested` and :class:`Long`, values the writers spell specially), mesh files in four
-formats, and small image files for the maps."""
+formats, and small image files for the maps.
+
+A case's scene text and files may hold ``@ROOT@``: the runner replaces it with the absolute path of
+the folder the case is laid out in (``@ROOT@/case/scene.toml``; ``@ROOT@/outside.bin`` is outside
+the scene's folder), so absolute paths to the case's own files can be written before it exists."""
 
 from __future__ import annotations
 
@@ -175,7 +179,7 @@ def write_mesh(fmt: str, verts, faces, normals=None, header_counts=None) -> byte
 @dataclass
 class Case:
     """One fuzz case: the scene file and what lies beside it."""
-    flavour: str                         # valid | mutated | bytes | mesh | junk
+    flavour: str                         # valid | mutated | bytes | mesh | junk | sidefile | image | texels | unwrap | output
     fmt: str                             # toml | json
     text: bytes                          # the scene file
     files: dict = field(default_factory=dict)      # name -> bytes (meshes), relative to the folder
@@ -184,12 +188,19 @@ class Case:
     data: object = None                  # the plain data before writing (None for byte edits)
     scene_special: str | None = None     # the scene path itself: None | "dir" | "fifo" | "zero"
     note: str = ""                       # what was done to it
+    extra_args: tuple = ()               # more command-line arguments (``--restrict-paths``)
+    output: str = "out.png"              # the output's name in the (empty) output folder
+    out_special: dict = field(default_factory=dict)   # name -> "fifo" | "dir" laid in the output folder first
+    must_reject: str = ""                # why rendering would be wrong (a read outside the folder in restricted mode)
 
     def describe(self) -> str:
         text = self.text[:300]
+        extra = (f" args={list(self.extra_args)}" if self.extra_args else "") + \
+                (f" output={self.output[:80]!r}" if self.output != "out.png" else "") + \
+                (f" out_special={self.out_special}" if self.out_special else "")
         return (f"{self.flavour} {self.fmt} size={'--size' if self.use_size else 'file'} "
                 f"{self.note} files={sorted(self.files)} special={self.special} "
-                f"scene_special={self.scene_special} text[:300]={text!r}")
+                f"scene_special={self.scene_special}{extra} text[:300]={text!r}")
 
 
 _IMAGES: dict = {}
@@ -198,15 +209,20 @@ _IMAGES: dict = {}
 def image_bytes(fmt: str) -> bytes:
     """A small image file's bytes (made once): an 8x4 PNG or EXR with varying texels."""
     if fmt not in _IMAGES:
-        import tempfile
-
         import numpy as np
-
-        from wgpu_illum.images.write import write_image
         img = np.ones((4, 8, 4), np.float32)
         img[..., :3] = np.linspace(0.05, 0.95, 32).reshape(4, 8, 1)
-        with tempfile.TemporaryDirectory() as d:
-            p = Path(d) / f"i.{fmt}"
-            write_image(p, img)
-            _IMAGES[fmt] = p.read_bytes()
+        _IMAGES[fmt] = array_image_bytes(img, fmt)
     return _IMAGES[fmt]
+
+
+def array_image_bytes(img, fmt: str) -> bytes:
+    """An image file's bytes (PNG or float EXR) of the (H, W, 1|3|4) array ``img`` as the
+    package's own writer writes it."""
+    import tempfile
+
+    from wgpu_illum.images.write import write_image
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / f"i.{fmt}"
+        write_image(p, img)
+        return p.read_bytes()

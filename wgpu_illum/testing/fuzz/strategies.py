@@ -8,6 +8,7 @@ import math
 
 from hypothesis import strategies as st
 
+from wgpu_illum.testing.fuzz.campaign import SHARES
 from wgpu_illum.testing.fuzz.files import TETRA_F, TETRA_V, Case, encode, image_bytes, to_json, to_toml, write_mesh
 from wgpu_illum.testing.fuzz.mutations import byte_edit, estimate_size, mutate, mutation
 
@@ -303,7 +304,7 @@ def cheap_unsized(data) -> bool:
 
 
 @st.composite
-def case(draw):
+def classic_case(draw):
     """One fuzz case of a flavour drawn among valid, mutated, bytes, mesh and junk."""
     fmt = draw(st.sampled_from(["toml", "json"]))
     tables = draw(st.booleans())
@@ -351,6 +352,12 @@ def case(draw):
     return Case(flavour, fmt, text, files, special, use_size, data, note=note)
 
 
-def cases():
-    """The hypothesis strategy of fuzz cases (:class:`Case`)."""
-    return case()
+def cases(families=tuple(SHARES)):
+    """The hypothesis strategy of fuzz cases (:class:`Case`): ``families`` (keys of
+    :data:`SHARES`) mixed in their shares."""
+    from wgpu_illum.testing.fuzz.families import FAMILIES
+    strategies = {"classic": classic_case(), **FAMILIES}
+    mix = [name for name in families for _ in range(SHARES[name])]
+    if len(set(mix)) == 1:
+        return strategies[mix[0]]
+    return st.sampled_from(mix).flatmap(lambda name: strategies[name])
