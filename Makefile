@@ -21,7 +21,7 @@ test-quick: $(STAMP)
 
 # not part of the suite: long fuzzing (10^4+ cases) and the benchmark (with its optional peers)
 fuzz: $(STAMP)
-	$(VENV)/bin/python -m wgpu_illum.testing.fuzz --cases 10000
+	$(VENV)/bin/python -m wgpu_illum.testing.fuzz --cases 10000 --isolate --time-limit 30
 
 bench: $(STAMP)
 	$(VENV)/bin/pip install -q -e '.[bench]'

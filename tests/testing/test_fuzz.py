@@ -4,11 +4,15 @@ exit status 2 - never a traceback, a hang (each case has a time limit), a GPU er
 message.  See wgpu_illum/testing/fuzz/ (strategies.py and mutations.py: the generators; runner.py:
 the judge); ``make fuzz`` runs 10**4 cases.
 
-A fixed set of 1000 generated cases (hypothesis, derandomised) and the named bad inputs run here;
-most are rejected before any GPU work, so the whole file takes well under a minute on lavapipe.
+A fixed set of 1000 generated cases of the classic flavours (hypothesis, derandomised, in process)
+and the named bad inputs run here; most are rejected before any GPU work, so the whole file takes
+well under a minute on lavapipe.  The hostile-file families (families.py: FIFOs, bombs) need a
+worker process to be survivable - tests/testing/test_isolate.py - and run in ``make fuzz``.
 """
 
 from __future__ import annotations
+
+import os
 
 import pytest
 
@@ -24,7 +28,7 @@ CASES = 1000
 def seeded_run(ctx):
     """The derandomised run; on the first bad case hypothesis shrinks it and the test fails with
     the minimal case and what went wrong."""
-    return run(CASES, derandomize=True, shrink=True, time_limit=30.0)
+    return run(CASES, derandomize=True, shrink=True, time_limit=30.0, families=("classic",))
 
 
 @pytest.mark.slow
@@ -126,3 +130,76 @@ def test_largest_valid_output_size_fails_cleanly(ctx, tmp_path, capsys):
         rc = cli.main(["render", str(scene), "-o", str(tmp_path / "o.png"), "--size", "16384x16384", "--quiet"])
     err = capsys.readouterr().err
     assert rc in (2, 4) and len(err.splitlines()) == 1 and err.startswith("wgpu-illum: error: "), err
+
+
+def test_judge_flags_a_swallowed_timeout(monkeypatch):
+    """Code that catches every exception (trimesh's loaders) may swallow the alarm's CaseTimeout
+    and go on to exit 0: still a timeout."""
+    import time
+
+    from wgpu_illum import cli
+
+    def swallow(argv=None):
+        try:
+            time.sleep(5)
+        except BaseException:  # noqa: BLE001 - what the code under test does
+            pass
+        return 0
+    monkeypatch.setattr(cli, "main", swallow)
+    o = run_case(Case("junk", "toml", b""), time_limit=0.3)
+    assert o.status == "crash" and o.kind == "timeout" and "swallowed" in o.detail, o
+
+
+def test_judge_flags_a_render_that_should_have_been_refused(ctx):
+    o = run_case(Case("x", "toml", b"", must_reject="it reads a file outside the folder"))
+    assert o.status == "crash" and o.kind == "bad render" and "outside the folder" in o.detail, o
+
+
+def test_judge_takes_an_output_error_naming_the_output(ctx):
+    """An error about the output names the output path, not the scene; a folder that was there
+    before the run is not an output the run wrote."""
+    o = run_case(Case("output", "toml", b"", output="x.png", out_special={"x.png": "dir"}))
+    assert o.status == "rejected" and o.kind == "output path", o
+    o = run_case(Case("output", "toml", b"", output="nope/x.png"))
+    assert o.status == "rejected" and "folder does not exist" in o.stderr, o
+    o = run_case(Case("output", "toml", b"", output="o.exr"))
+    assert o.status == "rendered", o
+
+
+def test_cases_lay_out_root_paths_and_links(ctx):
+    """``@ROOT@`` becomes the case's folder; ``link:T`` is a symbolic link to T: an absolute path to
+    a file outside the scene folder renders, and is refused with --restrict-paths."""
+    from wgpu_illum.testing.fuzz.files import TETRA_F, TETRA_V, write_mesh
+    mesh = write_mesh("obj", TETRA_V, TETRA_F)
+    for mesh_path, special in (("@ROOT@/outside.obj", {}), ("link.obj", {"link.obj": "link:../outside.obj"})):
+        text = f'[[objects]]\nmesh = "{mesh_path}"\n'.encode()
+        case = Case("x", "toml", text, {"../outside.obj": mesh}, special)
+        assert run_case(case).status == "rendered"
+        case.extra_args = ("--restrict-paths",)
+        o = run_case(case)
+        assert o.status == "rejected" and o.kind == "path outside the folder", o
+
+
+@pytest.mark.slow
+def test_every_family_draws():
+    """Each hostile-file family yields cases its runner can lay out (drawn, not run: some crash
+    the renderer today)."""
+    from hypothesis import HealthCheck, given, settings
+
+    from wgpu_illum.testing.fuzz.families import FAMILIES
+    from wgpu_illum.testing.fuzz.runner import _write_case
+    import tempfile
+    from pathlib import Path
+    for name, strategy in FAMILIES.items():
+        seen = []
+
+        @settings(max_examples=15, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
+        @given(strategy)
+        def lay(case):
+            assert case.flavour == name and case.use_size
+            with tempfile.TemporaryDirectory() as d:
+                scene, out = _write_case(case, Path(d))
+                assert os.path.lexists(scene) and b"@ROOT@" not in scene.read_bytes()
+            seen.append(case.note)
+        lay()
+        assert len(set(seen)) >= 5, (name, seen)

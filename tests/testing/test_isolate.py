@@ -40,11 +40,17 @@ def _drawn(n: int, skip: int, families: str, run: bool = False) -> dict:
     return {r["index"]: r["describe"] for r in reps if r["event"] == "start"}
 
 
+@pytest.mark.slow
 def test_a_restarted_worker_draws_the_same_stream():
+    """Restarted inside the first family's block (drawn from the block's start) and inside a later
+    one (the blocks before it not drawn at all)."""
     families = "classic,sidefile,image,texels,unwrap,output"
-    whole, rest = _drawn(24, 0, families), _drawn(24, 13, families)
-    assert sorted(rest) == list(range(13, 24))
-    assert {i: whole[i] for i in rest} == rest
+    whole = _drawn(24, 0, families)
+    assert sorted(whole) == list(range(24))
+    for skip in (13, 19):
+        rest = _drawn(24, skip, families)
+        assert sorted(rest) == list(range(skip, 24))
+        assert {i: whole[i] for i in rest} == rest
 
 
 @pytest.mark.slow

@@ -12,8 +12,9 @@ from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT, Outcome, run_case
 
 __all__ = ["run", "SHARES"]
 
-#: Each family's share of the cases, in percent (strategies.cases): the classic flavours (of the
-#: 70: valid 13, mutated 32, bytes 13, mesh 6, junk 6) and the hostile-file families of families.py.
+#: Each family's share of the cases, in percent (see :func:`blocks`): the classic flavours
+#: (hypothesis picks among valid, mutated, bytes, mesh and junk from 2:5:2:1:1 slots) and the
+#: hostile-file families of families.py.
 SHARES = {"classic": 70, "sidefile": 8, "image": 6, "texels": 6, "unwrap": 4, "output": 6}
 
 
@@ -80,6 +81,24 @@ class Stats:
         return "\n".join(lines)
 
 
+def blocks(n: int, families=tuple(SHARES)) -> list[tuple[str, int, int]]:
+    """(family, first index, count): ``n`` cases split among ``families`` by their shares
+    (largest remainders), one block after another.  Each block is its own seeded hypothesis run:
+    exact shares (hypothesis' own choice among strategies is far from uniform: ``sampled_from`` in
+    a 1000-case run gave unwrap 1.4 % for 4 %), and a worker restarted at case K draws only K's
+    block from its start."""
+    total = sum(SHARES[f] for f in families)
+    exact = [(n * SHARES[f] / total, f) for f in families]
+    counts = {f: int(x) for x, f in exact}
+    for _, f in sorted(exact, key=lambda t: -(t[0] - int(t[0])))[:n - sum(counts.values())]:
+        counts[f] += 1
+    out, start = [], 0
+    for f in families:
+        out.append((f, start, counts[f]))
+        start += counts[f]
+    return out
+
+
 def _keep_top(top: list, item: tuple, k: int = 10) -> None:
     """Keep ``top`` the ``k`` largest items (by their first element), largest first."""
     top.append(item)
@@ -113,24 +132,28 @@ def run(n: int, seed: int | None = 0, *, time_limit: float = CASE_TIME_LIMIT, pr
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hseed
 
-    from wgpu_illum.testing.fuzz.strategies import cases
+    from wgpu_illum.testing.fuzz.strategies import family_strategies
 
     stats = stats if stats is not None else Stats()
     phases = [Phase.generate, Phase.shrink] if shrink else [Phase.generate]
 
-    @settings(max_examples=n, deadline=None, database=None, derandomize=derandomize,
-              suppress_health_check=list(HealthCheck), phases=phases, print_blob=shrink)
-    @given(cases(tuple(families or SHARES)))
-    def one(case):
-        outcome = run_case(case, time_limit=time_limit)
-        stats.add(case, outcome)
-        if progress is not None:
-            progress(stats)
-        if shrink and not outcome.ok:
-            raise AssertionError(f"{outcome.kind}: {outcome.detail}\ncase: {case.describe()}")
+    strategies = family_strategies()
+    for family, _, count in blocks(n, tuple(families or SHARES)):
+        if count == 0:
+            continue
 
-    if seed is not None and not derandomize:
-        one = hseed(seed)(one)
-    one()
+        @settings(max_examples=count, deadline=None, database=None, derandomize=derandomize,
+                  suppress_health_check=list(HealthCheck), phases=phases, print_blob=shrink)
+        @given(strategies[family])
+        def one(case):
+            outcome = run_case(case, time_limit=time_limit)
+            stats.add(case, outcome)
+            if progress is not None:
+                progress(stats)
+            if shrink and not outcome.ok:
+                raise AssertionError(f"{outcome.kind}: {outcome.detail}\ncase: {case.describe()}")
+
+        if seed is not None and not derandomize:
+            one = hseed(seed)(one)
+        one()
     return stats
-

@@ -50,9 +50,15 @@ def _scene(objects: list, materials: dict | None = None, extra: dict | None = No
     return d
 
 
+_coordinate = st.floats(-3, 3, allow_nan=False)
+
+
 def _case(draw, flavour: str, data: dict, files: dict, special: dict | None = None, note: str = "",
           **kw) -> Case:
+    """The case of a family: the scene written as TOML or JSON, its light placed anywhere (so that
+    a family of few hostile files never runs out of new cases: hypothesis does not repeat one)."""
     fmt = draw(st.sampled_from(["toml", "json"]))
+    data["lights"][0]["position"] = [draw(_coordinate), 3.0, draw(_coordinate)]
     text = encode(to_toml(data) if fmt == "toml" else to_json(data))
     return Case(flavour, fmt, text, files, special or {}, True, data, note=note, **kw)
 

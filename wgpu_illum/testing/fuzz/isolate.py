@@ -2,8 +2,9 @@
 recorded failure and not the end of the campaign.
 
 The parent (:func:`supervise`) starts ``python -m wgpu_illum.testing.fuzz --worker --cases N --seed S
---skip K``; the worker (:func:`work`) draws the same seeded hypothesis stream, skips the first K
-cases without running them, and for each later case prints one JSON line on its report stream
+--skip K``; the worker (:func:`work`) draws the same seeded hypothesis streams (one per family's
+block of cases, campaign.blocks), skips the first K cases without running them (blocks wholly
+before K are not even drawn), and for each later case prints one JSON line on its report stream
 before the case (``{"event": "start", "index": i, ...}``) and one after it (the outcome: status,
 kind, seconds, peak RSS, the error line).  Its own stdout is moved onto stderr, so nothing native
 code prints can corrupt the reports.  The parent watches the stream and the worker's memory:
@@ -102,27 +103,20 @@ def work(n: int, seed: int, skip: int = 0, *, time_limit: float = CASE_TIME_LIMI
     running them (for the stream test)."""
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hseed
-
+    from wgpu_illum.testing.fuzz.campaign import SHARES, blocks
     from wgpu_illum.testing.fuzz.runner import run_case
-    from wgpu_illum.testing.fuzz.campaign import SHARES
-    from wgpu_illum.testing.fuzz.strategies import cases
+    from wgpu_illum.testing.fuzz.strategies import family_strategies
 
     preload()
     out = _report_stream()
     crash = _crash_at()
-    index = [-1]
+    strategies = family_strategies()
 
     def report(**kw):
         out.write(json.dumps(kw, ensure_ascii=True) + "\n")
         out.flush()
 
-    @hseed(seed)
-    @settings(max_examples=n, deadline=None, database=None, suppress_health_check=list(HealthCheck),
-              phases=[Phase.generate])
-    @given(cases(tuple(families or SHARES)))
-    def one(case):
-        index[0] += 1
-        i = index[0]
+    def one(i: int, case):
         if i < skip:
             return
         report(event="start", index=i, flavour=case.flavour, fmt=case.fmt, use_size=case.use_size,
@@ -137,8 +131,21 @@ def work(n: int, seed: int, skip: int = 0, *, time_limit: float = CASE_TIME_LIMI
                peak_rss=o.peak_rss, line=o.stderr.split("\n")[0][:500], detail=o.detail[-2000:],
                warnings=o.warnings)
 
-    one()
-    report(event="done", cases=index[0] + 1)
+    for family, first, count in blocks(n, tuple(families or SHARES)):
+        if count == 0 or first + count <= skip:
+            continue                            # a block wholly before the restart: not drawn
+        index = [first - 1]
+
+        @hseed(seed)
+        @settings(max_examples=count, deadline=None, database=None, suppress_health_check=list(HealthCheck),
+                  phases=[Phase.generate])
+        @given(strategies[family])
+        def block(case):
+            index[0] += 1
+            one(index[0], case)
+
+        block()
+    report(event="done", cases=n)
     return 0
 
 

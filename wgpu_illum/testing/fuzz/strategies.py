@@ -352,11 +352,17 @@ def classic_case(draw):
     return Case(flavour, fmt, text, files, special, use_size, data, note=note)
 
 
-def cases(families=tuple(SHARES)):
-    """The hypothesis strategy of fuzz cases (:class:`Case`): ``families`` (keys of
-    :data:`SHARES`) mixed in their shares."""
+def family_strategies() -> dict:
+    """Each family's strategy of cases, by the keys of :data:`SHARES`."""
     from wgpu_illum.testing.fuzz.families import FAMILIES
-    strategies = {"classic": classic_case(), **FAMILIES}
+    return {"classic": classic_case(), **FAMILIES}
+
+
+def cases(families=tuple(SHARES)):
+    """A hypothesis strategy of fuzz cases (:class:`Case`): ``families`` (keys of :data:`SHARES`)
+    sampled in roughly their shares (hypothesis' choice is not uniform: campaigns draw each family
+    in a block of its own, campaign.blocks)."""
+    strategies = family_strategies()
     mix = [name for name in families for _ in range(SHARES[name])]
     if len(set(mix)) == 1:
         return strategies[mix[0]]
