@@ -48,7 +48,7 @@ The cases come from hypothesis strategies (:func:`cases`):
   ``texels``: extreme EXR values in every map kind; ``unwrap``: light maps on meshes that stress
   the unwrapper; ``output``: long and odd output names).
 
-Shares (``campaign.SHARES``, exact: each family is a block of cases of its own): the classic
+Shares (``shares.SHARES``, exact: each family is a block of cases of its own): the classic
 flavours above 70 % (seed 1, 1000 cases: valid 11 %, mutated 34 %, bytes 15 %, mesh 4 %, junk 6 %),
 sidefile 8 %, image 6 %, texels 6 %, unwrap 4 %, output 6 %.
 

@@ -9,14 +9,9 @@ from dataclasses import dataclass, field
 
 from wgpu_illum.testing.fuzz.files import Case
 from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT, Outcome, run_case
+from wgpu_illum.testing.fuzz.shares import SHARES, blocks
 
-__all__ = ["run", "SHARES"]
-
-#: Each family's share of the cases, in percent (see :func:`blocks`): the classic flavours
-#: (hypothesis picks among valid, mutated, bytes, mesh and junk from 2:5:2:1:1 slots) and the
-#: hostile-file families of families.py.
-SHARES = {"classic": 70, "sidefile": 8, "image": 6, "texels": 6, "unwrap": 4, "output": 6}
-
+__all__ = ["run", "Stats"]
 
 @dataclass
 class Stats:
@@ -79,24 +74,6 @@ class Stats:
         lines.append("peak RSS:    the largest ten (VmHWM during the case, the process's baseline included):")
         lines += [f"    {b / 2**20:7.0f} MiB  case {i}: {d[:150]}" for b, i, d in self.largest]
         return "\n".join(lines)
-
-
-def blocks(n: int, families=tuple(SHARES)) -> list[tuple[str, int, int]]:
-    """(family, first index, count): ``n`` cases split among ``families`` by their shares
-    (largest remainders), one block after another.  Each block is its own seeded hypothesis run:
-    exact shares (hypothesis' own choice among strategies is far from uniform: ``sampled_from`` in
-    a 1000-case run gave unwrap 1.4 % for 4 %), and a worker restarted at case K draws only K's
-    block from its start."""
-    total = sum(SHARES[f] for f in families)
-    exact = [(n * SHARES[f] / total, f) for f in families]
-    counts = {f: int(x) for x, f in exact}
-    for _, f in sorted(exact, key=lambda t: -(t[0] - int(t[0])))[:n - sum(counts.values())]:
-        counts[f] += 1
-    out, start = [], 0
-    for f in families:
-        out.append((f, start, counts[f]))
-        start += counts[f]
-    return out
 
 
 def _keep_top(top: list, item: tuple, k: int = 10) -> None:

@@ -12,11 +12,12 @@ import time
 from pathlib import Path
 
 import wgpu_illum.testing.fuzz as package
-from wgpu_illum.testing.fuzz.campaign import SHARES, Stats, run
+from wgpu_illum.testing.fuzz.campaign import Stats, run
 from wgpu_illum.testing.fuzz.isolate import MEMORY_LIMIT, supervise, work
 from wgpu_illum.testing.fuzz.longrun import longrun
 from wgpu_illum.testing.fuzz.named import bad_input_table
 from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT
+from wgpu_illum.testing.fuzz.shares import SHARES
 
 __all__ = ["main"]
 

@@ -3,7 +3,7 @@ recorded failure and not the end of the campaign.
 
 The parent (:func:`supervise`) starts ``python -m wgpu_illum.testing.fuzz --worker --cases N --seed S
 --skip K``; the worker (:func:`work`) draws the same seeded hypothesis streams (one per family's
-block of cases, campaign.blocks), skips the first K cases without running them (blocks wholly
+block of cases, shares.blocks), skips the first K cases without running them (blocks wholly
 before K are not even drawn), and for each later case prints one JSON line on its report stream
 before the case (``{"event": "start", "index": i, ...}``) and one after it (the outcome: status,
 kind, seconds, peak RSS, the error line).  Its own stdout is moved onto stderr, so nothing native
@@ -39,7 +39,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT, Outcome
+from wgpu_illum.testing.fuzz.runner import CASE_TIME_LIMIT, Outcome, peak_rss
 
 __all__ = ["supervise", "work", "preload"]
 
@@ -103,7 +103,7 @@ def work(n: int, seed: int, skip: int = 0, *, time_limit: float = CASE_TIME_LIMI
     running them (for the stream test)."""
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hseed
-    from wgpu_illum.testing.fuzz.campaign import SHARES, blocks
+    from wgpu_illum.testing.fuzz.shares import SHARES, blocks
     from wgpu_illum.testing.fuzz.runner import run_case
     from wgpu_illum.testing.fuzz.strategies import family_strategies
 
@@ -170,17 +170,6 @@ def _signal_name(rc: int) -> str:
         return signal.Signals(-rc).name
     except ValueError:
         return f"signal {-rc}"
-
-
-def _worker_rss(pid: int) -> int:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 0
 
 
 def _tail(path: Path, n: int = 2000) -> str:
@@ -269,7 +258,7 @@ def supervise(n: int, seed: int, *, time_limit: float = CASE_TIME_LIMIT, memory_
                     if current is None and time.perf_counter() - heard > START_LIMIT:
                         break
                     if current is not None:
-                        rss = _worker_rss(w.proc.pid)
+                        rss = peak_rss(w.proc.pid, "VmRSS")
                         w.hwm = max(w.hwm, rss)
                         elapsed = time.perf_counter() - started
                         if rss > memory_limit:

@@ -303,12 +303,13 @@ def reset_peak_rss() -> bool:
         return False
 
 
-def peak_rss(pid: int | str = "self") -> int:
-    """The peak resident set (VmHWM) of a process in bytes; 0 where /proc does not say."""
+def peak_rss(pid: int | str = "self", key: str = "VmHWM") -> int:
+    """The peak resident set (VmHWM; ``key="VmRSS"``: the current one) of a process in bytes; 0
+    where /proc does not say."""
     try:
         with open(f"/proc/{pid}/status") as f:
             for line in f:
-                if line.startswith("VmHWM:"):
+                if line.startswith(key + ":"):
                     return int(line.split()[1]) * 1024
     except OSError:
         pass

@@ -8,7 +8,7 @@ import math
 
 from hypothesis import strategies as st
 
-from wgpu_illum.testing.fuzz.campaign import SHARES
+from wgpu_illum.testing.fuzz.shares import SHARES
 from wgpu_illum.testing.fuzz.files import TETRA_F, TETRA_V, Case, encode, image_bytes, to_json, to_toml, write_mesh
 from wgpu_illum.testing.fuzz.mutations import byte_edit, estimate_size, mutate, mutation
 
@@ -361,7 +361,7 @@ def family_strategies() -> dict:
 def cases(families=tuple(SHARES)):
     """A hypothesis strategy of fuzz cases (:class:`Case`): ``families`` (keys of :data:`SHARES`)
     sampled in roughly their shares (hypothesis' choice is not uniform: campaigns draw each family
-    in a block of its own, campaign.blocks)."""
+    in a block of its own, shares.blocks)."""
     strategies = family_strategies()
     mix = [name for name in families for _ in range(SHARES[name])]
     if len(set(mix)) == 1:
