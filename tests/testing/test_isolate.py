@@ -73,3 +73,19 @@ def test_peak_rss_is_per_case():
     assert reset_peak_rss()
     low = peak_rss()
     assert high - base > 150 * 2**20 and low < high - 150 * 2**20, (base, high, low)
+
+
+def test_preload_imports_every_module_of_the_package():
+    """preload.py names every module (a new module missing from it would change the stream of a
+    restarted worker once a case loads it)."""
+    import ast
+    import pkgutil
+    from pathlib import Path
+
+    import wgpu_illum
+    import wgpu_illum.testing.fuzz.preload as preload
+    tree = ast.parse(Path(preload.__file__).read_text())
+    imported = {a.name for node in tree.body if isinstance(node, ast.Import) for a in node.names}
+    modules = {m.name for m in pkgutil.walk_packages(wgpu_illum.__path__, "wgpu_illum.")
+               if not m.name.endswith("__main__") and not m.name.startswith("wgpu_illum.testing")}
+    assert modules == imported, (sorted(modules - imported), sorted(imported - modules))

@@ -20,17 +20,16 @@ own under the work folder; a dead worker's is saved with ``--save``.
 
 The same stream on restart: hypothesis mixes literals of the *local* modules loaded when it
 draws into its choices, so the worker imports every module of the package (:func:`preload`)
-before the first draw; after that no local module is loaded while it runs, and a worker that
+before the first draw (preload.py: static imports of every module); after that no local module
+is loaded while it runs, and a worker that
 skips K cases draws what one that ran them drew (tests/testing/test_isolate.py checks it).
 
 No pickling: the reports are JSON, the case is re-drawn, never sent."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
-import pkgutil
 import select
 import signal
 import subprocess
@@ -61,19 +60,10 @@ CRASH_AT_ENV = "WGPU_ILLUM_FUZZ_CRASH_AT"
 
 
 def preload() -> list[str]:
-    """Import every module of ``wgpu_illum`` (sorted, those whose optional dependencies are
-    missing skipped), so that hypothesis sees the same local literals in every worker."""
-    import wgpu_illum
-    loaded = []
-    for info in sorted(pkgutil.walk_packages(wgpu_illum.__path__, "wgpu_illum."), key=lambda m: m.name):
-        if info.name.endswith("__main__"):
-            continue
-        try:
-            importlib.import_module(info.name)
-            loaded.append(info.name)
-        except Exception:   # noqa: BLE001 - an optional extra (matplotlib, pygfx) not installed
-            pass
-    return loaded
+    """Import every module of ``wgpu_illum`` (preload.py), so that hypothesis sees the same local
+    literals in every worker; the names of the package's modules now loaded."""
+    import wgpu_illum.testing.fuzz.preload  # noqa: F401
+    return sorted(m for m in sys.modules if m.startswith("wgpu_illum."))
 
 
 # ------------------------------------------------------------------------------------------------
