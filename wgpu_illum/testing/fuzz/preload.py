@@ -35,6 +35,7 @@ import wgpu_illum.core.enums
 import wgpu_illum.core.errors
 import wgpu_illum.core.geometry
 import wgpu_illum.core.layout
+import wgpu_illum.core.paths
 import wgpu_illum.core.texels
 import wgpu_illum.core.text
 import wgpu_illum.gpu
@@ -64,7 +65,12 @@ import wgpu_illum.mesh.gltf
 import wgpu_illum.mesh.lightmap_uv
 import wgpu_illum.mesh.loaders
 import wgpu_illum.mesh.normals
+import wgpu_illum.mesh.prescan
 import wgpu_illum.mesh.primitives
+import wgpu_illum.mesh.sidefiles
+import wgpu_illum.mesh.unwrap_cache
+import wgpu_illum.mesh.unwrap_run
+import wgpu_illum.mesh.unwrap_worker
 import wgpu_illum.plan
 import wgpu_illum.plan.assets
 import wgpu_illum.plan.auto
