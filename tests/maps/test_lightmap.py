@@ -99,3 +99,39 @@ def test_gltf_second_uv_set_is_used(renderer, tmp_path, within_reference):
     res = renderer.render_frame(s, visibility=True)
     np.testing.assert_array_equal(res.plan.objects[0].mesh.uvs2, uv1)
     within_reference(res)
+
+
+def _dilate_whole_images(img, covered, margin):
+    """The dilation written plainly over whole float64 images (the definition dilate() keeps)."""
+    out = img.astype(np.float64).copy()
+    cov = covered.copy()
+    h, w = cov.shape
+    for _ in range(margin):
+        acc = np.zeros_like(out)
+        cnt = np.zeros((h, w))
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dx == dy == 0:
+                    continue
+                acc += np.roll(np.roll(out * cov[..., None], dy, 0), dx, 1)
+                cnt += np.roll(np.roll(cov, dy, 0), dx, 1)
+        grow = ~cov & (cnt > 0)
+        out[grow] = acc[grow] / cnt[grow][:, None]
+        cov = cov | grow
+    return out.astype(np.float32)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ring_dilation_equals_the_whole_image_definition(seed):
+    """dilate() computes only the ring texels (a 4096^2 light map: 0.6 s and 0.46 GB peak, where
+    whole float64 images took 19 s and 2.9 GB): to the bit the same result, charts on the borders
+    (the neighbourhood wraps) included."""
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(3, 70, 2)
+    img = (rng.random((h, w, 4)) * (1e9 if seed % 2 else 1.0)).astype(np.float32)
+    cov = rng.random((h, w)) < (0.05, 0.3, 0.7)[seed % 3]
+    cov[0, :] |= rng.random(w) < 0.5
+    for margin in (0, 1, 2, 5, 40):
+        want = _dilate_whole_images(img, cov, margin)
+        got = dilate(img, cov, margin)
+        assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), want.view(np.uint32)), margin

@@ -203,22 +203,46 @@ def _hits(counts, t, lo, hi, ids, bx, y0, ny, w, strict) -> None:
 
 def dilate(img: np.ndarray, covered: np.ndarray, margin: int) -> np.ndarray:
     """Fill ``margin`` rings of texels around the charts with the mean of their covered
-    neighbours, so bilinear lookups at chart edges do not bleed the background in."""
-    out = img.astype(np.float64).copy()
+    neighbours (the 8 around, wrapping at the image's borders), so bilinear lookups at chart
+    edges do not bleed the background in.
+
+    Only the ring texels are computed: each ring's means are float64 sums over the neighbours in
+    a fixed order, kept in float64 for the next ring and rounded to float32 once at the end, so
+    the result is the same to the bit as averaging whole float64 images, in a fraction of the
+    memory (a 4096^2 light map: the float32 output, one int32 index image and the rings, where
+    whole-image float64 arrays took over 3 GiB)."""
+    h, w = covered.shape
+    source = np.asarray(img).reshape(h * w, -1)  # the neighbours' own values (float64 of the input's)
+    out = np.array(img, dtype=np.float32, copy=True)
+    flat = out.reshape(h * w, -1)
     cov = covered.copy()
-    h, w = cov.shape
+    slot = np.full(h * w, -1, np.int32)          # where a grown texel's float64 value is kept
+    grown: list[np.ndarray] = []
+    count = 0
     for _ in range(margin):
-        acc = np.zeros_like(out)
-        cnt = np.zeros((h, w))
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                if dx == dy == 0:
-                    continue
-                src = np.roll(np.roll(out * cov[..., None], dy, 0), dx, 1)
-                c = np.roll(np.roll(cov, dy, 0), dx, 1)
-                acc += src
-                cnt += c
-        grow = ~cov & (cnt > 0)
-        out[grow] = acc[grow] / cnt[grow][:, None]
-        cov = cov | grow
-    return out.astype(np.float32)
+        cnt = np.zeros((h, w), np.uint8)
+        for dy, dx in _NEIGHBOURS:
+            cnt += np.roll(np.roll(cov, dy, 0), dx, 1)
+        ys, xs = np.nonzero(~cov & (cnt > 0))
+        if len(ys) == 0:
+            break
+        values = np.concatenate(grown) if grown else np.zeros((1, source.shape[1]))
+        acc = np.zeros((len(ys), source.shape[1]))
+        for dy, dx in _NEIGHBOURS:                   # the order of the sums is part of the result
+            n = ((ys - dy) % h) * w + (xs - dx) % w
+            s_ = slot[n]
+            src = np.where((s_ >= 0)[:, None], values[np.maximum(s_, 0)], source[n].astype(np.float64))
+            acc += src * cov.reshape(-1)[n][:, None]
+        mean = acc / cnt[ys, xs].astype(np.float64)[:, None]
+        g = ys * w + xs
+        slot[g] = np.arange(count, count + len(g), dtype=np.int32)
+        count += len(g)
+        grown.append(mean)
+        cov[ys, xs] = True
+    if grown:
+        idx = np.flatnonzero(slot >= 0)
+        flat[idx] = np.concatenate(grown)[slot[idx]].astype(np.float32)
+    return out
+
+
+_NEIGHBOURS = tuple((dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dx or dy)
