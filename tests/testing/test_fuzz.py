@@ -97,6 +97,33 @@ def test_judge_flags_two_lines_and_other_exit_codes(monkeypatch):
     assert run_case(Case("junk", "toml", b"")).kind == "exit 4 (GPU error)"
 
 
+def test_judge_takes_notes_on_a_render_but_not_an_error_line(monkeypatch):
+    """A render may print one-line notes (a warning, progress of a long unwrap), never an error
+    line or anything else."""
+    import sys
+
+    from wgpu_illum import cli
+
+    def render_with(lines):
+        def fake(argv):
+            out = argv[argv.index("-o") + 1]
+            from wgpu_illum.images.write import write_image
+            import numpy as np
+            write_image(out, np.zeros((12, 16, 4), np.float32))
+            print(out)
+            for line in lines:
+                print(line, file=sys.stderr)
+            return 0
+        return fake
+    notes = ["wgpu-illum: warning: s.toml: the scene has no objects; the image is the background only",
+             "wgpu-illum: light-map uvs for objects[0] (20000 triangles): 2 s"]
+    monkeypatch.setattr(cli, "main", render_with(notes))
+    assert run_case(Case("junk", "toml", b"")).status == "rendered"
+    for bad in (["wgpu-illum: error: but it rendered"], ["some library's chatter"]):
+        monkeypatch.setattr(cli, "main", render_with(bad))
+        assert run_case(Case("junk", "toml", b"")).kind == "bad render", bad
+
+
 def test_judge_flags_a_hang(monkeypatch):
     import time
 

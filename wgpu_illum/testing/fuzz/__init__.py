@@ -8,7 +8,7 @@ files, links, a FIFO or a folder.  The case is run in-process exactly as the com
 with stdout and stderr captured, and it passes when the outcome is one of the two documented ones:
 
 * **rendered**: exit status 0, the PNG exists with the requested size, nothing on stderr but one-line
-  ``wgpu-illum: warning: ...`` notes (a scene with no objects), the path
+  ``wgpu-illum: ...`` notes (a warning for a scene with no objects, progress of a long light-map unwrap), the path
   (and only it) on stdout, no temporary file left beside it;
 * **rejected**: exit status 2 and exactly one stderr line ``wgpu-illum: error: ...`` (printable,
   naming the scene file), nothing on stdout, no output file.

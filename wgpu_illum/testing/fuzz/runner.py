@@ -232,12 +232,14 @@ def _render_problems(case: Case, out: Path, so: str, rest: list, leftovers: list
         problems.append("no output file")
     elif case.use_size and _image_size(out) != FUZZ_SIZE:
         problems.append(f"image size {_image_size(out)} != {FUZZ_SIZE}")
-    ours = [line for line in rest if line.startswith("wgpu-illum: warning: ")]
+    # notes a render may print: "wgpu-illum: warning: ..." (a scene with no objects) and progress
+    # of long work ("wgpu-illum: light-map uvs for objects[0] (...): 2 s"); never an error line
+    ours = [line for line in rest if line.startswith("wgpu-illum: ") and not line.startswith("wgpu-illum: error: ")]
     if len(ours) != len(rest):
         problems.append(f"stderr not empty: {err[:200]!r}")
-    for line in ours:                        # a warning (e.g. a scene with no objects) is one printable line
+    for line in ours:
         if not line.isprintable():
-            problems.append(f"warning has unprintable characters: {line[:300]!r}")
+            problems.append(f"note has unprintable characters: {line[:300]!r}")
     if so != f"{out}\n":
         problems.append(f"stdout {so[:200]!r}")
     if leftovers:
