@@ -211,3 +211,13 @@ def test_writing_without_a_stderr_file_descriptor(tmp_path):
     proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "x.png")], capture_output=True, text=True,
                           timeout=60)
     assert proc.stdout == "ok\n" and (tmp_path / "x.png").is_file()
+
+
+def test_an_output_name_with_a_control_character_is_refused(tmp_path):
+    """The command line prints the written path as its only stdout line: a newline in the name
+    would make it two."""
+    for name in ("a\nb.png", "tab\t.exr", "bell\x07.png"):
+        with pytest.raises(InputError, match="the path has a control character") as e:
+            check_output_path(tmp_path / name)
+        assert "\n" not in str(e.value)
+    check_output_path(tmp_path / "naïve café.png")       # printable unicode is fine

@@ -54,6 +54,9 @@ def check_output_path(path) -> str:
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(str(p), "output", f"folder does not exist: {parent}")
+    if not str(p).isprintable():            # a newline would break the one path printed on stdout
+        raise InputError(repr(str(p)), "output", "the path has a control character (newline, tab, ...); "
+                                                 "use a printable name")
     name_max = os.pathconf(parent, "PC_NAME_MAX")
     path_max = os.pathconf(parent, "PC_PATH_MAX")
     n = len(os.fsencode(p.name))

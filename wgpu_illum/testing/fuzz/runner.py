@@ -261,6 +261,7 @@ def _reject_problems(case: Case, scene: Path, out: Path, so: str, rest: list, le
     if not line.isprintable():
         problems.append(f"line has unprintable characters: {line[:300]!r}")
     if str(scene) not in line and not (line.startswith(f"wgpu-illum: error: {out}: output") or
+                                        line.startswith(f"wgpu-illum: error: {str(out)!r}: output") or
                                         line.startswith(f"wgpu-illum: error: {out.parent}")):
         problems.append(f"line does not name the scene file: {line[:300]!r}")
     if so:
