@@ -341,3 +341,16 @@ def test_repaired_meshes_render_finite(tmp_path, renderer):
         # covered (ambient 0.1 x k_a 0.2 at least) and finite; whether a pixel is lit depends on
         # normals that the fin and the duplicate face pull around, so no more is asserted
         assert np.isfinite(img).all() and img[..., :3].max() >= 0.02 - 1e-6
+
+
+@pytest.mark.parametrize("ext,text,line", [
+    ("obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n# caf\xe9\nf 1 2 3\n", 4),
+    ("off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 # \xe9\n", 6),
+])
+def test_text_mesh_that_is_not_utf8_names_the_byte_and_line(tmp_path, ext, text, line):
+    """trimesh guesses a text encoding with charset_normalizer, which is not installed: the message
+    was "No module named 'charset_normalizer'"."""
+    p = tmp_path / f"m.{ext}"
+    p.write_bytes(text)
+    with pytest.raises(InputError, match=rf"is not valid UTF-8: byte 0xe9 at line {line} \({ext.upper()} files"):
+        load_mesh(p, source="s.toml", field="objects[0].mesh")

@@ -221,12 +221,14 @@ def _read_sources(file: _MeshFile, ext: str, policy: PathPolicy | None):
         problem = stl_problem(data)
         if problem:
             file.fail(f"mesh file {file.shown} {problem}")
-    elif ext == "obj":
+    elif ext in ("obj", "off"):         # text formats: UTF-8 (trimesh would guess with a module we do not ship)
         try:
             text = data.decode("utf-8")
-        except UnicodeDecodeError:
-            text = None                 # trimesh reports it; its resolver holds no side file
-        if text is not None:
+        except UnicodeDecodeError as e:
+            line = data.count(b"\n", 0, e.start) + 1
+            file.fail(f"mesh file {file.shown} is not valid UTF-8: byte 0x{data[e.start]:02x} at line {line} "
+                      f"({ext.upper()} files are read as UTF-8 text)")
+        if ext == "obj":
             mtl = obj_mtllib(text)
             if mtl:
                 side.read(mtl, "mtllib", required=False)
