@@ -480,3 +480,14 @@ def test_folder_is_a_file(tmp_path):
     path = tmp_path / "file" / "img.exr"
     with pytest.raises(InputError, match="folder does not exist"):
         check_output_path(path)
+
+
+def test_png8_in_bands_is_the_whole_image_encoding(monkeypatch):
+    """to_png8 works in row bands (a 4096^2 output: 0.56 GB peak instead of 1.9 GB); the bytes are
+    those of encoding the whole image at once."""
+    img = random_rgba((37, 11), seed=3, scale=1.3)
+    whole = to_png8(img)
+    monkeypatch.setattr(output, "_BAND_TEXELS", 3 * 11 + 5)        # bands of 3 rows, a ragged last one
+    assert np.array_equal(to_png8(img), whole)
+    monkeypatch.setattr(output, "_BAND_TEXELS", 1)
+    assert np.array_equal(to_png8(img), whole)

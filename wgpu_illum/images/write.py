@@ -120,10 +120,17 @@ def to_png8(rgba: np.ndarray) -> np.ndarray:
     alpha (the fourth channel) linear, rounded to nearest."""
     out = np.empty(rgba.shape, dtype=np.uint8)
     colour = min(rgba.shape[-1], 3)
-    out[..., :colour] = np.round(linear_to_srgb(rgba[..., :colour]) * 255.0).astype(np.uint8)
-    if rgba.shape[-1] == 4:
-        out[..., 3] = np.round(np.clip(np.nan_to_num(rgba[..., 3]), 0, 1) * 255.0).astype(np.uint8)
+    band = max(1, _BAND_TEXELS // max(rgba.shape[1], 1))   # rows at a time: the float64 curve's
+    for y in range(0, rgba.shape[0], band):               # temporaries stay small (elementwise: same bytes)
+        part = rgba[y:y + band]
+        out[y:y + band, :, :colour] = np.round(linear_to_srgb(part[..., :colour]) * 255.0).astype(np.uint8)
+        if rgba.shape[-1] == 4:
+            out[y:y + band, :, 3] = np.round(np.clip(np.nan_to_num(part[..., 3]), 0, 1) * 255.0).astype(np.uint8)
     return out
+
+
+#: texels per band of :func:`to_png8` (float64 temporaries of a few tens of MiB)
+_BAND_TEXELS = 1 << 20
 
 
 def write_image(path, rgba: np.ndarray) -> Path:
