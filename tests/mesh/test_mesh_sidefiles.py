@@ -21,20 +21,12 @@ from wgpu_illum.mesh import gltf as gltf_mod
 from wgpu_illum.mesh import loaders, sidefiles
 from wgpu_illum.mesh.loaders import load_mesh
 from wgpu_illum.testing.fuzz.files import write_mesh
+from test_robust_mesh import error  # noqa: E402 - the one-line mesh error check both mesh suites use
 
 V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
 F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], np.uint16)
 UV_IN, UV_OUT = np.full((4, 2), 0.25, np.float32), np.full((4, 2), 0.75, np.float32)
 OBJ = write_mesh("obj", [tuple(map(float, v)) for v in V], [tuple(map(int, f)) for f in F]).decode()
-
-
-def error(path, **kw) -> str:
-    with pytest.raises(InputError) as e:
-        load_mesh(path, source="scene.toml", field="objects[0].mesh", **kw)
-    msg = str(e.value)
-    assert msg.startswith("scene.toml: objects[0].mesh: "), msg
-    assert "\n" not in msg and msg.isprintable(), msg
-    return msg
 
 
 def in_time(fn, seconds=10):
