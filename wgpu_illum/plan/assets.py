@@ -100,6 +100,20 @@ class AssetCache:
             self._items[k] = dilate(img, cov, margin) if margin else img
         return self._items[k]
 
+    def largest_colour(self, key, image) -> float:
+        """The largest colour texel (R, G, B) of the decoded image ``key`` names, cached with it: a
+        float array, or images.read.Texels (integer codes through their monotonic table).  The plan
+        checks it every frame (the multiplying maps' budget); over a 4096^2 texture the max alone
+        took ~100 ms."""
+        k = ("largest colour",) + tuple(key)
+        if k not in self._items:
+            lut = getattr(image, "lut", None)
+            if lut is not None:
+                self._items[k] = float(lut[0][int(image.data[..., :3].max())])
+            else:
+                self._items[k] = float(np.asarray(image)[..., :3].max())
+        return self._items[k]
+
     def orientation(self, key, mesh) -> int:
         """mesh.normals.closed_orientation of a prepared mesh, cached with it."""
         k = ("orientation",) + key

@@ -324,32 +324,24 @@ def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_textur
                              f"(per-vertex reflections smear it; material '{obj.material}') (got {obj.shading!r})")
         ekey, faces, eq = assets.cube(scene, e, f"materials.{obj.material}.env", max_texture)
         a.env = EnvPlan(ekey, faces, eq, int(e.size))
-    _check_multiplying_maps(src, obj.material, material, a)
+    _check_multiplying_maps(src, obj.material, material, a, assets)
     return a
 
 
-def _largest_colour(image) -> float:
-    """The largest colour texel (R, G, B) of a decoded image: a float array or images.read.Texels
-    (integer codes through their monotonic table)."""
-    lut = getattr(image, "lut", None)
-    if lut is not None:
-        return float(lut[0][int(image.data[..., :3].max())])
-    return float(np.asarray(image)[..., :3].max())
-
-
-def _check_multiplying_maps(src: str, name: str, material: Material, a: ObjectAssets) -> None:
+def _check_multiplying_maps(src: str, name: str, material: Material, a: ObjectAssets, assets: AssetCache) -> None:
     """The maps that multiply the lit colour (the base texture; a light map in "multiply" mode with
     its intensity; an environment with combine = "multiply") must together stay within the factor
     a base texel may have (images.read.TEXEL_RANGES["texture"]: the lit sum at every scene cap times
     it stays finite in f32), or the output could overflow to Inf."""
     factors = []
     if a.texture is not None:
-        factors.append(("texture", _largest_colour(a.texture.image)))
+        factors.append(("texture", assets.largest_colour(a.texture.key, a.texture.image)))
     if a.lightmap is not None and a.lightmap.mode == "multiply":
-        factors.append(("light map x intensity", _largest_colour(a.lightmap.image) * float(material.lightmap.intensity)))
+        factors.append(("light map x intensity",
+                        assets.largest_colour(a.lightmap.key, a.lightmap.image) * float(material.lightmap.intensity)))
     if a.env is not None and material.env.combine == "multiply" and material.env.reflectivity > 0:
         img = a.env.faces if a.env.faces is not None else a.env.equirect
-        factors.append(("environment", max(_largest_colour(img), 1.0)))
+        factors.append(("environment", max(assets.largest_colour(a.env.key, img), 1.0)))
     budget = TEXEL_RANGES["texture"][1]
     product = float(np.prod([f for _, f in factors])) if factors else 1.0
     if product > budget:
