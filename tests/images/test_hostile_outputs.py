@@ -118,11 +118,14 @@ def test_a_name_too_long_is_refused_before_rendering(tmp_path):
         check_output_path(tmp_path / ("z" * (name_max - 3) + ".png"))
 
 
-def test_an_unwritable_folder_is_refused_before_rendering(tmp_path):
-    if os.geteuid() == 0:
-        pytest.skip("root may write anywhere")
+def test_an_unwritable_folder_is_refused_before_rendering(tmp_path, monkeypatch):
+    """A read-only folder (mode 0555); root may write anywhere, so there the file system's answer
+    (os.access) is made the one a normal user gets - the test runs as root too, as CI does."""
     ro = tmp_path / "ro"
     ro.mkdir(mode=0o555)
+    if os.geteuid() == 0:
+        real = os.access
+        monkeypatch.setattr(os, "access", lambda p, mode, **k: False if Path(p) == ro else real(p, mode, **k))
     with pytest.raises(InputError, match="folder is not writable"):
         check_output_path(ro / "x.png")
 
