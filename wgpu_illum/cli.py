@@ -130,7 +130,6 @@ def cmd_check(args) -> int:
 
 
 def cmd_conform(args) -> int:
-    import json
     from pathlib import Path
 
     from wgpu_illum.conform import hardcases, precision

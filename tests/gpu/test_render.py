@@ -1,7 +1,6 @@
 """Whole frames: each shading mode against the image-level reference (re-shading the GPU's own
 visibility buffer in float64), transforms, precision far from the origin, MSAA, depth."""
 
-import copy
 
 import numpy as np
 import pytest

@@ -7,7 +7,7 @@ import pytest
 
 from wgpu_illum.core import layout
 from wgpu_illum.core.errors import GPUError, NoAdapterError
-from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, PointLight, Primitive, Scene, SpotLight, Transform)
+from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, PointLight, Primitive, Scene, SpotLight)
 from wgpu_illum.gpu.shaders import ShaderSource, assemble
 
 

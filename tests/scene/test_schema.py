@@ -7,7 +7,6 @@ CPU only; the snapshot test of the named inputs' messages renders the valid ones
 
 from __future__ import annotations
 
-import dataclasses
 import importlib.util
 import json
 import tomllib
