@@ -4,6 +4,8 @@
     scene = wi.load_scene("assets/scenes/default.toml")
     img = wi.render(scene)                 # (H, W, 4) float32 linear RGBA
     r = wi.Renderer()                      # holds the device and pipelines; reuse across frames
+    for res in wi.render_many("assets/sweeps/lights.toml"):   # a sweep's frames, in frame order
+        res.frame, res.values, res.color
 """
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError, WgpuIllumError
@@ -12,9 +14,11 @@ from wgpu_illum.images.write import write_image
 from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
 from wgpu_illum.scene.files import load_scene
+from wgpu_illum.batch.run import render_many, run_batch
+from wgpu_illum.batch.sweep import load_sweep
 
 __version__ = "0.1.0"
 
 __all__ = ["Camera", "Context", "DirectionalLight", "GPUError", "InputError", "Material", "NoAdapterError",
            "Object", "Output", "PointLight", "Primitive", "RenderResult", "Renderer", "Scene", "SpotLight",
-           "Transform", "WgpuIllumError", "load_scene", "render", "write_image"]
+           "Transform", "WgpuIllumError", "load_scene", "load_sweep", "render", "render_many", "run_batch", "write_image"]

@@ -109,7 +109,7 @@ def test_longest_name_the_folder_takes_is_written(tmp_path):
     target = tmp_path / ("y" * (name_max - 4) + ".png")
     write_image(target, noise((4, 4)))
     assert target.is_file() and ours(tmp_path) == []
-    assert len(output._temp_name()) <= 32
+    assert len(output.temp_name()) <= 32
 
 
 def test_a_name_too_long_is_refused_before_rendering(tmp_path):

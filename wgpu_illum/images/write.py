@@ -39,7 +39,7 @@ _TEMP_RE = re.compile(rf"^{re.escape(TEMP_PREFIX)}(\d+)-[0-9a-f]{{8}}{re.escape(
 STALE_TEMP_SECONDS = 60.0
 
 
-def _temp_name() -> str:
+def temp_name() -> str:
     return f"{TEMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}{TEMP_SUFFIX}"
 
 
@@ -70,7 +70,7 @@ def check_output_path(path) -> str:
         raise InputError(str(p), "output", f"cannot use this path: {e.strerror}") from None
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise InputError(str(p), "output", f"is {file_kind(st.st_mode)}, not an image file")
-    longest = os.fsencode(str(parent.resolve() / ("x" * max(len(p.name), len(_temp_name())))))
+    longest = os.fsencode(str(parent.resolve() / ("x" * max(len(p.name), len(temp_name())))))
     if len(longest) >= path_max:
         raise InputError(str(p), "output", f"path too long: {len(longest)} bytes with the temporary file "
                                            f"(at most {path_max - 1} here)")
@@ -79,9 +79,10 @@ def check_output_path(path) -> str:
     return fmt
 
 
-def remove_stale_temps(folder) -> list[str]:
+def remove_stale_temps(folder, dead_pids=None) -> list[str]:
     """Delete the temporary files a killed writer left in ``folder``: ours by name, their process
-    gone, over STALE_TEMP_SECONDS old.  Returns the names removed."""
+    gone, over STALE_TEMP_SECONDS old; or, given ``dead_pids`` (processes the caller saw end), those
+    of these processes at any age.  Returns the names removed."""
     removed = []
     try:
         entries = list(os.scandir(folder))
@@ -93,10 +94,13 @@ def remove_stale_temps(folder) -> list[str]:
         if not m:
             continue
         try:
-            if not e.is_file(follow_symlinks=False) or now - e.stat(follow_symlinks=False).st_mtime < STALE_TEMP_SECONDS:
-                continue
             pid = int(m.group(1))
-            if pid == os.getpid() or _alive(pid):
+            if dead_pids is not None:
+                if pid not in dead_pids or not e.is_file(follow_symlinks=False):
+                    continue
+            elif not e.is_file(follow_symlinks=False) or now - e.stat(follow_symlinks=False).st_mtime < STALE_TEMP_SECONDS:
+                continue
+            elif pid == os.getpid() or _alive(pid):
                 continue
             os.unlink(e.path)
             removed.append(e.name)
@@ -133,10 +137,12 @@ def to_png8(rgba: np.ndarray) -> np.ndarray:
 _BAND_TEXELS = 1 << 20
 
 
-def write_image(path, rgba: np.ndarray) -> Path:
+def write_image(path, rgba: np.ndarray, *, clean_stale: bool = True) -> Path:
     """Write (H, W, 1|3|4) linear float RGBA to ``path`` (.png or .exr), atomically, verified by
     reading it back.  Returns the path.  InputError for a bad path or array; OSError (naming the
-    path) when the file system does not take the whole file."""
+    path) when the file system does not take the whole file.  ``clean_stale``: first remove the
+    folder's stale temporary files (a scan of the folder: a batch writing many frames to one folder
+    cleans it once instead, batch/output.py)."""
     import OpenImageIO as oiio
 
     path = Path(path)
@@ -155,8 +161,9 @@ def write_image(path, rgba: np.ndarray) -> Path:
         spec.attribute("oiio:ColorSpace", "lin_rec709")
     spec.channelnames = ("R", "G", "B", "A")[:nc] if nc != 1 else ("Y",)
     folder = path.parent if str(path.parent) else Path(".")
-    remove_stale_temps(folder)
-    tmp = str(folder / _temp_name())
+    if clean_stale:
+        remove_stale_temps(folder)
+    tmp = str(folder / temp_name())
     os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))    # the umask applies
     try:
         _encode(oiio, _OIIO_FORMAT[fmt], tmp, spec, data, path)

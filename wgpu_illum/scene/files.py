@@ -148,11 +148,18 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths
     file's folder (restricted mode: see scene/paths.py).
     """
     path = Path(path)
+    data = read_scene_data(path)
+    return scene_from_dict(data, source=str(path), base_dir=path.parent, validate=validate,
+                           restrict_paths=restrict_paths)
+
+
+def read_scene_data(path: str | os.PathLike, what: str = "scene") -> dict:
+    """A ``.toml`` or ``.json`` file's top-level table, with every file check of :func:`load_scene`
+    (regular file, size, UTF-8, syntax); ``what`` names the kind of file in the format message."""
+    path = Path(path)
     source = str(path)
     suffix = path.suffix.lower()
     if suffix not in _SUFFIXES:
-        what = f"'{path.suffix}'" if path.suffix else "(no extension)"
-        raise InputError(source, None, f"unsupported scene format {what} (use .toml or .json)")
-    data = parse_scene_bytes(_read_scene_bytes(path, source), suffix, source)
-    return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate,
-                           restrict_paths=restrict_paths)
+        shown = f"'{path.suffix}'" if path.suffix else "(no extension)"
+        raise InputError(source, None, f"unsupported {what} format {shown} (use .toml or .json)")
+    return parse_scene_bytes(_read_scene_bytes(path, source), suffix, source)

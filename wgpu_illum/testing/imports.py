@@ -12,6 +12,7 @@ function (a lazy import is still a dependency).  The layers, bottom to top::
     plan                      a Scene turned into records and meshes    (core, scene, mesh, images)
     gpu                       context, shaders, pipelines, passes, readback   (+ plan)
     conform  bench            tools on top of the renderer and the twin
+    batch                     sweeps and executors: many frames on the renderer   (+ gpu)
     app                       the package root, __main__ and the command line (everything but testing)
     testing                   the fuzzer and this module (may import test-only dependencies)
 
@@ -43,7 +44,8 @@ _BELOW = {
 }
 _BELOW["conform"] = set(_BELOW) | {"gpu"}
 _BELOW["bench"] = _BELOW["conform"] | {"conform"}
-_BELOW["app"] = _BELOW["bench"] | {"bench"}
+_BELOW["batch"] = set(_BELOW["conform"])
+_BELOW["app"] = _BELOW["bench"] | {"bench", "batch"}
 _BELOW["testing"] = _BELOW["app"] | {"app"}
 #: each layer and the layers it may import (besides itself)
 ALLOWED: dict[str, frozenset] = {k: frozenset(v) for k, v in _BELOW.items()}
