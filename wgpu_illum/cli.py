@@ -1,6 +1,7 @@
 """The ``wgpu-illum`` command.
 
     wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N]
+    wgpu-illum batch SWEEP -o DIR [--workers N] [--ray auto|ADDRESS] [--resume]
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -70,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mode(s) to time (default: the scene as written, then each mode for every object)")
     from wgpu_illum.bench import run as bench
     bench.register(sub)
+    from wgpu_illum.batch import command as batch
+    batch.register(sub)
     return p
 
 
@@ -262,7 +265,7 @@ EXIT_CODES = ((InputError, 2), (NoAdapterError, 3), (GPUError, 4), (OSError, 5))
 def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        if args.command == "bench":
+        if args.command in ("bench", "batch"):
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
                 "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema}[args.command](args)

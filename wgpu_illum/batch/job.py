@@ -82,7 +82,7 @@ def run_task(renderer, task: Task, worker: str, scratch: str | None = None) -> O
             out.sha256 = hashlib.sha256(out.data).hexdigest()
         out.write_s = time.perf_counter() - t1
     except InputError as e:
-        out.error, out.kind = str(e).splitlines()[0], "input"
+        out.error, out.kind = f"{e.field + ': ' if e.field else ''}{e.message}".splitlines()[0], "input"
     except Exception as e:                               # noqa: BLE001 - reported as the frame's failure
         out.error, out.kind = f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}", "error"
     return out

@@ -49,7 +49,8 @@ class BatchReport:
         if not self.failed:
             return
         frame, kind, error = self.failed[0]
-        more = f" ({len(self.failed)} frames failed; the other {self.total - len(self.failed)} are kept)"
+        n = len(self.failed)
+        more = f" ({n} frame{'s' if n != 1 else ''} failed; the other {self.total - n} are kept)"
         if kind == "input":
             raise InputError(source, f"frame {frame}", error + more)
         raise GPUError(f"{source}: frame {frame}: {error}{more}")
