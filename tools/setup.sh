@@ -49,5 +49,5 @@ if [ ! -x .venv/bin/python ]; then
     fi
 fi
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-.venv/bin/python -m pip install -q -e '.[test,gl]'
+.venv/bin/python -m pip install -q -e '.[test,gl,ray,video]'
 touch .venv/.installed

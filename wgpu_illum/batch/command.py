@@ -11,6 +11,7 @@ on bad input fails the batch (status 2) naming it, with every other frame kept.
 from __future__ import annotations
 
 import sys
+import time
 
 
 def register(sub) -> None:
@@ -40,7 +41,9 @@ def cmd_batch(args) -> int:
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise InputError(None, "--workers", f"must be in [1, 256] (got {args.workers})")
     sweep = load_sweep(args.sweep, restrict_paths=args.restrict_paths)
+    t0 = time.perf_counter()
     executor = make_executor(args.workers if args.workers is not None or args.ray else 1, args.ray)
+    start_s = time.perf_counter() - t0                   # joining or starting a Ray cluster
     report = run_batch(sweep, args.output, executor=executor, resume=args.resume, progress=not args.quiet)
     if not args.quiet:
         first = f", the first after {report.first_frame_s:.2f} s" if report.first_frame_s is not None else ""
@@ -48,7 +51,8 @@ def cmd_batch(args) -> int:
         retried = f"; {len(report.retried)} retried after a worker died" if report.retried else ""
         rate = report.rendered / report.wall_s if report.wall_s > 0 else 0.0
         print(f"{report.rendered} of {report.total} frames rendered{kept} in {report.wall_s:.1f} s, "
-              f"{rate:.1f} frames/s{first}{retried} ({executor.name})", file=sys.stderr)
+              f"{rate:.1f} frames/s{first}{retried} ({executor.name}"
+              + (f", {start_s:.1f} s to join the cluster before that)" if args.ray else ")"), file=sys.stderr)
     report.check(args.sweep)
     print(args.output)
     return 0
