@@ -10,6 +10,7 @@ integer factor to at most ``cell`` pixels wide, as a PNG.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from pathlib import Path
 
@@ -29,10 +30,8 @@ def check_video_path(path) -> Path:
         raise InputError(str(p), "--video", f"the video must be an .mp4 file (got '{p.suffix or '(none)'}')")
     if not (p.parent if str(p.parent) else Path(".")).is_dir():
         raise InputError(str(p), "--video", f"folder does not exist: {p.parent}")
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        raise InputError(str(p), "--video", "needs imageio-ffmpeg: pip install 'wgpu-illum[video]'") from None
+    if importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise InputError(str(p), "--video", "needs imageio-ffmpeg: pip install 'wgpu-illum[video]'")
     return p
 
 

@@ -84,13 +84,35 @@ class _Worker:
         self.conn.close()
 
 
-class LocalExecutor:
+class Retrying:
+    """The loop the local and the Ray executors share: start ``size`` workers (``_spawn``), send each
+    its frames (``_dispatch``), wait for outcomes (``_gather``, which puts a dead worker's frames back
+    in ``pending``), and send the next frames before handing the outcomes on."""
+
+    size = 1
+    _pool: list
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
+        pending = deque(tasks)
+        attempts: dict[int, int] = {}
+        remaining = len(pending)
+        while len(self._pool) < min(self.size, remaining):
+            self._pool.append(self._spawn())
+        while remaining:
+            self._dispatch(pending, attempts)
+            done = self._gather(pending, attempts)
+            self._dispatch(pending, attempts)           # the next frame goes out before this one is handed on
+            remaining -= len(done)
+            yield from done
+
+
+class LocalExecutor(Retrying):
     """``workers`` worker processes (see the module's docstring)."""
 
     name = "local"
 
     def __init__(self, workers: int = 1, max_attempts: int = MAX_ATTEMPTS):
-        self.workers = max(1, int(workers))
+        self.size = self.workers = max(1, int(workers))
         self.max_attempts = max_attempts
         self._ctx = mp.get_context("spawn")
         self._pool: list[_Worker] = []
@@ -107,22 +129,13 @@ class LocalExecutor:
         self._started += 1
         return w
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
-        pending = deque(tasks)
-        attempts: dict[int, int] = {}
-        remaining = len(pending)
-        while len(self._pool) < min(self.workers, remaining):
-            self._pool.append(self._spawn())
-        while remaining:
-            self._dispatch(pending, attempts)
-            ready = wait([w.conn for w in self._pool] + [w.proc.sentinel for w in self._pool])
-            done: list[Outcome] = []
-            for w in list(self._pool):
-                if w.conn in ready or w.proc.sentinel in ready:
-                    done += self._collect(w, pending, attempts)
-            self._dispatch(pending, attempts)           # the next frame goes out before this one is handed on
-            remaining -= len(done)
-            yield from done
+    def _gather(self, pending: deque, attempts: dict) -> list[Outcome]:
+        ready = wait([w.conn for w in self._pool] + [w.proc.sentinel for w in self._pool])
+        done: list[Outcome] = []
+        for w in list(self._pool):
+            if w.conn in ready or w.proc.sentinel in ready:
+                done += self._collect(w, pending, attempts)
+        return done
 
     def _dispatch(self, pending: deque, attempts: dict) -> None:
         for w in self._pool:

@@ -18,10 +18,9 @@ from __future__ import annotations
 import os
 import tempfile
 from collections import deque
-from collections.abc import Iterable, Iterator
 
 from wgpu_illum.batch.job import Outcome, Task, run_task
-from wgpu_illum.batch.local import MAX_ATTEMPTS
+from wgpu_illum.batch.local import MAX_ATTEMPTS, Retrying
 from wgpu_illum.core.errors import InputError
 
 QUEUED_PER_ACTOR = 2
@@ -62,7 +61,7 @@ class _Slot:
         self.queued: deque = deque()                     # (ref, task), in the order sent
 
 
-class RayExecutor:
+class RayExecutor(Retrying):
     name = "ray"
     returns_bytes = True
 
@@ -80,47 +79,36 @@ class RayExecutor:
         res = ray.cluster_resources()
         self.gpus = int(res.get("GPU", 0))
         cpus = int(res.get("CPU", 1))
-        self.actors = actors or (self.gpus if self.gpus else max(1, cpus // 4))
+        self.size = self.actors = actors or (self.gpus if self.gpus else max(1, cpus // 4))
         opts = {"num_gpus": 1} if self.gpus else {"num_cpus": 1}
         self._cls = ray.remote(**opts)(FrameActor)
         self.max_attempts = max_attempts
-        self._slots: list[_Slot] = []
+        self._pool: list[_Slot] = []
         self._started = 0
         self.retried: list[int] = []
         self.dead: list[str] = []
 
     def handles(self) -> dict:
         """The live actors: name -> actor handle."""
-        return {s.name: s.actor for s in self._slots}
+        return {s.name: s.actor for s in self._pool}
 
     def _spawn(self) -> _Slot:
         name = f"ray-{self._started}"
         self._started += 1
         return _Slot(self._cls.remote(name), name)
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
-        ray = self.ray
-        pending = deque(tasks)
-        attempts: dict[int, int] = {}
-        remaining = len(pending)
-        while len(self._slots) < min(self.actors, remaining):
-            self._slots.append(self._spawn())
-        while remaining:
-            self._dispatch(pending, attempts)
-            refs = [ref for s in self._slots for ref, _ in s.queued]
-            ready, _ = ray.wait(refs, num_returns=1)
-            done: list[Outcome] = []
-            for slot in list(self._slots):
-                while slot.queued and slot.queued[0][0] in ready:
-                    done += self._collect(slot, pending, attempts)
-                    if slot not in self._slots:
-                        break
-            self._dispatch(pending, attempts)
-            remaining -= len(done)
-            yield from done
+    def _gather(self, pending: deque, attempts: dict) -> list[Outcome]:
+        ready, _ = self.ray.wait([ref for s in self._pool for ref, _ in s.queued], num_returns=1)
+        done: list[Outcome] = []
+        for slot in list(self._pool):
+            while slot.queued and slot.queued[0][0] in ready:
+                done += self._collect(slot, pending, attempts)
+                if slot not in self._pool:
+                    break
+        return done
 
     def _dispatch(self, pending: deque, attempts: dict) -> None:
-        for slot in self._slots:
+        for slot in self._pool:
             while len(slot.queued) < QUEUED_PER_ACTOR and pending:
                 task = pending.popleft()
                 attempts[task.frame] = attempts.get(task.frame, 0) + 1
@@ -137,7 +125,7 @@ class RayExecutor:
             pass
         # the actor died: every frame queued on it goes back to the front of the queue
         self.dead.append(slot.name)
-        self._slots[self._slots.index(slot)] = self._spawn()
+        self._pool[self._pool.index(slot)] = self._spawn()
         failed = []
         for _, t in reversed(slot.queued):
             if attempts[t.frame] >= self.max_attempts:
@@ -151,6 +139,6 @@ class RayExecutor:
         return failed
 
     def close(self) -> None:
-        for s in self._slots:
+        for s in self._pool:
             self.ray.kill(s.actor)
-        self._slots = []
+        self._pool = []
