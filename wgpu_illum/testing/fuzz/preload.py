@@ -7,6 +7,18 @@ modules it runs before it draws, and nothing else of it is loaded while it runs;
 here would be an import cycle).  tests/testing/test_isolate.py checks that the list is complete."""
 
 # ruff: noqa: F401
+import wgpu_illum.batch
+import wgpu_illum.batch.assemble
+import wgpu_illum.batch.command
+import wgpu_illum.batch.fields
+import wgpu_illum.batch.job
+import wgpu_illum.batch.keyframes
+import wgpu_illum.batch.local
+import wgpu_illum.batch.output
+import wgpu_illum.batch.progress
+import wgpu_illum.batch.ray_exec
+import wgpu_illum.batch.run
+import wgpu_illum.batch.sweep
 import wgpu_illum.bench
 import wgpu_illum.bench.accuracy
 import wgpu_illum.bench.coldstart
