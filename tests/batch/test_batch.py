@@ -123,3 +123,23 @@ def test_cli_bad_sweep_refused_before_any_frame(tmp_path, capsys):
     assert capsys.readouterr().err == (f"wgpu-illum: error: {p}: vary[0].field: unknown field 'intensty' in "
                                        "lights[0] (did you mean 'intensity'?)\n")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.gpu
+@pytest.mark.slow
+def test_cli_batch_resume_video_and_sheet(tmp_path, capsys):
+    pytest.importorskip("imageio_ffmpeg")
+    from wgpu_illum.cli import main
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps({"scene": SCENE, "vary": [{"field": "lights[0].intensity", "linspace": [0.5, 2, 4]}]}))
+    out = tmp_path / "out"
+    args = ["batch", str(p), "-o", str(out), "--video", str(tmp_path / "v.mp4"),
+            "--contact-sheet", str(tmp_path / "sheet.png")]
+    assert main(args) == 0
+    said = capsys.readouterr()
+    assert said.out.splitlines() == [str(tmp_path / "v.mp4"), str(tmp_path / "sheet.png"), str(out)]
+    assert "4 of 4 frames rendered" in said.err and "frames/s" in said.err
+    first = files(out)
+    assert main(["batch", str(p), "-o", str(out), "--resume"]) == 0
+    assert "0 of 4 frames rendered (4 kept by --resume)" in capsys.readouterr().err
+    assert files(out) == first and (tmp_path / "v.mp4").stat().st_size > 0
