@@ -1,6 +1,6 @@
 """The ``wgpu-illum`` command.
 
-    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N]
+    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--camera C]
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="wgpu-illum", description="Classic illumination models on WGSL passes (wgpu, lavapipe).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene file to PNG or EXR")
-    r.add_argument("scene", help="scene file (.toml or .json), see docs/scene-format.md")
+    r.add_argument("scene", help="scene file (.toml or .json, see docs/scene-format.md; or .gltf / .glb, see docs/gltf.md)")
     r.add_argument("-o", "--output", required=True, help="output image (.png: 8-bit sRGB; .exr: linear float)")
     r.add_argument("--size", type=size_argument, help="override output size, WxH")
     r.add_argument("--shading", choices=SHADING_MODES, help="override every object's shading mode")
@@ -39,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--restrict-paths", action="store_true",
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
                         "(for services rendering scenes they did not write)")
+    r.add_argument("--camera", metavar="NAME|INDEX", help="a .gltf / .glb scene's camera (default: its first; "
+                   "without cameras the view frames the scene)")
     sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
@@ -211,7 +213,9 @@ def cmd_render(args) -> int:
 
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work
-    scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
+    scene = load_scene(args.scene, restrict_paths=args.restrict_paths, camera=args.camera)
+    for line in scene.warnings:                         # what a glTF import did not use, one line each
+        print(f"wgpu-illum: warning: {line}", file=sys.stderr)
     if not scene.objects:                               # legal, and almost always a mistake: say so
         print(f"wgpu-illum: warning: {args.scene}: the scene has no objects; the image is the background only",
               file=sys.stderr)

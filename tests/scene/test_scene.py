@@ -202,7 +202,7 @@ def test_unsupported_extension(tmp_path):
     p = tmp_path / "scene.yaml"
     p.write_text("a: 1")
     e = _err(p)
-    assert str(e) == f"{p}: unsupported scene format '.yaml' (use .toml or .json)"
+    assert str(e) == f"{p}: unsupported scene format '.yaml' (use .toml, .json, .gltf or .glb)"
     assert e.field is None
     assert "no extension" in str(_err(tmp_path / "scene"))
 

@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from wgpu_illum.core.camera import model_matrix
+from wgpu_illum.core.camera import transform_matrix
 from wgpu_illum.scene.model import (DirectionalLight, PointLight, Scene, SpotLight)
 
 
@@ -44,7 +44,7 @@ def _meshes(scene: Scene):
     out = []
     for obj, op in zip(scene.objects, plan.objects):
         t = obj.transform
-        out.append((obj, scene.materials[obj.material], op.mesh, model_matrix(t.translate, t.rotate, t.scale)))
+        out.append((obj, scene.materials[obj.material], op.mesh, transform_matrix(t)))
     return plan, out
 
 

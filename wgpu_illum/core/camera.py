@@ -64,6 +64,14 @@ def model_matrix(translate, rotate, scale) -> np.ndarray:
     return m
 
 
+def transform_matrix(t) -> np.ndarray:
+    """A scene Transform's (4, 4) float64 matrix: its ``matrix`` (row by row) when given, else
+    :func:`model_matrix` of translate, rotate and scale."""
+    if getattr(t, "matrix", None) is not None:
+        return np.asarray(t.matrix, dtype=np.float64).reshape(4, 4)
+    return model_matrix(t.translate, t.rotate, t.scale)
+
+
 def normal_matrix3(m3: np.ndarray) -> np.ndarray:
     """The matrix taking normals through the linear map ``m3``: its inverse transpose (normals of
     non-uniformly scaled and mirrored objects stay perpendicular and outward); for a singular

@@ -1,70 +1,21 @@
-"""glTF/GLB by hand: the GLB container (bounded: at most MAX_GLB_CHUNKS chunks, walked before
-trimesh parses it), the JSON document, and the uv sets read from the accessors (trimesh keeps only
-the first set, and none on a primitive without a material).  Nothing here opens a file: the
-loader hands in the bytes of the file and of the buffers it has checked."""
+"""glTF/GLB geometry: accessors read into NumPy from pygltflib's typed document (the container and
+the JSON come bounded from core/glb.py), the uv sets of a whole-file mesh (trimesh keeps only the
+first set, and none on a primitive without a material), and one primitive of one mesh as the
+arrays of a mesh part (what a scene's glTF import draws, object by object).  Nothing here opens a
+file: the loader hands in the bytes of the file and of the buffers it has checked
+(mesh/sidefiles.py)."""
 
 from __future__ import annotations
 
-import base64
-import json
-import struct
-
 import numpy as np
 
-_GLTF_COMPONENTS = {5126: ("<f4", 1.0), 5121: ("<u1", 255.0), 5123: ("<u2", 65535.0)}
-_JSON, _BIN = 0x4E4F534A, 0x004E4942
+from wgpu_illum.core.glb import MAX_GLB_CHUNKS, document, glb_container, parse_json  # noqa: F401 (re-exported)
 
-#: Chunks a GLB may hold: the spec has one JSON chunk and at most one BIN chunk, and asks readers
-#: to skip unknown ones; 16 leaves room for extensions.  Each chunk costs trimesh's reader one
-#: Python loop turn (10 MB of empty 8-byte chunks took 17 s), so the count, not the size, is bounded.
-MAX_GLB_CHUNKS = 16
-
-
-def glb_container(data: bytes) -> tuple[bytes, dict, bytes | None]:
-    """(the GLB cut to its declared length, its JSON document, its first BIN chunk or None); raises
-    ValueError with a one-line reason for a bad header, a chunk past the end, more than
-    MAX_GLB_CHUNKS chunks, or a first chunk that is not JSON."""
-    if len(data) < 20:
-        raise ValueError(f"GLB shorter than its 20-byte header ({len(data)} bytes)")
-    _, version, length = struct.unpack_from("<III", data, 0)
-    if version != 2:
-        raise ValueError(f"GLB version must be 2 (got {version})")
-    if not 20 <= length <= len(data):
-        raise ValueError(f"GLB header declares {length} bytes, the file has {len(data)}")
-    data = data[:length]
-    off, chunks, js, bin_chunk = 12, 0, None, None
-    while off + 8 <= length:
-        chunks += 1
-        if chunks > MAX_GLB_CHUNKS:
-            raise ValueError(f"GLB has more than {MAX_GLB_CHUNKS} chunks (a JSON chunk, a BIN chunk "
-                             f"and a few for extensions are expected)")
-        size, kind = struct.unpack_from("<II", data, off)
-        if off + 8 + size > length:
-            raise ValueError(f"GLB chunk {chunks - 1} at byte {off} declares {size} bytes, past the "
-                             f"end ({length})")
-        if chunks == 1:
-            if kind != _JSON:
-                raise ValueError("GLB's first chunk is not JSON")
-            js = parse_json(data[off + 8: off + 8 + size])
-        elif kind == _BIN and bin_chunk is None:
-            bin_chunk = data[off + 8: off + 8 + size]
-        off += 8 + size
-    if js is None:
-        raise ValueError("GLB has no JSON chunk")
-    return data, js, bin_chunk
-
-
-def parse_json(raw: bytes) -> dict:
-    """A glTF JSON document (a table); ValueError with a one-line reason."""
-    try:
-        js = json.loads(raw)
-    except RecursionError:
-        raise ValueError("glTF JSON nested too deeply") from None
-    except (ValueError, UnicodeDecodeError) as e:
-        raise ValueError(f"glTF JSON: {e}") from None
-    if not isinstance(js, dict):
-        raise ValueError("glTF JSON is not a table at the top level")
-    return js
+#: componentType -> (NumPy type, the divisor of a normalized integer).
+_COMPONENTS = {5120: ("<i1", 127.0), 5121: ("<u1", 255.0), 5122: ("<i2", 32767.0), 5123: ("<u2", 65535.0),
+               5125: ("<u4", 4294967295.0), 5126: ("<f4", 1.0)}
+_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+_TRIANGLES = 4
 
 
 def external_uris(js: dict, key: str) -> list[tuple[int, str]]:
@@ -79,36 +30,125 @@ def external_uris(js: dict, key: str) -> list[tuple[int, str]]:
     return out
 
 
+class Accessors:
+    """The accessors of one document: ``doc`` (pygltflib.GLTF2), ``bin_chunk`` (a GLB's BIN chunk)
+    and ``files`` (the checked bytes of the buffers named by uri).  Data URIs are decoded by
+    pygltflib.  Every read is bounded by the buffer view and the buffer it lies in."""
+
+    def __init__(self, doc, bin_chunk: bytes | None, files: dict):
+        self.doc, self.bin_chunk, self.files = doc, bin_chunk, files
+        self._buffers: dict[int, bytes] = {}
+
+    def buffer(self, i: int) -> bytes:
+        if i not in self._buffers:
+            uri = self.doc.buffers[i].uri
+            if uri is None:
+                if self.bin_chunk is None:
+                    raise ValueError(f"buffers[{i}] has no uri and the file has no BIN chunk")
+                data = self.bin_chunk
+            elif uri.startswith("data:"):
+                data = self.doc.decode_data_uri(uri)
+            else:
+                data = self.files[uri]
+            self._buffers[i] = data
+        return self._buffers[i]
+
+    def read(self, i: int, where: str, normalized: bool = False) -> np.ndarray:
+        """Accessor ``i`` as (count, width) float64 (normalized integers divided out; ``normalized``:
+        an integer accessor is read as normalized whatever it says, as the spec has texture
+        coordinates) or, for an unnormalized integer accessor, int64; ValueError naming ``where`` for a sparse accessor,
+        an unknown type or a range past its buffer view."""
+        acc = self.doc.accessors[i]
+        if acc.type not in _WIDTH or acc.componentType not in _COMPONENTS:
+            raise ValueError(f"{where}: accessor {i} of type {acc.type} / componentType {acc.componentType} "
+                             f"is not read (scalars and VEC2-4 of the spec's component types)")
+        if acc.sparse is not None:
+            raise ValueError(f"{where}: accessor {i} is sparse (not read)")
+        dt, norm = _COMPONENTS[acc.componentType]
+        width, size = _WIDTH[acc.type], np.dtype(dt).itemsize
+        count = int(acc.count)
+        if acc.bufferView is None:                  # the spec: all zeros
+            return np.zeros((count, width))
+        view = self.doc.bufferViews[acc.bufferView]
+        raw = self.buffer(view.buffer)
+        stride = view.byteStride or width * size
+        start = (view.byteOffset or 0) + (acc.byteOffset or 0)
+        need = (acc.byteOffset or 0) + (stride * (count - 1) + width * size if count else 0)
+        end_view = (view.byteOffset or 0) + view.byteLength
+        if count < 0 or need > view.byteLength or end_view > len(raw):
+            raise ValueError(f"{where}: accessor {i} ({count} x {acc.type}) runs past its buffer view "
+                             f"({view.byteLength} bytes) or buffer ({len(raw)} bytes)")
+        a = np.ndarray((count, width), dtype=dt, buffer=raw, offset=start, strides=(stride, size))
+        if acc.componentType == 5126:
+            return a.astype(np.float64)
+        if acc.normalized or normalized:
+            return np.maximum(a.astype(np.float64) / norm, -1.0)
+        return a.astype(np.int64)
+
+
 def gltf_texcoords(js: dict, bin_chunk: bytes | None, files: dict) -> dict | None:
     """{set: (n, 2) float32} of a glTF document's TEXCOORD_n, when it holds exactly one mesh
     primitive (trimesh keeps only the first uv set, and none without a material; with one
     primitive its vertex order is the file's).  ``files``: the checked bytes of the buffers named
-    by uri.  None when the file has several primitives or the attribute is in a form not read
-    here (sparse accessors)."""
+    by uri.  None when the file has several primitives; a set in a form not read here (sparse) is
+    left out."""
     if not js or len(js.get("meshes", [])) != 1 or len(js["meshes"][0].get("primitives", [])) != 1:
         return None
-
-    def buffer(i):
-        uri = js["buffers"][i].get("uri")
-        if uri is None:
-            return bin_chunk
-        if "base64," in uri:
-            return base64.b64decode(uri.split("base64,", 1)[1])
-        return files[uri]
+    doc = document(js)
+    acc = Accessors(doc, bin_chunk, files)
     out = {}
-    for name, acc_i in js["meshes"][0]["primitives"][0].get("attributes", {}).items():
+    for name, acc_i in (js["meshes"][0]["primitives"][0].get("attributes") or {}).items():
         if not name.startswith("TEXCOORD_"):
             continue
-        acc = js["accessors"][acc_i]
-        if "sparse" in acc or acc.get("type") != "VEC2" or acc.get("componentType") not in _GLTF_COMPONENTS:
+        try:
+            a = acc.read(acc_i, name, normalized=True)
+        except ValueError:
             continue
-        dt, norm = _GLTF_COMPONENTS[acc["componentType"]]
-        view = js["bufferViews"][acc["bufferView"]]
-        raw = buffer(view["buffer"])
-        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-        item = 2 * np.dtype(dt).itemsize
-        stride = view.get("byteStride", item)
-        n = acc["count"]
-        a = np.ndarray((n, 2), dtype=dt, buffer=raw, offset=start, strides=(stride, np.dtype(dt).itemsize))
-        out[int(name.split("_")[1])] = (a.astype(np.float64) / norm).astype(np.float32)
+        if a.shape[1] == 2:
+            out[int(name.split("_")[1])] = a.astype(np.float32)
     return out
+
+
+def primitive_arrays(doc, bin_chunk: bytes | None, files: dict, mesh: int, prim: int) -> tuple:
+    """Primitive ``prim`` of mesh ``mesh`` as (positions (n, 3), faces (m, 3) int64, normals or
+    None, TEXCOORD_0 or None, TEXCOORD_1 or None), float64, in the mesh's own frame (the node's
+    matrix is the scene object's).  Triangles only (mode 4); indexed or not.  ValueError with the
+    reason on one line."""
+    where = f"meshes[{mesh}].primitives[{prim}]"
+    try:
+        p = doc.meshes[mesh].primitives[prim]
+    except (IndexError, TypeError):
+        raise ValueError(f"{where}: no such primitive (the file has {len(doc.meshes)} meshes)") from None
+    if (p.mode if p.mode is not None else _TRIANGLES) != _TRIANGLES:
+        raise ValueError(f"{where}: mode {p.mode} is not triangles (4); points, lines, strips and fans "
+                         f"are not drawn")
+    acc = Accessors(doc, bin_chunk, files)
+    attrs = p.attributes if isinstance(p.attributes, dict) else vars(p.attributes)
+    if attrs.get("POSITION") is None:
+        raise ValueError(f"{where}: no POSITION attribute")
+    v = acc.read(attrs["POSITION"], f"{where}.attributes.POSITION")
+    if v.shape[1] != 3:
+        raise ValueError(f"{where}.attributes.POSITION: not VEC3")
+    if p.indices is not None:
+        idx = acc.read(p.indices, f"{where}.indices")
+        if idx.shape[1] != 1 or idx.dtype.kind != "i":
+            raise ValueError(f"{where}.indices: not unsigned integer scalars")
+        idx = idx[:, 0]
+    else:
+        idx = np.arange(len(v), dtype=np.int64)
+    if len(idx) % 3:
+        raise ValueError(f"{where}: {len(idx)} indices is not a multiple of 3 (triangles)")
+    f = idx.reshape(-1, 3)
+    if len(f) and (f.min() < 0 or f.max() >= len(v)):
+        raise ValueError(f"{where}.indices: index {int(f.max())} out of range: indices must be in "
+                         f"[0, {len(v) - 1}]")
+
+    def optional(name, width):
+        i = attrs.get(name)
+        if i is None:
+            return None
+        a = acc.read(i, f"{where}.attributes.{name}", normalized=name != "NORMAL")
+        if a.shape != (len(v), width):
+            raise ValueError(f"{where}.attributes.{name}: expected {len(v)} x VEC{width} (got {a.shape})")
+        return a.astype(np.float64)
+    return v, f, optional("NORMAL", 3), optional("TEXCOORD_0", 2), optional("TEXCOORD_1", 2)

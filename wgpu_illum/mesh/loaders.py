@@ -94,7 +94,7 @@ from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.paths import FileRefused, PathPolicy, read_regular_file
 from wgpu_illum.core.text import file_kind, fmt_value, one_line, show_path
 from wgpu_illum.mesh.data import MeshData, check_mesh_size
-from wgpu_illum.mesh.gltf import external_uris, glb_container, gltf_texcoords, parse_json
+from wgpu_illum.mesh.gltf import document, external_uris, glb_container, gltf_texcoords, parse_json, primitive_arrays
 from wgpu_illum.mesh.normals import welded_vertex_normals
 from wgpu_illum.mesh.prescan import obj_index_problem, stl_problem
 from wgpu_illum.mesh.sidefiles import SideFiles, obj_mtllib
@@ -118,7 +118,8 @@ class _MeshFile:
         raise InputError(self.source, self.field, message)
 
 
-def load_mesh(path, *, source=None, field=None, policy: PathPolicy | None = None) -> MeshData:
+def load_mesh(path, *, source=None, field=None, policy: PathPolicy | None = None,
+              part: tuple[int, int] | None = None) -> MeshData:
     """Load a triangle mesh file with trimesh (OBJ, PLY, STL, OFF, glTF/GLB, ...).
 
     A file holding a scene (glTF/GLB, a multi-object OBJ) is flattened: every mesh instance is
@@ -142,6 +143,10 @@ def load_mesh(path, *, source=None, field=None, policy: PathPolicy | None = None
       Where the files the mesh names (glTF buffers, an OBJ's ``mtllib``) may be: the scene's rule
       (restricted mode: inside the scene folder); None allows any path.  The mesh path itself is
       the caller's to check (``Scene.resolve_path``).
+    part : (mesh, primitive) or None
+      glTF/GLB only: just that primitive of that mesh, in its own frame (no node matrix: a scene's
+      glTF import gives each primitive its own object), read by mesh/gltf.py instead of trimesh;
+      its TEXCOORD_0 and TEXCOORD_1 become ``uvs`` and ``uvs2``.
 
     Returns
     -------
@@ -159,10 +164,32 @@ def load_mesh(path, *, source=None, field=None, policy: PathPolicy | None = None
     file = _MeshFile(path, show_path(path), source, field)
     ext = _check_file(file)
     data, side, gltf = _read_sources(file, ext, policy)
+    if part is not None:
+        return _gltf_part(file, ext, gltf, side, part)
     parts = _read_parts(file, ext, data, side)
     if not parts:
         file.fail(f"mesh file contains no triangles: {file.shown}")
     return _join_parts(file, parts, gltf, side)
+
+
+def _gltf_part(file: _MeshFile, ext: str, gltf, side: SideFiles, part) -> MeshData:
+    """One primitive of a glTF/GLB file (see :func:`load_mesh`'s ``part``), checked as a mesh part."""
+    if gltf is None:
+        file.fail(f"mesh file {file.shown}: a mesh part [mesh, primitive] needs a .gltf or .glb file "
+                  f"(got {fmt_value('.' + ext)})")
+    try:
+        v, f, vn, uv0, uv1 = primitive_arrays(document(gltf[0]), gltf[1], side.files, int(part[0]), int(part[1]))
+    except ValueError as e:
+        file.fail(f"cannot read mesh file {file.shown}: {one_line(e)}")
+    check_mesh_size(len(v), len(f), source=file.source, field=file.field, what=f"mesh file {file.shown}")
+    if not len(f):
+        file.fail(f"mesh file contains no triangles: {file.shown} (meshes[{part[0]}].primitives[{part[1]}])")
+    flip = np.array([0.0, 1.0]), np.array([1.0, -1.0])        # glTF's v runs down the image, ours up
+    uv0 = None if uv0 is None else flip[0] + uv0 * flip[1]
+    mesh = _join_parts(file, [(v, f, vn, uv0)], None, side)
+    if uv1 is not None and np.all(np.isfinite(uv1.astype(np.float32))):
+        mesh.uvs2 = (flip[0] + uv1 * flip[1]).astype(np.float32)
+    return mesh
 
 
 def _check_file(file: _MeshFile) -> str:

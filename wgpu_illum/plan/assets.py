@@ -32,7 +32,9 @@ class AssetCache:
                 stamp = path.stat().st_mtime_ns
             except OSError:
                 stamp = None
-            base_key = ("file", str(path), stamp, obj.normals)
+            part = getattr(obj, "part", None)
+            part = None if part is None else (int(part[0]), int(part[1]))
+            base_key = ("file", str(path), stamp, obj.normals) + ((part,) if part is not None else ())
         else:
             base_key = ("primitive", obj.primitive.kind, _freeze(obj.primitive.params), obj.normals)
         key = base_key + (mirrored,)
@@ -40,7 +42,7 @@ class AssetCache:
             if base_key not in self._items:
                 if obj.mesh is not None:
                     raw = load_mesh(path, source=src, field=f"objects[{i}].mesh",
-                                    policy=PathPolicy(scene.base_dir, scene.restrict_paths))
+                                    policy=PathPolicy(scene.base_dir, scene.restrict_paths), part=part)
                 else:
                     raw = make_primitive(obj.primitive.kind, obj.primitive.params, source=src,
                                          field=f"objects[{i}].primitive")

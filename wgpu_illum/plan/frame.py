@@ -13,6 +13,7 @@ without touching a file.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field, replace
 
@@ -28,6 +29,7 @@ from wgpu_illum.core.errors import InputError
 from wgpu_illum.images.read import TEXEL_RANGES
 from wgpu_illum.mesh.data import MAX_TRIANGLES, MeshData
 from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.framing import framed_camera
 from wgpu_illum.plan.maps import BumpPlan, DisplacementPlan, EnvPlan, LightMapPlan, TexturePlan
 from wgpu_illum.scene.model import DirectionalLight, Material, Scene, SpotLight
 
@@ -76,6 +78,7 @@ class FramePlan:
     light_indices: np.ndarray | None = None   # (sum of counts,) uint32 when light culling is on
     light_cull: float | None = None
     background_env: EnvPlan | None = None     # the environment drawn as the background
+    camera: object = None                      # the scene's Camera as drawn (camera.frame resolved)
 
     @property
     def light_kinds(self) -> set:
@@ -293,7 +296,7 @@ def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_textur
     bump, environment."""
     src = scene.source or "<scene>"
     t = obj.transform
-    model = cam.model_matrix(t.translate, t.rotate, t.scale)
+    model = cam.transform_matrix(t)
     mirrored = bool(np.linalg.det(model[:3, :3]) < 0)
     mesh, key = assets.mesh(scene, i, obj, mirrored)
     a = ObjectAssets(mesh, key, mirrored, model)
@@ -395,8 +398,12 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
         if getattr(out, name) > max_texture:
             raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
                              f"texture size (got {getattr(out, name)})")
+    loaded, background = load_assets(scene, assets, max_texture)
+    if getattr(scene.camera, "frame", False):
+        scene = copy.copy(scene)
+        scene.camera = framed_camera(scene.camera, out.width / out.height, [(a.mesh, a.model) for a in loaded])
     plan = _frame_plan(scene)
-    loaded, plan.background_env = load_assets(scene, assets, max_texture)
+    plan.background_env = background
     for i, a in enumerate(loaded):
         plan.objects.append(_object_plan(scene, i, a, plan, assets, cull_backfaces))
     if light_cull is not None:
@@ -432,7 +439,7 @@ def _frame_plan(scene: Scene) -> FramePlan:
     frame["num_lights"] = len(scene.lights)
     frame["viewer"] = VIEWER_MODES[scene.viewer]
     return FramePlan(out.width, out.height, out.samples, tuple(out.background), view, proj, frame,
-                     light_records(scene, view))
+                     light_records(scene, view), camera=c)
 
 
 def _object_plan(scene: Scene, i: int, a: ObjectAssets, plan: FramePlan, assets: AssetCache,

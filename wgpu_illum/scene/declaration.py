@@ -41,6 +41,7 @@ MAX_LIGHTS = 1024
 MAX_OBJECTS = 4096
 MAX_SHININESS = 10000.0
 MAX_SPOT_EXPONENT = 1000.0
+MAX_GLTF_IMPORTS = 64
 
 
 # ------------------------------------------------------------------------------------------------
@@ -231,6 +232,16 @@ SECTIONS: dict[str, Section] = {
               "named materials; `default` is added when not given", default_doc="`{default = {}}`"),
         Field("objects", Tables("object", max_count=MAX_OBJECTS, what="objects"), "the things drawn",
               default_doc="`[]`"),
+        Field("gltf", Tables("gltf", max_count=MAX_GLTF_IMPORTS, what="glTF imports"),
+              "glTF files pulled in as objects (and, when asked, lights and a camera) when the file is read; "
+              "see docs/gltf.md", default_doc="`[]`"),
+    )),
+    "gltf": Section("GltfImport", (
+        Field("path", Path(), "a `.gltf` or `.glb` file, relative to the scene file's folder; its buffers and "
+              "images through the same path rules", default_doc="required"),
+        Field("lights", Flag(), "also add its `KHR_lights_punctual` lights"),
+        Field("camera", Text(), "also take this camera (a name, or an index such as `\"0\"`) as the scene's "
+              "camera", optional=True, default_doc="none (the scene's camera)"),
     )),
     "output": Section("Output", (
         Field("width", Integer(1, MAX_IMAGE_SIZE), "image width in pixels",
@@ -255,6 +266,9 @@ SECTIONS: dict[str, Section] = {
               "plane", allowed="> 0 for perspective; < `far`"),
         Field("far", Number(-MAX_COORDINATE, MAX_COORDINATE), "distance to the far clipping plane",
               allowed="> `near`"),
+        Field("frame", Flag(), "frame the scene's bounds: the view direction (target - eye) and `up` are kept, "
+              "`target` becomes the centre of the objects' bounding sphere, the eye moves back until the "
+              "sphere fits the field of view (orthographic: `height` fits it), and near / far enclose it"),
     ), cross=("`target` != `eye`, at a distance in [1e-30, 1e30]", "`up` not parallel to `target - eye`",
               "perspective: `fov_y` in (0, 180) degrees and `near` > 0",
               "orthographic: `height` in [1e-30, 1e30]", "`far` > `near`")),
@@ -369,7 +383,12 @@ SECTIONS: dict[str, Section] = {
         Field("transform", Table("transform"), "placement in the world", default_doc="identity"),
         Field("name", Text(), "a label for messages and reports", optional=True),
         Field("displacement", Table("displacement"), "a displacement map, see below", optional=True),
-    ), one_of=("mesh", "primitive"), cross=("`material` names a key of `materials`",)),
+        Field("part", Vector(2, "2 integers [mesh, primitive]", lo=0, hi=2**31 - 1),
+              "a glTF `mesh` only: draw just primitive `part[1]` of the file's mesh `part[0]`, in its own frame "
+              "(what a glTF import makes, one object per primitive)", optional=True,
+              allowed="whole numbers; `mesh` a .gltf or .glb file"),
+    ), one_of=("mesh", "primitive"), cross=("`material` names a key of `materials`",
+                                            "`part`: whole numbers, with a .gltf / .glb `mesh`")),
     "transform": Section("Transform", (
         Field("translate", _POSITION, "translation in scene units"),
         Field("rotate", Vector(what="3 numbers [x, y, z] (degrees)"), "XYZ Euler angles: rotate about the x "
@@ -378,7 +397,11 @@ SECTIONS: dict[str, Section] = {
               "down the axis towards the origin (right-handed)", type_doc="3-vector, degrees"),
         Field("scale", Scale(), "per-axis scale; a single number is a uniform scale. Negative components mirror "
               "the object"),
-    )),
+        Field("matrix", Vector(16, "16 numbers (4 rows of 4)", lo=-MAX_COORDINATE, hi=MAX_COORDINATE),
+              "a 4x4 affine matrix, row by row, that replaces translate, rotate and scale (glTF node matrices "
+              "with their shear)", optional=True,
+              allowed="last row [0, 0, 0, 1]; invertible; translate, rotate and scale left at their defaults"),
+    ), cross=("`matrix`: affine, invertible, and only with the default translate / rotate / scale",)),
     "displacement": Section("Displacement", (
         Field("path", Path(), "the height map", default_doc="required"),
         Field("scale", Number(-1e6, 1e6), "displacement per unit height, in object units"),
@@ -391,7 +414,7 @@ SECTIONS: dict[str, Section] = {
 }
 
 #: Dataclass fields that are not part of the file format.
-NOT_IN_FILE = {"Scene": ("source", "base_dir", "restrict_paths")}
+NOT_IN_FILE = {"Scene": ("source", "base_dir", "restrict_paths", "warnings")}
 
 _BY_CLASS = {s.cls: s for s in SECTIONS.values()}
 

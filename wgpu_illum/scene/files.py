@@ -41,6 +41,7 @@ from wgpu_illum.scene.model import Scene
 from wgpu_illum.scene.read import scene_from_dict
 
 _SUFFIXES = (".toml", ".json")
+_GLTF_SUFFIXES = (".gltf", ".glb")
 _TOML_POSITION = re.compile(r"^(?P<msg>.*?)\s*\(at line (?P<line>\d+), column (?P<col>\d+)\)\s*$", re.S)
 _TOML_AT_END = re.compile(r"^(?P<msg>.*?)\s*\(at end of document\)\s*$", re.S)
 
@@ -138,8 +139,10 @@ def parse_scene_bytes(raw: bytes, suffix: str, source: str) -> dict:
     return data
 
 
-def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths: bool = False) -> Scene:
-    """Read a scene file (``.toml`` or ``.json``, by extension) into a :class:`Scene`.
+def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths: bool = False,
+               camera: str | None = None) -> Scene:
+    """Read a scene file (``.toml`` or ``.json``, by extension; or a whole ``.gltf`` / ``.glb``
+    scene, see scene/gltf.py, whose camera ``camera`` names or numbers) into a :class:`Scene`.
 
     Every problem with the file (missing, not a regular file, larger than 16 MiB, unreadable, not
     UTF-8, a syntax error, nested too deeply, an unknown field, a wrong type and, when ``validate``
@@ -150,9 +153,15 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths
     path = Path(path)
     source = str(path)
     suffix = path.suffix.lower()
+    if suffix in _GLTF_SUFFIXES:
+        from wgpu_illum.scene.gltf import scene_from_gltf
+        return scene_from_gltf(path, camera=camera, restrict_paths=restrict_paths, validate=validate)
     if suffix not in _SUFFIXES:
         what = f"'{path.suffix}'" if path.suffix else "(no extension)"
-        raise InputError(source, None, f"unsupported scene format {what} (use .toml or .json)")
+        raise InputError(source, None, f"unsupported scene format {what} (use .toml, .json, .gltf or .glb)")
+    if camera is not None:
+        raise InputError(source, "--camera", "picks a camera of a .gltf / .glb scene only (a TOML or JSON "
+                         "scene takes one with gltf[i].camera)")
     data = parse_scene_bytes(_read_scene_bytes(path, source), suffix, source)
     return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate,
                            restrict_paths=restrict_paths)

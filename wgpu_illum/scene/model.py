@@ -33,6 +33,8 @@ from wgpu_illum.scene.declaration import (BUMP_KINDS, CAMERA_TYPES, ENV_COMBINE_
 from wgpu_illum.scene.values import is_array
 
 Vec3 = tuple[float, float, float]
+Mat4 = tuple[float, float, float, float, float, float, float, float,
+             float, float, float, float, float, float, float, float]
 
 
 @dataclass
@@ -46,6 +48,7 @@ class Camera:
     height: float = 2.0          # orthographic only, > 0
     near: float = 0.1            # > 0 (perspective), < far
     far: float = 100.0
+    frame: bool = False          # replace eye / target / near / far (orthographic: height) by a framing of the bounds
 
 
 @dataclass
@@ -187,6 +190,7 @@ class Transform:
     translate: Vec3 = (0.0, 0.0, 0.0)
     rotate: Vec3 = (0.0, 0.0, 0.0)
     scale: Vec3 = (1.0, 1.0, 1.0)
+    matrix: Mat4 | None = None            # row-major 4x4 affine; replaces translate, rotate, scale
 
 
 @dataclass
@@ -214,6 +218,7 @@ class Object:
     transform: Transform = field(default_factory=Transform)
     name: str | None = None
     displacement: Displacement | None = None   # displacement map (see Displacement)
+    part: tuple[float, float] | None = None    # glTF [mesh, primitive]: only that primitive of the file
 
     def __post_init__(self):
         if isinstance(self.primitive, str):       # the file format's shorthand: primitive = "sphere"
@@ -234,6 +239,15 @@ class Output:
 
 
 @dataclass
+class GltfImport:
+    """A glTF file pulled into a TOML/JSON scene when it is read (scene/gltf.py): its primitives
+    as objects, its materials, and optionally its lights and one camera."""
+    path: str | Path = ""
+    lights: bool = False
+    camera: str | None = None             # a camera's name or index ("0"); None: keep the scene's
+
+
+@dataclass
 class Scene:
     camera: Camera = field(default_factory=Camera)
     lights: list[Light] = field(default_factory=list)
@@ -244,9 +258,11 @@ class Scene:
     materials: dict[str, Material] = field(default_factory=lambda: {"default": Material()})
     objects: list[Object] = field(default_factory=list)
     output: Output = field(default_factory=Output)
+    gltf: list[GltfImport] = field(default_factory=list)   # expanded (and emptied) when a file is read
     source: str | None = None             # the file it came from (for messages); None when built in code
     base_dir: Path | None = None          # relative mesh paths resolve against this
     restrict_paths: bool = False          # refuse paths that resolve outside base_dir (not a file field)
+    warnings: list[str] = field(default_factory=list)   # lines about what a glTF import did not use (not a file field)
 
     def validate(self) -> None:
         """Check every range (see :func:`wgpu_illum.scene.validate.validate_scene`); raises :class:`InputError`."""

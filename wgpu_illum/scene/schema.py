@@ -251,7 +251,7 @@ DOC_TABLES = {
     "point": ("point", _LIGHT_FIELDS), "directional": ("directional", _LIGHT_FIELDS),
     "spot": ("spot", _LIGHT_FIELDS), "material": ("material", ()), "texture": ("texture", ()),
     "bump": ("bump", ()), "lightmap": ("lightmap", ()), "env": ("env", ()), "object": ("object", ()),
-    "displacement": ("displacement", ()), "transform": ("transform", ()),
+    "displacement": ("displacement", ()), "transform": ("transform", ()), "gltf": ("gltf", ()),
 }
 
 _BLOCK = re.compile(r"^(<!-- generated: (?P<name>\w+) \(python -m wgpu_illum\.scene\.schema --write-doc\) -->\n)"

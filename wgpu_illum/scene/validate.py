@@ -328,13 +328,43 @@ def object_material(v: _Validator, obj, path: str):
                + did_you_mean(obj.material, [str(k) for k in materials]))
 
 
+def object_part(v: _Validator, obj, path: str):
+    """part: whole numbers, and only with a .gltf / .glb mesh file."""
+    if obj.part is None:
+        return
+    if not all(float(x).is_integer() for x in obj.part):
+        v.fail(f"{path}.part", f"must be 2 whole numbers [mesh, primitive] (got {fmt_value(obj.part)})")
+    if obj.mesh is None or not str(os.fspath(obj.mesh)).lower().endswith((".gltf", ".glb")):
+        v.fail(f"{path}.part", f"needs a .gltf or .glb mesh file (got mesh {fmt_value(obj.mesh)})")
+
+
+def transform_matrix(v: _Validator, t, path: str):
+    """matrix: last row [0, 0, 0, 1], an invertible 3x3 part (|det| >= MIN_LENGTH), and the other
+    fields at their defaults."""
+    if t.matrix is None:
+        return
+    m = [to_float(x) for x in t.matrix]
+    if m[12:] != [0.0, 0.0, 0.0, 1.0]:
+        v.fail(f"{path}.matrix", f"last row must be [0, 0, 0, 1] (an affine matrix) (got {fmt_value(m[12:])})")
+    a = [m[0:3], m[4:7], m[8:11]]
+    det = (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+           + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    if not abs(det) >= d.MIN_LENGTH:
+        v.fail(f"{path}.matrix", f"must be invertible: |det| of its 3x3 part >= {fmt_number(d.MIN_LENGTH)} "
+               f"(got {fmt_number(det)})")
+    scale = tuple(t.scale) if isinstance(t.scale, (list, tuple)) else (t.scale,) * 3
+    if tuple(t.translate) != (0, 0, 0) or tuple(t.rotate) != (0, 0, 0) or scale != (1, 1, 1):
+        v.fail(f"{path}.matrix", "replaces translate, rotate and scale: leave those at their defaults")
+
+
 #: Section -> its cross-field checks, run after the section's field checks.
 CROSS_FIELD_CHECKS = {
     "camera": (camera_view, camera_projection),
     "point": (light_attenuation,), "directional": (light_attenuation,), "spot": (light_attenuation,),
     "texture": (texture_frame,),
     "env": (env_one_source,),
-    "object": (object_one_shape, object_material),
+    "object": (object_one_shape, object_material, object_part),
+    "transform": (transform_matrix,),
 }
 
 

@@ -1,0 +1,224 @@
+"""glTF scenes in (issue 16): a .glb / .gltf as a whole scene, [[gltf]] imports in TOML, the node
+hierarchy, cameras, KHR_lights_punctual, the material conversion, the not-used warnings and the
+path rules.  CPU only: the files are built in code (wgpu_illum.testing.gltf_files)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wgpu_illum.core.errors import InputError
+from wgpu_illum.mesh.loaders import load_mesh
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import make_plan
+from wgpu_illum.scene.files import load_scene
+from wgpu_illum.scene.gltf_convert import fit_spot_exponent, pbr_to_phong, spot_falloff
+from wgpu_illum.testing.gltf_files import GltfBuilder, lit_scene, quad, uv_sphere
+
+
+@pytest.fixture
+def lit(tmp_path):
+    return lit_scene().write(tmp_path / "lit.glb")
+
+
+def test_whole_glb_scene_objects_materials_lights_camera(lit):
+    s = load_scene(lit)
+    assert [(o.mesh, o.part, o.material) for o in s.objects] == [
+        ("lit.glb", (0.0, 0.0), "lit/blue"), ("lit.glb", (0.0, 1.0), "lit/floor")]
+    blue = s.materials["lit/blue"]
+    assert blue.k_d == pytest.approx((0.1, 0.3, 0.9)) and blue.n_s == pytest.approx(30.0)   # r 0.5: 2/a^2 - 2
+    assert blue.k_s == pytest.approx((0.04 * 32 / 8,) * 3)
+    point, spot = s.lights
+    assert point.type == "point" and point.position == pytest.approx((2, 3, 2))
+    assert point.intensity == pytest.approx(40 / math.pi) and point.attenuation == (0, 0, 1)
+    d = np.array([1.2, -3.8, -1.0]) / np.linalg.norm([1.2, -3.8, -1.0])
+    assert spot.type == "spot" and np.allclose(spot.direction, d, atol=1e-12)
+    assert spot.cutoff == pytest.approx(math.degrees(0.45))
+    # the camera: child of a rig rotated -0.4 rad about x, lifted by 0.5
+    a = -0.4
+    assert s.camera.eye == pytest.approx((0, 0.5 - 6 * math.sin(a), 6 * math.cos(a)))
+    fwd = np.subtract(s.camera.target, s.camera.eye)
+    assert fwd == pytest.approx((0, math.sin(a), -math.cos(a)))
+    assert s.camera.fov_y == pytest.approx(math.degrees(0.8))
+    assert (s.output.width, s.output.height) == (640, 480)                     # aspectRatio 4/3
+    far_corner = max(np.linalg.norm(np.subtract(s.camera.eye, (x, y, z))) for x in (-3, 3) for y in (-0.8, 0.8)
+                     for z in (-3, 3))
+    assert far_corner < s.camera.far < 1.02 * far_corner + 0.2                  # infinite far: past the bounds
+
+
+def test_gltf_with_bin_file_is_the_same_scene_as_glb(tmp_path, lit):
+    other = load_scene(lit_scene().write(tmp_path / "lit.gltf"))
+    a = load_scene(lit)
+    assert [o.part for o in other.objects] == [o.part for o in a.objects]
+    assert other.camera == a.camera and other.lights == a.lights
+
+
+def test_mesh_parts_indexed_and_not_with_both_uv_sets(tmp_path):
+    b = GltfBuilder()
+    p, n, uv, f = quad(1.0)
+    flat = f.reshape(-1)
+    b.node(mesh=b.mesh(b.primitive(p, n, uv, uv * 0.5, faces=f), b.primitive(p[flat], n[flat], uv[flat])))
+    path = b.write(tmp_path / "q.glb")
+    m0 = load_mesh(path, part=(0, 0))
+    m1 = load_mesh(path, part=(0, 1))
+    assert m0.faces.tolist() == f.tolist() and len(m1.positions) == 6 and m1.faces.tolist() == [[0, 1, 2], [3, 4, 5]]
+    assert np.allclose(m0.uvs, np.c_[uv[:, 0], 1 - uv[:, 1]])                  # glTF's v runs down
+    assert np.allclose(m0.uvs2, np.c_[uv[:, 0] * 0.5, 1 - uv[:, 1] * 0.5]) and m1.uvs2 is None
+    with pytest.raises(InputError, match=r"meshes\[0\]\.primitives\[5\]: no such primitive"):
+        load_mesh(path, part=(0, 5))
+
+
+def test_matrix_and_trs_nodes_give_the_same_world_matrix(tmp_path):
+    sp, sn, suv, sf = uv_sphere(1.0, 8, 4)
+    q = [0.0, math.sin(0.3), 0.0, math.cos(0.3)]
+    r = np.array([[math.cos(0.6), 0, math.sin(0.6)], [0, 1, 0], [-math.sin(0.6), 0, math.cos(0.6)]])
+    m = np.eye(4)
+    m[:3, :3] = r @ np.diag([2.0, 1.0, 0.5])
+    m[:3, 3] = (1, 2, 3)
+    b = GltfBuilder()
+    mesh = b.mesh(b.primitive(sp, sn, faces=sf))
+    b.node(mesh=mesh, translation=[1, 2, 3], rotation=q, scale=[2, 1, 0.5])
+    b.node(mesh=mesh, matrix=m.T.reshape(-1).tolist())                          # column-major
+    child = b.node(root=False, mesh=mesh, translation=[0, 1, 0])
+    b.node(children=[child], scale=[2, 2, 2])
+    s = load_scene(b.write(tmp_path / "t.glb"))
+    trs, mat, kid = (np.reshape(o.transform.matrix, (4, 4)) for o in s.objects)
+    assert np.allclose(trs, m, atol=1e-12) and np.allclose(mat, m, atol=1e-12)
+    assert np.allclose(kid[:3, 3], (0, 2, 0)) and np.allclose(kid[:3, :3], 2 * np.eye(3))
+    assert s.camera.frame                                                       # no camera: framed
+
+
+def test_toml_imports_gltf_objects_lights_and_a_named_camera(tmp_path, lit):
+    toml = tmp_path / "s.toml"
+    toml.write_text('[[objects]]\nprimitive = "box"\n[[gltf]]\npath = "lit.glb"\nlights = true\ncamera = "main"\n')
+    s = load_scene(toml)
+    assert len(s.objects) == 3 and s.objects[0].primitive.kind == "box" and s.objects[2].part == (0, 1)
+    assert len(s.lights) == 2 and s.camera.eye == load_scene(lit).camera.eye and s.gltf == []
+    toml.write_text('[[gltf]]\npath = "lit.glb"\n')
+    s = load_scene(toml)
+    assert s.lights == [] and s.camera.eye == (0, 0, 5)                          # scene's own camera, no lights
+    toml.write_text('[[gltf]]\npath = "lit.glb"\ncamera = "side"\n')
+    with pytest.raises(InputError) as e:
+        load_scene(toml)
+    assert str(e.value) == f"{toml}: gltf[0].camera: no camera 'side' (cameras: 0 'main')"
+
+
+def test_cli_camera_picks_by_name_or_index_and_refuses_others(lit):
+    assert load_scene(lit, camera="0").camera == load_scene(lit, camera="main").camera
+    with pytest.raises(InputError, match=r"--camera: no camera '3'"):
+        load_scene(lit, camera="3")
+
+
+def test_camera_frame_fits_the_bounds(tmp_path):
+    toml = tmp_path / "s.toml"
+    toml.write_text('[camera]\neye = [1, 1, 1]\nframe = true\n[[objects]]\nprimitive = "sphere"\n'
+                    'transform = {translate = [10, 0, 0], scale = 3}\n')
+    s = load_scene(toml)
+    plan = make_plan(s, AssetCache())
+    c = plan.camera
+    assert np.allclose(c.target, (10, 0, 0), atol=1e-6)
+    view = np.subtract(c.target, c.eye)
+    assert np.allclose(view / np.linalg.norm(view), -np.ones(3) / math.sqrt(3))   # direction kept
+    half = math.radians(45) / 2                                                     # 640x480: vertical is smaller
+    assert np.linalg.norm(view) == pytest.approx(1.05 * 3 / math.sin(half), rel=1e-3)
+    assert c.near < np.linalg.norm(view) - 3 and c.far > np.linalg.norm(view) + 3
+
+
+def test_unused_properties_are_one_warning_line_each(tmp_path):
+    b = GltfBuilder()
+    sp, sn, suv, sf = uv_sphere(1.0, 8, 4)
+    mat = b.material(name="m", alphaMode="BLEND", occlusionTexture={"index": 0},
+                     pbrMetallicRoughness={"metallicRoughnessTexture": {"index": 0}},
+                     extensions={"KHR_materials_clearcoat": {"clearcoatFactor": 1}})
+    prim = b.primitive(sp, sn, faces=sf, material=mat)
+    prim["attributes"]["TANGENT"] = prim["attributes"]["POSITION"]
+    b.node(mesh=b.mesh(prim))
+    b.node(mesh=0)
+    b.js["animations"] = [{"channels": [], "samplers": []}]
+    b.js["extensionsUsed"] = ["KHR_materials_clearcoat"]
+    s = load_scene(b.write(tmp_path / "w.glb"))
+    lines = [w.split(": ", 1)[1] for w in s.warnings]
+    assert lines == ["animations: not used", "extensionsUsed KHR_materials_clearcoat: extension not used",
+                     "materials[*].occlusionTexture: not used",
+                     "materials[*].pbrMetallicRoughness.metallicRoughnessTexture: not used",
+                     "materials[*].extensions.KHR_materials_clearcoat: not used",
+                     "materials[*].alphaMode: BLEND not used: drawn OPAQUE (alpha 1.0)",
+                     "meshes[*].primitives[*].attributes.TANGENT: not used (tangents come from the uvs) (2 times)"]
+
+
+def test_pbr_conversion_table():
+    dielectric = pbr_to_phong((0.5, 0.5, 0.5), 0.0, 0.5)
+    assert dielectric == {"k_a": (0.5,) * 3, "k_d": (0.5,) * 3, "k_s": pytest.approx((0.16,) * 3), "n_s": 30.0}
+    metal = pbr_to_phong((1.0, 0.8, 0.2), 1.0, 1.0)
+    assert metal["k_d"] == (0, 0, 0) and metal["n_s"] == 0 and metal["k_s"] == pytest.approx((0.25, 0.2, 0.05))
+    assert pbr_to_phong((1, 1, 1), 0.0, 0.0)["n_s"] == 10000                       # a mirror: the largest n_s
+    spec = pbr_to_phong((1, 1, 1), 0.0, 1.0, spec_factor=0.5, spec_color=(2.0, 1.0, 0.0))
+    assert spec["k_s"] == pytest.approx((0.08 * 0.5 / 4, 0.04 * 0.5 / 4, 0.0))
+
+
+def test_spot_exponent_fit_is_a_least_squares_minimum_and_reports_its_error():
+    e, err = fit_spot_exponent(0.25, 0.45)
+    a = np.linspace(0, 0.45, 512)
+    target = spot_falloff(np.cos(a), math.cos(0.25), math.cos(0.45))
+    sse = lambda x: ((np.cos(a) ** x - target) ** 2).sum()                       # noqa: E731
+    assert sse(e) <= min(sse(0.95 * e), sse(1.05 * e))
+    assert err == pytest.approx(np.abs(np.cos(a) ** e - target).max())
+    assert 0.3 < err < 0.4                 # the hard edge at the cutoff: (cos 0.45)^e against 0
+
+
+def test_textures_resolve_next_to_the_gltf_with_their_sampler(tmp_path):
+    b = lit_scene(camera=False, spot=False)
+    b.js["images"] = [{"uri": "tex%20a.png"}, {"uri": "data:image/png;base64,AAAA"}]
+    b.js["samplers"] = [{"magFilter": 9728, "minFilter": 9728, "wrapS": 33071, "wrapT": 33648}]
+    b.js["textures"] = [{"source": 0, "sampler": 0}, {"source": 1}]
+    b.js["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+    b.js["materials"][0]["normalTexture"] = {"index": 1, "scale": 0.5}
+    (tmp_path / "sub").mkdir()
+    b.write(tmp_path / "sub" / "t.glb")
+    toml = tmp_path / "s.toml"
+    toml.write_text('[[gltf]]\npath = "sub/t.glb"\n')
+    s = load_scene(toml)
+    t = s.materials["t/blue"].texture
+    assert (t.path, t.filter, t.wrap, t.colorspace) == ("sub/tex a.png", "nearest", ["clamp", "mirror"], "srgb")
+    assert s.materials["t/blue"].bump is None
+    assert any("images[*]: embedded image" in w for w in s.warnings)
+
+
+def test_hostile_gltf_imports_are_one_line_errors(tmp_path):
+    (tmp_path / "in").mkdir()
+    outside = lit_scene().write(tmp_path / "lit.glb")
+    toml = tmp_path / "in" / "s.toml"
+    toml.write_text('[[gltf]]\npath = "../lit.glb"\n')
+    with pytest.raises(InputError, match=r"gltf\[0\]\.path: path outside the scene folder"):
+        load_scene(toml, restrict_paths=True)
+    bad = outside.read_bytes()
+    glb = bad[:12] + b"".join([bad[12:]] + [b"\0" * 8] * 20)
+    (tmp_path / "in" / "many.glb").write_bytes(glb[:8] + len(glb).to_bytes(4, "little") + glb[12:])
+    toml.write_text('[[gltf]]\npath = "many.glb"\n')
+    with pytest.raises(InputError, match=r"GLB has more than 16 chunks"):
+        load_scene(toml)
+    g = lit_scene()
+    g.js["buffers"][0]["uri"] = "/dev/zero"
+    g.write(tmp_path / "in" / "dev.glb")
+    toml.write_text('[[gltf]]\npath = "dev.glb"\n')
+    with pytest.raises(InputError, match=r"buffers\[0\]\.uri '/dev/zero'.*not a regular file"):
+        make_plan(load_scene(toml), AssetCache())
+    g = lit_scene()
+    g.js["nodes"][0]["children"] = [0]
+    g.write(tmp_path / "in" / "cycle.glb")
+    toml.write_text('[[gltf]]\npath = "cycle.glb"\n')
+    with pytest.raises(InputError, match=r"nodes\[0\]: appears twice in the hierarchy"):
+        load_scene(toml)
+
+
+def test_transform_matrix_is_checked(tmp_path):
+    toml = tmp_path / "s.toml"
+    base = '[[objects]]\nprimitive = "box"\ntransform = {matrix = [%s]%s}\n'
+    for m, extra, msg in [("1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,1,1", "", r"last row must be \[0, 0, 0, 1\]"),
+                          ("1,0,0,0, 0,0,0,0, 0,0,1,0, 0,0,0,1", "", r"must be invertible"),
+                          ("1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1", ", scale = 2", r"replaces translate, rotate and scale: leave those at their defaults")]:
+        toml.write_text(base % (m, extra))
+        with pytest.raises(InputError, match=r"objects\[0\]\.transform\.matrix: " + msg):
+            load_scene(toml)
