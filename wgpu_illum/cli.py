@@ -1,6 +1,7 @@
 """The ``wgpu-illum`` command.
 
     wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--camera C]
+    wgpu-illum export SCENE -o OUT.glb
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -41,6 +42,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(for services rendering scenes they did not write)")
     r.add_argument("--camera", metavar="NAME|INDEX", help="a .gltf / .glb scene's camera (default: its first; "
                    "without cameras the view frames the scene)")
+    x = sub.add_parser("export", help="write a scene as glTF (.glb): meshes, transforms, camera, lights, materials")
+    x.add_argument("scene", help="scene file (.toml, .json, .gltf or .glb)")
+    x.add_argument("-o", "--output", required=True, help="output .glb")
+    x.add_argument("--restrict-paths", action="store_true", help="as for render")
     sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
@@ -237,6 +242,19 @@ def cmd_render(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from wgpu_illum.plan.gltf_export import export_gltf
+    from wgpu_illum.scene.files import load_scene
+
+    if not args.output.lower().endswith(".glb"):
+        raise InputError("<command line>", "-o", f"must name a .glb file (got {args.output!r})")
+    scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
+    for line in scene.warnings + export_gltf(scene, args.output):
+        print(f"wgpu-illum: warning: {line}", file=sys.stderr)
+    print(args.output)
+    return 0
+
+
 def cmd_info(args) -> int:
     from wgpu_illum.gpu.context import Context
     info = Context.default().info()
@@ -269,7 +287,7 @@ def main(argv=None) -> int:
         if args.command == "bench":
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema, "export": cmd_export}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)

@@ -4,6 +4,8 @@ spotlight, a camera) renders lit, within the float64 twin's bound, the same from
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -23,3 +25,40 @@ def test_issue_file_renders_lit_and_within_the_twin(renderer, tmp_path, within_r
     assert top[2] > top[0] and top[2] > 0.2 and top.sum() > 2 * bottom.sum()
     other = load_scene(lit_scene().write(tmp_path / "lit.gltf"))
     assert np.array_equal(renderer.render(other, size=(160, 120)), res.color)
+
+
+def _interior(vis_a, vis_b):
+    """Pixels covered by the same object in both visibility buffers, with their 8 neighbours too."""
+    obj_a, obj_b = vis_a[..., 0], vis_b[..., 0]
+    same = (obj_a == obj_b) & (obj_a > 0)
+    inner = same.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            inner &= np.roll(np.roll(same, dy, 0), dx, 1) & (np.roll(np.roll(obj_a, dy, 0), dx, 1) == obj_a)
+    inner[[0, -1], :] = inner[:, [0, -1]] = False
+    return inner
+
+
+def test_export_then_import_gives_the_same_image(renderer, tmp_path):
+    """Round trip: the default scene (three shading modes, point + spot + directional lights with
+    attenuation, a box, a torus, a squashed sphere) written as GLB and read back.  On pixels fully
+    covered by the same object in both images the difference is within the sum of the two images'
+    own bounds against the float64 twin (each is within its bound of the exact value)."""
+    from wgpu_illum.plan.gltf_export import export_gltf
+    from wgpu_illum.reference.image import reshade
+
+    root = Path(__file__).resolve().parents[2]
+    scene = load_scene(root / "assets" / "scenes" / "default.toml")
+    notes = export_gltf(scene, tmp_path / "out.glb")
+    assert any("attenuation" in n for n in notes)
+    back = load_scene(tmp_path / "out.glb")
+    assert back.output == scene.output and back.ambient == scene.ambient
+    assert [o.shading for o in back.objects] == [o.shading for o in scene.objects]
+    a = renderer.render_frame(scene, size=(192, 108), visibility=True)
+    b = renderer.render_frame(back, size=(192, 108), visibility=True)
+    _, bound_a, _ = reshade(a.plan, a.visibility)
+    _, bound_b, _ = reshade(b.plan, b.visibility)
+    inner = _interior(a.visibility, b.visibility)
+    assert inner.sum() > 0.3 * inner.size
+    diff = np.abs(a.color[..., :3] - b.color[..., :3])
+    assert (diff <= bound_a + bound_b)[inner].all()

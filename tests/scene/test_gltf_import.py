@@ -222,3 +222,10 @@ def test_transform_matrix_is_checked(tmp_path):
         toml.write_text(base % (m, extra))
         with pytest.raises(InputError, match=r"objects\[0\]\.transform\.matrix: " + msg):
             load_scene(toml)
+
+
+def test_make_plan_expands_the_imports_of_a_scene_built_in_code(lit):
+    from wgpu_illum.scene.model import GltfImport, Scene
+    scene = Scene(gltf=[GltfImport(path="lit.glb", lights=True)], base_dir=lit.parent)
+    plan = make_plan(scene, AssetCache())
+    assert len(plan.objects) == 2 and len(plan.lights) == 2 and scene.gltf and not scene.objects  # a copy

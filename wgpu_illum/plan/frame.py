@@ -391,6 +391,10 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
     """Validate ``scene``, load its files (:func:`load_assets`) and turn it into GPU records.
     Raises InputError before any GPU work.
     cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only."""
+    if getattr(scene, "gltf", None):      # [[gltf]] imports of a scene built in code (load_scene expands its own)
+        from wgpu_illum.scene.gltf import expand_imports
+        scene = copy.deepcopy(scene)
+        expand_imports(scene)
     scene.validate()
     out = scene.output
     src = scene.source or "<scene>"

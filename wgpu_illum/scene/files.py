@@ -163,5 +163,13 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths
         raise InputError(source, "--camera", "picks a camera of a .gltf / .glb scene only (a TOML or JSON "
                          "scene takes one with gltf[i].camera)")
     data = parse_scene_bytes(_read_scene_bytes(path, source), suffix, source)
-    return scene_from_dict(data, source=source, base_dir=path.parent, validate=validate,
-                           restrict_paths=restrict_paths)
+    scene = scene_from_dict(data, source=source, base_dir=path.parent, validate=validate and "gltf" not in data,
+                            restrict_paths=restrict_paths)
+    if scene.gltf:                        # [[gltf]]: the files' objects, materials, lights, camera added here
+        from wgpu_illum.scene.gltf import expand_imports
+        if validate:
+            scene.validate()              # the tables as written, before any glTF file is read
+        expand_imports(scene)
+        if validate:
+            scene.validate()
+    return scene

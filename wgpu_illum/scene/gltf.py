@@ -27,8 +27,8 @@ from wgpu_illum.core.glb import document, read_gltf_bytes
 from wgpu_illum.core.paths import FileRefused, read_regular_file
 from wgpu_illum.core.text import fmt_value, one_line, show_path
 from wgpu_illum.scene import paths
-from wgpu_illum.scene.declaration import MAX_LIGHTS, MAX_OBJECTS
-from wgpu_illum.scene.gltf_convert import Images, Notes, convert_light, convert_material
+from wgpu_illum.scene.declaration import MAX_LIGHTS, MAX_OBJECTS, SHADING_MODES
+from wgpu_illum.scene.gltf_convert import Images, Notes, convert_light, convert_material, ours
 from wgpu_illum.scene.model import Camera, GltfImport, Material, Object, Scene, Transform
 
 #: A glTF file read for its document is at most this large (the mesh file cap).
@@ -51,6 +51,7 @@ class Imported:
         self.materials: dict[str, Material] = {}
         self.bounds: tuple[np.ndarray, np.ndarray] | None = None
         self.warnings: list[str] = []
+        self.js: dict = {}
 
 
 def _node_matrix(node) -> np.ndarray:
@@ -194,6 +195,7 @@ def import_gltf(rel: str, file: Path, policy_fail, shown: str | None = None) -> 
         pts = np.concatenate(corners)
         out.bounds = (pts.min(axis=0), pts.max(axis=0))
     out.warnings = notes.lines()
+    out.js = js
     return out
 
 
@@ -238,7 +240,12 @@ def _mesh_objects(js, i, world, rel, mat_names, out: Imported, notes: Notes, fai
         if len(out.objects) >= MAX_OBJECTS:
             fail("nodes", f"more than {MAX_OBJECTS} primitives to draw (at most {MAX_OBJECTS} objects)")
         name = js["nodes"][i].get("name") or f"node{i}"
+        shading = (ours(js["nodes"][i]) or {}).get("shading", "phong")       # kept by wgpu-illum export
+        if shading not in SHADING_MODES:
+            fail(f"nodes[{i}].extras.wgpu_illum.shading", f"must be one of {', '.join(SHADING_MODES)} (got "
+                 f"{fmt_value(shading)})")
         out.objects.append(Object(mesh=rel, part=(float(m), float(j)), material=mat_name, name=f"{name}/{j}",
+                                  shading=shading,
                                   transform=Transform(matrix=tuple(float(x) for x in world.reshape(-1)))))
 
 
@@ -293,6 +300,21 @@ def expand_imports(scene: Scene) -> None:
     scene.gltf = []
 
 
+def _scene_extras(scene: Scene, raw: dict, path: Path, fail) -> None:
+    """A file written by ``wgpu-illum export``: its scene's ambient, viewer mode and output back."""
+    from wgpu_illum.scene.read import scene_from_dict
+    scenes = raw.get("scenes") or [{}]
+    kept = ours(scenes[raw.get("scene", 0) or 0] if isinstance(scenes, list) and scenes else {})
+    if kept is None:
+        return
+    try:
+        s = scene_from_dict({k: v for k, v in kept.items() if k in ("ambient", "viewer", "output")},
+                            source=str(path))
+    except InputError as e:
+        fail("scenes.extras.wgpu_illum", e.message)
+    scene.ambient, scene.viewer, scene.output = s.ambient, s.viewer, s.output
+
+
 def scene_from_gltf(path: str | os.PathLike, *, camera: str | None = None, restrict_paths: bool = False,
                     validate: bool = True) -> Scene:
     """A whole-file glTF scene: every node, light and material; the camera ``camera`` (a name or
@@ -314,6 +336,7 @@ def scene_from_gltf(path: str | os.PathLike, *, camera: str | None = None, restr
             scene.output.height = max(1, round(scene.output.width / float(aspect)))
     else:
         scene.camera = Camera(eye=(0.0, 0.0, 1.0), target=(0.0, 0.0, 0.0), frame=True)
+    _scene_extras(scene, imp.js, path, fail)
     if validate:
         scene.validate()
     return scene

@@ -75,6 +75,24 @@ def _fold(where: str) -> str:
     return re.sub(r"\[\d+\]", "[*]", where)
 
 
+def ours(d: dict) -> dict | None:
+    """The ``extras.wgpu_illum`` table of a glTF object (what ``wgpu-illum export`` keeps), or None."""
+    extras = d.get("extras") if isinstance(d, dict) else None
+    value = extras.get("wgpu_illum") if isinstance(extras, dict) else None
+    return value if isinstance(value, dict) else None
+
+
+def _read_back(key: str, value: dict, where: str):
+    """A light or material from the scene-file layout kept in extras (read as a scene would be)."""
+    from wgpu_illum.scene.read import scene_from_dict
+    try:
+        s = scene_from_dict({key: [value] if key == "lights" else {"x": value}}, source=f"extras of {where}",
+                            validate=True)
+    except ValueError as e:
+        raise ValueError(f"{where}.extras.wgpu_illum: {e}") from None
+    return s.lights[0] if key == "lights" else s.materials["x"]
+
+
 # ------------------------------------------------------------------------------------------------
 # Lights
 # ------------------------------------------------------------------------------------------------
@@ -114,6 +132,14 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
     """A ``KHR_lights_punctual`` light (its JSON) placed at ``position`` pointing along
     ``direction`` (the node's -Z) as a PointLight / SpotLight / DirectionalLight (see the module's
     text); None for an unknown type (warned)."""
+    kept = ours(ld)
+    if kept is not None:                     # written by wgpu-illum export: the original light, placed here
+        light = _read_back("lights", {k: v for k, v in kept.items() if k not in ("position", "direction")}, where)
+        if hasattr(light, "position"):
+            light.position = position
+        if hasattr(light, "direction"):
+            light.direction = direction
+        return light
     notes.unknown_keys(ld, USED["light"] | {"range"}, where)
     color = tuple(float(x) for x in ld.get("color", (1.0, 1.0, 1.0)))
     intensity = float(ld.get("intensity", 1.0)) / math.pi
@@ -175,6 +201,12 @@ def convert_material(md: dict, where: str, images: "Images", notes: Notes) -> Ma
     if mode != "OPAQUE":
         notes.unused(f"{where}.alphaMode", f"{mode} not used: drawn OPAQUE (alpha {base[3] if len(base) > 3 else 1})")
     mat = Material(emission=emission, specular_model="blinn", **values)
+    kept = ours(md)
+    if kept is not None:                     # written by wgpu-illum export: the original values
+        orig = _read_back("materials", {k: v for k, v in kept.items() if k not in ("texture", "env", "bump",
+                                                                                   "lightmap")}, where)
+        mat = Material(k_a=orig.k_a, k_d=orig.k_d, k_s=orig.k_s, n_s=orig.n_s, emission=orig.emission,
+                       specular_model=orig.specular_model)
     if "baseColorTexture" in pbr:
         mat.texture = images.texture(pbr["baseColorTexture"], f"{where}.pbrMetallicRoughness.baseColorTexture")
     if "normalTexture" in md:

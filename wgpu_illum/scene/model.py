@@ -258,7 +258,7 @@ class Scene:
     materials: dict[str, Material] = field(default_factory=lambda: {"default": Material()})
     objects: list[Object] = field(default_factory=list)
     output: Output = field(default_factory=Output)
-    gltf: list[GltfImport] = field(default_factory=list)   # expanded (and emptied) when a file is read
+    gltf: list[GltfImport] = field(default_factory=list)   # expanded (and emptied) by load_scene; make_plan expands a copy
     source: str | None = None             # the file it came from (for messages); None when built in code
     base_dir: Path | None = None          # relative mesh paths resolve against this
     restrict_paths: bool = False          # refuse paths that resolve outside base_dir (not a file field)

@@ -275,9 +275,6 @@ def scene_from_dict(data: Mapping, source: str = "<scene>", base_dir: str | os.P
     scene.source = source
     scene.base_dir = Path(base_dir) if base_dir is not None else None
     scene.restrict_paths = bool(restrict_paths)
-    if scene.gltf:
-        from wgpu_illum.scene.gltf import expand_imports
-        expand_imports(scene)
     if validate:
         validate_scene(scene)
     return scene

@@ -1,0 +1,75 @@
+"""wgpu-illum export and glTF on the command line (issue 16): the inverse material conversion,
+textures and lights in the written file, one-line errors.  CPU only (export loads meshes, no GPU)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from wgpu_illum.cli import main
+from wgpu_illum.core.glb import glb_container
+from wgpu_illum.plan.gltf_export import phong_to_pbr
+from wgpu_illum.scene.files import load_scene
+from wgpu_illum.scene.gltf_convert import pbr_to_phong
+
+
+@pytest.mark.parametrize("k_d,k_s,n_s", [((0.5, 0.2, 0.1), (0.7, 0.7, 0.7), 60.0), ((0.1, 0.1, 0.1), (0, 0, 0), 0.0),
+                                         ((1, 1, 1), (0.04, 0.5, 2.0), 10000.0)])
+def test_inverse_material_conversion_gives_the_values_back(k_d, k_s, n_s):
+    g = phong_to_pbr(k_d, k_s, n_s)
+    pbr, spec = g["pbrMetallicRoughness"], g["extensions"]["KHR_materials_specular"]
+    back = pbr_to_phong(pbr["baseColorFactor"], pbr["metallicFactor"], pbr["roughnessFactor"],
+                        spec["specularFactor"], spec["specularColorFactor"])
+    assert back["k_d"] == pytest.approx(k_d) and back["k_s"] == pytest.approx(k_s, abs=1e-12)
+    assert back["n_s"] == pytest.approx(n_s, rel=1e-9, abs=1e-9)
+
+
+def test_export_writes_lights_camera_textures_and_extras(tmp_path, capsys):
+    import numpy as np
+
+    from wgpu_illum.images.write import write_image
+    (tmp_path / "tex").mkdir()
+    write_image(tmp_path / "tex" / "a.png", np.full((4, 4, 3), 0.5, np.float32))
+    scene = tmp_path / "s.toml"
+    scene.write_text(
+        'ambient = 0.1\n[camera]\neye = [0, 1, 4]\n'
+        '[[lights]]\ntype = "spot"\nposition = [0, 3, 0]\ndirection = [0, -1, 0]\ncutoff = 30\nexponent = 8\n'
+        '[materials.m]\nk_a = 0.3\nk_d = [0.5, 0.4, 0.3]\nk_s = 0.5\nn_s = 40\n'
+        'texture = {path = "tex/a.png", filter = "nearest", wrap = ["clamp", "mirror"]}\n'
+        '[[objects]]\nprimitive = "sphere"\nmaterial = "m"\nshading = "gouraud"\n')
+    out = tmp_path / "out" / "x.glb"
+    out.parent.mkdir()
+    assert main(["export", str(scene), "-o", str(out)]) == 0
+    _, js, blob = glb_container(out.read_bytes())
+    assert len(blob) >= js["buffers"][0]["byteLength"]
+    light = js["extensions"]["KHR_lights_punctual"]["lights"][0]
+    assert light["type"] == "spot" and light["intensity"] == pytest.approx(math.pi)
+    assert light["spot"]["outerConeAngle"] == pytest.approx(math.radians(30))
+    assert light["extras"]["wgpu_illum"]["exponent"] == 8
+    mat = js["materials"][0]
+    assert mat["extras"]["wgpu_illum"]["k_a"] == [0.3, 0.3, 0.3]
+    assert js["images"] == [{"uri": "../tex/a.png"}]
+    assert js["samplers"][0] == {"magFilter": 9728, "minFilter": 9728, "wrapS": 33071, "wrapT": 33648}
+    back = load_scene(out)                                    # read back: the original values from extras
+    assert back.lights[0].exponent == 8 and back.lights[0].cutoff == pytest.approx(30)
+    m = next(iter(v for k, v in back.materials.items() if k != "default"))
+    assert (m.k_a, m.k_d, m.n_s) == ((0.3,) * 3, (0.5, 0.4, 0.3), 40.0)
+    assert back.objects[0].shading == "gouraud" and back.ambient == (0.1, 0.1, 0.1)
+
+
+def test_export_refuses_other_suffixes_in_one_line(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[[objects]]\nprimitive = "box"\n')
+    assert main(["export", str(scene), "-o", str(tmp_path / "x.gltf")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"wgpu-illum: error: <command line>: -o: must name a .glb file (got '{tmp_path / 'x.gltf'}')\n"
+
+
+def test_render_prints_one_warning_line_per_unused_property(tmp_path, capsys):
+    from wgpu_illum.testing.gltf_files import lit_scene
+    b = lit_scene()
+    b.js["skins"] = [{"joints": [0]}]
+    path = b.write(tmp_path / "a.glb")
+    s = load_scene(path)
+    assert [w for w in s.warnings if "skins" in w] == [f"glTF {path}: skins: not used"]
