@@ -100,6 +100,16 @@ def main():
     o.write_image(img)
     o.close()
     print(out / "sky.exr")
+    gltf_assets()
+
+
+def gltf_assets():
+    """assets/scenes/lit.glb: issue 16's test file (a blue sphere and a floor, a point light, a
+    spotlight, a perspective camera), built by wgpu_illum.testing.gltf_files."""
+    import sys
+    sys.path.insert(0, str(ROOT))
+    from wgpu_illum.testing.gltf_files import lit_scene
+    print(lit_scene().write(ROOT / "assets" / "scenes" / "lit.glb"))
 
 
 if __name__ == "__main__":

@@ -15,6 +15,16 @@ from wgpu_illum.scene.files import load_scene
 
 __version__ = "0.1.0"
 
+
+def _scene_png(scene: Scene) -> bytes:
+    """A Scene's ``_repr_png_``: rendered (the process-wide Renderer) at its output size.  Attached
+    here, in the app layer, because scene/ may not import the GPU side."""
+    from wgpu_illum.images.write import png_bytes
+    return png_bytes(render(scene))
+
+
+Scene._repr_png_ = _scene_png
+
 __all__ = ["Camera", "Context", "DirectionalLight", "GPUError", "InputError", "Material", "NoAdapterError",
            "Object", "Output", "PointLight", "Primitive", "RenderResult", "Renderer", "Scene", "SpotLight",
            "Transform", "WgpuIllumError", "load_scene", "render", "write_image"]

@@ -229,3 +229,9 @@ def test_make_plan_expands_the_imports_of_a_scene_built_in_code(lit):
     scene = Scene(gltf=[GltfImport(path="lit.glb", lights=True)], base_dir=lit.parent)
     plan = make_plan(scene, AssetCache())
     assert len(plan.objects) == 2 and len(plan.lights) == 2 and scene.gltf and not scene.objects  # a copy
+
+
+def test_the_committed_asset_is_what_the_builder_makes():
+    from pathlib import Path
+    asset = Path(__file__).resolve().parents[2] / "assets" / "scenes" / "lit.glb"
+    assert asset.read_bytes() == lit_scene().glb(), "run: python tools/make_assets.py"

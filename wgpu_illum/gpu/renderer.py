@@ -48,6 +48,11 @@ class RenderResult:
     # (n_faces, 4) for flat, None for Phong (evaluated per fragment)
     vertex_colors: list | None = None
 
+    def _repr_png_(self) -> bytes:
+        """The colour as a PNG (sRGB, 8-bit): Jupyter shows a RenderResult as its image."""
+        from wgpu_illum.images.write import png_bytes
+        return png_bytes(np.asarray(self.color, dtype=np.float32))
+
     def barycentrics(self) -> np.ndarray:
         """(H, W, 3) float32 barycentrics (b0, b1, b2) of the visibility buffer."""
         b12 = self.visibility[..., 2:4].copy().view(np.float32)

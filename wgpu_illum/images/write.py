@@ -129,6 +129,28 @@ def to_png8(rgba: np.ndarray) -> np.ndarray:
     return out
 
 
+def png_bytes(rgba: np.ndarray) -> bytes:
+    """A PNG file's bytes (8-bit RGBA, sRGB-encoded by :func:`to_png8`, no file written): what
+    Jupyter shows (``_repr_png_``).  Rows unfiltered, zlib level 6."""
+    import struct
+    import zlib
+
+    a = np.asarray(rgba, dtype=np.float32)
+    if a.ndim == 2:
+        a = a[..., None]
+    if a.shape[-1] < 4:                                   # grey / RGB: opaque
+        a = np.concatenate([np.repeat(a, 3, -1) if a.shape[-1] == 1 else a,
+                            np.ones(a.shape[:2] + (1,), np.float32)], -1)
+    px = to_png8(a[..., :4])
+    h, w = px.shape[:2]
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), px.reshape(h, w * 4)], axis=1).tobytes()
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+            + chunk(b"sRGB", b"\0") + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+
+
 #: texels per band of :func:`to_png8` (float64 temporaries of a few tens of MiB)
 _BAND_TEXELS = 1 << 20
 
