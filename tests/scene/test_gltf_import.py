@@ -235,3 +235,57 @@ def test_the_committed_asset_is_what_the_builder_makes():
     from pathlib import Path
     asset = Path(__file__).resolve().parents[2] / "assets" / "scenes" / "lit.glb"
     assert asset.read_bytes() == lit_scene().glb(), "run: python tools/make_assets.py"
+
+
+def test_orthographic_camera(tmp_path):
+    b = lit_scene(camera=False, spot=False)
+    cam = b.camera(name="top", type="orthographic", orthographic={"xmag": 4.0, "ymag": 3.0, "znear": 0.5, "zfar": 20})
+    b.node(name="eye", camera=cam, translation=[0, 10, 0], rotation=[-math.sin(math.pi / 4), 0, 0, math.cos(math.pi / 4)])
+    s = load_scene(b.write(tmp_path / "o.glb"))
+    c = s.camera
+    assert (c.type, c.height, c.near, c.far) == ("orthographic", 6.0, 0.5, 20.0)
+    assert np.allclose(np.subtract(c.target, c.eye), (0, -1, 0), atol=1e-12) and np.allclose(c.up, (0, 0, -1), atol=1e-12)
+    assert (s.output.width, s.output.height) == (640, 480)                     # xmag / ymag = 4/3
+
+
+def test_a_light_map_uses_the_files_texcoord_1(tmp_path):
+    """An object drawing one primitive (part) with a light-map material takes TEXCOORD_1 as its
+    light-map uvs (no xatlas unwrap)."""
+    from wgpu_illum.images.write import write_image
+    b = GltfBuilder()
+    p, n, uv, f = quad(1.0)
+    b.node(mesh=b.mesh(b.primitive(p, n, uv, uv * 0.5 + 0.25, faces=f)))
+    b.write(tmp_path / "q.glb")
+    write_image(tmp_path / "lm.png", np.full((8, 8, 3), 0.5, np.float32))
+    toml = tmp_path / "s.toml"
+    toml.write_text('[materials.lm]\nlightmap = {path = "lm.png"}\n'
+                    '[[objects]]\nmesh = "q.glb"\npart = [0, 0]\nmaterial = "lm"\n')
+    plan = make_plan(load_scene(toml), AssetCache())
+    assert np.allclose(plan.objects[0].mesh.uvs2, np.c_[uv[:, 0] * 0.5 + 0.25, 0.75 - uv[:, 1] * 0.5])
+
+
+def test_texture_transform_maps_the_uvs_as_the_extension_says(tmp_path):
+    """KHR_texture_transform (offset, rotation, scale) becomes Texture.uv_transform, and the plan
+    maps the mesh's uvs with it: a glTF uv (u, v) lands where the extension's matrix sends it,
+    in our v-up convention."""
+    from wgpu_illum.images.write import write_image
+    from wgpu_illum.scene.gltf_convert import texture_transform
+    off, rot, sc = (0.25, 0.5), 0.4, (2.0, 3.0)
+    b = lit_scene(camera=False, spot=False)
+    b.js["images"], b.js["textures"] = [{"uri": "t.png"}], [{"source": 0}]
+    b.js["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {
+        "index": 0, "extensions": {"KHR_texture_transform": {"offset": list(off), "rotation": rot, "scale": list(sc)}}}
+    write_image(tmp_path / "t.png", np.full((4, 4, 3), 0.5, np.float32))
+    s = load_scene(b.write(tmp_path / "tt.glb"))
+    assert s.materials["tt/blue"].texture.uv_transform == texture_transform(off, rot, sc)
+    plan = make_plan(s, AssetCache())
+    gl_uv = uv_sphere(0.8)[2]                                       # the file's TEXCOORD_0 (v down)
+    c, si = math.cos(rot), math.sin(rot)
+    u, v = gl_uv[:, 0] * sc[0], gl_uv[:, 1] * sc[1]                 # the extension's GLSL: T R S
+    want = np.c_[c * u - si * v + off[0], si * u + c * v + off[1]]
+    got = plan.objects[0].mesh.uvs
+    assert np.allclose(np.c_[got[:, 0], 1 - got[:, 1]], want, atol=1e-5)
+    toml = tmp_path / "s.toml"
+    toml.write_text('[materials.m]\ntexture = {path = "t.png", mapping = "planar", uv_transform = [1, 0, 0, 0, 1, 0]}\n')
+    with pytest.raises(InputError, match=r"materials\.m\.texture\.uv_transform: needs mapping = 'mesh'"):
+        load_scene(toml)

@@ -299,8 +299,14 @@ def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_textur
     model = cam.transform_matrix(t)
     mirrored = bool(np.linalg.det(model[:3, :3]) < 0)
     mesh, key = assets.mesh(scene, i, obj, mirrored)
-    a = ObjectAssets(mesh, key, mirrored, model)
     material = scene.materials[obj.material]
+    uvt = getattr(getattr(material, "texture", None), "uv_transform", None)
+    if uvt is not None and mesh.uvs is not None:        # KHR_texture_transform: the uvs mapped once, here
+        m = np.asarray(uvt, dtype=np.float64).reshape(2, 3)
+        uvs = (mesh.uvs.astype(np.float64) @ m[:, :2].T + m[:, 2]).astype(np.float32)
+        mesh = MeshData(mesh.positions, mesh.normals, mesh.faces, uvs, mesh.normals_from_file, mesh.uvs2)
+        key = key + ("uv_transform", tuple(float(x) for x in uvt))
+    a = ObjectAssets(mesh, key, mirrored, model)
     lm = getattr(material, "lightmap", None)
     if lm is not None and getattr(obj, "displacement", None) is not None:
         raise InputError(src, f"objects[{i}].displacement", f"a displacement map and a light map (material "

@@ -107,6 +107,8 @@ class _Writer:
                                         "wrapS": _WRAP_CODES[t.wrap[0]], "wrapT": _WRAP_CODES[t.wrap[1]]})
             md["pbrMetallicRoughness"]["baseColorTexture"] = {"index": self.add("textures", {"source": img,
                                                                                            "sampler": smp})}
+        if t is not None and t.uv_transform is not None:
+            self.notes.append(f"materials.{name}.texture.uv_transform: not written (the texture without it is)")
         for kind in ("texture", "env", "bump", "lightmap"):
             if getattr(m, kind) is not None and not (kind == "texture" and t.mapping == "mesh"):
                 self.notes.append(f"materials.{name}.{kind}: kept in extras only (no glTF equivalent written)")

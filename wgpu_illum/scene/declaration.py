@@ -330,7 +330,11 @@ SECTIONS: dict[str, Section] = {
               "cylinder's height"),
         Field("radius", Number(0, lo_open=True), "the cylinder's and sphere's radius, the box's half side (used "
               "by `object_normal` and `centroid`)"),
-    ), cross=("`up` not parallel to `axis`",)),
+        Field("uv_transform", Vector(6, "6 numbers [a, b, c, d, e, f]", lo=-MAX_COORDINATE, hi=MAX_COORDINATE),
+              "`mapping = \"mesh\"`: an affine map of the mesh's uvs, u' = a u + b v + c, v' = d u + e v + f "
+              "(glTF's `KHR_texture_transform`); the object's bump map reads the same uvs", optional=True,
+              allowed="`mapping = \"mesh\"`"),
+    ), cross=("`up` not parallel to `axis`", "`uv_transform` only with `mapping = \"mesh\"`")),
     "bump": Section("BumpMap", (
         Field("path", Path(), "the height map (its red channel) or the normal map", default_doc="required"),
         Field("kind", Choice(BUMP_KINDS), "a height map or a tangent-space normal map"),

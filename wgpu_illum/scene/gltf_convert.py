@@ -33,7 +33,8 @@ USED = {
     "pbr": {"baseColorFactor", "baseColorTexture", "metallicFactor", "roughnessFactor"},
     "material_ext": {"KHR_materials_emissive_strength", "KHR_materials_specular"},
     "specular": {"specularFactor", "specularColorFactor"},
-    "texture_info": {"index", "texCoord", "scale"},
+    "texture_info": {"index", "texCoord", "scale", "extensions"},
+    "transform": {"offset", "rotation", "scale"},
     "light": {"type", "color", "intensity", "spot"},
     "spot": {"innerConeAngle", "outerConeAngle"},
 }
@@ -228,6 +229,9 @@ class Images:
         """The image path a textureInfo names, or None (warned: embedded, a URL, texCoord 1, a
         texture transform)."""
         self.notes.unknown_keys(info, USED["texture_info"], where)
+        for name in info.get("extensions") or {}:
+            if name != "KHR_texture_transform" or not where.endswith("baseColorTexture"):
+                self.notes.unused(f"{where}.extensions.{name}")
         if info.get("texCoord", 0) != 0:
             self.notes.unused(f"{where}.texCoord", f"texCoord {info.get('texCoord')} not used: textures read TEXCOORD_0")
             return None
@@ -265,4 +269,22 @@ class Images:
             mn = s.get("minFilter")
             t.filter = _FILTERS.get(mn, "trilinear") if mn is not None else _FILTERS.get(s.get("magFilter"), "trilinear")
             t.wrap = [_WRAPS.get(s.get("wrapS", 10497), "repeat"), _WRAPS.get(s.get("wrapT", 10497), "repeat")]
+        tt = (info.get("extensions") or {}).get("KHR_texture_transform")
+        if isinstance(tt, dict):
+            self.notes.unknown_keys(tt, USED["transform"], f"{where}.extensions.KHR_texture_transform")
+            t.uv_transform = texture_transform(tt.get("offset", (0.0, 0.0)), float(tt.get("rotation", 0.0)),
+                                               tt.get("scale", (1.0, 1.0)))
         return t
+
+
+def texture_transform(offset, rotation: float, scale) -> tuple:
+    """``KHR_texture_transform`` as our Texture.uv_transform [a, b, c, d, e, f]: the extension's
+    M = T(offset) R(rotation) S(scale), R = [[cos, -sin], [sin, cos]] (its GLSL, column-major
+    mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1)), in glTF's uvs (v down); ours run up, so the map is
+    F M F with F(u, v) = (u, 1 - v)."""
+    import numpy as np
+    c, s = math.cos(rotation), math.sin(rotation)
+    m = (np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1]], float)
+         @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([float(scale[0]), float(scale[1]), 1.0]))
+    f = np.array([[1.0, 0, 0], [0, -1, 1], [0, 0, 1]])
+    return tuple(float(x) for x in (f @ m @ f)[:2].reshape(-1))

@@ -107,6 +107,7 @@ class Texture:
     up: Vec3 = (0.0, 0.0, 1.0)
     size: float = 1.0
     radius: float = 1.0
+    uv_transform: tuple[float, float, float, float, float, float] | None = None   # mapping "mesh": [a, b, c, d, e, f]
 
 
 @dataclass

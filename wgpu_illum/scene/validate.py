@@ -300,6 +300,12 @@ def texture_frame(v: _Validator, t, path: str):
         v.fail(f"{path}.up", f"must not be parallel to axis (got up {fmt_value(t.up)}, axis {fmt_value(t.axis)})")
 
 
+def texture_uv_transform(v: _Validator, t, path: str):
+    """uv_transform only with mapping = "mesh" (the generated mappings make their own uvs)."""
+    if t.uv_transform is not None and t.mapping != "mesh":
+        v.fail(f"{path}.uv_transform", f"needs mapping = 'mesh' (got mapping {fmt_value(t.mapping)})")
+
+
 def _given(obj, names) -> list[str]:
     return [n for n in names if getattr(obj, n) not in (None, [], ())]
 
@@ -361,7 +367,7 @@ def transform_matrix(v: _Validator, t, path: str):
 CROSS_FIELD_CHECKS = {
     "camera": (camera_view, camera_projection),
     "point": (light_attenuation,), "directional": (light_attenuation,), "spot": (light_attenuation,),
-    "texture": (texture_frame,),
+    "texture": (texture_frame, texture_uv_transform),
     "env": (env_one_source,),
     "object": (object_one_shape, object_material, object_part),
     "transform": (transform_matrix,),
