@@ -73,3 +73,22 @@ def test_render_prints_one_warning_line_per_unused_property(tmp_path, capsys):
     path = b.write(tmp_path / "a.glb")
     s = load_scene(path)
     assert [w for w in s.warnings if "skins" in w] == [f"glTF {path}: skins: not used"]
+
+
+def test_export_embeds_again_an_image_embedded_in_a_gltf(tmp_path):
+    import base64
+    import numpy as np
+
+    from wgpu_illum.images.write import png_bytes
+    from wgpu_illum.testing.gltf_files import lit_scene
+    png = png_bytes(np.full((2, 2, 3), 0.25, np.float32))
+    b = lit_scene()
+    b.js["images"] = [{"uri": "data:image/png;base64," + base64.b64encode(png).decode()}]
+    b.js["textures"] = [{"source": 0}]
+    b.js["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+    src = b.write(tmp_path / "in.glb")
+    assert main(["export", str(src), "-o", str(tmp_path / "out.glb")]) == 0
+    _, js, blob = glb_container((tmp_path / "out.glb").read_bytes())
+    view = js["bufferViews"][js["images"][0]["bufferView"]]
+    assert blob[view["byteOffset"]:view["byteOffset"] + view["byteLength"]] == png
+    assert js["images"][0]["mimeType"] == "image/png"

@@ -62,3 +62,44 @@ def test_export_then_import_gives_the_same_image(renderer, tmp_path):
     assert inner.sum() > 0.3 * inner.size
     diff = np.abs(a.color[..., :3] - b.color[..., :3])
     assert (diff <= bound_a + bound_b)[inner].all()
+
+
+def _picture_quad(tmp_path, how: str):
+    """A quad facing +z under a directional light along -z, textured with an embedded PNG whose
+    top half is red and bottom half blue (``how``: "view" - a GLB bufferView - or "data" - a
+    data: URI), with glTF's uvs (v down: v = 0 is the image's top row)."""
+    import base64
+
+    from wgpu_illum.images.write import png_bytes
+    from wgpu_illum.testing.gltf_files import GltfBuilder
+    img = np.zeros((8, 8, 4), np.float32)
+    img[:4] = (1, 0, 0, 1)
+    img[4:] = (0, 0, 1, 1)
+    png = png_bytes(img)
+    b = GltfBuilder()
+    if how == "view":
+        b.blob += b"\0" * (-len(b.blob) % 4)
+        view = b._add("bufferViews", {"buffer": 0, "byteOffset": len(b.blob), "byteLength": len(png)})
+        b.blob += png
+        b.js["buffers"][0]["byteLength"] = len(b.blob)
+        b.js["images"] = [{"bufferView": view, "mimeType": "image/png"}]
+    else:
+        b.js["images"] = [{"uri": "data:image/png;base64," + base64.b64encode(png).decode()}]
+    b.js["textures"] = [{"source": 0, "sampler": 0}]
+    b.js["samplers"] = [{"magFilter": 9728, "minFilter": 9728}]
+    mat = b.material(pbrMetallicRoughness={"baseColorTexture": {"index": 0}, "metallicFactor": 0.0})
+    p = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
+    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], float)
+    b.node(mesh=b.mesh(b.primitive(p, np.tile([0.0, 0, 1], (4, 1)), uv, faces=[[0, 1, 2], [0, 2, 3]], material=mat)))
+    b.node(extensions={"KHR_lights_punctual": {"light": b.light(type="directional", intensity=float(np.pi))}})
+    return b.write(tmp_path / f"pic_{how}.glb")
+
+
+@pytest.mark.parametrize("how", ["view", "data"])
+def test_embedded_images_are_textures_the_right_way_up(renderer, tmp_path, how, within_reference):
+    scene = load_scene(_picture_quad(tmp_path, how))
+    assert scene.materials[next(k for k in scene.materials if k != "default")].texture.path == f"pic_{how}.glb#images/0"
+    res = renderer.render_frame(scene, size=(64, 64), visibility=True)
+    within_reference(res)
+    top, bottom = res.color[24, 32, :3], res.color[40, 32, :3]
+    assert top[0] > 0.9 and top[2] < 0.05 and bottom[2] > 0.9 and bottom[0] < 0.05

@@ -64,8 +64,8 @@ def test_mesh_parts_indexed_and_not_with_both_uv_sets(tmp_path):
     m0 = load_mesh(path, part=(0, 0))
     m1 = load_mesh(path, part=(0, 1))
     assert m0.faces.tolist() == f.tolist() and len(m1.positions) == 6 and m1.faces.tolist() == [[0, 1, 2], [3, 4, 5]]
-    assert np.allclose(m0.uvs, np.c_[uv[:, 0], 1 - uv[:, 1]])                  # glTF's v runs down
-    assert np.allclose(m0.uvs2, np.c_[uv[:, 0] * 0.5, 1 - uv[:, 1] * 0.5]) and m1.uvs2 is None
+    assert np.allclose(m0.uvs, uv)                                              # v down in both
+    assert np.allclose(m0.uvs2, uv * 0.5) and m1.uvs2 is None
     with pytest.raises(InputError, match=r"meshes\[0\]\.primitives\[5\]: no such primitive"):
         load_mesh(path, part=(0, 5))
 
@@ -182,8 +182,8 @@ def test_textures_resolve_next_to_the_gltf_with_their_sampler(tmp_path):
     s = load_scene(toml)
     t = s.materials["t/blue"].texture
     assert (t.path, t.filter, t.wrap, t.colorspace) == ("sub/tex a.png", "nearest", ["clamp", "mirror"], "srgb")
-    assert s.materials["t/blue"].bump is None
-    assert any("images[*]: embedded image" in w for w in s.warnings)
+    bump = s.materials["t/blue"].bump                                           # embedded: read from the file
+    assert (bump.path, bump.kind, bump.scale) == ("sub/t.glb#images/1", "normal", 0.5)
 
 
 def test_hostile_gltf_imports_are_one_line_errors(tmp_path):
@@ -261,13 +261,13 @@ def test_a_light_map_uses_the_files_texcoord_1(tmp_path):
     toml.write_text('[materials.lm]\nlightmap = {path = "lm.png"}\n'
                     '[[objects]]\nmesh = "q.glb"\npart = [0, 0]\nmaterial = "lm"\n')
     plan = make_plan(load_scene(toml), AssetCache())
-    assert np.allclose(plan.objects[0].mesh.uvs2, np.c_[uv[:, 0] * 0.5 + 0.25, 0.75 - uv[:, 1] * 0.5])
+    assert np.allclose(plan.objects[0].mesh.uvs2, uv * 0.5 + 0.25)
 
 
 def test_texture_transform_maps_the_uvs_as_the_extension_says(tmp_path):
     """KHR_texture_transform (offset, rotation, scale) becomes Texture.uv_transform, and the plan
     maps the mesh's uvs with it: a glTF uv (u, v) lands where the extension's matrix sends it,
-    in our v-up convention."""
+    (v down in both conventions)."""
     from wgpu_illum.images.write import write_image
     from wgpu_illum.scene.gltf_convert import texture_transform
     off, rot, sc = (0.25, 0.5), 0.4, (2.0, 3.0)
@@ -284,8 +284,25 @@ def test_texture_transform_maps_the_uvs_as_the_extension_says(tmp_path):
     u, v = gl_uv[:, 0] * sc[0], gl_uv[:, 1] * sc[1]                 # the extension's GLSL: T R S
     want = np.c_[c * u - si * v + off[0], si * u + c * v + off[1]]
     got = plan.objects[0].mesh.uvs
-    assert np.allclose(np.c_[got[:, 0], 1 - got[:, 1]], want, atol=1e-5)
+    assert np.allclose(got, want, atol=1e-5)
     toml = tmp_path / "s.toml"
     toml.write_text('[materials.m]\ntexture = {path = "t.png", mapping = "planar", uv_transform = [1, 0, 0, 0, 1, 0]}\n')
     with pytest.raises(InputError, match=r"materials\.m\.texture\.uv_transform: needs mapping = 'mesh'"):
         load_scene(toml)
+
+
+def test_embedded_image_errors_are_one_line(tmp_path):
+    from wgpu_illum.scene.model import Material, Object, Scene, Texture
+    lit_scene().write(tmp_path / "lit.glb")
+    for path, msg in [("lit.glb#images/3", r"images\[3\]: no such image \(the file has 0\)")]:
+        scene = Scene(base_dir=tmp_path, objects=[Object(primitive="box", material="m")],
+                      materials={"m": Material(texture=Texture(path=path))})
+        with pytest.raises(InputError, match=r"materials\.m\.texture\.path: glTF file .*lit\.glb: " + msg):
+            make_plan(scene, AssetCache())
+    b = lit_scene()
+    b.js["images"] = [{"uri": "data:image/gif;base64,R0lG"}]
+    b.write(tmp_path / "gif.glb")
+    scene = Scene(base_dir=tmp_path, objects=[Object(primitive="box", material="m")],
+                  materials={"m": Material(texture=Texture(path="gif.glb#images/0"))})
+    with pytest.raises(InputError, match=r"images\[0\]: mimeType 'image/gif' is not read \(image/png or image/jpeg\)"):
+        make_plan(scene, AssetCache())

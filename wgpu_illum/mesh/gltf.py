@@ -7,6 +7,8 @@ file: the loader hands in the bytes of the file and of the buffers it has checke
 
 from __future__ import annotations
 
+import base64
+
 import numpy as np
 
 from wgpu_illum.core.glb import MAX_GLB_CHUNKS, document, glb_container, parse_json  # noqa: F401 (re-exported)
@@ -30,10 +32,21 @@ def external_uris(js: dict, key: str) -> list[tuple[int, str]]:
     return out
 
 
+def decode_data_uri(uri: str) -> bytes:
+    """The bytes of a base64 ``data:`` URI of any media type (pygltflib's decode_data_uri takes
+    only ``application/octet-stream``); ValueError for another encoding or bad base64."""
+    head, sep, body = uri.partition(",")
+    if not sep or not head.endswith(";base64"):
+        raise ValueError(f"data URI {head[:60]!r}...: only base64 data URIs are read")
+    try:
+        return base64.b64decode(body, validate=False)
+    except (ValueError, TypeError) as e:
+        raise ValueError(f"data URI: bad base64 ({e})") from None
+
+
 class Accessors:
     """The accessors of one document: ``doc`` (pygltflib.GLTF2), ``bin_chunk`` (a GLB's BIN chunk)
-    and ``files`` (the checked bytes of the buffers named by uri).  Data URIs are decoded by
-    pygltflib.  Every read is bounded by the buffer view and the buffer it lies in."""
+    and ``files`` (the checked bytes of the buffers named by uri); data URIs decoded here.  Every read is bounded by the buffer view and the buffer it lies in."""
 
     def __init__(self, doc, bin_chunk: bytes | None, files: dict):
         self.doc, self.bin_chunk, self.files = doc, bin_chunk, files
@@ -47,7 +60,7 @@ class Accessors:
                     raise ValueError(f"buffers[{i}] has no uri and the file has no BIN chunk")
                 data = self.bin_chunk
             elif uri.startswith("data:"):
-                data = self.doc.decode_data_uri(uri)
+                data = decode_data_uri(uri)
             else:
                 data = self.files[uri]
             self._buffers[i] = data

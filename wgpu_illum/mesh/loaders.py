@@ -94,7 +94,8 @@ from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.paths import FileRefused, PathPolicy, read_regular_file
 from wgpu_illum.core.text import file_kind, fmt_value, one_line, show_path
 from wgpu_illum.mesh.data import MeshData, check_mesh_size
-from wgpu_illum.mesh.gltf import document, external_uris, glb_container, gltf_texcoords, parse_json, primitive_arrays
+from wgpu_illum.mesh.gltf import (Accessors, decode_data_uri, document, external_uris, glb_container, gltf_texcoords, parse_json,
+                                  primitive_arrays)
 from wgpu_illum.mesh.normals import welded_vertex_normals
 from wgpu_illum.mesh.prescan import obj_index_problem, stl_problem
 from wgpu_illum.mesh.sidefiles import SideFiles, obj_mtllib
@@ -172,6 +173,46 @@ def load_mesh(path, *, source=None, field=None, policy: PathPolicy | None = None
     return _join_parts(file, parts, gltf, side)
 
 
+#: Image types an embedded glTF image may have, and the file suffix OpenImageIO reads it by.
+_IMAGE_TYPES = {"image/png": ".png", "image/jpeg": ".jpg"}
+
+
+def gltf_image_bytes(path, index: int, *, source=None, field=None,
+                     policy: PathPolicy | None = None) -> tuple[bytes, str]:
+    """(bytes, suffix) of image ``index`` embedded in a glTF/GLB file (a bufferView, or a data:
+    URI), read with the same checks as its meshes (the file cap, the GLB chunk count, buffers
+    through ``policy``).  InputError for an image given by a file name (that is an ordinary
+    texture path), a missing index or a type other than PNG and JPEG."""
+    path = Path(os.fspath(path))
+    file = _MeshFile(path, show_path(path), source, field)
+    ext = _check_file(file)
+    _, side, gltf = _read_sources(file, ext, policy)
+    where = f"glTF file {file.shown}: images[{index}]"
+    if gltf is None:
+        file.fail(f"{where}: not a .gltf or .glb file")
+    doc = document(gltf[0])
+    if not 0 <= index < len(doc.images):
+        file.fail(f"{where}: no such image (the file has {len(doc.images)})")
+    img = doc.images[index]
+    try:
+        if img.bufferView is not None:
+            view = doc.bufferViews[img.bufferView]
+            raw = Accessors(doc, gltf[1], side.files).buffer(view.buffer)
+            start = view.byteOffset or 0
+            if start + view.byteLength > len(raw):
+                raise ValueError(f"bufferView {img.bufferView} runs past its buffer ({len(raw)} bytes)")
+            data, mime = raw[start:start + view.byteLength], img.mimeType
+        elif img.uri and img.uri.startswith("data:"):
+            data, mime = decode_data_uri(img.uri), img.uri[5:].split(";", 1)[0]
+        else:
+            raise ValueError("not embedded (give its file as the texture path)")
+    except (ValueError, IndexError, TypeError) as e:
+        file.fail(f"{where}: {one_line(e)}")
+    if mime not in _IMAGE_TYPES:
+        file.fail(f"{where}: mimeType {fmt_value(mime)} is not read (image/png or image/jpeg)")
+    return bytes(data), _IMAGE_TYPES[mime]
+
+
 def _gltf_part(file: _MeshFile, ext: str, gltf, side: SideFiles, part) -> MeshData:
     """One primitive of a glTF/GLB file (see :func:`load_mesh`'s ``part``), checked as a mesh part."""
     if gltf is None:
@@ -184,11 +225,9 @@ def _gltf_part(file: _MeshFile, ext: str, gltf, side: SideFiles, part) -> MeshDa
     check_mesh_size(len(v), len(f), source=file.source, field=file.field, what=f"mesh file {file.shown}")
     if not len(f):
         file.fail(f"mesh file contains no triangles: {file.shown} (meshes[{part[0]}].primitives[{part[1]}])")
-    flip = np.array([0.0, 1.0]), np.array([1.0, -1.0])        # glTF's v runs down the image, ours up
-    uv0 = None if uv0 is None else flip[0] + uv0 * flip[1]
-    mesh = _join_parts(file, [(v, f, vn, uv0)], None, side)
+    mesh = _join_parts(file, [(v, f, vn, uv0)], None, side)      # glTF's v runs down the image, as ours
     if uv1 is not None and np.all(np.isfinite(uv1.astype(np.float32))):
-        mesh.uvs2 = (flip[0] + uv1 * flip[1]).astype(np.float32)
+        mesh.uvs2 = uv1.astype(np.float32)
     return mesh
 
 

@@ -3,6 +3,9 @@ meshes, decoded images, light-map meshes and their dilated maps, orientation and
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 
 from wgpu_illum.core.paths import PathPolicy
@@ -62,12 +65,16 @@ class AssetCache:
         from wgpu_illum.images.read import decode_image
         from wgpu_illum.scene.model import BumpMap, Displacement, LightMap, Texture
         path = scene.resolve_path(t.path, field=field)
-        key = ("image", str(path), _stamp(path), t.colorspace)
+        embedded = embedded_image(path)
+        key = ("image", str(path), _stamp(embedded[0] if embedded else path), t.colorspace)
         if key not in self._items:
             kind = "lightmap" if isinstance(t, LightMap) else "height" if isinstance(t, (BumpMap, Displacement)) \
                 else "texture"
-            tex = decode_image(path, t.colorspace, source=scene.source or "<scene>", field=field, kind=kind,
-                               compact=isinstance(t, Texture))
+            args = dict(source=scene.source or "<scene>", field=field, kind=kind, compact=isinstance(t, Texture))
+            if embedded:
+                tex = _decode_embedded(embedded, t.colorspace, PathPolicy(scene.base_dir, scene.restrict_paths), args)
+            else:
+                tex = decode_image(path, t.colorspace, **args)
             self._items[key] = tex if isinstance(t, Texture) else tex.linear()
         return key, self._items[key]
 
@@ -132,6 +139,31 @@ class AssetCache:
 
     def __len__(self):
         return len(self._items)
+
+
+def embedded_image(path) -> tuple | None:
+    """(the glTF file, the image index) of a texture path ``FILE.glb#images/N`` (or ``.gltf``) whose
+    FILE exists and whose whole name does not: an image embedded in a glTF file."""
+    import re
+    m = re.match(r"^(.*\.(?:glb|gltf))#images/(\d+)$", str(path), re.I)
+    if m is None or os.path.exists(path) or not os.path.isfile(m[1]):
+        return None
+    return Path(m[1]), int(m[2])
+
+
+def _decode_embedded(embedded, colorspace: str, policy: PathPolicy, args: dict):
+    """An embedded image decoded as a texture file is (header checks, budget, ranges): its bytes
+    (mesh/loaders.py gltf_image_bytes) written to a private temporary file named after the glTF."""
+    import tempfile
+
+    from wgpu_illum.images.read import decode_image
+    from wgpu_illum.mesh.loaders import gltf_image_bytes
+    glb, index = embedded
+    data, suffix = gltf_image_bytes(glb, index, source=args["source"], field=args["field"], policy=policy)
+    with tempfile.TemporaryDirectory(prefix="wgpu-illum-") as d:
+        tmp = Path(d) / f"{glb.stem}-images-{index}{suffix}"
+        tmp.write_bytes(data)
+        return decode_image(tmp, colorspace, **args)
 
 
 def _stamp(path):

@@ -81,14 +81,31 @@ class _Writer:
 
     def mesh(self, mesh, material: int) -> int:
         attrs = {"POSITION": self.accessor(mesh.positions), "NORMAL": self.accessor(mesh.normals)}
-        flip = np.array([0.0, 1.0]), np.array([1.0, -1.0])          # our v runs up the image, glTF's down
-        if mesh.uvs is not None:
-            attrs["TEXCOORD_0"] = self.accessor(flip[0] + mesh.uvs * flip[1])
+        if mesh.uvs is not None:                                     # v runs down the image in both
+            attrs["TEXCOORD_0"] = self.accessor(mesh.uvs)
         if mesh.uvs2 is not None:
-            attrs["TEXCOORD_1"] = self.accessor(flip[0] + mesh.uvs2 * flip[1])
+            attrs["TEXCOORD_1"] = self.accessor(mesh.uvs2)
         prim = {"attributes": attrs, "indices": self.accessor(mesh.faces.reshape(-1), indices=True),
                 "material": material, "mode": 4}
         return self.add("meshes", {"primitives": [prim]})
+
+    def image(self, path) -> dict:
+        """A glTF image: a file as a uri relative to the output; an image embedded in a glTF file
+        (``FILE.glb#images/N``) embedded again, in a bufferView."""
+        from wgpu_illum.core.paths import PathPolicy
+        from wgpu_illum.mesh.loaders import gltf_image_bytes
+        from wgpu_illum.plan.assets import embedded_image
+        resolved = self.scene.resolve_path(path)
+        embedded = embedded_image(resolved)
+        if embedded is None:
+            return {"uri": quote(os.path.relpath(resolved, self.out_dir).replace(os.sep, "/"))}
+        data, suffix = gltf_image_bytes(*embedded, source=self.scene.source,
+                                        policy=PathPolicy(self.scene.base_dir, self.scene.restrict_paths))
+        self.blob += b"\0" * (-len(self.blob) % 4)
+        view = self.add("bufferViews", {"buffer": 0, "byteOffset": len(self.blob), "byteLength": len(data)})
+        self.blob += data
+        self.js["buffers"][0]["byteLength"] = len(self.blob)
+        return {"bufferView": view, "mimeType": "image/png" if suffix == ".png" else "image/jpeg"}
 
     def material(self, name: str, m) -> int:
         md = {"name": name, **phong_to_pbr(m.k_d, m.k_s, m.n_s), "emissiveFactor": [float(x) for x in m.emission],
@@ -101,8 +118,7 @@ class _Writer:
                 self.js["extensionsUsed"].append("KHR_materials_emissive_strength")
         t = m.texture
         if t is not None and t.mapping == "mesh":
-            rel = os.path.relpath(self.scene.resolve_path(t.path), self.out_dir)
-            img = self.add("images", {"uri": quote(rel.replace(os.sep, "/"))})
+            img = self.add("images", self.image(t.path))
             smp = self.add("samplers", {"magFilter": _MAG_FILTERS[t.filter], "minFilter": _MIN_FILTERS[t.filter],
                                         "wrapS": _WRAP_CODES[t.wrap[0]], "wrapT": _WRAP_CODES[t.wrap[1]]})
             md["pbrMetallicRoughness"]["baseColorTexture"] = {"index": self.add("textures", {"source": img,

@@ -155,7 +155,7 @@ def import_gltf(rel: str, file: Path, policy_fail, shown: str | None = None) -> 
     notes = Notes(shown or show_path(file))
     out = Imported()
     _extension_notes(js, notes)
-    images = Images(js, os.path.dirname(rel), notes)
+    images = Images(js, rel, notes)
     stem = Path(rel).stem
     mat_names = {}
     for k, md in enumerate(js.get("materials") or []):

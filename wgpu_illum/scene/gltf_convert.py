@@ -219,11 +219,13 @@ def convert_material(md: dict, where: str, images: "Images", notes: Notes) -> Ma
 
 
 class Images:
-    """The file paths of a document's images (relative to the scene folder, as Texture paths are)
+    """The file paths of a document's images (relative to the scene folder, as Texture paths are;
+    an embedded image as ``FILE.glb#images/N``, which the plan's AssetCache reads out of the file)
     and the Texture of a texture reference (its sampler's filter and wraps)."""
 
-    def __init__(self, js: dict, folder: str, notes: Notes):
-        self.js, self.folder, self.notes = js, folder, notes
+    def __init__(self, js: dict, rel: str, notes: Notes):
+        self.js, self.rel, self.notes = js, rel, notes
+        self.folder = os.path.dirname(rel)
 
     def path_of(self, info: dict, where: str) -> str | None:
         """The image path a textureInfo names, or None (warned: embedded, a URL, texCoord 1, a
@@ -246,10 +248,8 @@ class Images:
             if k not in ("source", "sampler", "name", "extras"):
                 self.notes.unused(f"textures[{info['index']}].{k}")
         uri = img.get("uri")
-        if not isinstance(uri, str) or uri.startswith("data:"):
-            self.notes.unused(f"images[{img_i}]", "embedded image (bufferView or data: URI) not used: give it as "
-                              "a file next to the glTF")
-            return None
+        if not isinstance(uri, str) or uri.startswith("data:"):     # in a bufferView or a data: URI
+            return f"{self.rel}#images/{img_i}"
         if ":" in uri.split("/", 1)[0]:
             self.notes.unused(f"images[{img_i}].uri", "not a relative file path: not used")
             return None
@@ -280,11 +280,9 @@ class Images:
 def texture_transform(offset, rotation: float, scale) -> tuple:
     """``KHR_texture_transform`` as our Texture.uv_transform [a, b, c, d, e, f]: the extension's
     M = T(offset) R(rotation) S(scale), R = [[cos, -sin], [sin, cos]] (its GLSL, column-major
-    mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1)), in glTF's uvs (v down); ours run up, so the map is
-    F M F with F(u, v) = (u, 1 - v)."""
+    mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1)); glTF's uvs and ours both run v down the image."""
     import numpy as np
     c, s = math.cos(rotation), math.sin(rotation)
     m = (np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1]], float)
          @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([float(scale[0]), float(scale[1]), 1.0]))
-    f = np.array([[1.0, 0, 0], [0, -1, 1], [0, 0, 1]])
-    return tuple(float(x) for x in (f @ m @ f)[:2].reshape(-1))
+    return tuple(float(x) for x in m[:2].reshape(-1))
