@@ -37,9 +37,9 @@ def test_compare_fails_a_shifted_image():
     import numpy as np
     img = np.zeros((40, 40, 4), np.uint8)
     img[10:30, 10:30] = (40, 60, 200, 255)            # a blue square, brighter at the top right
-    img[10:15, 25:30] = (120, 160, 255, 255)
-    shifted = np.roll(img, 12, axis=1)
+    img[10:20, 20:30] = (120, 160, 255, 255)
+    shifted = np.roll(img, 8, axis=1)
     figures = compare({("ours", k): img for k in ("all", "spot", "point")}
                       | {("pygfx", k): shifted for k in ("all", "spot", "point")})
     assert figures["framing_iou"] < THRESHOLDS["framing_iou"] and not figures["pass"]["framing"]
-    assert not figures["pass"]["spot"]
+    assert not figures["pass"]["spot"] and figures["pass"]["lit_side"]        # shifted, lit from the same side

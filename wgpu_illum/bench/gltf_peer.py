@@ -124,7 +124,8 @@ def lit_direction(img: np.ndarray) -> np.ndarray:
     lum = rgb.sum(-1)
     bright = sphere & (lum >= np.quantile(lum[sphere], 0.8))
     d = _mask_centroid(bright) - _mask_centroid(sphere)
-    return d / np.linalg.norm(d)
+    n = np.linalg.norm(d)
+    return d / n if n > 0 else d                    # evenly lit: no direction (the check then fails)
 
 
 def compare(images: dict) -> dict:
@@ -143,7 +144,7 @@ def compare(images: dict) -> dict:
     dc = float(np.linalg.norm(_mask_centroid(spots[0]) - _mask_centroid(spots[1])) / ours.shape[1])
     lin = [srgb_to_linear(images[who, "point"][..., :3] / 255.0) for who in ("ours", "pygfx")]
     floor = (np.abs(lin[0][..., 0] - lin[0][..., 2]) < 0.02) & (lin[0].max(-1) > 0.05) & (lin[1].max(-1) > 0.05)
-    floor_ratio = float(np.median(lin[0][floor].sum(-1) / lin[1][floor].sum(-1)))
+    floor_ratio = float(np.median(lin[0][floor].sum(-1) / lin[1][floor].sum(-1))) if floor.any() else math.nan
     ratio = float(spots[0].sum() / max(spots[1].sum(), 1))
     t = THRESHOLDS
     return {"framing_iou": iou, "lit_side_degrees": angle, "spot_centroid": dc, "spot_area_ratio": ratio,

@@ -14,6 +14,7 @@ import wgpu_illum.bench.configs
 import wgpu_illum.bench.contest
 import wgpu_illum.bench.f16probe
 import wgpu_illum.bench.floor
+import wgpu_illum.bench.gltf_peer
 import wgpu_illum.bench.peers
 import wgpu_illum.bench.plot
 import wgpu_illum.bench.report
@@ -34,6 +35,7 @@ import wgpu_illum.core.constants
 import wgpu_illum.core.enums
 import wgpu_illum.core.errors
 import wgpu_illum.core.geometry
+import wgpu_illum.core.glb
 import wgpu_illum.core.layout
 import wgpu_illum.core.paths
 import wgpu_illum.core.texels
@@ -75,6 +77,8 @@ import wgpu_illum.plan
 import wgpu_illum.plan.assets
 import wgpu_illum.plan.auto
 import wgpu_illum.plan.frame
+import wgpu_illum.plan.framing
+import wgpu_illum.plan.gltf_export
 import wgpu_illum.plan.maps
 import wgpu_illum.reference
 import wgpu_illum.reference.bounds
@@ -89,6 +93,8 @@ import wgpu_illum.reference.uvmap
 import wgpu_illum.scene
 import wgpu_illum.scene.declaration
 import wgpu_illum.scene.files
+import wgpu_illum.scene.gltf
+import wgpu_illum.scene.gltf_convert
 import wgpu_illum.scene.model
 import wgpu_illum.scene.paths
 import wgpu_illum.scene.read
