@@ -306,3 +306,27 @@ def test_embedded_image_errors_are_one_line(tmp_path):
                   materials={"m": Material(texture=Texture(path="gif.glb#images/0"))})
     with pytest.raises(InputError, match=r"images\[0\]: mimeType 'image/gif' is not read \(image/png or image/jpeg\)"):
         make_plan(scene, AssetCache())
+
+
+_MALFORMED = {
+    "an accessor index past the end": lambda js: js["meshes"][0]["primitives"][0]["attributes"].update(POSITION=999),
+    "a bufferView index past the end": lambda js: js["accessors"][0].update(bufferView=999),
+    "a count past the buffer": lambda js: js["accessors"][0].update(count=10**9),
+    "a node that is a string": lambda js: js["nodes"].__setitem__(0, "x"),
+    "a matrix of 2 numbers": lambda js: js["nodes"][0].update(matrix=[1, 2]),
+    "a NaN matrix": lambda js: js["nodes"][0].update(matrix=[float("nan")] * 16),
+    "a rotation of 1 number": lambda js: js["nodes"][0].update(rotation=[1]),
+    "a colour that is a string": lambda js: js["extensions"]["KHR_lights_punctual"]["lights"][0].update(color="red"),
+    "primitives null": lambda js: js["meshes"][0].update(primitives=None),
+    "yfov of 4 rad": lambda js: js["cameras"][0]["perspective"].update(yfov=4.0),
+}
+
+
+@pytest.mark.parametrize("what", list(_MALFORMED))
+def test_malformed_files_are_one_line_errors(tmp_path, what):
+    b = lit_scene()
+    _MALFORMED[what](b.js)
+    path = b.write(tmp_path / "bad.glb")
+    with pytest.raises(InputError) as e:
+        make_plan(load_scene(path), AssetCache())
+    assert "\n" not in str(e.value) and str(e.value).startswith(str(path))

@@ -222,6 +222,9 @@ def _gltf_part(file: _MeshFile, ext: str, gltf, side: SideFiles, part) -> MeshDa
         v, f, vn, uv0, uv1 = primitive_arrays(document(gltf[0]), gltf[1], side.files, int(part[0]), int(part[1]))
     except ValueError as e:
         file.fail(f"cannot read mesh file {file.shown}: {one_line(e)}")
+    except (TypeError, KeyError, IndexError, AttributeError) as e:       # an index or a part not of the spec's shape
+        file.fail(f"cannot read mesh file {file.shown}: meshes[{part[0]}].primitives[{part[1]}]: malformed "
+                  f"({type(e).__name__}: {one_line(e)})")
     check_mesh_size(len(v), len(f), source=file.source, field=file.field, what=f"mesh file {file.shown}")
     if not len(f):
         file.fail(f"mesh file contains no triangles: {file.shown} (meshes[{part[0]}].primitives[{part[1]}])")

@@ -151,8 +151,18 @@ def import_gltf(rel: str, file: Path, policy_fail, shown: str | None = None) -> 
 
     def fail(where, message):
         policy_fail(None, f"glTF file {show_path(file)}: {where}: {message}")
+    try:
+        return _convert(js, doc, rel, shown or show_path(file), fail)
+    except InputError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as e:   # a part not of the spec's shape
+        policy_fail(None, f"glTF file {show_path(file)}: malformed ({type(e).__name__}: {one_line(e)}) - the "
+                          f"glTF Validator names the part")
 
-    notes = Notes(shown or show_path(file))
+
+def _convert(js: dict, doc, rel: str, shown: str, fail) -> Imported:
+    """import_gltf's work on the parsed document."""
+    notes = Notes(shown)
     out = Imported()
     _extension_notes(js, notes)
     images = Images(js, rel, notes)
