@@ -243,7 +243,7 @@ def test_orthographic_camera(tmp_path):
     b.node(name="eye", camera=cam, translation=[0, 10, 0], rotation=[-math.sin(math.pi / 4), 0, 0, math.cos(math.pi / 4)])
     s = load_scene(b.write(tmp_path / "o.glb"))
     c = s.camera
-    assert (c.type, c.height, c.near, c.far) == ("orthographic", 6.0, 0.5, 20.0)
+    assert (c.type, c.height, c.near, c.far) == ("orthographic", 6.0, 0.5, 20.0) and s.viewer == "infinite"
     assert np.allclose(np.subtract(c.target, c.eye), (0, -1, 0), atol=1e-12) and np.allclose(c.up, (0, 0, -1), atol=1e-12)
     assert (s.output.width, s.output.height) == (640, 480)                     # xmag / ymag = 4/3
 

@@ -302,6 +302,8 @@ def expand_imports(scene: Scene) -> None:
             scene.lights.extend(imp.lights)
         if g.camera is not None:
             scene.camera, _ = pick_camera(imp, g.camera, lambda m: fail(f"{where}.camera", m))
+            if scene.camera.type == "orthographic":
+                scene.viewer = "infinite"     # V is the view direction everywhere, as in a parallel projection
         scene.warnings.extend(imp.warnings)
         if len(scene.lights) > MAX_LIGHTS:
             fail(f"{where}.lights", f"the scene would have {len(scene.lights)} lights (at most {MAX_LIGHTS})")
@@ -342,6 +344,8 @@ def scene_from_gltf(path: str | os.PathLike, *, camera: str | None = None, restr
     scene.warnings = list(imp.warnings)
     if imp.cameras or camera is not None:
         scene.camera, aspect = pick_camera(imp, camera, lambda m: fail("--camera", m))
+        if scene.camera.type == "orthographic":
+            scene.viewer = "infinite"         # V is the view direction everywhere, as in a parallel projection
         if aspect:
             scene.output.height = max(1, round(scene.output.width / float(aspect)))
     else:
