@@ -1,7 +1,8 @@
 """The ``wgpu-illum`` command.
 
-    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N]
+    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--camera C]
     wgpu-illum batch SWEEP -o DIR [--workers N] [--ray auto|ADDRESS] [--resume]
+    wgpu-illum export SCENE -o OUT.glb
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -31,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="wgpu-illum", description="Classic illumination models on WGSL passes (wgpu, lavapipe).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene file to PNG or EXR")
-    r.add_argument("scene", help="scene file (.toml or .json), see docs/scene-format.md")
+    r.add_argument("scene", help="scene file (.toml or .json, see docs/scene-format.md; or .gltf / .glb, see docs/gltf.md)")
     r.add_argument("-o", "--output", required=True, help="output image (.png: 8-bit sRGB; .exr: linear float)")
     r.add_argument("--size", type=size_argument, help="override output size, WxH")
     r.add_argument("--shading", choices=SHADING_MODES, help="override every object's shading mode")
@@ -40,6 +41,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--restrict-paths", action="store_true",
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
                         "(for services rendering scenes they did not write)")
+    r.add_argument("--camera", metavar="NAME|INDEX", help="a .gltf / .glb scene's camera (default: its first; "
+                   "without cameras the view frames the scene)")
+    x = sub.add_parser("export", help="write a scene as glTF (.glb): meshes, transforms, camera, lights, materials")
+    x.add_argument("scene", help="scene file (.toml, .json, .gltf or .glb)")
+    x.add_argument("-o", "--output", required=True, help="output .glb")
+    x.add_argument("--restrict-paths", action="store_true", help="as for render")
     sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
@@ -214,7 +221,9 @@ def cmd_render(args) -> int:
 
     t0 = time.perf_counter()
     check_output_path(args.output)                      # before any GPU work
-    scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
+    scene = load_scene(args.scene, restrict_paths=args.restrict_paths, camera=args.camera)
+    for line in scene.warnings:                         # what a glTF import did not use, one line each
+        print(f"wgpu-illum: warning: {line}", file=sys.stderr)
     if not scene.objects:                               # legal, and almost always a mistake: say so
         print(f"wgpu-illum: warning: {args.scene}: the scene has no objects; the image is the background only",
               file=sys.stderr)
@@ -233,6 +242,19 @@ def cmd_render(args) -> int:
               f"(device {1e3 * (t1 - t0):.0f} ms, write {1e3 * (t3 - t2):.0f} ms) on "
               f"{renderer.ctx.adapter.summary}", file=sys.stderr)
     print(out)
+    return 0
+
+
+def cmd_export(args) -> int:
+    from wgpu_illum.plan.gltf_export import export_gltf
+    from wgpu_illum.scene.files import load_scene
+
+    if not args.output.lower().endswith(".glb"):
+        raise InputError("<command line>", "-o", f"must name a .glb file (got {args.output!r})")
+    scene = load_scene(args.scene, restrict_paths=args.restrict_paths)
+    for line in scene.warnings + export_gltf(scene, args.output):
+        print(f"wgpu-illum: warning: {line}", file=sys.stderr)
+    print(args.output)
     return 0
 
 
@@ -268,7 +290,7 @@ def main(argv=None) -> int:
         if args.command in ("bench", "batch"):
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema, "export": cmd_export}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)

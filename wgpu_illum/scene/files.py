@@ -41,6 +41,7 @@ from wgpu_illum.scene.model import Scene
 from wgpu_illum.scene.read import scene_from_dict
 
 _SUFFIXES = (".toml", ".json")
+_GLTF_SUFFIXES = (".gltf", ".glb")
 _TOML_POSITION = re.compile(r"^(?P<msg>.*?)\s*\(at line (?P<line>\d+), column (?P<col>\d+)\)\s*$", re.S)
 _TOML_AT_END = re.compile(r"^(?P<msg>.*?)\s*\(at end of document\)\s*$", re.S)
 
@@ -138,8 +139,10 @@ def parse_scene_bytes(raw: bytes, suffix: str, source: str) -> dict:
     return data
 
 
-def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths: bool = False) -> Scene:
-    """Read a scene file (``.toml`` or ``.json``, by extension) into a :class:`Scene`.
+def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths: bool = False,
+               camera: str | None = None) -> Scene:
+    """Read a scene file (``.toml`` or ``.json``, by extension; or a whole ``.gltf`` / ``.glb``
+    scene, see scene/gltf.py, whose camera ``camera`` names or numbers) into a :class:`Scene`.
 
     Every problem with the file (missing, not a regular file, larger than 16 MiB, unreadable, not
     UTF-8, a syntax error, nested too deeply, an unknown field, a wrong type and, when ``validate``
@@ -148,18 +151,34 @@ def load_scene(path: str | os.PathLike, *, validate: bool = True, restrict_paths
     file's folder (restricted mode: see scene/paths.py).
     """
     path = Path(path)
-    data = read_scene_data(path)
-    return scene_from_dict(data, source=str(path), base_dir=path.parent, validate=validate,
-                           restrict_paths=restrict_paths)
+    source = str(path)
+    if path.suffix.lower() in _GLTF_SUFFIXES:
+        from wgpu_illum.scene.gltf import scene_from_gltf
+        return scene_from_gltf(path, camera=camera, restrict_paths=restrict_paths, validate=validate)
+    data = read_scene_data(path, formats=".toml, .json, .gltf or .glb")
+    if camera is not None:
+        raise InputError(source, "--camera", "picks a camera of a .gltf / .glb scene only (a TOML or JSON "
+                         "scene takes one with gltf[i].camera)")
+    scene = scene_from_dict(data, source=source, base_dir=path.parent, validate=validate and "gltf" not in data,
+                            restrict_paths=restrict_paths)
+    if scene.gltf:                        # [[gltf]]: the files' objects, materials, lights, camera added here
+        from wgpu_illum.scene.gltf import expand_imports
+        if validate:
+            scene.validate()              # the tables as written, before any glTF file is read
+        expand_imports(scene)
+        if validate:
+            scene.validate()
+    return scene
 
 
-def read_scene_data(path: str | os.PathLike, what: str = "scene") -> dict:
+def read_scene_data(path: str | os.PathLike, what: str = "scene", formats: str = ".toml or .json") -> dict:
     """A ``.toml`` or ``.json`` file's top-level table, with every file check of :func:`load_scene`
-    (regular file, size, UTF-8, syntax); ``what`` names the kind of file in the format message."""
+    (regular file, size, UTF-8, syntax); ``what`` names the kind of file and ``formats`` the
+    extensions the caller takes, in the format message."""
     path = Path(path)
     source = str(path)
     suffix = path.suffix.lower()
     if suffix not in _SUFFIXES:
         shown = f"'{path.suffix}'" if path.suffix else "(no extension)"
-        raise InputError(source, None, f"unsupported {what} format {shown} (use .toml or .json)")
+        raise InputError(source, None, f"unsupported {what} format {shown} (use {formats})")
     return parse_scene_bytes(_read_scene_bytes(path, source), suffix, source)

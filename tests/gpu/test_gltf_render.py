@@ -1,0 +1,105 @@
+"""glTF scenes on the GPU (issue 16): the issue's file (a blue sphere, a floor, a point light, a
+spotlight, a camera) renders lit, within the float64 twin's bound, the same from .glb and from
+.gltf + .bin; a texture with its sampler lands the right way up."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wgpu_illum.scene.files import load_scene
+from wgpu_illum.testing.gltf_files import lit_scene
+
+pytestmark = pytest.mark.gpu
+
+
+def test_issue_file_renders_lit_and_within_the_twin(renderer, tmp_path, within_reference):
+    scene = load_scene(lit_scene().write(tmp_path / "lit.glb"))
+    res = renderer.render_frame(scene, size=(160, 120), visibility=True)
+    within_reference(res)
+    c = res.color[..., :3]
+    # the sphere (centre near row 70, column 80): blue, brighter towards the point light (+x, +y) than below
+    top, bottom = c[58, 88], c[80, 80]
+    assert top[2] > top[0] and top[2] > 0.2 and top.sum() > 2 * bottom.sum()
+    other = load_scene(lit_scene().write(tmp_path / "lit.gltf"))
+    assert np.array_equal(renderer.render(other, size=(160, 120)), res.color)
+
+
+def _interior(vis_a, vis_b):
+    """Pixels covered by the same object in both visibility buffers, with their 8 neighbours too."""
+    obj_a, obj_b = vis_a[..., 0], vis_b[..., 0]
+    same = (obj_a == obj_b) & (obj_a > 0)
+    inner = same.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            inner &= np.roll(np.roll(same, dy, 0), dx, 1) & (np.roll(np.roll(obj_a, dy, 0), dx, 1) == obj_a)
+    inner[[0, -1], :] = inner[:, [0, -1]] = False
+    return inner
+
+
+def test_export_then_import_gives_the_same_image(renderer, tmp_path):
+    """Round trip: the default scene (three shading modes, point + spot + directional lights with
+    attenuation, a box, a torus, a squashed sphere) written as GLB and read back.  On pixels fully
+    covered by the same object in both images the difference is within the sum of the two images'
+    own bounds against the float64 twin (each is within its bound of the exact value)."""
+    from wgpu_illum.plan.gltf_export import export_gltf
+    from wgpu_illum.reference.image import reshade
+
+    root = Path(__file__).resolve().parents[2]
+    scene = load_scene(root / "assets" / "scenes" / "default.toml")
+    notes = export_gltf(scene, tmp_path / "out.glb")
+    assert any("attenuation" in n for n in notes)
+    back = load_scene(tmp_path / "out.glb")
+    assert back.output == scene.output and back.ambient == scene.ambient
+    assert [o.shading for o in back.objects] == [o.shading for o in scene.objects]
+    a = renderer.render_frame(scene, size=(192, 108), visibility=True)
+    b = renderer.render_frame(back, size=(192, 108), visibility=True)
+    _, bound_a, _ = reshade(a.plan, a.visibility)
+    _, bound_b, _ = reshade(b.plan, b.visibility)
+    inner = _interior(a.visibility, b.visibility)
+    assert inner.sum() > 0.3 * inner.size
+    diff = np.abs(a.color[..., :3] - b.color[..., :3])
+    assert (diff <= bound_a + bound_b)[inner].all()
+
+
+def _picture_quad(tmp_path, how: str):
+    """A quad facing +z under a directional light along -z, textured with an embedded PNG whose
+    top half is red and bottom half blue (``how``: "view" - a GLB bufferView - or "data" - a
+    data: URI), with glTF's uvs (v down: v = 0 is the image's top row)."""
+    import base64
+
+    from wgpu_illum.images.write import png_bytes
+    from wgpu_illum.testing.gltf_files import GltfBuilder
+    img = np.zeros((8, 8, 4), np.float32)
+    img[:4] = (1, 0, 0, 1)
+    img[4:] = (0, 0, 1, 1)
+    png = png_bytes(img)
+    b = GltfBuilder()
+    if how == "view":
+        b.blob += b"\0" * (-len(b.blob) % 4)
+        view = b._add("bufferViews", {"buffer": 0, "byteOffset": len(b.blob), "byteLength": len(png)})
+        b.blob += png
+        b.js["buffers"][0]["byteLength"] = len(b.blob)
+        b.js["images"] = [{"bufferView": view, "mimeType": "image/png"}]
+    else:
+        b.js["images"] = [{"uri": "data:image/png;base64," + base64.b64encode(png).decode()}]
+    b.js["textures"] = [{"source": 0, "sampler": 0}]
+    b.js["samplers"] = [{"magFilter": 9728, "minFilter": 9728}]
+    mat = b.material(pbrMetallicRoughness={"baseColorTexture": {"index": 0}, "metallicFactor": 0.0})
+    p = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
+    uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], float)
+    b.node(mesh=b.mesh(b.primitive(p, np.tile([0.0, 0, 1], (4, 1)), uv, faces=[[0, 1, 2], [0, 2, 3]], material=mat)))
+    b.node(extensions={"KHR_lights_punctual": {"light": b.light(type="directional", intensity=float(np.pi))}})
+    return b.write(tmp_path / f"pic_{how}.glb")
+
+
+@pytest.mark.parametrize("how", ["view", "data"])
+def test_embedded_images_are_textures_the_right_way_up(renderer, tmp_path, how, within_reference):
+    scene = load_scene(_picture_quad(tmp_path, how))
+    assert scene.materials[next(k for k in scene.materials if k != "default")].texture.path == f"pic_{how}.glb#images/0"
+    res = renderer.render_frame(scene, size=(64, 64), visibility=True)
+    within_reference(res)
+    top, bottom = res.color[24, 32, :3], res.color[40, 32, :3]
+    assert top[0] > 0.9 and top[2] < 0.05 and bottom[2] > 0.9 and bottom[0] < 0.05
