@@ -5,6 +5,9 @@
 #include "light_loop.wgsl"
 
 #include "bindings/shaded_colors.wgsl"
+#if RAYCAST
+#include "raycast.wgsl"
+#endif
 
 // Without a texture: I.  With one (SPLIT_TERMS): the terms apart, emission left out, so the render
 // pass can modulate the ambient and diffuse parts per fragment (render_mesh.wgsl: combine_split).

@@ -4,6 +4,9 @@
 #include "bindings_frame.wgsl"
 #include "mesh_common.wgsl"
 #include "bindings/stored_colors.wgsl"
+#if RAYCAST
+#include "raycast.wgsl"
+#endif
 
 #if SHADING_PHONG
 #include "light_loop.wgsl"

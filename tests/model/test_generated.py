@@ -66,6 +66,8 @@ def test_cube_face_table_inverts_the_face_selection():
 
 def _feature_sets(entry):
     """Feature sets the renderer can ask for, for each kind of entry file."""
+    if entry in ("cs_raycast.wgsl", "cs_ray_offset.wgsl"):
+        return [frozenset({"RAYCAST"})]
     if entry not in ("render_mesh.wgsl", "cs_shade_mesh.wgsl"):
         return [frozenset(), frozenset({"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"})]
     modes = ["SHADING_PHONG", "SHADING_GOURAUD", "SHADING_FLAT"] + (["VISIBILITY"] if entry == "render_mesh.wgsl" else [])
@@ -80,6 +82,7 @@ def _feature_sets(entry):
         if mp:
             arrays = arrays | {"NEEDS_NORMALS"}
         out.append(frozenset({mode} | light | mp | arrays | {"SPECULAR_BLINN"}))
+        out.append(frozenset({mode} | light | mp | arrays | {"RAYCAST"}))
     return sorted(set(out), key=sorted)
 
 
@@ -89,7 +92,7 @@ def test_every_declared_binding_is_in_the_wgsl_and_back(entry):
         code = assemble(entry, feats).code
         got = sorted((int(g), int(b), name, (space or "").strip("<>"), t) for g, b, space, name, t in _BINDING.findall(code))
         want = sorted((b.group, b.binding, b.name, bindings._SPACES[b.space].strip("<>"), b.type)
-                      for g in (0, 1) for b in bindings.declared(entry, g, feats))
+                      for g in (0, 1, 2) for b in bindings.declared(entry, g, feats))
         assert got == want, (entry, sorted(feats))
         slots = [(g, b) for g, b, *_ in got]
         assert len(slots) == len(set(slots)), (entry, sorted(feats))

@@ -35,6 +35,16 @@ WORKGROUP_SIZE_2D = 8
 # WebGPU's guaranteed maxComputeWorkgroupsPerDimension.
 DISPATCH_GROUPS_MAX = 65535
 
+# Ray casting (wgsl/raycast.wgsl, reference/raycast.py).  The origin offset of Waechter and
+# Binder (Ray Tracing Gems, ch. 6): a point is moved along the normal by RAY_OFFSET_INT_SCALE * n
+# units in the last place of each coordinate; within RAY_OFFSET_ORIGIN of 0, where ulps are tiny,
+# by RAY_OFFSET_FLOAT_SCALE * n instead.
+RAY_OFFSET_ORIGIN = 1.0 / 32.0
+RAY_OFFSET_FLOAT_SCALE = 1.0 / 65536.0
+RAY_OFFSET_INT_SCALE = 256.0
+# The t_max of a ray to infinity (a directional light's shadow ray): large and finite.
+RAY_T_FAR = 3.0e38
+
 # (name, WGSL type, value) of every constant emitted into constants.wgsl besides the enumerations
 WGSL_VALUES = (
     ("ATTEN_DENOM_MIN", "f32", ATTEN_DENOM_MIN), ("F32_MAX_SAFE", "f32", F32_MAX_SAFE),
@@ -42,6 +52,8 @@ WGSL_VALUES = (
     ("INV_PI", "f32", INV_PI), ("INV_TWO_PI", "f32", INV_TWO_PI),
     ("FIXED_LIGHT_COUNT_MAX", "u32", FIXED_LIGHT_COUNT_MAX),
     ("WORKGROUP_SIZE", "u32", WORKGROUP_SIZE), ("WORKGROUP_SIZE_2D", "u32", WORKGROUP_SIZE_2D),
+    ("RAY_OFFSET_ORIGIN", "f32", RAY_OFFSET_ORIGIN), ("RAY_OFFSET_FLOAT_SCALE", "f32", RAY_OFFSET_FLOAT_SCALE),
+    ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
 )
 
 # The cube map's faces +X, -X, +Y, -Y, +Z, -Z: the (unnormalised) direction through face

@@ -99,6 +99,23 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 1, "queries", "storage", "array<vec4f>"),
         _b(0, 2, "results", "storage_rw", "array<vec4f>"),
     ),
+    # group 2 of any pass that casts rays (wgsl/raycast.wgsl, feature RAYCAST): the scene's
+    # instances and triangles (gpu/raycast.py SceneBVH)
+    "raycast": (
+        _b(2, 0, "rc_params", "uniform", "RcParams", ("RAYCAST",)),
+        _b(2, 1, "rc_instances", "storage", "array<RcInstance>", ("RAYCAST",)),
+        _b(2, 2, "rc_tris", "storage", "array<vec4f>", ("RAYCAST",),
+           "object space, 3 per triangle; v0.w: the triangle's index in its object (bitcast)"),
+    ),
+    # the rays of cs_raycast.wgsl (SceneBVH.cast)
+    "raycast_rays": (
+        _b(0, 0, "rays", "storage", "array<vec4f>", note="(origin, t_max), (direction, 0) per ray"),
+        _b(0, 1, "hits", "storage_rw", "array<RayRecord>"),
+    ),
+    "ray_offset_points": (
+        _b(0, 0, "offset_pn", "storage", "array<vec4f>", note="p, n interleaved"),
+        _b(0, 1, "offset_points", "storage_rw", "array<vec4f>"),
+    ),
     "uvmap_points": (
         _b(0, 0, "mapping", "uniform", "UvMapping"),
         _b(0, 1, "pn", "storage", "array<vec4f>", note="P, N interleaved"),
@@ -108,8 +125,10 @@ SETS: dict[str, tuple[Binding, ...]] = {
 
 # the sets each entry file includes (directly or through its includes)
 ENTRY_SETS: dict[str, tuple[str, ...]] = {
-    "render_mesh.wgsl": ("frame", "object", "stored_colors"),
-    "cs_shade_mesh.wgsl": ("frame", "object", "shaded_colors"),
+    "render_mesh.wgsl": ("frame", "object", "stored_colors", "raycast"),
+    "cs_shade_mesh.wgsl": ("frame", "object", "shaded_colors", "raycast"),
+    "cs_raycast.wgsl": ("raycast_rays", "raycast"),
+    "cs_ray_offset.wgsl": ("ray_offset_points", "raycast"),
     "cs_shade_points.wgsl": ("frame", "shade_points"),
     "render_background.wgsl": ("background",),
     "cs_displace.wgsl": ("displace",),
@@ -144,8 +163,19 @@ def entries(entry: str, group: int, features, resources: dict) -> list[dict]:
     ``resources``: binding name -> a buffer (bound whole), a buffer resource dict (``{"buffer":
     b, "offset": ..., "size": ...}``) or a texture view; names the features leave out may be
     missing or None."""
+    return _resolve(declared(entry, group, features), resources)
+
+
+def set_entries(set_name: str, features, resources: dict) -> list[dict]:
+    """The bind-group entries of set ``set_name`` alone with ``features`` (a group that one set
+    fills, such as "raycast"), from ``resources`` as for :func:`entries`."""
+    features = frozenset(features)
+    return _resolve([b for b in SETS[set_name] if b.kept(features)], resources)
+
+
+def _resolve(declared_bindings, resources: dict) -> list[dict]:
     out = []
-    for b in declared(entry, group, features):
+    for b in declared_bindings:
         r = resources[b.name]
         if b.space in _BUFFERS and not isinstance(r, dict):
             r = {"buffer": r}

@@ -53,6 +53,8 @@ FEATURES = frozenset({
     # maps: base-colour texture (its uvs, filter, k_a modulation), bump, light and environment maps
     "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR",
     "TEX_MODULATE_KA", "HAS_BUMP", "BUMP_NORMAL_MAP", "HAS_LIGHTMAP", "HAS_ENV",
+    # ray casting against the scene (wgsl/raycast.wgsl, group 2)
+    "RAYCAST",
 })
 
 GENERATED = {"layout.wgsl": layout.wgsl_structs, "constants.wgsl": constants.wgsl_constants,

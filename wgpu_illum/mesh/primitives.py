@@ -341,3 +341,26 @@ def make_primitive(kind: str, params: dict | None = None, *, source=None, field=
     mesh = _BUILDERS[kind](_Params(kind, params, source, field))
     check_mesh_size(mesh.vertex_count, mesh.face_count, source=source, field=field, what=f"a {kind}")
     return mesh
+
+
+def icosphere(level: int, radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """A closed icosphere: the icosahedron's 20 faces each split into 4^level, every vertex shared
+    by index (no seams), outward.  (positions (n, 3) float64, faces (20 4^level, 3) uint32): the
+    ray-casting bench's mesh (level 6: 81,920 triangles) and a watertightness test's."""
+    g = (1.0 + math.sqrt(5.0)) / 2.0
+    v = np.array([(-1, g, 0), (1, g, 0), (-1, -g, 0), (1, -g, 0), (0, -1, g), (0, 1, g),
+                  (0, -1, -g), (0, 1, -g), (g, 0, -1), (g, 0, 1), (-g, 0, -1), (-g, 0, 1)], np.float64)
+    f = np.array([(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+                  (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+                  (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)], np.int64)
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    for _ in range(level):
+        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), 1)
+        edges, inv = np.unique(e, axis=0, return_inverse=True)
+        mid = v[edges[:, 0]] + v[edges[:, 1]]
+        v = np.concatenate([v, mid / np.linalg.norm(mid, axis=1, keepdims=True)])
+        m = inv.reshape(3, -1).T + (len(v) - len(edges))        # midpoints of edges 01, 12, 20
+        a, b, c = f.T
+        f = np.concatenate([np.stack([a, m[:, 0], m[:, 2]], 1), np.stack([b, m[:, 1], m[:, 0]], 1),
+                            np.stack([c, m[:, 2], m[:, 1]], 1), m])
+    return v * radius, f.astype(np.uint32)

@@ -1,0 +1,136 @@
+"""raycast.wgsl on the GPU (gpu/raycast.py SceneBVH) against its float64 twin: closest hits and
+occlusion on rays at two transformed objects, watertightness through the vertices and edges of a
+closed mesh, moving an object (only the instance records change), ray_offset bit for bit."""
+
+import numpy as np
+import pytest
+
+from wgpu_illum.core.errors import InputError
+from wgpu_illum.gpu.raycast import SceneBVH, ray_offset_gpu
+from wgpu_illum.mesh.primitives import icosphere
+from wgpu_illum.reference import raycast as R
+
+pytestmark = pytest.mark.gpu
+
+
+def _scene():
+    p, f = icosphere(2)
+    m2 = np.eye(4)
+    m2[:3, :3] = [[0.5, 0.0, 0.2], [0.0, 0.7, 0.0], [0.0, 0.1, 0.4]]
+    m2[:3, 3] = [2.5, 0.3, -0.4]
+    return [(p.astype(np.float32), f, np.eye(4)), (p.astype(np.float32), f[::2], m2)]
+
+
+def _rays_at(objs, n, seed):
+    """Rays from outside at random points inside random triangles (away from their edges)."""
+    rng = np.random.default_rng(seed)
+    tris, ids = R.world_triangles(objs)
+    k = rng.integers(0, len(tris), n)
+    w = rng.dirichlet([4, 4, 4], n)
+    target = np.einsum("nj,njc->nc", w, tris[k])
+    o = rng.uniform(-3, 5, (n, 3))
+    return o, target - o, tris, ids
+
+
+def _index(r, ids):
+    """Each record's row in the world triangle list."""
+    return np.searchsorted(ids[:, 0] * (1 << 32) + ids[:, 1], r["object"].astype(np.int64) * (1 << 32) + r["triangle"])
+
+
+def _agree(g, r, o, d, tris):
+    """Same hits, same triangles, t and barycentrics within the derived bounds (hit_bounds)."""
+    assert (g["hit"] == r["hit"]).all()
+    h = r["hit"] == 1
+    assert (g["object"][h] == r["object"][h]).all() and (g["triangle"][h] == r["triangle"][h]).all()
+    dt, db = R.hit_bounds(o[h], d[h], tris[h], moved=r["object"][h] == 1)
+    assert (np.abs(g["t"][h] - r["t"][h]) <= dt).all()
+    assert (np.abs(g["b1"][h] - r["b1"][h]) <= db).all() and (np.abs(g["b2"][h] - r["b2"][h]) <= db).all()
+
+
+def test_closest_and_occluded_agree_with_the_twin(ctx):
+    objs = _scene()
+    o, d, tris, ids = _rays_at(objs, 600, 1)
+    bvh = SceneBVH(ctx, objs)
+    try:
+        g = bvh.cast(o, d, 10.0)
+        r = R.ray_closest(o, d, 10.0, tris, ids)
+        assert r["hit"].all()
+        _agree(g, r, o, d, tris[_index(r, ids)])
+        # occlusion up to just before and just after the closest hit (well apart: no band)
+        t = r["t"].astype(np.float64)
+        assert not bvh.cast(o, d, t * 0.999, "occluded").any()
+        assert bvh.cast(o, d, t * 1.001, "occluded").all()
+    finally:
+        bvh.destroy()
+
+
+def test_moving_an_object_rewrites_only_its_instance(ctx):
+    objs = _scene()
+    bvh = SceneBVH(ctx, objs)
+    try:
+        tri_buffer = bvh._tris
+        moved = np.eye(4)
+        moved[:3, 3] = [0.0, 4.0, 0.0]
+        bvh.update_transforms([objs[0][2], moved])
+        assert bvh._tris is tri_buffer
+        objs2 = [objs[0], (objs[1][0], objs[1][1], moved)]
+        o, d, tris, ids = _rays_at(objs2, 300, 2)
+        r = R.ray_closest(o, d, 10.0, tris, ids)
+        _agree(bvh.cast(o, d, 10.0), r, o, d, tris[_index(r, ids)])
+        with pytest.raises(InputError, match="models"):
+            bvh.update_transforms([np.eye(4)])
+    finally:
+        bvh.destroy()
+
+
+def test_no_ray_escapes_through_vertices_and_edges(ctx):
+    p, f = icosphere(3)
+    p = p.astype(np.float32)
+    edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), 1), axis=0)
+    pd = p.astype(np.float64)
+    targets = np.concatenate([pd, (pd[edges[:, 0]] + pd[edges[:, 1]]) / 2])
+    bvh = SceneBVH(ctx, [(p, f, np.eye(4))])
+    try:
+        for o in ([0.0, 0.0, 0.0], [0.1, -0.2, 0.3], [-0.5, 0.5, 0.25]):
+            origin = np.broadcast_to(np.asarray(o), targets.shape)
+            assert bvh.cast(origin, targets - origin, 10.0, "occluded").all()
+            assert bvh.cast(origin, targets - origin, 10.0)["hit"].all()
+    finally:
+        bvh.destroy()
+
+
+def test_ray_offset_matches_its_twin(ctx):
+    rng = np.random.default_rng(3)
+    p = (rng.normal(size=(4000, 3)) * 10.0 ** rng.uniform(-4, 6, (4000, 1))).astype(np.float32)
+    n = rng.normal(size=(4000, 3))
+    n = (n / np.linalg.norm(n, axis=1, keepdims=True)).astype(np.float32)
+    g = ray_offset_gpu(ctx, p, n).astype(np.float64)
+    r = R.ray_offset(p, n)
+    far = np.abs(p) >= 1.0 / 32
+    assert far.sum() > 1000 and (~far).sum() > 1000
+    assert (g[far] == r[far]).all()                     # integer steps: exact
+    # near the origin: p + n / 65536, one f32 rounding of an exact product
+    assert (np.abs(g - r)[~far] <= 0.5 * np.spacing(np.abs(r[~far]).astype(np.float32))).all()
+
+
+def test_empty_scene_hits_nothing(ctx):
+    bvh = SceneBVH(ctx, [])
+    try:
+        assert not bvh.cast([[0, 0, 0]], [[0, 0, 1.0]], 1.0, "occluded").any()
+        assert bvh.cast(np.zeros((0, 3)), np.zeros((0, 3)), 1.0).shape == (0,)
+    finally:
+        bvh.destroy()
+
+
+@pytest.mark.parametrize("entry, feats", [
+    ("render_mesh.wgsl", {"SHADING_PHONG", "HAS_LIGHTS", "NEEDS_NORMALS"}),
+    ("cs_shade_mesh.wgsl", {"SHADING_GOURAUD", "HAS_LIGHTS", "NEEDS_NORMALS"}),
+    ("cs_shade_mesh.wgsl", {"SHADING_FLAT", "HAS_LIGHTS", "NEEDS_INDICES"}),
+])
+def test_mesh_passes_compile_with_raycast_and_are_unchanged_without(ctx, entry, feats):
+    from wgpu_illum.gpu.shaders import assemble
+    with_rc = assemble(entry, feats | {"RAYCAST"}).code
+    without = assemble(entry, feats).code
+    assert "fn ray_occluded" in with_rc and "@group(2)" in with_rc
+    assert "ray_" not in without and "@group(2)" not in without
+    ctx.shader(entry, frozenset(feats | {"RAYCAST"}))      # compiles (a GPUError otherwise)
