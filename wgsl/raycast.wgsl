@@ -3,9 +3,10 @@
 // Bindings: the set "raycast" (group 2, feature RAYCAST; gpu/bindings.py), filled by
 // gpu/raycast.py SceneBVH.  Twins: wgpu_illum/reference/raycast.py, function for function.
 //
-// Each object is an instance: the ray is taken into object space by its world_to_object matrix
-// (the direction is not renormalised, so t is the same parameter in both spaces) and tested
-// against the object's triangles there.
+// A two-level BVH (gpu/raycast.py, mesh/bvh.py): the top level's leaves are the objects'
+// instances; each takes the ray into object space by its world -> object matrix (the direction
+// is not renormalised, so t is the same parameter in both spaces) and traverses its own bottom
+// level, whose leaves are triangles.
 #include "layout.wgsl"
 #include "constants.wgsl"
 #include "bindings/raycast.wgsl"
@@ -32,12 +33,17 @@ fn ray_offset(p: vec3f, n: vec3f) -> vec3f {
 // The watertight test's per-ray set-up (Woop, Benthin and Wald 2013): kz the dimension of the
 // direction's largest |d|, (kx, ky) the others in the order that keeps the winding (swapped when
 // d_kz < 0), and the shear S = (d_kx / d_kz, d_ky / d_kz, 1 / d_kz) that takes d to (0, 0, 1).
-// Twin: ray_shear.
+// Kept as the three rows of the map P -> (P_kx - S_x P_kz, P_ky - S_y P_kz, S_z P_kz): rows of
+// unit vectors e_k and zeros, so each dot product rounds exactly as that formula does (the
+// products by 0 and 1 are exact) without indexing a vector by a variable.  Twin: ray_shear.
 struct RayShear {
-    kx: u32,
-    ky: u32,
-    kz: u32,
-    s: vec3f,
+    r0: vec3f,
+    r1: vec3f,
+    r2: vec3f,
+}
+
+fn rc_axis(k: u32) -> vec3f {
+    return vec3f(f32(k == 0u), f32(k == 1u), f32(k == 2u));
 }
 
 fn ray_shear(d: vec3f) -> RayShear {
@@ -48,21 +54,21 @@ fn ray_shear(d: vec3f) -> RayShear {
     } else if a.y >= a.z {
         kz = 1u;
     }
-    var kx = (kz + 1u) % 3u;
-    var ky = (kx + 1u) % 3u;
-    if d[kz] < 0.0 {
-        let k = kx;
-        kx = ky;
-        ky = k;
-    }
-    return RayShear(kx, ky, kz, vec3f(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]));
+    let ez = rc_axis(kz);
+    let dz = dot(ez, d);
+    let swap = dz < 0.0;
+    let ex = rc_axis(select((kz + 1u) % 3u, (kz + 2u) % 3u, swap));
+    let ey = rc_axis(select((kz + 2u) % 3u, (kz + 1u) % 3u, swap));
+    let sx = dot(ex, d) / dz;
+    let sy = dot(ey, d) / dz;
+    return RayShear(ex - sx * ez, ey - sy * ez, (1.0 / dz) * ez);
 }
 
 // A vertex in the ray's sheared frame: P = v - o;  (P_kx - S_x P_kz, P_ky - S_y P_kz, S_z P_kz).
 // Twin: shear_vertex.
 fn shear_vertex(v: vec3f, o: vec3f, r: RayShear) -> vec3f {
     let p = v - o;
-    return vec3f(p[r.kx] - r.s.x * p[r.kz], p[r.ky] - r.s.y * p[r.kz], r.s.z * p[r.kz]);
+    return vec3f(dot(r.r0, p), dot(r.r1, p), dot(r.r2, p));
 }
 
 // The 2D edge function e(p, q) = p_x q_y - p_y q_x, always evaluated with the lexicographically
@@ -105,23 +111,153 @@ fn rc_triangle(k: u32, o: vec3f, r: RayShear) -> TriangleHit {
                         shear_vertex(rc_tris[3u * k + 2u].xyz, o, r));
 }
 
-// The scene's triangles against a ray: the nearest hit with t in (0, t_max), or with any_hit the
-// first found (hit = false: none).  Each instance takes the ray into its object space.
-fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
-    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0);
-    for (var i = 0u; i < rc_params.num_instances; i++) {
-        let inst = rc_instances[i];
-        let o = (inst.world_to_object * vec4f(origin, 1.0)).xyz;
-        let r = ray_shear((inst.world_to_object * vec4f(dir, 0.0)).xyz);
-        for (var k = inst.tri_offset; k < inst.tri_offset + inst.tri_count; k++) {
-            let h = rc_triangle(k, o, r);
-            if h.hit && h.t > 0.0 && h.t < best.t {
-                best = RayHit(h.t, true, inst.object, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2);
-                if any_hit {
-                    return best;
-                }
+// 1 / d, with components below 1e-30 in size replaced by 1e30 (no 0 * inf = NaN in the slab test).
+fn rc_inv_dir(d: vec3f) -> vec3f {
+    return select(1.0 / d, vec3f(1e30), abs(d) < vec3f(1e-30));
+}
+
+// The slab test (Kay and Kajiya) made robust (Ize 2013): with t0 = (lo - o) / d, t1 = (hi - o) / d,
+//   t_near = max(min(t0, t1), 0),  t_far = min(max(t0, t1), t_max) (1 + 2 gamma_3);
+// the box is hit iff t_near <= t_far.  Returns t_near, or -1 for a miss.  Twin: box_entry.
+fn rc_box(lo: vec3f, hi: vec3f, o: vec3f, inv: vec3f, t_max: f32) -> f32 {
+    let t0 = (lo - o) * inv;
+    let t1 = (hi - o) * inv;
+    let a = min(t0, t1);
+    let b = max(t0, t1);
+    let t_near = max(max(a.x, a.y), max(a.z, 0.0));
+    let t_far = min(min(b.x, b.y), min(b.z, t_max)) * RAY_BOX_SLACK;
+    return select(-1.0, t_near, t_near <= t_far);
+}
+
+// A node record's two children (rc_nodes[4 node .. 4 node + 3]: (left lo, index), (left hi,
+// count), (right lo, index), (right hi, count)) against a ray: each child's entry t (-1: missed
+// or none), index and count (count > 0: a leaf's first entry and count; count = 0: an inner
+// node's record; index = count = 0: no child).
+struct RcNode {
+    t: vec2f,
+    index: vec2u,
+    count: vec2u,
+}
+
+fn rc_node(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode {
+    let a = rc_nodes[4u * node];
+    let b = rc_nodes[4u * node + 1u];
+    let c = rc_nodes[4u * node + 2u];
+    let d = rc_nodes[4u * node + 3u];
+    let index = vec2u(bitcast<u32>(a.w), bitcast<u32>(c.w));
+    let count = vec2u(bitcast<u32>(b.w), bitcast<u32>(d.w));
+    let none = (index == vec2u(0u)) & (count == vec2u(0u));
+    let t = vec2f(rc_box(a.xyz, b.xyz, o, inv, t_max), rc_box(c.xyz, d.xyz, o, inv, t_max));
+    return RcNode(select(t, vec2f(-1.0), none), index, count);
+}
+
+// Instance k (a record of rc_nodes): its world -> object rows and (tri_offset, tri_count,
+// node_offset, object).
+struct RcInstance {
+    r0: vec4f,
+    r1: vec4f,
+    r2: vec4f,
+    info: vec4u,
+}
+
+fn rc_instance(k: u32) -> RcInstance {
+    return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
+}
+
+// The triangles [first, first + count) of a leaf against the object-space ray: *best updated;
+// true when any_hit found one.
+fn rc_leaf(first: u32, count: u32, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>,
+           any_hit: bool) -> bool {
+    for (var k = first; k < first + count; k++) {
+        let h = rc_triangle(k, o, r);
+        if h.hit && h.t > 0.0 && h.t < (*best).t {
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2);
+            if any_hit {
+                return true;
             }
         }
+    }
+    return false;
+}
+
+// Where the traversal goes after a node: its entered children that are inner nodes or, in the
+// top level, leaves (each one instance, tagged RC_INSTANCE), the nearer first.
+const RC_INSTANCE: u32 = 0x80000000u;
+
+struct RcTargets {
+    near: u32,
+    far: u32,
+    count: u32,
+}
+
+fn rc_targets(n: RcNode, top: bool) -> RcTargets {
+    let go = (n.t >= vec2f(0.0)) & ((n.count == vec2u(0u)) | vec2<bool>(top));
+    let id = select(n.index, n.index | vec2u(RC_INSTANCE), (n.count > vec2u(0u)) & vec2<bool>(top));
+    if go.x && go.y {
+        let left_first = n.t.x <= n.t.y;
+        return RcTargets(select(id.y, id.x, left_first), select(id.x, id.y, left_first), 2u);
+    }
+    return RcTargets(select(id.y, id.x, go.x), 0u, u32(go.x || go.y));
+}
+
+// The scene against a ray, both levels in one loop and one stack: the top level's leaves are
+// instances (one each); entering one takes the ray into its object space and traverses its
+// bottom level on top of the stack (from `base`), whose leaves are triangles.  Push the farther
+// target, descend into the nearer, pop when none is left.  Depth: gpu/raycast.py checks that
+// the top level's depth plus the deepest bottom level's is at most RAY_STACK_MAX, and a node
+// pushes at most one entry, so the stack cannot overflow.
+// The nearest hit with t in (0, t_max), or with any_hit the first found.
+fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
+    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0);
+    if rc_params.num_instances == 0u {
+        return best;
+    }
+    let world_inv = rc_inv_dir(dir);
+    var stack: array<u32, RAY_STACK_MAX>;
+    var size = 0u;
+    var base = 0u;
+    var top = true;
+    var inst: RcInstance;
+    var o = origin;
+    var inv = world_inv;
+    var shear: RayShear;
+    var node = rc_params.tlas_root;
+    loop {
+        if (node & RC_INSTANCE) != 0u {
+            inst = rc_instance(node & ~RC_INSTANCE);
+            o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
+                      dot(inst.r2.xyz, origin) + inst.r2.w);
+            let d = vec3f(dot(inst.r0.xyz, dir), dot(inst.r1.xyz, dir), dot(inst.r2.xyz, dir));
+            shear = ray_shear(d);
+            inv = rc_inv_dir(d);
+            base = size;
+            top = false;
+            node = inst.info.z;
+        }
+        let n = rc_node(node, o, inv, best.t);
+        if !top && ((n.t.x >= 0.0 && rc_leaf(n.index.x, n.count.x, inst, o, shear, &best, any_hit)) ||
+                    (n.t.y >= 0.0 && rc_leaf(n.index.y, n.count.y, inst, o, shear, &best, any_hit))) {
+            return best;
+        }
+        let next = rc_targets(n, top);
+        if next.count > 0u {
+            node = next.near;
+            if next.count == 2u {
+                stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
+                size++;
+            }
+            continue;
+        }
+        if !top && size == base {               // the object is done: back to the top level
+            top = true;
+            o = origin;
+            inv = world_inv;
+        }
+        if size == 0u {
+            return best;
+        }
+        size--;
+        node = stack[size];
     }
     return best;
 }

@@ -134,3 +134,27 @@ def test_mesh_passes_compile_with_raycast_and_are_unchanged_without(ctx, entry, 
     assert "fn ray_occluded" in with_rc and "@group(2)" in with_rc
     assert "ray_" not in without and "@group(2)" not in without
     ctx.shader(entry, frozenset(feats | {"RAYCAST"}))      # compiles (a GPUError otherwise)
+
+
+def test_many_objects_under_a_deep_top_level(ctx):
+    rng = np.random.default_rng(7)
+    p, f = icosphere(1)
+    objs = []
+    for i in range(11):
+        m = np.eye(4)
+        m[:3, :3] *= rng.uniform(0.2, 0.6)
+        m[:3, 3] = rng.uniform(-3, 3, 3)
+        objs.append((p.astype(np.float32), f, m))
+    o, d, tris, ids = _rays_at(objs, 800, 8)
+    bvh = SceneBVH(ctx, objs)
+    try:
+        assert bvh.depth > bvh.blas_depth + 2                   # a top level of several levels
+        r = R.ray_closest(o, d, 10.0, tris, ids)
+        g = bvh.cast(o, d, 10.0)
+        # the same hits on the same triangles (aimed inside triangles: no edge band), within the bounds
+        assert (g["hit"] == r["hit"]).all() and r["hit"].all()
+        assert ((g["object"] == r["object"]) & (g["triangle"] == r["triangle"])).all()
+        dt, _ = R.hit_bounds(o, d, tris[_index(r, ids)], moved=np.ones(len(o), bool))
+        assert (np.abs(g["t"] - r["t"]) <= dt).all()
+    finally:
+        bvh.destroy()

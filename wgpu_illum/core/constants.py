@@ -42,6 +42,16 @@ DISPATCH_GROUPS_MAX = 65535
 RAY_OFFSET_ORIGIN = 1.0 / 32.0
 RAY_OFFSET_FLOAT_SCALE = 1.0 / 65536.0
 RAY_OFFSET_INT_SCALE = 256.0
+# The traversal stack's entries (wgsl/raycast.wgsl), for the top level's depth plus the deepest
+# bottom level's: mesh/bvh.py builds no deeper than asked (falling back to a balanced tree) and
+# gpu/raycast.py checks the sum, so the stack cannot overflow.  WGSL zero-fills it for every ray:
+# 32 entries cast 1.6x the rays per second of 64 on lavapipe.  A bottom level may take
+# RAY_STACK_MAX - RAY_TOP_DEPTH_MIN (a balanced tree over 2M triangles is 19 deep).
+RAY_STACK_MAX = 32
+RAY_TOP_DEPTH_MIN = 6
+# The slab test's slack (Ize 2013, "Robust BVH ray traversal"): the exit distance times
+# 1 + 2 gamma_3, gamma_3 = 3u / (1 - 3u), u = 2^-24, so rounding never loses a box the ray touches.
+RAY_BOX_SLACK = 1.0 + 2.0 * (3.0 * 2.0 ** -24) / (1.0 - 3.0 * 2.0 ** -24)
 # The t_max of a ray to infinity (a directional light's shadow ray): large and finite.
 RAY_T_FAR = 3.0e38
 
@@ -54,6 +64,7 @@ WGSL_VALUES = (
     ("WORKGROUP_SIZE", "u32", WORKGROUP_SIZE), ("WORKGROUP_SIZE_2D", "u32", WORKGROUP_SIZE_2D),
     ("RAY_OFFSET_ORIGIN", "f32", RAY_OFFSET_ORIGIN), ("RAY_OFFSET_FLOAT_SCALE", "f32", RAY_OFFSET_FLOAT_SCALE),
     ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
+    ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
 )
 
 # The cube map's faces +X, -X, +Y, -Y, +Z, -Z: the (unnormalised) direction through face

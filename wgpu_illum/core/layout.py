@@ -94,16 +94,13 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("specular", "vec4f"),      # sum of attenuated specular terms
         ("factors", "vec4f"),       # (f_rad, f_ang, N.L, specular base V.R or N.H) of `light`
     ],
-    # Ray casting (wgsl/raycast.wgsl, gpu/raycast.py): the scene's counts, and one instance per
-    # object: the world -> object transform (the ray is moved, not the triangles, so moving an
-    # object rewrites only this record and the top level), its triangles [tri_offset, tri_offset
-    # + tri_count) of the triangle array, its bottom-level tree's first node.
+    # Ray casting (wgsl/raycast.wgsl, gpu/raycast.py): the scene's counts.  rc_nodes holds, in
+    # records of four vec4f, the instances [0, num_instances) (one per object: the rows of its
+    # world -> object matrix, then (tri_offset, tri_count, node_offset, object) as u32 bits; the
+    # ray is moved, not the triangles, so moving an object rewrites only these records and the
+    # top level), the top level's nodes from tlas_root, then every object's bottom level.
     "RcParams": [
-        ("num_instances", "u32"), ("num_tlas_nodes", "u32"), ("stack_max", "u32"), ("_pad0", "u32"),
-    ],
-    "RcInstance": [
-        ("world_to_object", "mat4x4f"),
-        ("tri_offset", "u32"), ("tri_count", "u32"), ("node_offset", "u32"), ("object", "u32"),
+        ("num_instances", "u32"), ("tlas_root", "u32"), ("_pad0", "u32"), ("_pad1", "u32"),
     ],
     # One ray's answer (cs_raycast.wgsl): t, hit (0/1), the object's index and the triangle's
     # index in that object's triangle array, the barycentrics of its vertices 1 and 2.

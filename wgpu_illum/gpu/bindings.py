@@ -100,10 +100,12 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 2, "results", "storage_rw", "array<vec4f>"),
     ),
     # group 2 of any pass that casts rays (wgsl/raycast.wgsl, feature RAYCAST): the scene's
-    # instances and triangles (gpu/raycast.py SceneBVH)
+    # instances, BVH nodes and triangles (gpu/raycast.py SceneBVH); two storage buffers, so a
+    # mesh pass stays within WebGPU's eight per stage
     "raycast": (
         _b(2, 0, "rc_params", "uniform", "RcParams", ("RAYCAST",)),
-        _b(2, 1, "rc_instances", "storage", "array<RcInstance>", ("RAYCAST",)),
+        _b(2, 1, "rc_nodes", "storage", "array<vec4f>", ("RAYCAST",),
+           "instances, top level, bottom levels: 4 per record (core/layout.py RcParams)"),
         _b(2, 2, "rc_tris", "storage", "array<vec4f>", ("RAYCAST",),
            "object space, 3 per triangle; v0.w: the triangle's index in its object (bitcast)"),
     ),

@@ -9,14 +9,17 @@ The twin is reference/raycast.py.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from wgpu_illum.core import layout
-from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, WORKGROUP_SIZE, workgroups
-from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, RAY_STACK_MAX, RAY_TOP_DEPTH_MIN, WORKGROUP_SIZE, workgroups
+from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
+from wgpu_illum.mesh.bvh import build_bvh, world_box
 
 FEATURES = frozenset({"RAYCAST"})
 _ENTRY = "cs_raycast.wgsl"
@@ -27,54 +30,111 @@ def triangle_records(positions: np.ndarray, triangles: np.ndarray, order: np.nda
     the triangle's index in the object (bitcast u32) in [k, 0, 3]; in ``order`` if given."""
     order = np.arange(len(triangles)) if order is None else order
     rec = np.zeros((len(order), 3, 4), np.float32)
-    rec[:, :, :3] = positions[triangles[order].astype(np.int64)]
+    rec[:, :, :3] = np.take(positions.astype(np.float32), np.take(triangles, order, axis=0).astype(np.int64), axis=0)
     rec[:, 0, 3] = order.astype(np.uint32).view(np.float32)
     return rec
 
 
+def object_bvh(positions: np.ndarray, triangles: np.ndarray):
+    """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes and its
+    rc_tris records in the BVH's order."""
+    v = np.take(positions.astype(np.float32), triangles.astype(np.int64), axis=0)
+    lo = np.minimum(np.minimum(v[:, 0], v[:, 1]), v[:, 2])
+    hi = np.maximum(np.maximum(v[:, 0], v[:, 1]), v[:, 2])
+    tree = build_bvh(lo, hi, max_depth=RAY_STACK_MAX - RAY_TOP_DEPTH_MIN)
+    return tree, triangle_records(positions, triangles, tree.order)
+
+
+def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
+    """A tree's records with inner children moved by node_base and leaves by tri_base."""
+    out = nodes.copy()
+    bits = out.view(np.uint32)
+    for side in (0, 1):
+        child, count = bits[:, 2 * side, 3], bits[:, 2 * side + 1, 3]
+        child += np.where(count > 0, tri_base, np.where(child > 0, node_base, 0)).astype(np.uint32)
+    return out
+
+
 class SceneBVH:
-    """The scene's triangles for ray casting on the GPU (group 2 of a pass with feature RAYCAST)."""
+    """The scene's two-level BVH for ray casting on the GPU (group 2 of a pass with feature
+    RAYCAST): each object's bottom level is built once, here; the top level over the objects'
+    world boxes is rebuilt by :meth:`update_transforms`."""
 
     def __init__(self, ctx: Context, objects):
         self.ctx = ctx
         objs = check_objects(objects)
         S = ctx.wgpu.BufferUsage
+        self.num_objects = k = len(objs)
+        t0 = time.perf_counter()
+        built = [object_bvh(p, t) for p, t, _ in objs]
+        self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
         counts = [len(t) for _, t, _ in objs]
-        self.offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        tris = [triangle_records(p, t) for p, t, _ in objs]
-        data = np.concatenate(tris) if sum(counts) else np.zeros((1, 3, 4), np.float32)
-        self._tris = ctx.buffer(data, S.STORAGE, label="rc_tris")
-        self._tri_bytes = data.nbytes
-        self._inst = ctx.buffer(size=max(1, len(objs)) * layout.dtype("RcInstance").itemsize,
-                                usage=S.STORAGE | S.COPY_DST, label="rc_instances")
+        self.num_triangles = int(sum(counts))
+        self.blas_depth = max([b.depth for b, _ in built], default=0)
+        self._boxes = [(b.lo.astype(np.float64), b.hi.astype(np.float64)) for b, _ in built]
+        self.tlas_records = max(1, k - 1)
+        self._head = k + self.tlas_records                # instance and top-level records
+        tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        node_offsets = [self._head]
+        for b, _ in built:
+            node_offsets.append(node_offsets[-1] + len(b.nodes))
+        self._blas = [(node_offsets[i], int(tri_offsets[i]), counts[i]) for i in range(k)]
+        nodes = np.zeros((node_offsets[-1], 4, 4), np.float32)
+        for i, (b, _) in enumerate(built):
+            nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased(b.nodes, node_offsets[i], int(tri_offsets[i]))
+        tris = np.concatenate([r for _, r in built]) if self.num_triangles else np.zeros((1, 3, 4), np.float32)
+        self.nbytes = nodes.nbytes + tris.nbytes
+        limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
+        if max(nodes.nbytes, tris.nbytes) > limit:
+            raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a {max(nodes.nbytes, tris.nbytes)}-byte "
+                             f"buffer; the adapter binds at most {limit}")
+        self._nodes = ctx.buffer(nodes, S.STORAGE, label="rc_nodes")
+        self._node_bytes = nodes.nbytes
+        self._tris = ctx.buffer(tris, S.STORAGE, label="rc_tris")
+        self._tri_bytes = tris.nbytes
         self._params = ctx.buffer(size=layout.dtype("RcParams").itemsize, usage=S.UNIFORM | S.COPY_DST,
                                   label="rc_params")
-        self.num_objects = len(objs)
-        self.num_triangles = int(sum(counts))
         self.update_transforms([m for _, _, m in objs])
 
     def update_transforms(self, models) -> None:
-        """New model matrices, one per object: rewrites the instance records only."""
+        """New model matrices, one per object: the top level is rebuilt over the objects' world
+        boxes and the instance and top-level records rewritten; the bottom levels stay."""
         models = [np.asarray(m, np.float64) for m in models]
         if len(models) != self.num_objects:
             raise InputError(SOURCE, "models", f"must be {self.num_objects} (4, 4) matrices, one per object")
-        inst = layout.zeros("RcInstance", max(1, self.num_objects))
         for i, m in enumerate(models):
             if m.shape != (4, 4) or not np.isfinite(m).all() or abs(np.linalg.det(m[:3, :3])) < 1e-30:
                 raise InputError(SOURCE, f"models[{i}]", "must be a finite, invertible (4, 4) matrix")
-            inst[i]["world_to_object"] = np.linalg.inv(m).T     # the dtype's [c][r]: column-major
-            inst[i]["tri_offset"] = self.offsets[i]
-            inst[i]["tri_count"] = self.offsets[i + 1] - self.offsets[i]
-            inst[i]["object"] = i
+        t0 = time.perf_counter()
+        self.depth = self.blas_depth
+        head = np.zeros((self._head, 4, 4), np.float32)
+        k = self.num_objects
+        if k:
+            lo, hi = zip(*[world_box(m, *b) for m, b in zip(models, self._boxes)])
+            try:
+                tlas = build_bvh(np.array(lo, np.float32), np.array(hi, np.float32), 1, RAY_STACK_MAX - self.blas_depth)
+            except ValueError as e:
+                raise InputError(SOURCE, "objects", f"{k} objects over bottom levels {self.blas_depth} deep "
+                                 f"exceed the traversal stack ({RAY_STACK_MAX}): {e}") from None
+            self.depth = tlas.depth + self.blas_depth      # the stack's need, at most RAY_STACK_MAX
+            if len(tlas.nodes) != self.tlas_records or self.depth > RAY_STACK_MAX:
+                raise GPUError(f"top level of {len(tlas.nodes)} records, {self.depth} deep: not as built")
+            for slot, i in enumerate(tlas.order):
+                inv = np.linalg.inv(models[i])
+                head[slot, :3] = inv[:3]
+                node_base, tri_base, count = self._blas[i]
+                head[slot, 3] = np.array([tri_base, count, node_base, i], np.uint32).view(np.float32)
+            head[k:] = _rebased(tlas.nodes, k, 0)
         params = layout.zeros("RcParams")
-        params["num_instances"] = self.num_objects
-        self.ctx.queue.write_buffer(self._inst, 0, inst.tobytes())
+        params["num_instances"] = k
+        params["tlas_root"] = k
+        self.ctx.queue.write_buffer(self._nodes, 0, head.tobytes())
         self.ctx.queue.write_buffer(self._params, 0, params.tobytes())
+        self.tlas_s = time.perf_counter() - t0
 
     def resources(self) -> dict:
         """Binding name -> buffer resource, for bindings.entries of a set that includes "raycast"."""
-        return {"rc_params": self._params,
-                "rc_instances": {"buffer": self._inst, "size": max(1, self.num_objects) * layout.dtype("RcInstance").itemsize},
+        return {"rc_params": self._params, "rc_nodes": {"buffer": self._nodes, "size": self._node_bytes},
                 "rc_tris": {"buffer": self._tris, "size": self._tri_bytes}}
 
     def entries(self, features=FEATURES) -> list[dict]:
@@ -126,7 +186,7 @@ class SceneBVH:
         return hits if query == "closest" else hits["hit"].astype(bool)
 
     def destroy(self) -> None:
-        for b in (self._tris, self._inst, self._params):
+        for b in (self._tris, self._nodes, self._params):
             b.destroy()
 
 

@@ -1,0 +1,234 @@
+"""Bounding volume hierarchies on the CPU, NumPy only: a linear BVH from Morton codes (Karras
+2012, "Maximizing parallelism in the construction of BVHs, octrees and k-d trees"), its
+subtrees of up to LEAF_MAX primitives collapsed into leaves, flattened into the node records
+that wgsl/raycast.wgsl traverses (gpu/raycast.py uploads them).
+
+Every step is a vectorised pass over all nodes at once (Karras's searches run for every internal
+node together, the collapse and the bounds one tree level at a time), so the cost is a few NumPy
+passes per level rather than Python work per node.
+
+A node record is four vec4f, the two children side by side (the parent holds their boxes, so a
+child is rejected without being read):
+    [0] = (left min, left child)   [1] = (left max, left count)
+    [2] = (right min, right child) [3] = (right max, right count)
+count > 0: a leaf of primitives [child, child + count) of ``order``; count = 0: an inner node,
+child its record's index (never 0, the root's); child = count = 0: no child.  Indices are
+relative to the tree's first record and first primitive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wgpu_illum.core.constants import RAY_STACK_MAX
+
+LEAF_MAX = 4          # primitives per leaf of a bottom level (a top level's leaves hold one instance)
+
+
+@dataclass
+class BVH:
+    nodes: np.ndarray     # (k, 4, 4) float32 records, children and counts as uint32 bits in [:, :, 3]
+    order: np.ndarray     # (m,) int64: the primitives in leaf order
+    depth: int            # inner nodes on the longest root-to-leaf path: the traversal stack's need
+    lo: np.ndarray        # (3,) float32: the root's box
+    hi: np.ndarray
+
+
+def _clz64(x: np.ndarray) -> np.ndarray:
+    """Leading zero bits of uint64 values (64 for 0)."""
+    hi = (x >> np.uint64(32)).astype(np.float64)
+    lo = (x & np.uint64(0xFFFFFFFF)).astype(np.float64)
+    top = np.where(hi > 0, np.frexp(hi)[1] + 32, np.frexp(lo)[1])      # index of the top bit + 1
+    return 64 - top
+
+
+def _spread3(v: np.ndarray) -> np.ndarray:
+    """Bits of v (up to 21) spread to every third bit."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def _colmin(a: np.ndarray) -> np.ndarray:
+    """Per-column minimum of an (m, 3) array (column by column: NumPy's axis-0 reduction of a
+    narrow array is some forty times slower)."""
+    return np.array([a[:, k].min() for k in range(a.shape[1])], a.dtype)
+
+
+def _colmax(a: np.ndarray) -> np.ndarray:
+    return np.array([a[:, k].max() for k in range(a.shape[1])], a.dtype)
+
+
+def morton_keys(centres: np.ndarray) -> tuple[np.ndarray, int]:
+    """Unique 64-bit keys: the Morton code of each centre in the centres' bounding box, on as many
+    bits per axis as the index leaves free, then the primitive's index (Karras's tie-break; the
+    sorted keys' low bits are then the sort's permutation).  Returns (keys, index bits)."""
+    m = len(centres)
+    index_bits = max(1, int(m - 1).bit_length())
+    axis_bits = min(21, (64 - index_bits) // 3)
+    lo, hi = _colmin(centres).astype(np.float64), _colmax(centres).astype(np.float64)
+    scale = np.where(hi > lo, ((1 << axis_bits) - 1) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+    code = np.zeros(m, np.uint64)
+    for k in range(3):
+        q = ((centres[:, k] - lo[k]) * scale[k]).astype(np.int64)
+        code |= _spread3(q) << np.uint64(2 - k)
+    return (code << np.uint64(index_bits)) | np.arange(m, dtype=np.uint64), index_bits
+
+
+def _karras(keys: np.ndarray):
+    """Karras's binary radix tree over sorted unique keys: for each inner node i (0 .. m-2) its
+    split gamma, its range [first, last], whether its children are leaves."""
+    m = len(keys)
+    i = np.arange(m - 1)
+
+    def delta(a, b):
+        ok = (b >= 0) & (b < m)
+        d = _clz64(np.take(keys, a) ^ np.take(keys, np.clip(b, 0, m - 1)))
+        return np.where(ok, d, -1)
+
+    d = np.where(delta(i, i + 1) > delta(i, i - 1), 1, -1)
+    dmin = delta(i, i - d)
+    lmax = np.full(m - 1, 2)
+    act = np.arange(m - 1)
+    while len(act):                                     # exponential search for the far end
+        grow = delta(act, act + lmax[act] * d[act]) > dmin[act]
+        act = act[grow]
+        lmax[act] *= 2
+    length = np.zeros(m - 1, np.int64)
+    t = lmax // 2
+    act = np.arange(m - 1)
+    while len(act):                                     # binary search for it
+        step = t[act]
+        ok = delta(act, act + (length[act] + step) * d[act]) > dmin[act]
+        length[act] += step * ok
+        t[act] //= 2
+        act = act[t[act] > 0]
+    j = i + length * d
+    dnode = delta(i, j)
+    s = np.zeros(m - 1, np.int64)
+    div = 2
+    act = np.arange(m - 1)
+    while len(act):                                     # binary search for the split
+        step = (length[act] + div - 1) // div
+        ok = delta(act, act + (s[act] + step) * d[act]) > dnode[act]
+        s[act] += step * ok
+        act = act[step > 1]
+        div *= 2
+    gamma = i + s * d + np.minimum(d, 0)
+    first, last = np.minimum(i, j), np.maximum(i, j)
+    return gamma, first, last
+
+
+def build_bvh(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX, max_depth: int = RAY_STACK_MAX) -> BVH:
+    """A BVH over primitives with boxes [lo, hi] (m, 3): sorted by the Morton codes of their
+    centres, cut into leaves of ``leaf_max`` consecutive primitives, and Karras's radix tree over
+    the leaves' first keys.  If that tree is deeper than ``max_depth`` (codes spread over more
+    octaves than their bits), the leaves get keys 0, 1, 2, ... instead: Karras's tree over those is
+    the balanced one, depth ceil(log2(m / leaf_max)); a ValueError if even that is too deep."""
+    lo = np.asarray(lo, np.float32)
+    hi = np.asarray(hi, np.float32)
+    m = len(lo)
+    if m <= leaf_max:
+        nodes = np.zeros((1, 4, 4), np.float32)
+        box = (lo.min(0), hi.max(0)) if m else (np.zeros(3, np.float32), np.zeros(3, np.float32))
+        if m:
+            nodes[0, 0, :3], nodes[0, 1, :3] = box
+            nodes[0, 1, 3] = np.array([m], np.uint32).view(np.float32)[0]
+        return BVH(nodes, np.arange(m, dtype=np.int64), 1, *box)
+    keys, index_bits = morton_keys(lo + hi)                  # twice the centres: the same order
+    keys = np.sort(keys)
+    order = (keys & np.uint64((1 << index_bits) - 1)).astype(np.int64)
+    starts = np.arange(0, m, leaf_max)
+    counts = np.diff(np.append(starts, m))
+    padded = np.append(order, np.full(len(starts) * leaf_max - m, order[-1]))   # the last leaf's tail: repeats
+    leaf_lo = _group_reduce(np.minimum, np.take(lo, padded, axis=0), leaf_max)
+    leaf_hi = _group_reduce(np.maximum, np.take(hi, padded, axis=0), leaf_max)
+    for leaf_keys in (keys[starts], np.arange(len(starts), dtype=np.uint64)):
+        gamma, first, last = _karras(leaf_keys)
+        levels = _levels(gamma, first, last)
+        depth = int(levels.max()) + 1
+        if depth <= max_depth:
+            break
+    else:
+        raise ValueError(f"a balanced BVH over {m} primitives is {depth} deep, over the {max_depth} allowed")
+    return BVH(_records(gamma, first, last, levels, starts, counts, leaf_lo, leaf_hi), order, depth,
+               _colmin(leaf_lo), _colmax(leaf_hi))
+
+
+def _group_reduce(op, a: np.ndarray, size: int) -> np.ndarray:
+    """op over each run of ``size`` rows of a (k size, 3)."""
+    g = a.reshape(-1, size, a.shape[1])
+    out = g[:, 0].copy()
+    for j in range(1, size):
+        op(out, g[:, j], out=out)
+    return out
+
+
+def _levels(gamma, first, last) -> np.ndarray:
+    """Each inner node's number of inner ancestors in Karras's tree (pointer jumping)."""
+    n = len(gamma)
+    parent = np.zeros(n, np.int64)
+    left_inner, right_inner = gamma != first, gamma + 1 != last
+    parent[gamma[left_inner]] = np.nonzero(left_inner)[0]
+    parent[gamma[right_inner] + 1] = np.nonzero(right_inner)[0]
+    dist = np.ones(n, np.int64)             # inner nodes from v up to anc[v], v included
+    dist[0] = 0
+    anc = parent.copy()
+    while (anc != 0).any():
+        dist += np.where(anc != 0, np.take(dist, anc), 0)
+        anc = np.where(anc != 0, np.take(anc, anc), 0)
+    return dist
+
+
+def _records(gamma, first, last, levels, starts, counts, leaf_lo, leaf_hi) -> np.ndarray:
+    """The node records of Karras's tree, renumbered level by level (the root is record 0, each
+    level's records contiguous, so the top of the tree shares cache lines); the children's boxes
+    filled bottom-up, one level (one slice) at a time."""
+    n = len(gamma)
+    perm = np.argsort(levels, kind="stable")          # new -> old
+    inv = np.empty(n, np.int64)
+    inv[perm] = np.arange(n)
+    bounds = np.searchsorted(np.take(levels, perm), np.arange(levels.max() + 2))
+    g, f, l = np.take(gamma, perm), np.take(first, perm), np.take(last, perm)
+    kids = []
+    for child, leaf in ((g, g == f), (g + 1, g + 1 == l)):
+        inner_new = np.take(inv, np.minimum(child, n - 1))
+        kids.append((np.where(leaf, child, inner_new), leaf))
+    box_lo = np.zeros((n, 3), np.float32)
+    box_hi = np.zeros((n, 3), np.float32)
+    kid_lo = [np.zeros((n, 3), np.float32) for _ in kids]
+    kid_hi = [np.zeros((n, 3), np.float32) for _ in kids]
+    for lv in range(len(bounds) - 2, -1, -1):
+        sl = slice(bounds[lv], bounds[lv + 1])
+        for k, (c, leaf) in enumerate(kids):
+            cs, lf = c[sl], leaf[sl, None]
+            kid_lo[k][sl] = np.where(lf, np.take(leaf_lo, np.minimum(cs, len(leaf_lo) - 1), axis=0), np.take(box_lo, cs, axis=0, mode="clip"))
+            kid_hi[k][sl] = np.where(lf, np.take(leaf_hi, np.minimum(cs, len(leaf_hi) - 1), axis=0), np.take(box_hi, cs, axis=0, mode="clip"))
+        box_lo[sl] = np.minimum(kid_lo[0][sl], kid_lo[1][sl])
+        box_hi[sl] = np.maximum(kid_hi[0][sl], kid_hi[1][sl])
+    nodes = np.zeros((n, 4, 4), np.float32)
+    for k, (c, leaf) in enumerate(kids):
+        nodes[:, 2 * k, :3], nodes[:, 2 * k + 1, :3] = kid_lo[k], kid_hi[k]
+        nodes[:, 2 * k, 3] = np.where(leaf, np.take(starts, np.minimum(c, len(starts) - 1)), c).astype(np.uint32).view(np.float32)
+        nodes[:, 2 * k + 1, 3] = np.where(leaf, np.take(counts, np.minimum(c, len(counts) - 1)), 0).astype(np.uint32).view(np.float32)
+    return nodes
+
+
+# The top level's boxes are padded by this fraction of their size and distance from the origin:
+# the GPU moves the ray into object space with an f32 matrix (entries rounded, products rounded),
+# so an object-space hit can lie a few u (|o| + |v|) outside the exactly transformed box.
+WORLD_BOX_PAD = 2.0 ** -16
+
+
+def world_box(model: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The world box (float64) of the object-space box [lo, hi] under ``model``: its eight
+    corners transformed, padded by WORLD_BOX_PAD."""
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    w = corners @ model[:3, :3].T + model[:3, 3]
+    wlo, whi = w.min(0), w.max(0)
+    pad = WORLD_BOX_PAD * (np.abs(w).max() + (whi - wlo).max()) + 1e-30
+    return wlo - pad, whi + pad
