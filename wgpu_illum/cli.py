@@ -53,9 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
     k = sub.add_parser("conform", help="conformance report: terms, images, hard cases, precision vs distance")
     k.add_argument("scenes", nargs="*", help="scene files to check (default: the built-in suite)")
-    k.add_argument("--suite", choices=("default", "hard", "all", "none"), default=None,
+    k.add_argument("--suite", choices=("default", "hard", "all", "none", "raytrace"), default=None,
                    help="built-in suite: default (feature scenes x shading modes), hard (hard cases), all; "
+                        "raytrace (ray casting against Embree, watertightness; on its own); "
                         "default: 'all' without scene files, 'none' with them")
+    k.add_argument("--rays", type=int, default=1_000_000, help="random rays of the raytrace suite (default 10^6)")
     k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
     k.add_argument("--precision", action=argparse.BooleanOptionalAction, default=None,
                    help="precision-vs-distance table and plot (default: on with the built-in suite)")
@@ -140,6 +142,8 @@ def cmd_conform(args) -> int:
         raise InputError("<command line>", "--points", f"must be >= 0 (got {args.points})")
     suite = args.suite or ("none" if args.scenes else "all")
     out = Path(args.out)
+    if suite == "raytrace":
+        return _conform_raytrace(args, out)
     cases = C.scene_cases(args.scenes, args.size)            # loads and validates before GPU work
     if suite in ("default", "all"):
         cases += C.default_suite(args.size or (128, 96))
@@ -177,6 +181,27 @@ def cmd_conform(args) -> int:
     print(f"\n({time.perf_counter() - t0:.0f} s) report: {out / 'report.md'}, {out / 'report.json'}, "
           f"heat maps in {out / 'heatmaps'}")
     return 0 if report.ok and hard_ok else 1
+
+
+def _conform_raytrace(args, out) -> int:
+    import json
+
+    from wgpu_illum.conform import raytrace
+    from wgpu_illum.gpu.context import Context
+    if args.rays < 1:
+        raise InputError("<command line>", "--rays", f"must be >= 1 (got {args.rays})")
+    t0 = time.perf_counter()
+    cases = raytrace.run(Context.default(), rays=args.rays, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    table = raytrace.format_table(cases)
+    ok = all(c.ok for c in cases)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "raytrace.json").write_text(json.dumps([dict(vars(c), ok=c.ok) for c in cases], indent=1))
+    (out / "raytrace.md").write_text(f"# Ray casting conformance\n\n```\n{table}\n```\n\n"
+                                     f"result: {'conforms' if ok else 'FAILED'}\n")
+    print(table)
+    print(f"\nresult: {'conforms' if ok else 'FAILED'} ({time.perf_counter() - t0:.0f} s) report: "
+          f"{out / 'raytrace.md'}, {out / 'raytrace.json'}")
+    return 0 if ok else 1
 
 
 def cmd_time(args) -> int:

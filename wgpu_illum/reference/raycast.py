@@ -170,3 +170,23 @@ def hit_bounds(origins, dirs, tris, moved=None) -> tuple[np.ndarray, np.ndarray]
         hit, t, _, _ = triangle_hit(*[x[:, None] for x in s])
     dt = db * L.max(1) / np.abs(np.take_along_axis(np.abs(d), shear[2][:, None], 1)[:, 0]) + HIT_ROUNDINGS * F32_U * np.abs(t[:, 0])
     return dt, db
+
+
+def pair_hit(origins, dirs, tris):
+    """Ray i against triangle tris[i] in float64, signed: (t, smallest barycentric) with the
+    barycentrics U/det, V/det, W/det of the watertight test (negative: outside that edge), for the
+    ambiguity bands of the conformance suite.  det = 0 (a degenerate triangle or a ray in its
+    plane): t = inf, smallest barycentric 0 (always in the edge band)."""
+    o = np.asarray(origins, np.float64)
+    d = np.asarray(dirs, np.float64)
+    tris = np.asarray(tris, np.float64)
+    shear = ray_shear(d)
+    a, b, c = [shear_vertex(tris[:, None, j], o, shear)[:, 0] for j in range(3)]
+    u, v, w = edge_function(c, b), edge_function(a, c), edge_function(b, a)
+    det = u + v + w
+    ok = det != 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        t = np.where(ok, (u * a[:, 2] + v * b[:, 2] + w * c[:, 2]) * inv, np.inf)
+    bmin = np.where(ok, np.minimum(np.minimum(u * inv, v * inv), w * inv), 0.0)
+    return t, bmin
