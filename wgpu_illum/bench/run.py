@@ -100,6 +100,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--verbose", action="store_true", help="print every peer round")
     p.add_argument("--replot", metavar="JSON", help="only redraw the plot (--plot) from a bench JSON")
+    p.add_argument("--raycast", action="store_true",
+                   help="only the ray-casting bench: rays/s beside Embree, BVH build times (JSON: out/bench-raycast.json)")
+    p.add_argument("--rays", type=int, default=262_144, help="incoherent rays per set of --raycast (default 262144)")
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -228,10 +231,27 @@ def run_cli(args) -> int:
         print(plot(result, args.plot or "out/bench.png"))
         return 0
     try:
+        if getattr(args, "raycast", False):
+            return run_raycast(args)
         run(args)
     except ValueError as e:
         print(f"wgpu-illum: error: bench: {e}", file=sys.stderr)
         return 2
+    return 0
+
+
+def run_raycast(args) -> int:
+    """wgpu-illum bench --raycast: bench/raycast.py's tables, and its JSON."""
+    from wgpu_illum.bench import raycast
+    from wgpu_illum.gpu.context import Context
+    if args.rays < 1:
+        raise ValueError(f"--rays must be >= 1 (got {args.rays})")
+    result = raycast.run(Context.default(), size=args.size if args.size != (1024, 1024) else (512, 512),
+                         rays=args.rays, rounds=max(1, args.frames // 2))
+    path = Path(args.json if args.json != "out/bench.json" else "out/bench-raycast.json")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1))
+    print(f"JSON: {path}")
     return 0
 
 
