@@ -25,24 +25,18 @@ FEATURES = frozenset({"RAYCAST"})
 _ENTRY = "cs_raycast.wgsl"
 
 
-def triangle_records(positions: np.ndarray, triangles: np.ndarray, order: np.ndarray | None = None) -> np.ndarray:
-    """The rc_tris records of one object: (m, 3, 4) float32, vertex j of triangle k in [k, j, :3],
-    the triangle's index in the object (bitcast u32) in [k, 0, 3]; in ``order`` if given."""
-    order = np.arange(len(triangles)) if order is None else order
-    rec = np.zeros((len(order), 3, 4), np.float32)
-    rec[:, :, :3] = np.take(positions.astype(np.float32), np.take(triangles, order, axis=0).astype(np.int64), axis=0)
-    rec[:, 0, 3] = order.astype(np.uint32).view(np.float32)
-    return rec
-
-
 def object_bvh(positions: np.ndarray, triangles: np.ndarray):
     """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes and its
     rc_tris records in the BVH's order."""
-    v = np.take(positions.astype(np.float32), triangles.astype(np.int64), axis=0)
-    lo = np.minimum(np.minimum(v[:, 0], v[:, 1]), v[:, 2])
-    hi = np.maximum(np.maximum(v[:, 0], v[:, 1]), v[:, 2])
-    tree = build_bvh(lo, hi, max_depth=RAY_STACK_MAX - RAY_TOP_DEPTH_MIN)
-    return tree, triangle_records(positions, triangles, tree.order)
+    p = np.ascontiguousarray(positions, np.float32)
+    f = np.asarray(triangles, np.int64)
+    v = [np.take(p, f[:, j], axis=0) for j in range(3)]
+    tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]))
+    rec = np.zeros((len(f), 3, 4), np.float32)
+    for j in range(3):
+        rec[:, j, :3] = np.take(v[j], tree.order, axis=0)
+    rec[:, 0, 3] = tree.order.astype(np.uint32).view(np.float32)
+    return tree, rec
 
 
 def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:

@@ -37,11 +37,11 @@ class BVH:
 
 
 def _clz64(x: np.ndarray) -> np.ndarray:
-    """Leading zero bits of uint64 values (64 for 0)."""
-    hi = (x >> np.uint64(32)).astype(np.float64)
-    lo = (x & np.uint64(0xFFFFFFFF)).astype(np.float64)
-    top = np.where(hi > 0, np.frexp(hi)[1] + 32, np.frexp(lo)[1])      # index of the top bit + 1
-    return 64 - top
+    """Leading zero bits of uint64 values (64 for 0): 64 minus the float64 exponent, after the
+    bits below the top 53 are cleared (so the conversion cannot round up to the next power of 2)."""
+    big = x >= np.uint64(1 << 53)
+    y = np.where(big, x & np.uint64(~((1 << 11) - 1) & (2 ** 64 - 1)), x)
+    return 64 - np.frexp(y.astype(np.float64))[1]
 
 
 def _spread3(v: np.ndarray) -> np.ndarray:
