@@ -87,3 +87,21 @@ def test_bad_objects_are_one_line_errors(obj, field):
     with pytest.raises(InputError) as e:
         check_objects([obj])
     assert e.value.field == field and "\n" not in str(e.value)
+
+
+def test_a_ray_that_hits_a_triangle_enters_its_box_even_when_the_box_is_flat():
+    rng = np.random.default_rng(4)
+    n = 3000
+    tri = rng.normal(size=(n, 3, 3))
+    tri[: n // 2, :, 2] = 0.5                          # axis-aligned triangles: boxes of zero thickness
+    tri = tri.astype(np.float32).astype(np.float64)
+    target = np.einsum("nj,njc->nc", rng.dirichlet([1, 1, 1], n), tri)
+    o = rng.normal(size=(n, 3)) * 4
+    d = target - o
+    lo, hi = tri.min(1), tri.max(1)
+    t, bmin = R.pair_hit(o, d, tri)
+    assert (bmin >= 0).all() and np.allclose(t, 1.0)  # each ray hits its triangle at t = 1
+    assert (R.box_entry(lo, hi, o, d, 2.0) >= 0).all()
+    # missed when beyond t_max or behind the origin
+    assert (R.box_entry(lo, hi, o, d, 1e-3) < 0).mean() > 0.99
+    assert (R.box_entry(lo, hi, o + 3 * d, d, 10.0) < 0).mean() > 0.99

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_illum.core import layout
-from wgpu_illum.core.constants import RAY_OFFSET_FLOAT_SCALE, RAY_OFFSET_INT_SCALE, RAY_OFFSET_ORIGIN
+from wgpu_illum.core.constants import RAY_BOX_SLACK, RAY_OFFSET_FLOAT_SCALE, RAY_OFFSET_INT_SCALE, RAY_OFFSET_ORIGIN
 from wgpu_illum.core.rays import check_rays
 
 _BLOCK = 1 << 21   # ray x triangle pairs per block
@@ -66,6 +66,19 @@ def triangle_hit(a, b, c):
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(hit, 1.0 / np.where(hit, det, 1.0), 0.0)
     return hit, (u * a[..., 2] + v * b[..., 2] + w * c[..., 2]) * inv, v * inv, w * inv
+
+
+def box_entry(lo, hi, o, d, t_max) -> np.ndarray:
+    """Twin of rc_box: the robust slab test (Ize 2013) of rays (o, d) against boxes [lo, hi]
+    (all (n, 3)): t_near = max(min(t0, t1), 0), t_far = min(max(t0, t1), t_max)
+    RAY_BOX_SLACK with t0,1 = (lo, hi - o) / d; t_near where t_near <= t_far, else -1."""
+    d = np.asarray(d, np.float64)
+    inv = np.where(np.abs(d) < 1e-30, 1e30, 1.0 / np.where(d == 0, 1.0, d))
+    t0 = (np.asarray(lo, np.float64) - o) * inv
+    t1 = (np.asarray(hi, np.float64) - o) * inv
+    t_near = np.maximum(np.minimum(t0, t1).max(1), 0.0)
+    t_far = np.minimum(np.maximum(t0, t1).min(1), t_max) * RAY_BOX_SLACK
+    return np.where(t_near <= t_far, t_near, -1.0)
 
 
 def _blocks(n_rays: int, n_tris: int):
