@@ -147,26 +147,31 @@ def world_triangles(objects) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(tris), np.concatenate(ids)
 
 
-# f32's unit roundoff, and the count of roundings each error bound below allows for (see
-# hit_bounds)
+# f32's unit roundoff, and the multiple of it in each error bound below (derived in hit_bounds)
 F32_U = 2.0 ** -24
-HIT_ROUNDINGS = 16
+HIT_ROUNDINGS = 192
 
 
 def hit_bounds(origins, dirs, tris, moved=None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on the f32 GPU's error in t and in the barycentrics of a hit of ray i on triangle
-    tris[i] (both (n, 3) / (n, 3, 3)), from WGSL's accuracy rules (+, -, * correctly rounded).
+    tris[i] (both (n, 3) / (n, 3, 3)), from WGSL's accuracy rules (+, -, * correctly rounded:
+    error <= u |x|, u = 2^-24; division within 2.5 ulp <= 5u).
 
-    With P_j = v_j - o (|S_x|, |S_y| <= 1: each sheared coordinate is within 2|P_j| and carries
-    an error of a few u |P_j|, u = 2^-24, the ray's move into object space included), each edge
-    function e(p, q) = p_x q_y - p_y q_x is off by a few u |P_p| |P_q|, so with
-    E = |P_0||P_1| + |P_1||P_2| + |P_2||P_0| and det = U + V + W:
-        |db| <= K u E / |det|,   |dt| <= K u E max_j |P_j| / |det| + K u t,
-    K = HIT_ROUNDINGS, which counts the roundings with margin.  ``moved`` (n,) bool: the hit
-    object's model matrix is not the identity; the ray's move into object space (an f32 matrix
-    of its own, rounded entries) then shifts it by a few u (|o| + |v|), so |P_j| + |o| + |v_j|
-    replaces |P_j| in E.  A hit within |db| of an edge, or
-    two hits within |dt|, are the ambiguity band where f32 and float64 may rightly disagree."""
+    With P_j = v_j - o and M_j = |P_j|: a sheared coordinate x_j = P_kx - S_x P_kz (|S_x| <= 1, so
+    |x_j| <= 2 M_j) carries u M (the subtraction v - o) + u M (that error times S_x) + 5u M (S_x's
+    division) + u M (the product) + 2u M (the difference) <= 10 u M_j.  An edge function
+    e(p, q) = x_p y_q - y_p x_q then errs by 2 (10u M_p 2 M_q + 2 M_p 10u M_q) from its inputs and
+    16 u M_p M_q from its own two products and difference: |de| <= 96 u M_p M_q.  With
+    E = M_0 M_1 + M_1 M_2 + M_2 M_0 and det = U + V + W, b = V / det moves by at most
+    (|dV| + |b| |d det|) / |det| <= 2 96 u E / |det| (|b| <= 1 on a hit), and
+    t = (U a_z + V b_z + W c_z) / det, |a_z| <= M / |d_kz|, by at most K u E (max_j M_j / |d_kz| + |t|) / |det|:
+        |db| <= K u E / |det|,   |dt| <= K u E (max_j M_j / |d_kz| + |t|) / |det| + K u |t|,
+    K = HIT_ROUNDINGS = 192 (the smaller terms - 1/det's division, the sums' roundings - are
+    inside the factor 2 taken on 96).  ``moved`` (n,) bool: the hit object's model matrix is not
+    the identity; the ray's move into object space (an f32 matrix of its own, rounded entries)
+    then shifts it by a few u (|o| + |v|), so M_j + |o| + |v_j| replaces M_j.  A hit within |db|
+    of an edge, or two hits within |dt|, are the ambiguity band where f32 and float64 may rightly
+    disagree."""
     o = np.asarray(origins, np.float64)
     d = np.asarray(dirs, np.float64)
     tris = np.asarray(tris, np.float64)
@@ -181,7 +186,8 @@ def hit_bounds(origins, dirs, tris, moved=None) -> tuple[np.ndarray, np.ndarray]
     with np.errstate(divide="ignore"):
         db = HIT_ROUNDINGS * F32_U * E / det
         hit, t, _, _ = triangle_hit(*[x[:, None] for x in s])
-    dt = db * L.max(1) / np.abs(np.take_along_axis(np.abs(d), shear[2][:, None], 1)[:, 0]) + HIT_ROUNDINGS * F32_U * np.abs(t[:, 0])
+    dz = np.take_along_axis(np.abs(d), shear[2][:, None], 1)[:, 0]
+    dt = db * (L.max(1) / dz + np.abs(t[:, 0])) + HIT_ROUNDINGS * F32_U * np.abs(t[:, 0])
     return dt, db
 
 
