@@ -23,7 +23,7 @@ def test_a_small_run_has_every_table(ctx):
     for rows in res["rates"].values():
         assert [(r["rays"], r["query"]) for r in rows] == [("primary", "closest"), ("shadow", "occluded"),
                                                            ("incoherent", "closest"), ("incoherent", "occluded")]
-        assert all(r["ours_mrays"] > 0 and r["ratio"] > 0 for r in rows)
+        assert all(r["ours_mrays"] > 0 and r["ratio_embree"] > 0 for r in rows)
     assert [r["triangles"] for r in res["builds"]] == [320, 1280]
     assert "ours/Embree" in B.format_rates("x", rows) and "Embree s" in B.format_builds(res["builds"])
 
@@ -46,3 +46,28 @@ def test_shadow_rays_start_off_the_surface_and_end_at_the_light(ctx):
         assert (h["t"][h["hit"] == 1] > 1e-4).all()
     finally:
         bvh.destroy()
+
+
+@pytest.mark.gpu
+def test_the_peers_answer_as_we_do(ctx):
+    """Embree and Mitsuba (where installed) hit the same rays as ours: their rates are of the same work."""
+    pytest.importorskip("embreex")
+    from wgpu_illum.gpu.raycast import SceneBVH
+    objs = B.bench_objects()
+    o, d = B.incoherent_rays(3000, seed=2)
+    bvh = SceneBVH(ctx, objs)
+    try:
+        ours = bvh.cast(o, d, 1e30)["hit"] == 1
+        t = bvh.cast(o, d, 1e30)["t"]
+    finally:
+        bvh.destroy()
+    embree = B._embree(objs).run(o.astype(np.float32), d.astype(np.float32)) >= 0
+    assert (ours == embree).mean() > 0.999
+    mitsuba = B._mitsuba(objs)
+    if mitsuba is None:
+        pytest.skip("mitsuba not installed (the bench extra)")
+    mt = mitsuba(o.astype(np.float32), d.astype(np.float32), 1e30, "closest")
+    mhit = np.isfinite(mt)
+    assert (ours == mhit).mean() > 0.999
+    both = ours & mhit
+    np.testing.assert_allclose(mt[both], t[both] * np.linalg.norm(d[both], axis=1), rtol=1e-4)

@@ -1,6 +1,6 @@
 """``wgpu-illum bench --raycast``: rays per second of the GPU's ray casting (gpu/raycast.py)
-beside Embree through embreex on the same rays in the same run, and BVH build times against
-triangle count.
+beside Embree through embreex and Mitsuba 3's LLVM variant (where installed: the bench extra) on
+the same rays in the same run, and BVH build times against triangle count.
 
 Ray sets, on the bench scene's geometry (the 80k sphere on its ground plane) and on an 82k-triangle
 icosphere:
@@ -9,7 +9,7 @@ icosphere:
     occlusion with t_max = 1 (the direction is the unnormalised vector to the light);
   * incoherent: from a sphere of radius 3 at the centre with N(0, 0.3) jitter (the rays of
     shared/notes/gi-references.md), closest hit and occlusion.
-Each figure is the median of ``rounds`` interleaved runs (ours, then Embree's) after a warm-up;
+Each figure is the median of ``rounds`` interleaved runs (ours, Embree's, Mitsuba's) after a warm-up;
 the machine may be shared, so the ratios (same rays, same run) are the figures to compare.
 """
 
@@ -91,6 +91,42 @@ def _embree(objects):
     return scene
 
 
+# Debian 12's libLLVM, which Mitsuba's LLVM variant needs (Mesa's lavapipe installs it)
+_LIBLLVM = "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1"
+
+
+def _mitsuba(objects):
+    """Mitsuba 3's LLVM variant over the objects' world-space triangles, or None without it."""
+    import os
+    if os.path.exists(_LIBLLVM):
+        os.environ.setdefault("DRJIT_LIBLLVM_PATH", _LIBLLVM)
+    try:
+        import mitsuba as mi
+        mi.set_variant("llvm_ad_rgb")
+    except (ImportError, AttributeError, ValueError, RuntimeError):
+        return None
+    shapes = {}
+    for i, (p, f, m) in enumerate(objects):
+        w = (np.asarray(p, np.float64) @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
+        mesh = mi.Mesh(f"o{i}", vertex_count=len(w), face_count=len(f))
+        params = mi.traverse(mesh)
+        params["vertex_positions"] = mi.Float(w.ravel())
+        params["faces"] = mi.UInt32(np.asarray(f, np.uint32).ravel())
+        params.update()
+        shapes[f"o{i}"] = mesh
+    scene = mi.load_dict({"type": "scene", **shapes})
+
+    def cast(o, d, t_max, query):
+        length = np.linalg.norm(d, axis=1)
+        u = d / length[:, None]
+        ray = mi.Ray3f(mi.Point3f(*[mi.Float(o[:, k]) for k in range(3)]), mi.Vector3f(*[mi.Float(u[:, k]) for k in range(3)]),
+                       mi.Float((np.minimum(t_max, 1e30) * length).astype(np.float32)), mi.Float(0.0), mi.Color0f())
+        if query == "closest":
+            return np.array(scene.ray_intersect_preliminary(ray).t)
+        return np.array(scene.ray_test(ray))
+    return cast
+
+
 def _median_rate(fn, n: int, rounds: int) -> float:
     ts = []
     for _ in range(rounds):
@@ -100,29 +136,32 @@ def _median_rate(fn, n: int, rounds: int) -> float:
     return n / float(np.median(ts)) / 1e6
 
 
-def ray_rates(ctx, objects, rays: dict, rounds: int, embree) -> list[dict]:
-    """Mrays/s of each (name, query) -> (o, d, t_max) ray set, ours and Embree's, interleaved."""
+def ray_rates(ctx, objects, rays: dict, rounds: int, embree, mitsuba=None) -> list[dict]:
+    """Mrays/s of each (name, query) -> (o, d, t_max) ray set: ours, Embree's and Mitsuba's
+    (where installed), interleaved round by round, medians."""
     bvh = SceneBVH(ctx, objects)
     rows = []
     try:
         for (name, query), (o, d, t_max) in rays.items():
             o32, d32 = o.astype(np.float32), d.astype(np.float32)
             dist = np.broadcast_to(np.float32(t_max), (len(o),)).astype(np.float32)
-            ours = lambda: bvh.cast(o32, d32, t_max, query)
-            theirs = (lambda: embree.run(o32, d32, dists=dist, query="INTERSECT" if query == "closest" else "OCCLUDED")
-                      ) if embree is not None else None
-            ours()
-            if theirs:
-                theirs()
-            a, b = [], []
+            peers = {"ours": lambda: bvh.cast(o32, d32, t_max, query)}
+            if embree is not None:
+                peers["embree"] = lambda: embree.run(o32, d32, dists=dist, query="INTERSECT" if query == "closest" else "OCCLUDED")
+            if mitsuba is not None:
+                peers["mitsuba"] = lambda: mitsuba(o32, d32, t_max, query)
+            rates = {k: [] for k in peers}
+            for fn in peers.values():
+                fn()                                        # warm-up (Mitsuba: its JIT)
             for _ in range(rounds):
-                a.append(_median_rate(ours, len(o), 1))
-                if theirs:
-                    b.append(_median_rate(theirs, len(o), 1))
-            row = {"rays": name, "query": query, "n": len(o), "ours_mrays": float(np.median(a))}
-            if b:
-                row["embree_mrays"] = float(np.median(b))
-                row["ratio"] = row["ours_mrays"] / row["embree_mrays"]
+                for k, fn in peers.items():
+                    rates[k].append(_median_rate(fn, len(o), 1))
+            row = {"rays": name, "query": query, "n": len(o)}
+            for k, v in rates.items():
+                row[f"{k}_mrays"] = float(np.median(v))
+            for k in ("embree", "mitsuba"):
+                if f"{k}_mrays" in row:
+                    row[f"ratio_{k}"] = row["ours_mrays"] / row[f"{k}_mrays"]
             rows.append(row)
     finally:
         bvh.destroy()
@@ -173,7 +212,7 @@ def run(ctx, size=(512, 512), rays: int = 262_144, rounds: int = 5, levels=BUILD
         sets = {("primary", "closest"): (po, pd, RAY_T_FAR), ("shadow", "occluded"): (so, sd, 1.0),
                 ("incoherent", "closest"): (io, idir, RAY_T_FAR), ("incoherent", "occluded"): (io, idir, RAY_T_FAR)}
         embree = _embree(objects) if have_embree else None
-        result["rates"][label] = ray_rates(ctx, objects, sets, rounds, embree)
+        result["rates"][label] = ray_rates(ctx, objects, sets, rounds, embree, _mitsuba(objects))
         log(format_rates(label, result["rates"][label]))
     result["builds"] = build_times(ctx, levels, embree=have_embree)
     log(format_builds(result["builds"]))
@@ -182,10 +221,11 @@ def run(ctx, size=(512, 512), rays: int = 262_144, rounds: int = 5, levels=BUILD
 
 def format_rates(label: str, rows: list[dict]) -> str:
     out = [f"{label}: Mrays/s (median of interleaved rounds)",
-           f"  {'rays':12} {'query':9} {'count':>8} {'ours':>8} {'Embree':>8} {'ours/Embree':>12}"]
+           f"  {'rays':12} {'query':9} {'count':>8} {'ours':>8} {'Embree':>8} {'Mitsuba':>8} {'ours/Embree':>12} {'ours/Mitsuba':>13}"]
+    fig = lambda r, k, w, f: f"{r[k]:{w}{f}}" if k in r else f"{'-':>{w}}"
     for r in rows:
-        e = f"{r['embree_mrays']:8.3f} {r['ratio']:12.3f}" if "ratio" in r else f"{'-':>8} {'-':>12}"
-        out.append(f"  {r['rays']:12} {r['query']:9} {r['n']:8d} {r['ours_mrays']:8.3f} {e}")
+        out.append(f"  {r['rays']:12} {r['query']:9} {r['n']:8d} {r['ours_mrays']:8.3f} {fig(r, 'embree_mrays', 8, '.3f')} "
+                   f"{fig(r, 'mitsuba_mrays', 8, '.3f')} {fig(r, 'ratio_embree', 12, '.3f')} {fig(r, 'ratio_mitsuba', 13, '.3f')}")
     return "\n".join(out)
 
 
