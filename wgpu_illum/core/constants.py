@@ -44,9 +44,10 @@ RAY_OFFSET_FLOAT_SCALE = 1.0 / 65536.0
 RAY_OFFSET_INT_SCALE = 256.0
 # The traversal stack's entries (wgsl/raycast.wgsl), for the top level's depth plus the deepest
 # bottom level's: mesh/bvh.py builds no deeper than asked (falling back to a balanced tree) and
-# gpu/raycast.py checks the sum, so the stack cannot overflow.  WGSL zero-fills it for every ray:
-# 32 entries cast 1.6x the rays per second of 64 on lavapipe.  A bottom level may take
-# RAY_STACK_MAX - RAY_TOP_DEPTH_MIN (a balanced tree over 2M triangles is 19 deep).
+# gpu/raycast.py checks the sum, so the stack cannot overflow.  WGSL zero-fills it for every ray,
+# so it is kept small (on lavapipe, 24, 32 and 64 entries measured within this shared machine's
+# noise of each other).  A bottom level may take RAY_STACK_MAX - RAY_TOP_DEPTH_MIN (a balanced
+# tree over 2M triangles is 19 deep).
 RAY_STACK_MAX = 32
 RAY_TOP_DEPTH_MIN = 6
 # The slab test's slack (Ize 2013, "Robust BVH ray traversal"): the exit distance times
