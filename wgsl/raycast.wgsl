@@ -1,0 +1,274 @@
+// raycast.wgsl - rays against the scene's triangles, for any stage: ray_occluded (any hit with t
+// in (0, t_max)), ray_closest (the nearest such hit), ray_offset (a robust origin on a surface).
+// Bindings: the set "raycast" (group 2, feature RAYCAST; gpu/bindings.py), filled by
+// gpu/raycast.py SceneBVH.  Twins: wgpu_illum/reference/raycast.py, function for function.
+//
+// A two-level BVH (gpu/raycast.py, mesh/bvh.py): the top level's leaves are the objects'
+// instances; each takes the ray into object space by its world -> object matrix (the direction
+// is not renormalised, so t is the same parameter in both spaces) and traverses its own bottom
+// level, whose leaves are triangles.
+#include "layout.wgsl"
+#include "constants.wgsl"
+#include "bindings/raycast.wgsl"
+
+struct RayHit {
+    t: f32,
+    hit: bool,
+    object: u32,        // index into SceneBVH's objects
+    triangle: u32,      // index into that object's triangles
+    b1: f32,            // barycentric of vertex 1
+    b2: f32,            // barycentric of vertex 2
+}
+
+// Waechter and Binder (Ray Tracing Gems, ch. 6), per component:
+//   p' = p + RAY_OFFSET_FLOAT_SCALE n                       if |p| < RAY_OFFSET_ORIGIN
+//   p' = float(int(p) + sign(p) trunc(RAY_OFFSET_INT_SCALE n))   otherwise (int(): the bits)
+// n: the geometric normal on the side the ray leaves by.  Twin: ray_offset.
+fn ray_offset(p: vec3f, n: vec3f) -> vec3f {
+    let of_i = vec3i(RAY_OFFSET_INT_SCALE * n);
+    let p_i = bitcast<vec3f>(bitcast<vec3i>(p) + select(of_i, -of_i, p < vec3f(0.0)));
+    return select(p_i, p + RAY_OFFSET_FLOAT_SCALE * n, abs(p) < vec3f(RAY_OFFSET_ORIGIN));
+}
+
+// The watertight test's per-ray set-up (Woop, Benthin and Wald 2013): kz the dimension of the
+// direction's largest |d|, (kx, ky) the others in the order that keeps the winding (swapped when
+// d_kz < 0), and the shear S = (d_kx / d_kz, d_ky / d_kz, 1 / d_kz) that takes d to (0, 0, 1).
+// Kept as the three rows of the map P -> (P_kx - S_x P_kz, P_ky - S_y P_kz, S_z P_kz): rows of
+// unit vectors e_k and zeros, so each dot product rounds exactly as that formula does (the
+// products by 0 and 1 are exact) without indexing a vector by a variable.  Twin: ray_shear.
+struct RayShear {
+    r0: vec3f,
+    r1: vec3f,
+    r2: vec3f,
+}
+
+fn rc_axis(k: u32) -> vec3f {
+    return vec3f(f32(k == 0u), f32(k == 1u), f32(k == 2u));
+}
+
+fn ray_shear(d: vec3f) -> RayShear {
+    let a = abs(d);
+    var kz = 2u;
+    if a.x >= a.y && a.x >= a.z {
+        kz = 0u;
+    } else if a.y >= a.z {
+        kz = 1u;
+    }
+    let ez = rc_axis(kz);
+    let dz = dot(ez, d);
+    let swap = dz < 0.0;
+    let ex = rc_axis(select((kz + 1u) % 3u, (kz + 2u) % 3u, swap));
+    let ey = rc_axis(select((kz + 2u) % 3u, (kz + 1u) % 3u, swap));
+    let sx = dot(ex, d) / dz;
+    let sy = dot(ey, d) / dz;
+    return RayShear(ex - sx * ez, ey - sy * ez, (1.0 / dz) * ez);
+}
+
+// A vertex in the ray's sheared frame: P = v - o;  (P_kx - S_x P_kz, P_ky - S_y P_kz, S_z P_kz).
+// Twin: shear_vertex.
+fn shear_vertex(v: vec3f, o: vec3f, r: RayShear) -> vec3f {
+    let p = v - o;
+    return vec3f(dot(r.r0, p), dot(r.r1, p), dot(r.r2, p));
+}
+
+// The 2D edge function e(p, q) = p_x q_y - p_y q_x, always evaluated with the lexicographically
+// smaller end first (e(q, p) = -e(p, q) exactly then), so the two triangles of a shared edge get
+// bit-for-bit opposite values whatever the compiler fuses: no ray passes between them.
+// Twin: edge_function.
+fn edge_function(p: vec3f, q: vec3f) -> f32 {
+    if p.x < q.x || (p.x == q.x && p.y < q.y) {
+        return p.x * q.y - p.y * q.x;
+    }
+    return -(q.x * p.y - q.y * p.x);
+}
+
+// The watertight ray-triangle test on sheared vertices a, b, c:
+//   U = e(c, b), V = e(a, c), W = e(b, a);  inside iff U, V, W share a sign (zero counts as
+//   either); det = U + V + W != 0;  t = (U a_z + V b_z + W c_z) / det;  b1 = V / det, b2 = W / det.
+// Both windings hit.  Twin: triangle_hit.
+struct TriangleHit {
+    hit: bool,
+    t: f32,
+    b1: f32,
+    b2: f32,
+}
+
+fn triangle_hit(a: vec3f, b: vec3f, c: vec3f) -> TriangleHit {
+    let u = edge_function(c, b);
+    let v = edge_function(a, c);
+    let w = edge_function(b, a);
+    let det = u + v + w;
+    if ((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0)) || det == 0.0 {
+        return TriangleHit(false, 0.0, 0.0, 0.0);
+    }
+    let inv = 1.0 / det;
+    return TriangleHit(true, (u * a.z + v * b.z + w * c.z) * inv, v * inv, w * inv);
+}
+
+// Triangle k of the triangle array against a ray (o, shear) in its object's space.
+fn rc_triangle(k: u32, o: vec3f, r: RayShear) -> TriangleHit {
+    return triangle_hit(shear_vertex(rc_tris[3u * k].xyz, o, r), shear_vertex(rc_tris[3u * k + 1u].xyz, o, r),
+                        shear_vertex(rc_tris[3u * k + 2u].xyz, o, r));
+}
+
+// 1 / d, with components below 1e-30 in size replaced by 1e30 (no 0 * inf = NaN in the slab test).
+fn rc_inv_dir(d: vec3f) -> vec3f {
+    return select(1.0 / d, vec3f(1e30), abs(d) < vec3f(1e-30));
+}
+
+// The slab test (Kay and Kajiya) made robust (Ize 2013): with t0 = (lo - o) / d, t1 = (hi - o) / d,
+//   t_near = max(min(t0, t1), 0),  t_far = min(max(t0, t1), t_max) (1 + 2 gamma_3);
+// the box is hit iff t_near <= t_far.  Returns t_near, or -1 for a miss.  Twin: box_entry.
+fn rc_box(lo: vec3f, hi: vec3f, o: vec3f, inv: vec3f, t_max: f32) -> f32 {
+    let t0 = (lo - o) * inv;
+    let t1 = (hi - o) * inv;
+    let a = min(t0, t1);
+    let b = max(t0, t1);
+    let t_near = max(max(a.x, a.y), max(a.z, 0.0));
+    let t_far = min(min(b.x, b.y), min(b.z, t_max)) * RAY_BOX_SLACK;
+    return select(-1.0, t_near, t_near <= t_far);
+}
+
+// A node record's two children (rc_nodes[4 node .. 4 node + 3]: (left lo, index), (left hi,
+// count), (right lo, index), (right hi, count)) against a ray: each child's entry t (-1: missed
+// or none), index and count (count > 0: a leaf's first entry and count; count = 0: an inner
+// node's record; index = count = 0: no child).
+struct RcNode {
+    t: vec2f,
+    index: vec2u,
+    count: vec2u,
+}
+
+fn rc_node(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode {
+    let a = rc_nodes[4u * node];
+    let b = rc_nodes[4u * node + 1u];
+    let c = rc_nodes[4u * node + 2u];
+    let d = rc_nodes[4u * node + 3u];
+    let index = vec2u(bitcast<u32>(a.w), bitcast<u32>(c.w));
+    let count = vec2u(bitcast<u32>(b.w), bitcast<u32>(d.w));
+    let none = (index == vec2u(0u)) & (count == vec2u(0u));
+    let t = vec2f(rc_box(a.xyz, b.xyz, o, inv, t_max), rc_box(c.xyz, d.xyz, o, inv, t_max));
+    return RcNode(select(t, vec2f(-1.0), none), index, count);
+}
+
+// Instance k (a record of rc_nodes): its world -> object rows and (tri_offset, tri_count,
+// node_offset, object).
+struct RcInstance {
+    r0: vec4f,
+    r1: vec4f,
+    r2: vec4f,
+    info: vec4u,
+}
+
+fn rc_instance(k: u32) -> RcInstance {
+    return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
+}
+
+// The triangles [first, first + count) of a leaf against the object-space ray: *best updated;
+// true when any_hit found one.
+fn rc_leaf(first: u32, count: u32, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>,
+           any_hit: bool) -> bool {
+    for (var k = first; k < first + count; k++) {
+        let h = rc_triangle(k, o, r);
+        if h.hit && h.t > 0.0 && h.t < (*best).t {
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2);
+            if any_hit {
+                return true;
+            }
+        }
+    }
+    return false;
+}
+
+// Where the traversal goes after a node: its entered children that are inner nodes or, in the
+// top level, leaves (each one instance, tagged RC_INSTANCE), the nearer first.
+const RC_INSTANCE: u32 = 0x80000000u;
+
+struct RcTargets {
+    near: u32,
+    far: u32,
+    count: u32,
+}
+
+fn rc_targets(n: RcNode, top: bool) -> RcTargets {
+    let go = (n.t >= vec2f(0.0)) & ((n.count == vec2u(0u)) | vec2<bool>(top));
+    let id = select(n.index, n.index | vec2u(RC_INSTANCE), (n.count > vec2u(0u)) & vec2<bool>(top));
+    if go.x && go.y {
+        let left_first = n.t.x <= n.t.y;
+        return RcTargets(select(id.y, id.x, left_first), select(id.x, id.y, left_first), 2u);
+    }
+    return RcTargets(select(id.y, id.x, go.x), 0u, u32(go.x || go.y));
+}
+
+// The scene against a ray, both levels in one loop and one stack: the top level's leaves are
+// instances (one each); entering one takes the ray into its object space and traverses its
+// bottom level on top of the stack (from `base`), whose leaves are triangles.  Push the farther
+// target, descend into the nearer, pop when none is left.  Depth: gpu/raycast.py checks that
+// the top level's depth plus the deepest bottom level's is at most RAY_STACK_MAX, and a node
+// pushes at most one entry, so the stack cannot overflow.
+// The nearest hit with t in (0, t_max), or with any_hit the first found.
+fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
+    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0);
+    if rc_params.num_instances == 0u {
+        return best;
+    }
+    let world_inv = rc_inv_dir(dir);
+    var stack: array<u32, RAY_STACK_MAX>;
+    var size = 0u;
+    var base = 0u;
+    var top = true;
+    var inst: RcInstance;
+    var o = origin;
+    var inv = world_inv;
+    var shear: RayShear;
+    var node = rc_params.tlas_root;
+    loop {
+        if (node & RC_INSTANCE) != 0u {
+            inst = rc_instance(node & ~RC_INSTANCE);
+            o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
+                      dot(inst.r2.xyz, origin) + inst.r2.w);
+            let d = vec3f(dot(inst.r0.xyz, dir), dot(inst.r1.xyz, dir), dot(inst.r2.xyz, dir));
+            shear = ray_shear(d);
+            inv = rc_inv_dir(d);
+            base = size;
+            top = false;
+            node = inst.info.z;
+        }
+        let n = rc_node(node, o, inv, best.t);
+        if !top && ((n.t.x >= 0.0 && rc_leaf(n.index.x, n.count.x, inst, o, shear, &best, any_hit)) ||
+                    (n.t.y >= 0.0 && rc_leaf(n.index.y, n.count.y, inst, o, shear, &best, any_hit))) {
+            return best;
+        }
+        let next = rc_targets(n, top);
+        if next.count > 0u {
+            node = next.near;
+            if next.count == 2u {
+                stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
+                size++;
+            }
+            continue;
+        }
+        if !top && size == base {               // the object is done: back to the top level
+            top = true;
+            o = origin;
+            inv = world_inv;
+        }
+        if size == 0u {
+            return best;
+        }
+        size--;
+        node = stack[size];
+    }
+    return best;
+}
+
+// The nearest hit with t in (0, t_max) over the objects' triangles (hit = false: none).
+// Twin: ray_closest.
+fn ray_closest(origin: vec3f, dir: vec3f, t_max: f32) -> RayHit {
+    return rc_trace(origin, dir, t_max, false);
+}
+
+// Whether any triangle is hit with t in (0, t_max).  Twin: ray_occluded.
+fn ray_occluded(origin: vec3f, dir: vec3f, t_max: f32) -> bool {
+    return rc_trace(origin, dir, t_max, true).hit;
+}
