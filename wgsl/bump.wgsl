@@ -10,13 +10,13 @@
 #include "lighting.wgsl"
 #include "textures.wgsl"
 
-fn height_gradient(t: texture_2d<f32>, uv: vec2f) -> vec2f {
+fn height_gradient(t: texture_2d<f32>, fmt: u32, uv: vec2f) -> vec2f {
     let size = vec2f(textureDimensions(t, 0));
     let du = vec2f(1.0 / size.x, 0.0);
     let dv = vec2f(0.0, 1.0 / size.y);
     let wrap = vec2u(WRAP_REPEAT, WRAP_REPEAT);
-    let hu = sample_bilinear(t, 0, uv + du, wrap).x - sample_bilinear(t, 0, uv - du, wrap).x;
-    let hv = sample_bilinear(t, 0, uv + dv, wrap).x - sample_bilinear(t, 0, uv - dv, wrap).x;
+    let hu = sample_bilinear(t, fmt, 0, uv + du, wrap).x - sample_bilinear(t, fmt, 0, uv - du, wrap).x;
+    let hv = sample_bilinear(t, fmt, 0, uv + dv, wrap).x - sample_bilinear(t, fmt, 0, uv - dv, wrap).x;
     return vec2f(hu, hv) * size * 0.5;
 }
 

@@ -100,10 +100,10 @@ fn cs_displace(@builtin(global_invocation_id) gid: vec3u) {
                    wa * a.pu + wb * b.pu + wd * d.pu, wa * a.pv + wb * b.pv + wd * d.pv);
     }
     let wrap = vec2u(WRAP_REPEAT, WRAP_REPEAT);
-    let h = sample_bilinear(height, 0, c.uv, wrap).x;
+    let h = sample_bilinear(height, TEXEL_LINEAR_RGBA, 0, c.uv, wrap).x;
     let nn = safe_normalize(c.n);
     let p = c.p + (params.scale * h) * nn;
-    let grad = height_gradient(height, c.uv);
+    let grad = height_gradient(height, TEXEL_LINEAR_RGBA, c.uv);
     let normal = bump_normal(c.n, c.pu, c.pv, grad, params.scale);
     let o = 8u * v;
     out_vertices[o] = p.x;

@@ -1,8 +1,12 @@
 // cs_mipmap.wgsl - one mip level from the previous one, on the GPU: an exact box filter over the
 // source footprint of each destination texel (2x2 texels for even sizes; up to 3x3 with
-// fractional weights for odd ones, so odd sizes do not shift the image).
+// fractional weights for odd ones, so odd sizes do not shift the image).  The source's texels are
+// decoded by texel_value (textures.wgsl: level 0's codes through the file's table), channel by
+// channel as stored (no grey expansion: the destination has the image's channels).
 // Twin: downsample() in wgpu_illum/reference/texture.py.
-#include "constants.wgsl"
+#include "textures.wgsl"
+
+override SRC_FORMAT: u32 = TEXEL_LINEAR_RGBA;   // the source's texel format word (core/constants.py TEXEL_*)
 
 #include "bindings/mipmap.wgsl"
 
@@ -30,7 +34,7 @@ fn cs_downsample(@builtin(global_invocation_id) gid: vec3u) {
         let wy = f32(overlap(j, lo.y, hi.y, dsize.y));
         for (var i = lo.x / dsize.x; i * dsize.x < hi.x; i++) {
             let wx = f32(overlap(i, lo.x, hi.x, dsize.x));
-            acc += (wx * wy) * textureLoad(src, vec2u(i, j), 0);
+            acc += (wx * wy) * texel_value(textureLoad(src, vec2u(i, j), 0), SRC_FORMAT);
         }
     }
     textureStore(dst, vec2i(gid.xy), acc / (f32(ssize.x) * f32(ssize.y)));

@@ -5,6 +5,7 @@
 override WRAP_U: u32 = 0u;
 override WRAP_V: u32 = 0u;
 override FILTER: u32 = FILTER_BILINEAR;   // FILTER_NEAREST, _BILINEAR (both level 0), _TRILINEAR (lod)
+override TEX_FORMAT: u32 = TEXEL_LINEAR_RGBA;   // the texel format word (core/constants.py TEXEL_*)
 
 #include "bindings/sample_texture.wgsl"
 
@@ -18,11 +19,11 @@ fn cs_sample_texture(@builtin(global_invocation_id) gid: vec3u) {
     let wrap = vec2u(WRAP_U, WRAP_V);
     var c: vec4f;
     if FILTER == FILTER_NEAREST {
-        c = sample_nearest(tex, 0, q.xy, wrap);
+        c = sample_nearest(tex, TEX_FORMAT, 0, q.xy, wrap);
     } else if FILTER == FILTER_BILINEAR {
-        c = sample_bilinear(tex, 0, q.xy, wrap);
+        c = sample_bilinear(tex, TEX_FORMAT, 0, q.xy, wrap);
     } else {
-        c = sample_trilinear(tex, q.z, q.xy, wrap);
+        c = sample_trilinear(tex, tex_mips, TEX_FORMAT, q.z, q.xy, wrap);
     }
     results[i] = c;
 }

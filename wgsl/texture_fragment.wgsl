@@ -36,12 +36,12 @@ fn base_color(uv: vec2f, p_obj: vec3f) -> vec4f {
     let wrap = vec2u(object.tex_wrap_u, object.tex_wrap_v);
 #if TEX_TRILINEAR
     let size = vec2f(textureDimensions(base_texture, 0));
-    return sample_trilinear(base_texture, texture_lod(uv, p_obj, size), uv, wrap);
+    return sample_trilinear(base_texture, base_mips, object.tex_format, texture_lod(uv, p_obj, size), uv, wrap);
 #else
 #if TEX_BILINEAR
-    return sample_bilinear(base_texture, 0, uv, wrap);
+    return sample_bilinear(base_texture, object.tex_format, 0, uv, wrap);
 #else
-    return sample_nearest(base_texture, 0, uv, wrap);
+    return sample_nearest(base_texture, object.tex_format, 0, uv, wrap);
 #endif
 #endif
 }

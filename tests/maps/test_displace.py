@@ -40,11 +40,11 @@ def test_gpu_displacement_matches_twin(renderer):
     # lookup's spread over the uv's rounding (perturbation of the twin by 8 eps)
     rng = np.random.default_rng(0)
     spread = np.zeros(len(P))
-    from wgpu_illum.reference.texture import sample_bilinear
+    from wgpu_illum.reference.texture import LINEAR_RGBA, sample_bilinear
     for _ in range(4):
         UVp = UV * (1 + 8 * EPS * rng.choice([-1, 1], UV.shape))
-        spread = np.maximum(spread, np.abs(sample_bilinear(levels, 0, UVp, (0, 0))[:, 0]
-                                           - sample_bilinear(levels, 0, UV, (0, 0))[:, 0]))
+        spread = np.maximum(spread, np.abs(sample_bilinear(levels, LINEAR_RGBA, 0, UVp, (0, 0))[:, 0]
+                                           - sample_bilinear(levels, LINEAR_RGBA, 0, UV, (0, 0))[:, 0]))
     bound = 32 * EPS * (np.abs(P).max(-1) + 0.08) + 0.08 * (2 * spread + 16 * EPS)
     assert (np.abs(g.positions - P).max(-1) <= bound).all()
     np.testing.assert_allclose(g.uvs, UV, atol=1e-6)

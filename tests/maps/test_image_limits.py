@@ -51,7 +51,7 @@ def test_integer_images_stay_integers_and_decode_exactly(tmp_path, fmt, n):
     grey = codes[:256].astype(fmt).reshape(16, 16, 1)
     _write(tmp_path / "g.png", grey, fmt)
     t = R.decode_image(tmp_path / "g.png")
-    assert t.data.shape == (16, 16, 4)
+    assert t.data.shape == (16, 16, 1)                  # the file's channel count
     lin = t.linear()
     np.testing.assert_array_equal(lin[..., :3], np.repeat(_float_decode(tmp_path / "g.png", True), 3, -1))
     assert (lin[..., 3] == 1.0).all()
@@ -65,29 +65,35 @@ def test_half_exr_stays_half(tmp_path):
     np.testing.assert_array_equal(t.linear()[..., :3], img.astype(np.float32))
 
 
-def _png_header(w, h, rows):
-    """An 8-bit grey PNG's signature and header, then ``rows`` rows of zeros (and no more)."""
+def _png_header(w, h, rows, colour_type=0):
+    """An 8-bit PNG's signature and header (grey; colour type 6: RGBA), then ``rows`` rows of
+    zeros (and no more)."""
     import struct
     import zlib
 
     def chunk(kind, data):
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
-            + chunk(b"IDAT", zlib.compress(b"\0" * ((w + 1) * rows))) + chunk(b"IEND", b""))
+    nc = {0: 1, 6: 4}[colour_type]
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\0" * ((nc * w + 1) * rows))) + chunk(b"IEND", b""))
 
 
 def test_memory_budget_from_the_header(tmp_path, monkeypatch):
-    """A 16384x16384 PNG of zeros (about 260 KB) passes every size check; decoding it took an 8 GiB
-    allocation.  The budget refuses it from the header, before any texel is read."""
+    """A 16384x12288 RGBA PNG of zeros (1 KB) passes every size check (OpenImageIO's own refuses
+    16384x16384 RGBA from a file this small); decoding it took a 6 GiB allocation (float64 RGBA).
+    The budget refuses it from the header, before any texel is read: 768 MiB of codes on the CPU,
+    as many as level 0 on the GPU, 1024 MiB of float32 mip levels."""
     n = 16384
     p = tmp_path / "bomb.png"
-    p.write_bytes(_png_header(n, n, rows=64))      # a header and 64 rows of zeros: the decode would go on
+    p.write_bytes(_png_header(n, 3 * n // 4, rows=16, colour_type=6))   # a header and 16 rows: the decode would go on
     assert p.stat().st_size < 1 << 20
     with pytest.raises(InputError) as e:
         R.decode_image(p, source="s.toml", field="materials.m.texture.path")
     msg = str(e.value)
-    assert msg == ("s.toml: materials.m.texture.path: image bomb.png is 16384x16384: decoding needs 6742 MiB, over "
+    assert msg == ("s.toml: materials.m.texture.path: image bomb.png is 16384x12288: decoding needs 2560 MiB, over "
                    "the budget of 2048 MiB (the default; raise it with WGPU_ILLUM_IMAGE_BUDGET_MIB=<MiB>)"), msg
+    # grey at the stored precision: 256 MiB of codes, 256 MiB of r8unorm, 341 MiB of r32float mip levels
+    assert -(-R.decode_bytes(n, n, 1, 1, compact=True) >> 20) == 854
     # the budget is overridable; a float copy (load_image) counts
     _write(tmp_path / "s.png", np.zeros((256, 256, 4), np.uint8), "uint8")
     monkeypatch.setenv(R.IMAGE_BUDGET_ENV, "2")
@@ -189,17 +195,34 @@ print([l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()
 """
 
 
-@pytest.mark.gpu
-@pytest.mark.slow
-def test_peak_memory_of_a_4096_texture(tmp_path):
-    """Measured (VmHWM, 32x32 render): 2461 MiB before (float64 RGBA and its copies, ~148 B per
-    texel), 634 MiB after: 183 MiB of process and tiny scene, 64 MiB of uint8 texels, 341 MiB of
-    rgba32float mip chain on the GPU (host memory on lavapipe).  The bound leaves ~25 % headroom."""
-    r = subprocess.run([sys.executable, "-c", RSS_CHILD, str(tmp_path), "4096"], capture_output=True, text=True,
+def _peak_mib(tmp_path, n: int) -> float:
+    """VmHWM (MiB) of a child process rendering a 32x32 frame with an n x n grey PNG of zeros."""
+    r = subprocess.run([sys.executable, "-c", RSS_CHILD, str(tmp_path), str(n)], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
-    peak_mib = int(r.stdout.split()[-1]) / 1024
-    assert peak_mib < 800, peak_mib
+    return int(r.stdout.split()[-1]) / 1024
+
+
+def _bound_mib(n: int) -> float:
+    """Issue 13 row 7: at most 1.5x the decoded texel bytes (1 channel, uint8) plus 300 MiB."""
+    return 1.5 * n * n / (1 << 20) + 300
+
+
+@pytest.mark.gpu
+def test_peak_memory_of_a_4096_texture(tmp_path):
+    """Measured (VmHWM, 32x32 render, a shared 2-core machine): 2461 MiB with float64 RGBA
+    decoding; 622 MiB with uint8 RGBA texels and an rgba32float texture and mip chain; now
+    244-259 MiB (bound 324): ~188 MiB of process, pipelines and tiny scene, 16 MiB of r8unorm level
+    0, 21 MiB of r32float mip levels, the decode's transient second copy (16 MiB)."""
+    assert _peak_mib(tmp_path, 4096) < _bound_mib(4096)
+
+
+@pytest.mark.gpu
+@pytest.mark.slow
+def test_peak_memory_of_an_8192_texture(tmp_path):
+    """Measured: 1838 MiB before; now 350 MiB (bound 396): 64 MiB of level 0, 85 MiB of mip
+    levels, the upload's staging bands (4 MiB each), the codes released before the mip levels."""
+    assert _peak_mib(tmp_path, 8192) < _bound_mib(8192)
 
 
 @pytest.mark.parametrize("material,parts", [

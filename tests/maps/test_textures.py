@@ -51,10 +51,10 @@ def test_nearest_and_bilinear(tex, wrap):
     wm = tuple(T.WRAP_MODES[m] for m in wrap)
     levels = [tex.level0.astype(np.float64)]
     g = sample_gpu(tex, uv, None, "bilinear", wrap)
-    r = T.sample_bilinear(levels, 0, uv, wm)
+    r = T.sample_bilinear(levels, T.LINEAR_RGBA, 0, uv, wm)
     assert (np.abs(g - r) <= _bilinear_bound(levels, 0, uv)).all()
     g = sample_gpu(tex, uv, None, "nearest", wrap)
-    r = T.sample_nearest(levels, 0, uv, wm)
+    r = T.sample_nearest(levels, T.LINEAR_RGBA, 0, uv, wm)
     x = uv * [53, 37]
     ambiguous = (np.abs(x - np.round(x)) <= EPS * (np.abs(x) + 1)).any(-1)
     assert (g[~ambiguous] == r[~ambiguous]).all()
@@ -68,7 +68,7 @@ def test_trilinear_with_lod_varying_per_invocation(tex):
     lod = rng.uniform(-1, 7, 40000).astype(np.float32).astype(np.float64)
     levels = [tex.read_level(k).astype(np.float64) for k in range(tex.levels)]
     g = sample_gpu(tex, uv, lod, "trilinear", ("repeat", "clamp"))
-    r = T.sample_trilinear(levels, lod, uv, (0, 1))
+    r = T.sample_trilinear(levels, T.LINEAR_RGBA, lod, uv, (0, 1))
     bound = max(_bilinear_bound(levels, k, uv).max() for k in range(len(levels))) + 3 * EPS
     assert np.abs(g - r).max() <= bound
 

@@ -259,10 +259,13 @@ def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
             args = re.sub(r"<[^<>]*>", "", args)
         wgsl_args = [a.split(":")[0].strip() for a in args.split(",") if a.strip()]
         # a texture_2d argument `t` is the list of mip levels `levels` in the twin
-        wgsl_args = ["levels" if a == "t" else a for a in wgsl_args]
+        # (and `mips`, its levels 1.., part of that list)
+        wgsl_args = ["levels" if a == "t" else a for a in wgsl_args if a != "mips"]
         py_args = list(inspect.signature(getattr(twin, name)).parameters)
         if name == "shade":          # the WGSL reads frame and lights from bindings
             assert py_args[:2] == wgsl_args and py_args[2:] == ["frame", "lights"]
+        elif name == "texel_value":  # the WGSL reads the code table from a binding
+            assert py_args[:2] == wgsl_args and py_args[2:] == ["lut"]
         elif name == "get_directional_light":
             assert py_args[0] == wgsl_args[0]
         else:

@@ -35,6 +35,18 @@ WORKGROUP_SIZE_2D = 8
 # WebGPU's guaranteed maxComputeWorkgroupsPerDimension.
 DISPATCH_GROUPS_MAX = 65535
 
+# A texture's texel format word (gpu/textures.py, wgsl/textures.wgsl texel_value): its stored
+# channel count less one (bits 0-1); TEXEL_LUT: the texels are integer codes, mapped through the
+# file's table (images.read.code_table: 2^8 or, with TEXEL_CODES16, 2^16 colour entries, then as
+# many alpha ones); the codes are unorm values (code / (2^bits - 1)), or with TEXEL_CODES_FLOAT
+# the codes themselves held as floats (16-bit images on a device without 16-bit norm formats).
+TEXEL_CHANNELS = 3
+TEXEL_LUT = 4
+TEXEL_CODES16 = 8
+TEXEL_CODES_FLOAT = 16
+# The format word of linear float RGBA (bump, displacement and light maps, mip levels 1.. of RGBA).
+TEXEL_LINEAR_RGBA = 3
+
 # (name, WGSL type, value) of every constant emitted into constants.wgsl besides the enumerations
 WGSL_VALUES = (
     ("ATTEN_DENOM_MIN", "f32", ATTEN_DENOM_MIN), ("F32_MAX_SAFE", "f32", F32_MAX_SAFE),
@@ -42,6 +54,9 @@ WGSL_VALUES = (
     ("INV_PI", "f32", INV_PI), ("INV_TWO_PI", "f32", INV_TWO_PI),
     ("FIXED_LIGHT_COUNT_MAX", "u32", FIXED_LIGHT_COUNT_MAX),
     ("WORKGROUP_SIZE", "u32", WORKGROUP_SIZE), ("WORKGROUP_SIZE_2D", "u32", WORKGROUP_SIZE_2D),
+    ("TEXEL_CHANNELS", "u32", TEXEL_CHANNELS), ("TEXEL_LUT", "u32", TEXEL_LUT),
+    ("TEXEL_CODES16", "u32", TEXEL_CODES16), ("TEXEL_CODES_FLOAT", "u32", TEXEL_CODES_FLOAT),
+    ("TEXEL_LINEAR_RGBA", "u32", TEXEL_LINEAR_RGBA),
 )
 
 # The cube map's faces +X, -X, +Y, -Y, +Z, -Z: the (unnormalised) direction through face

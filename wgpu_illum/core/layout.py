@@ -70,9 +70,10 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # this object's lights when light culling is on (feature LIGHT_LIST): the light buffer's
         # records [offset, offset + count), copies of plan.lights[plan.light_indices[offset ..]]
         ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
-        # base-colour texture (feature HAS_TEXTURE): wrap modes (core/enums.py WRAP_MODES) and, for
+        # base-colour texture (feature HAS_TEXTURE): wrap modes (core/enums.py WRAP_MODES), its texel
+        # format word (core/constants.py TEXEL_*; set by gpu/resources.py from the uploaded texture) and, for
         # UV_INTERMEDIATE, the intermediate surface (object space)
-        ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("_pad3", "u32"), ("_pad4", "u32"),
+        ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("tex_format", "u32"), ("_pad4", "u32"),
         ("uvmap", "UvMapping"),
         # environment map (feature HAS_ENV): ENV_COMBINES mode, reflectivity, refraction ratio
         # (0: reflection)

@@ -62,6 +62,10 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(1, 9, "bump_texture", "texture", "texture_2d<f32>", ("HAS_BUMP",)),
         _b(1, 10, "uvs2", "storage", "array<f32>", ("HAS_LIGHTMAP",)),
         _b(1, 11, "lightmap_texture", "texture", "texture_2d<f32>", ("HAS_LIGHTMAP",)),
+        _b(1, 12, "base_mips", "texture", "texture_2d<f32>", ("HAS_TEXTURE", "TEX_TRILINEAR"),
+           "the base texture's mip levels 1.. (linear floats)"),
+        _b(1, 13, "map_lut", "storage", "array<f32>", ("HAS_TEXTURE", "TEX_LUT"),
+           "the base texture's code table: colour, then alpha"),
     ),
     # the Gouraud/flat intensities: read by the render pass (render_mesh.wgsl), written by the
     # compute pass (cs_shade_mesh.wgsl)
@@ -86,9 +90,15 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 6, "height", "texture", "texture_2d<f32>"),
         _b(0, 7, "out_vertices", "storage_rw", "array<f32>", note="p (3), n (3), uv (2)"),
     ),
+    # one mip level from the previous one: the destination has the image's channels (grey: MIP_R,
+    # grey + alpha: MIP_RG, else RGBA); the source is level 0 (codes through map_lut with TEX_LUT)
+    # or a mip level
     "mipmap": (
         _b(0, 0, "src", "texture", "texture_2d<f32>"),
-        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<rgba32float, write>"),
+        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<r32float, write>", ("MIP_R",)),
+        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<rg32float, write>", ("MIP_RG",)),
+        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<rgba32float, write>", ("!MIP_R", "!MIP_RG")),
+        _b(0, 2, "map_lut", "storage", "array<f32>", ("TEX_LUT",)),
     ),
     "equirect": (
         _b(0, 0, "src", "texture", "texture_2d<f32>"),
@@ -98,6 +108,8 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 0, "tex", "texture", "texture_2d<f32>"),
         _b(0, 1, "queries", "storage", "array<vec4f>"),
         _b(0, 2, "results", "storage_rw", "array<vec4f>"),
+        _b(0, 3, "tex_mips", "texture", "texture_2d<f32>", note="levels 1.. (a 1x1 stand-in without)"),
+        _b(0, 4, "map_lut", "storage", "array<f32>", ("TEX_LUT",)),
     ),
     "uvmap_points": (
         _b(0, 0, "mapping", "uniform", "UvMapping"),

@@ -56,7 +56,9 @@ class Context:
         if adapter is None:
             raise NoAdapterError(INSTALL_HINT)
         self.adapter = adapter
-        features = [f for f in ("timestamp-query",) if f in adapter.features]
+        # texture-format16bit-norm: 16-bit images stay 16-bit codes on the GPU (r16unorm...;
+        # gpu/textures.py), else their codes are held as float32
+        features = [f for f in ("timestamp-query", "texture-format16bit-norm") if f in adapter.features]
         # every inter-stage variable the adapter has (WebGPU's default is 16): the Phong pass hands
         # its lights to the fragment stage as flat varyings where they fit (gpu/pipelines.py: FLAT_LIGHTS)
         limits = {k: v for k, v in adapter.limits.items() if k == "max-inter-stage-shader-variables"}

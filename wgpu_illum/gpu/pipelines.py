@@ -68,6 +68,8 @@ def texture_features(obj: ObjectPlan) -> set:
          {"nearest": "TEX_NEAREST", "linear": "TEX_BILINEAR", "trilinear": "TEX_TRILINEAR"}[t.filter]}
     if t.modulate == "kd+ka":
         f.add("TEX_MODULATE_KA")
+    if getattr(t.image, "lut", None) is not None:
+        f.add("TEX_LUT")             # integer codes: the shader maps them through map_lut
     return f
 
 

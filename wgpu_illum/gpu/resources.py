@@ -103,7 +103,11 @@ class GpuResources:
                                     if not (k[1][0] == "object" and k[1][1] == obj.index)}
             slot["colors"] = self.ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
             slot["colors_n"] = n
-        self.ctx.queue.write_buffer(slot["uniform"], 0, obj.record.tobytes())
+        record = obj.record
+        if obj.texture is not None:      # the texel format word is the uploaded texture's
+            record = record.copy()
+            record["tex_format"] = self.texture(obj).fmt
+        self.ctx.queue.write_buffer(slot["uniform"], 0, record.tobytes())
         return slot
 
     def objects(self, plan: FramePlan) -> list:
@@ -170,7 +174,8 @@ class GpuResources:
             return bindings.entries(entry, 1, feats, {
                 "object": slot["uniform"], "positions": mesh["positions"], "normals": mesh["normals"],
                 "indices": mesh["indices"], "colors": slot["colors"], "uvs": mesh["uvs"],
-                "base_texture": view(tex), "env_map": view(cube), "derivs": mesh["derivs"],
+                "base_texture": view(tex), "base_mips": None if tex is None else tex.mips_view,
+                "map_lut": None if tex is None else tex.lut_buffer, "env_map": view(cube), "derivs": mesh["derivs"],
                 "bump_texture": view(bump), "uvs2": mesh["uvs2"], "lightmap_texture": view(lmap)})
         return self.bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube),
                                        id(bump), id(lmap)), entries)

@@ -51,7 +51,8 @@ FEATURES = frozenset({
     # mesh arrays, and the compute pass storing the terms apart for a texture
     "NEEDS_NORMALS", "NEEDS_INDICES", "SPLIT_TERMS",
     # maps: base-colour texture (its uvs, filter, k_a modulation), bump, light and environment maps
-    "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR",
+    "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR", "TEX_LUT",
+    "MIP_R", "MIP_RG",
     "TEX_MODULATE_KA", "HAS_BUMP", "BUMP_NORMAL_MAP", "HAS_LIGHTMAP", "HAS_ENV",
 })
 

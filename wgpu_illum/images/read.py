@@ -1,19 +1,20 @@
 """Texture images on the CPU: loading (OpenImageIO), colour spaces, cube-map layouts.
 
-Images are decoded at the precision the file stores (:class:`Texels`): 8- and 16-bit integer
-files stay integers, with a table of their linear float32 values (sRGB through the IEC 61966-2-1
-curve, computed once per code in float64 exactly as a per-texel decode would), half-float EXRs stay
-half, float files float32.  ``Texels.rows`` gives linear float32 rows on demand, so the GPU upload
-(:mod:`wgpu_illum.gpu.textures`) converts band by band and no float copy of a large image exists on
-the CPU.  Before any texel is decoded the header is checked: the size, the channel count and the
-memory the image needs (:func:`decode_bytes`, against :func:`image_budget`); after decoding, the
-texel range of the map kind (:data:`TEXEL_RANGES`).
+Images are decoded at the precision the file stores (:class:`Texels`), with the file's channel
+count (1 grey, 2 grey + alpha, 3 RGB, 4 RGBA): 8- and 16-bit integer files stay integer codes,
+with a table of their linear float32 values (sRGB through the IEC 61966-2-1 curve, computed once
+per code in float64 exactly as a per-texel decode would), half-float EXRs stay half, float files
+float32.  The GPU keeps level 0 in that form too (:mod:`wgpu_illum.gpu.textures`: the shader maps
+a code through the table and expands grey), after which the CPU copy is released and decoded
+again only if something asks for it (``Texels.release``).  ``Texels.rows`` gives linear float32
+RGBA rows on demand (the twin's view).  Before any texel is decoded the header is checked: the
+size, the channel count and the memory the image needs (:func:`decode_bytes`, against
+:func:`image_budget`); after decoding, the texel range of the map kind (:data:`TEXEL_RANGES`).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +27,14 @@ from wgpu_illum.images.color import srgb_to_linear
 LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
 
 # The memory one image may take, every copy counted (decode_bytes), in MiB; the environment
-# variable overrides it.  2048 admits an 8192x8192 texture (256 MiB stored as uint8 RGBA + 1365 MiB
-# of rgba32float mip chain on the GPU, which on lavapipe is host memory) and a 4096 cube from an
-# equirectangular image (1536 MiB); a 16384x16384 PNG (6.3 GiB) is refused from its header.
+# variable overrides it.  2048 admits an 8192x8192 RGBA8 texture (256 MiB of codes on the CPU until
+# the upload, 256 MiB of level 0 and 341 MiB of float32 mip levels on the GPU, which on lavapipe is
+# host memory: 853 MiB) and a 4096 cube from an equirectangular image (1536 MiB); a 16384x16384
+# RGBA8 PNG (3413 MiB) is refused from its header, a 16384x16384 grey one (853 MiB) is not.
 IMAGE_BUDGET_ENV = "WGPU_ILLUM_IMAGE_BUDGET_MIB"
 IMAGE_BUDGET_MIB = 2048
-# GPU bytes per level-0 texel: rgba32float with a full mip chain (4/3 of level 0; an upper bound
-# for the maps uploaded without mip levels).
+# GPU bytes per level-0 texel of a map uploaded from float32 RGBA (load_image's arrays): rgba32float
+# with a full mip chain (4/3 of level 0; an upper bound for the maps uploaded without mip levels).
 GPU_BYTES_PER_TEXEL = 16 * 4 / 3
 
 # The texels each map kind accepts (every channel), so that the output stays finite.  With every
@@ -65,43 +67,83 @@ def image_budget() -> tuple[int, str]:
     return int(mib * (1 << 20)), IMAGE_BUDGET_ENV
 
 
+def gpu_channels(nc: int) -> int:
+    """The channels a texture of nc stored channels has on the GPU (no 3-channel formats: RGB
+    becomes RGBA)."""
+    return 4 if nc == 3 else nc
+
+
 def decode_bytes(w: int, h: int, nc: int, itemsize: int, compact: bool, extra: int = 0) -> int:
     """The memory an image takes, every stage that holds a copy: OpenImageIO's read (nc channels
-    as stored), the RGBA expansion (when nc < 4), the linear float32 copy (unless kept compact),
-    the GPU texture with its mip levels; plus ``extra`` (an environment's cube)."""
-    per = nc * itemsize + (4 * itemsize if nc < 4 else 0) + (0 if compact else 16) + GPU_BYTES_PER_TEXEL
+    as stored: the Texels themselves); kept compact (a base texture, gpu/textures.py), level 0 on
+    the GPU at the stored precision and the float32 mip levels 1.. (1/3 of level 0's texels, an
+    upper bound), else the linear float32 RGBA copy (load_image) and its rgba32float texture with
+    a full mip chain; plus ``extra`` (an environment's cube)."""
+    if compact:
+        g = gpu_channels(nc)
+        per = nc * itemsize + g * itemsize + 4 * g / 3
+    else:
+        per = nc * itemsize + 16 + GPU_BYTES_PER_TEXEL
     return int(w * h * per) + extra
 
 
-@dataclass
 class Texels:
-    """An image as stored: (h, w, 4) RGBA ``data`` (uint8, uint16, float16 or float32) and, for
-    integer data, ``lut``: (2, 2^bits) float32 linear values of each code, colour and alpha."""
+    """An image as stored: (h, w, nc) ``data`` (uint8, uint16, float16 or float32; nc the file's
+    channel count) and, for integer data, ``lut``: (2, 2^bits) float32 linear values of each code,
+    colour and alpha.  With ``reload`` (a function that decodes the file again), :meth:`release`
+    frees the data once the GPU holds it; the next read of ``data`` decodes it again."""
 
-    data: np.ndarray
-    lut: np.ndarray | None = None
+    def __init__(self, data: np.ndarray, lut: np.ndarray | None = None, reload=None):
+        self._data = data
+        self.lut = lut
+        self._reload = reload
+        self.shape = data.shape
+        self.dtype = data.dtype
 
     @property
-    def shape(self) -> tuple:
-        return self.data.shape
+    def data(self) -> np.ndarray:
+        if self._data is None:
+            self._data = self._reload()
+        return self._data
 
     @property
     def nbytes(self) -> int:
-        return self.data.nbytes
+        return int(np.prod(self.shape)) * self.dtype.itemsize
+
+    @property
+    def channels(self) -> int:
+        return self.shape[2]
+
+    @property
+    def released(self) -> bool:
+        return self._data is None
+
+    def release(self) -> None:
+        """Drop the CPU copy (when it can be decoded again)."""
+        if self._reload is not None:
+            self._data = None
+
+    def colour_codes(self) -> np.ndarray:
+        """The colour channels of ``data`` (grey or RGB; no alpha)."""
+        return self.data[..., :1] if self.channels < 3 else self.data[..., :3]
 
     def rows(self, y0: int, y1: int) -> np.ndarray:
-        """Rows [y0, y1) as linear float32 RGBA."""
+        """Rows [y0, y1) as linear float32 RGBA: grey to RGB, alpha 1 where the file has none."""
         d = self.data[y0:y1]
-        if self.lut is None:
-            return d.astype(np.float32)
-        out = np.empty(d.shape, np.float32)
-        out[..., :3] = self.lut[0][d[..., :3]]
-        out[..., 3] = self.lut[1][d[..., 3]]
+        nc = d.shape[2]
+        out = np.empty(d.shape[:2] + (4,), np.float32)
+        colour = d[..., :1] if nc < 3 else d[..., :3]
+        out[..., :3] = colour if self.lut is None else self.lut[0][colour]
+        if nc in (2, 4):
+            a = d[..., nc - 1]
+            out[..., 3] = a if self.lut is None else self.lut[1][a]
+        else:
+            out[..., 3] = 1.0
         return out
 
     def linear(self) -> np.ndarray:
         """The whole image as linear float32 RGBA (what load_image returns)."""
-        return self.rows(0, self.data.shape[0])
+        return self.rows(0, self.shape[0])
 
     def astype(self, dtype) -> np.ndarray:
         return self.linear().astype(dtype, copy=False)
@@ -149,18 +191,6 @@ def _decode(oiio, p: Path, src, field, max_size: int, compact: bool, extra: int)
         inp.close()
 
 
-def _rgba(d: np.ndarray, one) -> np.ndarray:
-    """(h, w, 4) RGBA of (h, w, nc) texels in their own dtype: grey to RGB, alpha ``one`` where
-    the file has none."""
-    h, w, nc = d.shape
-    if nc == 4:
-        return np.ascontiguousarray(d)
-    out = np.empty((h, w, 4), d.dtype)
-    out[..., :3] = d[..., :1] if nc < 3 else d[..., :3]
-    out[..., 3] = d[..., 1] if nc == 2 else one
-    return out
-
-
 _TABLES: dict = {}
 
 
@@ -180,13 +210,15 @@ def code_table(fmt: str, srgb: bool) -> np.ndarray:
     return _TABLES[key]
 
 
-def _srgb_decoded(rgba: np.ndarray) -> np.ndarray:
-    """Float RGBA with its colour decoded from sRGB (clipped to [0, 1], the curve in float64),
-    in bands of rows so the float64 temporaries stay small; float32."""
-    out = rgba if rgba.dtype == np.float32 else rgba.astype(np.float32)
-    band = max(1, _BAND_BYTES // (rgba.shape[1] * 3 * 8))
-    for y in range(0, rgba.shape[0], band):
-        out[y:y + band, :, :3] = srgb_to_linear(np.clip(rgba[y:y + band, :, :3].astype(np.float64), 0, 1))
+def _srgb_decoded(d: np.ndarray) -> np.ndarray:
+    """Float texels (h, w, nc) with their colour channels (grey or RGB) decoded from sRGB (clipped
+    to [0, 1], the curve in float64), in bands of rows so the float64 temporaries stay small;
+    float32."""
+    out = d if d.dtype == np.float32 else d.astype(np.float32)
+    c = 1 if d.shape[2] < 3 else 3
+    band = max(1, _BAND_BYTES // (d.shape[1] * c * 8))
+    for y in range(0, d.shape[0], band):
+        out[y:y + band, :, :c] = srgb_to_linear(np.clip(d[y:y + band, :, :c].astype(np.float64), 0, 1))
     return out
 
 
@@ -225,13 +257,15 @@ def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max
         srgb = ("srgb" in cs) or (is_int and p.suffix.lower() not in LINEAR_EXTENSIONS and "lin" not in cs)
     else:
         srgb = colorspace == "srgb"
+    def reload():
+        return decode_image(path, colorspace, source=source, field=field, max_size=max_size, kind=kind,
+                            compact=compact, extra_bytes=extra_bytes).data
     if fmt in ("uint8", "uint16"):
-        tex = Texels(_rgba(data, np.iinfo(data.dtype).max), code_table(fmt, srgb))
+        tex = Texels(data, code_table(fmt, srgb), reload)
     else:
         if not (np.isfinite(data.min()) and np.isfinite(data.max())):     # (min and max propagate NaN)
             raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")
-        rgba = _rgba(data, 1.0)
-        tex = Texels(_srgb_decoded(rgba) if srgb else rgba)
+        tex = Texels(_srgb_decoded(data) if srgb else data, None, reload)
     del data
     _check_range(tex, kind, p.name, src, field)
     return tex

@@ -107,9 +107,9 @@ class AssetCache:
         took ~100 ms."""
         k = ("largest colour",) + tuple(key)
         if k not in self._items:
-            lut = getattr(image, "lut", None)
-            if lut is not None:
-                self._items[k] = float(lut[0][int(image.data[..., :3].max())])
+            if hasattr(image, "colour_codes"):          # Texels: grey or RGB, as stored
+                top = image.colour_codes().max()
+                self._items[k] = float(top if image.lut is None else image.lut[0][int(top)])
             else:
                 self._items[k] = float(np.asarray(image)[..., :3].max())
         return self._items[k]

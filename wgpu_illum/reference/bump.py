@@ -10,13 +10,13 @@ from wgpu_illum.reference.lighting import safe_normalize
 REPEAT = (T.WRAP_MODES["repeat"], T.WRAP_MODES["repeat"])
 
 
-def height_gradient(levels, uv):
+def height_gradient(levels, fmt, uv):
     """Twin of ``height_gradient``: (h_u, h_v) per unit uv, central differences one texel apart."""
     h, w = levels[0].shape[:2]
     uv = np.asarray(uv, np.float64)
     du, dv = np.array([1.0 / w, 0.0]), np.array([0.0, 1.0 / h])
-    hu = T.sample_bilinear(levels, 0, uv + du, REPEAT)[..., 0] - T.sample_bilinear(levels, 0, uv - du, REPEAT)[..., 0]
-    hv = T.sample_bilinear(levels, 0, uv + dv, REPEAT)[..., 0] - T.sample_bilinear(levels, 0, uv - dv, REPEAT)[..., 0]
+    hu = T.sample_bilinear(levels, fmt, 0, uv + du, REPEAT)[..., 0] - T.sample_bilinear(levels, fmt, 0, uv - du, REPEAT)[..., 0]
+    hv = T.sample_bilinear(levels, fmt, 0, uv + dv, REPEAT)[..., 0] - T.sample_bilinear(levels, fmt, 0, uv - dv, REPEAT)[..., 0]
     return np.stack([hu * w * 0.5, hv * h * 0.5], -1)
 
 

@@ -47,8 +47,8 @@ def displace(positions, normals, uvs, pu, pv, faces, height_levels, scale: float
         v = np.where((j == 0)[None, :, None], e01[q], v)
         out[q] = v
     P, N, UV, PU, PV = (o.reshape(m * per, -1) for o in out)
-    h = T.sample_bilinear(height_levels, 0, UV, BM.REPEAT)[:, 0]
+    h = T.sample_bilinear(height_levels, T.LINEAR_RGBA, 0, UV, BM.REPEAT)[:, 0]
     Pd = P + (scale * h)[:, None] * safe_normalize(N)
-    Nd = BM.bump_normal(N, PU, PV, BM.height_gradient(height_levels, UV), scale)
+    Nd = BM.bump_normal(N, PU, PV, BM.height_gradient(height_levels, T.LINEAR_RGBA, UV), scale)
     F = (np.arange(m)[:, None, None] * per + tris[None]).reshape(-1, 3)
     return Pd, Nd, UV, F

@@ -133,7 +133,7 @@ def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
     and the uv's interpolation error through the height gradient, by perturbation."""
     from wgpu_illum.core.geometry import surface_derivatives
     from wgpu_illum.reference import bump as BM
-    from wgpu_illum.reference.texture import sample_bilinear
+    from wgpu_illum.reference.texture import LINEAR_RGBA, sample_bilinear
     key = ("bumpchain",) + tuple(obj.bump.key)
     levels = _CHAINS.get(key)
     if levels is None:
@@ -152,8 +152,8 @@ def bumped(obj, n, dn, faces, fid, bary, grads, px, py):
 
     def normal_at(uvq, nq, puq, pvq):
         if obj.bump.kind == "normal":
-            return BM.normal_map_normal(nq, puq, pvq, sample_bilinear(levels, 0, uvq, BM.REPEAT)[..., :3], scale)
-        return BM.bump_normal(nq, puq, pvq, BM.height_gradient(levels, uvq), scale)
+            return BM.normal_map_normal(nq, puq, pvq, sample_bilinear(levels, LINEAR_RGBA, 0, uvq, BM.REPEAT)[..., :3], scale)
+        return BM.bump_normal(nq, puq, pvq, BM.height_gradient(levels, LINEAR_RGBA, uvq), scale)
     nb = normal_at(uv, n, pu, pv)
     duv = interpolation_allowance(obj.mesh.uvs.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
     dpu = interpolation_allowance(PU, faces, fid, grads, px, py) + 16 * EPS * np.linalg.norm(pu, axis=-1)
@@ -383,10 +383,10 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
 
     def look(uvq, lod):
         if tex.filter == "nearest":
-            return T.sample_nearest(chain, 0, uvq, wrap)
+            return T.sample_nearest(chain, T.LINEAR_RGBA, 0, uvq, wrap)
         if tex.filter == "linear":
-            return T.sample_bilinear(chain, 0, uvq, wrap)
-        return T.sample_trilinear(chain, lod, uvq, wrap)
+            return T.sample_bilinear(chain, T.LINEAR_RGBA, 0, uvq, wrap)
+        return T.sample_trilinear(chain, T.LINEAR_RGBA, lod, uvq, wrap)
 
     lod = np.zeros(len(uv))
     lods = None
@@ -522,17 +522,17 @@ def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
     """Twin of apply_lightmap (wgsl/mesh_common.wgsl): the light map at the interpolated uv2, and
     the bound through the mode: the uv2's interpolation error by perturbation of the lookup, and
     the bilinear arithmetic."""
-    from wgpu_illum.reference.texture import WRAP_MODES, sample_bilinear
+    from wgpu_illum.reference.texture import LINEAR_RGBA, WRAP_MODES, sample_bilinear
     faces = obj.mesh.faces.astype(np.int64)
     levels = [obj.lightmap.image.astype(np.float64)]
     uv2, _ = interpolate(obj.mesh.uvs2.astype(np.float64), faces, fid, bary)
     duv = interpolation_allowance(obj.mesh.uvs2.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
     wrap = (WRAP_MODES["clamp"], WRAP_MODES["clamp"])
     inten = float(obj.record["lightmap_intensity"])
-    L = sample_bilinear(levels, 0, uv2, wrap)[:, :3]
+    L = sample_bilinear(levels, LINEAR_RGBA, 0, uv2, wrap)[:, :3]
     spread = np.zeros(len(L))
     for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-        spread = np.maximum(spread, np.abs(sample_bilinear(levels, 0, uv2 + duv[:, None] * np.array(d, float), wrap)[:, :3] - L).max(-1))
+        spread = np.maximum(spread, np.abs(sample_bilinear(levels, LINEAR_RGBA, 0, uv2 + duv[:, None] * np.array(d, float), wrap)[:, :3] - L).max(-1))
     dL = (2 * spread + 8 * EPS * np.abs(levels[0]).max())[:, None] * inten
     L = L * inten
     if obj.lightmap.mode == "multiply":

@@ -1,0 +1,103 @@
+"""Textures on the GPU at the stored precision (issue 13 row 7): level 0 keeps the file's codes
+and channel count (r8unorm.. for 8-bit, r16unorm.. for 16-bit, r16float.. for half, r32float..
+for float; RGB as RGBA), the shader decodes them through the file's table to exactly the float32
+texels a float decode gives, mip levels 1.. are float32 with the image's channels and equal to the
+chain of the decoded RGBA image, and the CPU copy is released once the GPU holds level 0."""
+
+import numpy as np
+import pytest
+
+from wgpu_illum.core.constants import TEXEL_CODES16, TEXEL_CODES_FLOAT, TEXEL_LUT
+from wgpu_illum.gpu.textures import GpuTexture, sample_gpu
+from wgpu_illum.images import read as R
+from wgpu_illum.reference import texture as T
+
+H, W = 19, 23          # odd sizes: 3-tap mip footprints
+SUFFIX = {1: "r", 2: "rg", 3: "rgba", 4: "rgba"}
+
+
+def _texels(dtype: str, nc: int, srgb: bool = True) -> R.Texels:
+    """Texels as decode_image makes them: random codes with their table, or half / float data."""
+    rng = np.random.default_rng(nc)
+    if dtype in ("uint8", "uint16"):
+        top = np.iinfo(dtype).max
+        codes = rng.integers(0, top + 1, (H, W, nc)).astype(dtype)
+        codes[0, 0] = top
+        codes[0, 1] = 0
+        return R.Texels(codes, R.code_table(dtype, srgb))
+    return R.Texels(rng.uniform(0, 4, (H, W, nc)).astype({"half": np.float16, "float": np.float32}[dtype]))
+
+
+def _centres():
+    j, i = np.mgrid[0:H, 0:W]
+    return np.stack([(i.ravel() + 0.5) / W, (j.ravel() + 0.5) / H], -1)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("nc", [1, 2, 3, 4])
+@pytest.mark.parametrize("dtype,fmt", [("uint8", "8unorm"), ("uint16", "16unorm"), ("half", "16float"),
+                                       ("float", "32float")])
+def test_level0_is_stored_and_decodes_to_the_float32_texels(ctx, dtype, fmt, nc):
+    if dtype == "uint16" and "texture-format16bit-norm" not in ctx.features:
+        pytest.skip("no 16-bit norm formats on this adapter (the float-held codes are tested below)")
+    t = _texels(dtype, nc)
+    want = t.linear()
+    g = GpuTexture(ctx, t)
+    assert g.format == SUFFIX[nc] + fmt
+    assert bool(g.fmt & TEXEL_LUT) == (t.lut is not None) and (g.fmt & 3) == nc - 1
+    np.testing.assert_array_equal(g.read_level(0), want)          # the codes, read back and decoded on the CPU
+    # the shader's decode (texel_value, texel_rgba): every texel centre, bit for bit
+    got = sample_gpu(g, _centres(), None, "nearest", ("clamp", "clamp"))
+    np.testing.assert_array_equal(got, want.reshape(-1, 4))
+    # mip levels 1..: float32 with the image's channels, equal to those of the decoded RGBA image
+    ref = GpuTexture(ctx, want)
+    assert g.mips.format == SUFFIX[nc] + "32float" and ref.format == "rgba32float"
+    for k in range(1, g.levels):
+        np.testing.assert_array_equal(g.read_level(k), ref.read_level(k))
+    rng = np.random.default_rng(5)
+    uv = rng.uniform(-2, 2, (4000, 2))
+    lod = rng.uniform(-1, 6, 4000)
+    np.testing.assert_array_equal(sample_gpu(g, uv, lod, "trilinear", ("repeat", "mirror")),
+                                  sample_gpu(ref, uv, lod, "trilinear", ("repeat", "mirror")))
+
+
+@pytest.mark.gpu
+def test_16_bit_codes_held_as_floats_without_16_bit_norm_formats(ctx, monkeypatch):
+    monkeypatch.setattr(ctx, "features", ctx.features - {"texture-format16bit-norm"})
+    t = _texels("uint16", 2)
+    g = GpuTexture(ctx, t)
+    assert g.format == "rg32float" and g.fmt & TEXEL_CODES16 and g.fmt & TEXEL_CODES_FLOAT
+    got = sample_gpu(g, _centres(), None, "nearest", ("clamp", "clamp"))
+    np.testing.assert_array_equal(got, t.linear().reshape(-1, 4))
+
+
+@pytest.mark.parametrize("dtype,nc", [("uint8", 1), ("uint8", 2), ("uint16", 4), ("uint8", 3)])
+def test_twin_decode_of_stored_codes(dtype, nc):
+    """reference/texture.py texel_value and texel_rgba on unorm codes give the decoded texels."""
+    t = _texels(dtype, nc, srgb=False)
+    top = np.iinfo(dtype).max
+    v = np.zeros((H, W, 4))
+    v[..., 3] = 1.0
+    v[..., :nc] = t.data / top
+    fmt = (nc - 1) | TEXEL_LUT | (TEXEL_CODES16 if dtype == "uint16" else 0)
+    np.testing.assert_array_equal(T.texel_rgba(T.texel_value(v, fmt, t.lut), fmt), t.linear())
+
+
+@pytest.mark.gpu
+def test_the_cpu_copy_is_released_after_the_upload(ctx, tmp_path):
+    import OpenImageIO as oiio
+    codes = np.random.default_rng(3).integers(0, 256, (H, W, 1)).astype(np.uint8)
+    out = oiio.ImageOutput.create(str(tmp_path / "g.png"))
+    out.open(str(tmp_path / "g.png"), oiio.ImageSpec(W, H, 1, "uint8"))
+    out.write_image(codes)
+    out.close()
+    t = R.decode_image(tmp_path / "g.png")
+    assert t.data.shape == (H, W, 1) and t.data.dtype == np.uint8
+    want = t.linear()
+    g = GpuTexture(ctx, t)
+    assert t.released                                  # nothing on the CPU holds the texels now
+    np.testing.assert_array_equal(g.level0, want)      # ... and asking for them decodes the file again
+    assert not t.released
+    # an array handed in by the caller is the caller's: kept
+    g2 = GpuTexture(ctx, want.copy())
+    assert not g2.image.released
