@@ -195,6 +195,35 @@ print([l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()
 """
 
 
+DECODE_CHILD = """
+import sys, numpy as np, OpenImageIO as oiio
+def kib(key):
+    return int([l for l in open("/proc/self/status") if l.startswith(key)][0].split()[1])
+n = 8192
+out = oiio.ImageOutput.create(sys.argv[1])
+out.open(sys.argv[1], oiio.ImageSpec(n, n, 1, "uint8"))
+out.write_image(np.zeros((n, n, 1), np.uint8))
+out.close()
+from wgpu_illum.images.read import decode_image
+import gc; gc.collect()
+open("/proc/self/clear_refs", "w").write("5")      # VmHWM := VmRSS (Linux)
+before = kib("VmRSS")
+t = decode_image(sys.argv[1])
+print((kib("VmHWM") - before) / 1024, t.data.nbytes / (1 << 20))
+"""
+
+
+def test_an_image_is_decoded_in_one_copy(tmp_path):
+    """OpenImageIO's whole-image read held its own buffer and the array at once: an 8192^2 grey
+    PNG (64 MiB of texels) peaked 112-130 MiB above the process; read in bands of 2 MiB of rows,
+    measured 70 MiB."""
+    r = subprocess.run([sys.executable, "-c", DECODE_CHILD, str(tmp_path / "g.png")], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, r.stderr[-2000:]
+    grew, texels = map(float, r.stdout.split())
+    assert texels == 64 and grew < 1.25 * texels, grew
+
+
 def _peak_mib(tmp_path, n: int) -> float:
     """VmHWM (MiB) of a child process rendering a 32x32 frame with an n x n grey PNG of zeros."""
     r = subprocess.run([sys.executable, "-c", RSS_CHILD, str(tmp_path), str(n)], capture_output=True, text=True,
@@ -212,15 +241,15 @@ def _bound_mib(n: int) -> float:
 def test_peak_memory_of_a_4096_texture(tmp_path):
     """Measured (VmHWM, 32x32 render, a shared 2-core machine): 2461 MiB with float64 RGBA
     decoding; 622 MiB with uint8 RGBA texels and an rgba32float texture and mip chain; now
-    244-259 MiB (bound 324): ~188 MiB of process, pipelines and tiny scene, 16 MiB of r8unorm level
-    0, 21 MiB of r32float mip levels, the decode's transient second copy (16 MiB)."""
+    228-259 MiB (bound 324): ~188 MiB of process, pipelines and tiny scene, 16 MiB of r8unorm level
+    0, 21 MiB of r32float mip levels (the file read in bands: one copy of the codes)."""
     assert _peak_mib(tmp_path, 4096) < _bound_mib(4096)
 
 
 @pytest.mark.gpu
 @pytest.mark.slow
 def test_peak_memory_of_an_8192_texture(tmp_path):
-    """Measured: 1838 MiB before; now 350 MiB (bound 396): 64 MiB of level 0, 85 MiB of mip
+    """Measured: 1838 MiB before; now 347-350 MiB (bound 396): 64 MiB of level 0, 85 MiB of mip
     levels, the upload's staging bands (4 MiB each), the codes released before the mip levels."""
     assert _peak_mib(tmp_path, 8192) < _bound_mib(8192)
 

@@ -51,6 +51,7 @@ TEXEL_WHAT = {"texture": "base texture", "lightmap": "light map", "env": "enviro
               "height": "bump or displacement map"}
 _STORED = {"uint8": np.uint8, "uint16": np.uint16, "half": np.float16}
 _BAND_BYTES = 16 << 20            # float64 rows decoded at a time for an sRGB float image
+_READ_BAND_BYTES = 2 << 20        # texels read from the file at a time
 
 
 def image_budget() -> tuple[int, str]:
@@ -182,13 +183,34 @@ def _decode(oiio, p: Path, src, field, max_size: int, compact: bool, extra: int)
         if need > budget:
             raise InputError(src, field, f"image {p.name} is {w}x{h}: decoding needs {-(-need >> 20)} MiB, over "
                              f"the budget of {budget >> 20} MiB ({origin}; raise it with {IMAGE_BUDGET_ENV}=<MiB>)")
-        data = inp.read_image(0, 0, 0, nc, fmt)
-        if data is None:
-            err = inp.geterror() or oiio.geterror()
-            raise InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
-        return np.asarray(data).reshape(h, w, nc), spec, fmt
+        return _read_texels(oiio, inp, spec, fmt, p, src, field), spec, fmt
     finally:
         inp.close()
+
+
+def _read_texels(oiio, inp, spec, fmt: str, p: Path, src, field) -> np.ndarray:
+    """(h, w, nc) texels as stored, in one copy: a scanline file is read in bands of rows into the
+    array (a whole-image read holds OpenImageIO's buffer and the array at once: 2x, measured on an
+    8192^2 PNG); a tiled one whole."""
+    w, h, nc = spec.width, spec.height, spec.nchannels
+
+    def failed():
+        err = inp.geterror() or oiio.geterror()
+        return InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
+    if spec.tile_width:
+        data = inp.read_image(0, 0, 0, nc, fmt)
+        if data is None:
+            raise failed()
+        return np.asarray(data).reshape(h, w, nc)
+    dtype = np.dtype(_STORED.get(fmt, np.float32))
+    out = np.empty((h, w, nc), dtype)
+    band = max(1, _READ_BAND_BYTES // (w * nc * dtype.itemsize))
+    for y in range(0, h, band):
+        rows = inp.read_scanlines(0, 0, y, min(h, y + band), 0, 0, nc, fmt)
+        if rows is None:
+            raise failed()
+        out[y:y + band] = np.asarray(rows).reshape(-1, w, nc)
+    return out
 
 
 _TABLES: dict = {}
