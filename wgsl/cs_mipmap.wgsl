@@ -20,6 +20,16 @@ fn overlap(i: u32, lo: u32, hi: u32, d: u32) -> u32 {
     return select(0u, b - a, b > a);
 }
 
+// x rounded to the nearest f16 value, ties to even, in f32 arithmetic, so that an f16 level stores
+// it exactly (a device's own f32 -> f16 conversion may truncate instead: lavapipe's storage writes
+// do, measured): with x = f 2^e (frexp, |f| in [0.5, 1)) f16 keeps 11 significant bits, a spacing
+// of 2^(e - 11), down to the subnormal spacing 2^-24 (e <= -13).  Texels here are below f16's
+// largest value (65504): base textures take [0, 256].  Twin: round_f16 in reference/texture.py.
+fn round_f16(x: vec4f) -> vec4f {
+    let e = max(frexp(x).exp, vec4i(-13));
+    return ldexp(round(ldexp(x, 11 - e)), e - 11);
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE_2D, WORKGROUP_SIZE_2D)
 fn cs_downsample(@builtin(global_invocation_id) gid: vec3u) {
     let dsize = textureDimensions(dst);
@@ -37,5 +47,10 @@ fn cs_downsample(@builtin(global_invocation_id) gid: vec3u) {
             acc += (wx * wy) * texel_value(textureLoad(src, vec2u(i, j), 0), SRC_FORMAT);
         }
     }
-    textureStore(dst, vec2i(gid.xy), acc / (f32(ssize.x) * f32(ssize.y)));
+    let mean = acc / (f32(ssize.x) * f32(ssize.y));
+#if MIP_F16
+    textureStore(dst, vec2i(gid.xy), round_f16(mean));
+#else
+    textureStore(dst, vec2i(gid.xy), mean);
+#endif
 }

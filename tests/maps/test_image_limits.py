@@ -79,21 +79,21 @@ def _png_header(w, h, rows, colour_type=0):
 
 
 def test_memory_budget_from_the_header(tmp_path, monkeypatch):
-    """A 16384x12288 RGBA PNG of zeros (1 KB) passes every size check (OpenImageIO's own refuses
-    16384x16384 RGBA from a file this small); decoding it took a 6 GiB allocation (float64 RGBA).
-    The budget refuses it from the header, before any texel is read: 768 MiB of codes on the CPU,
-    as many as level 0 on the GPU, 1024 MiB of float32 mip levels."""
+    """A 16384x14336 RGBA PNG of zeros (1 KB) passes every size check (OpenImageIO's own refuses
+    16384x16384 RGBA from a file this small); decoding it took a 7 GiB allocation (float64 RGBA).
+    The budget refuses it from the header, before any texel is read: 896 MiB of codes on the CPU,
+    as many as level 0 on the GPU, 597 MiB of f16 mip levels."""
     n = 16384
     p = tmp_path / "bomb.png"
-    p.write_bytes(_png_header(n, 3 * n // 4, rows=16, colour_type=6))   # a header and 16 rows: the decode would go on
+    p.write_bytes(_png_header(n, 7 * n // 8, rows=16, colour_type=6))   # a header and 16 rows: the decode would go on
     assert p.stat().st_size < 1 << 20
     with pytest.raises(InputError) as e:
         R.decode_image(p, source="s.toml", field="materials.m.texture.path")
     msg = str(e.value)
-    assert msg == ("s.toml: materials.m.texture.path: image bomb.png is 16384x12288: decoding needs 2560 MiB, over "
+    assert msg == ("s.toml: materials.m.texture.path: image bomb.png is 16384x14336: decoding needs 2390 MiB, over "
                    "the budget of 2048 MiB (the default; raise it with WGPU_ILLUM_IMAGE_BUDGET_MIB=<MiB>)"), msg
-    # grey at the stored precision: 256 MiB of codes, 256 MiB of r8unorm, 341 MiB of r32float mip levels
-    assert -(-R.decode_bytes(n, n, 1, 1, compact=True) >> 20) == 854
+    # grey at the stored precision: 256 MiB of codes, 256 MiB of r8unorm, 171 MiB of r16float mip levels
+    assert -(-R.decode_bytes(n, n, 1, 1, compact=True) >> 20) == 683
     # the budget is overridable; a float copy (load_image) counts
     _write(tmp_path / "s.png", np.zeros((256, 256, 4), np.uint8), "uint8")
     monkeypatch.setenv(R.IMAGE_BUDGET_ENV, "2")
@@ -249,8 +249,9 @@ def test_peak_memory_of_a_4096_texture(tmp_path):
 @pytest.mark.gpu
 @pytest.mark.slow
 def test_peak_memory_of_an_8192_texture(tmp_path):
-    """Measured: 1838 MiB before; now 347-350 MiB (bound 396): 64 MiB of level 0, 85 MiB of mip
-    levels, the upload's staging bands (4 MiB each), the codes released before the mip levels."""
+    """Measured: 1838 MiB before; now 307 MiB (bound 396): 64 MiB of level 0, 43 MiB of r16float
+    mip levels (347 MiB with r32float ones), the upload's staging bands (4 MiB each), the codes
+    released before the mip levels are built."""
     assert _peak_mib(tmp_path, 8192) < _bound_mib(8192)
 
 

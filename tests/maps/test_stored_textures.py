@@ -101,3 +101,42 @@ def test_the_cpu_copy_is_released_after_the_upload(ctx, tmp_path):
     # an array handed in by the caller is the caller's: kept
     g2 = GpuTexture(ctx, want.copy())
     assert not g2.image.released
+
+
+def test_mip_precision_follows_the_size():
+    """core/texels.py mip_half: f16 mip levels only where float32 ones would pass 64 MiB."""
+    from wgpu_illum.core.texels import mip_half
+    assert not mip_half(256, 256, 4) and not mip_half(4096, 4096, 1)      # the example textures; 4096^2 grey
+    assert not mip_half(2048, 2048, 4) and mip_half(4096, 4096, 4) and mip_half(8192, 8192, 1)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("nc", [1, 2, 3])
+def test_f16_mip_levels_match_the_twin(ctx, nc):
+    """f16 levels (forced here on a small texture) against the twin's chain rounded the same way.
+    Bound of level k, relative to the largest texel M: each side rounds to the nearest f16
+    (2^-11 of the value each), the GPU's box filter errs by 12 eps (tests/maps/test_textures.py),
+    and a box filter, a convex combination, passes the level below's difference on unchanged:
+    k (2^-10 + 12 eps) M."""
+    t = _texels("uint8", nc)
+    g = GpuTexture(ctx, t, half_mips=True)
+    assert g.mips.format == SUFFIX[nc] + "16float"
+    chain = T.mip_chain(t.linear(), half=True)
+    m = np.abs(chain[0]).max()
+    for k in range(1, g.levels):
+        got = g.read_level(k)
+        np.testing.assert_array_equal(got, got.astype(np.float16))
+        assert np.abs(got - chain[k]).max() <= k * (2.0 ** -10 + 12 * 2.0 ** -23) * m, k
+
+
+@pytest.mark.gpu
+def test_f16_mip_levels_round_to_nearest_even(ctx):
+    """The shader rounds (cs_mipmap.wgsl round_f16): lavapipe's own f32 -> f16 store truncates."""
+    s = 2.0 ** -10                       # the f16 spacing in [1, 2)
+    pairs = [1 + 0.75 * s, 1 + 1.5 * s, 1 + 0.5 * s, 2.0 ** -20 + 2.0 ** -26]
+    img = np.repeat(np.array(pairs, np.float32), 2).reshape(1, 8, 1)       # level 1: the four values
+    g = GpuTexture(ctx, img, half_mips=True)
+    got = g.read_level(1)[0, :, 0]
+    want = [1 + s, 1 + 2 * s, 1.0, 2.0 ** -20]
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(T.round_f16(pairs), want)

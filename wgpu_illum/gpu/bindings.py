@@ -91,13 +91,13 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 7, "out_vertices", "storage_rw", "array<f32>", note="p (3), n (3), uv (2)"),
     ),
     # one mip level from the previous one: the destination has the image's channels (grey: MIP_R,
-    # grey + alpha: MIP_RG, else RGBA); the source is level 0 (codes through map_lut with TEX_LUT)
-    # or a mip level
+    # grey + alpha: MIP_RG, else RGBA), float32 or f16 (MIP_F16); the source is level 0 (codes
+    # through map_lut with TEX_LUT) or a mip level
     "mipmap": (
         _b(0, 0, "src", "texture", "texture_2d<f32>"),
-        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<r32float, write>", ("MIP_R",)),
-        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<rg32float, write>", ("MIP_RG",)),
-        _b(0, 1, "dst", "storage_texture", "texture_storage_2d<rgba32float, write>", ("!MIP_R", "!MIP_RG")),
+        *(_b(0, 1, "dst", "storage_texture", f"texture_storage_2d<{c}{bits}float, write>", when + (f16,))
+          for c, when in (("r", ("MIP_R",)), ("rg", ("MIP_RG",)), ("rgba", ("!MIP_R", "!MIP_RG")))
+          for bits, f16 in (("32", "!MIP_F16"), ("16", "MIP_F16"))),
         _b(0, 2, "map_lut", "storage", "array<f32>", ("TEX_LUT",)),
     ),
     "equirect": (

@@ -57,8 +57,10 @@ class Context:
             raise NoAdapterError(INSTALL_HINT)
         self.adapter = adapter
         # texture-format16bit-norm: 16-bit images stay 16-bit codes on the GPU (r16unorm...;
-        # gpu/textures.py), else their codes are held as float32
-        features = [f for f in ("timestamp-query", "texture-format16bit-norm") if f in adapter.features]
+        # gpu/textures.py), else their codes are held as float32; texture-adapter-specific-format-
+        # features: r16float and rg16float storage (the f16 mip levels of large grey textures)
+        features = [f for f in ("timestamp-query", "texture-format16bit-norm", "texture-adapter-specific-format-features")
+                    if f in adapter.features]
         # every inter-stage variable the adapter has (WebGPU's default is 16): the Phong pass hands
         # its lights to the fragment stage as flat varyings where they fit (gpu/pipelines.py: FLAT_LIGHTS)
         limits = {k: v for k, v in adapter.limits.items() if k == "max-inter-stage-shader-variables"}

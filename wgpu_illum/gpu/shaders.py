@@ -52,7 +52,7 @@ FEATURES = frozenset({
     "NEEDS_NORMALS", "NEEDS_INDICES", "SPLIT_TERMS",
     # maps: base-colour texture (its uvs, filter, k_a modulation), bump, light and environment maps
     "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR", "TEX_LUT",
-    "MIP_R", "MIP_RG",
+    "MIP_R", "MIP_RG", "MIP_F16",
     "TEX_MODULATE_KA", "HAS_BUMP", "BUMP_NORMAL_MAP", "HAS_LIGHTMAP", "HAS_ENV",
 })
 

@@ -5,25 +5,27 @@ as r8unorm.. / r16unorm.. (the shader maps each code through the file's table, a
 wgsl/textures.wgsl texel_value), half as r16float.., float as r32float..; with the file's channel
 count, except RGB, which becomes RGBA (no 3-channel formats).  Its texel format word (``fmt``,
 core/constants.py TEXEL_*) tells the shader how to decode and expand it.  Mip levels 1.. are a
-second texture of linear float32 with the image's channels (r32float for grey), level k+1 made
-from level k by ``cs_downsample`` (wgsl/cs_mipmap.wgsl), level 1 from level 0's decoded values.
-They stay float32 (not f16): float32 levels keep every trilinear render bit-identical to the
-float32 chain before, and for the 4096^2 and 8192^2 grey textures of issue 13 row 7 they fit its
-bound (measured: tests/maps/test_image_limits.py).  Once level 0 is on the GPU the CPU copy is
-released (Texels.release; decoded again from the file if the twin asks), before the mip levels are
-built.  Decoding image files is :mod:`wgpu_illum.images.read`'s.
+second texture with the image's channels (r32float for grey), level k+1 made from level k by
+``cs_downsample`` (wgsl/cs_mipmap.wgsl), level 1 from level 0's decoded values.  They are float32
+up to 64 MiB of levels and f16 (rounded to nearest even by the shader) beyond
+(core/texels.py mip_half): float32 keeps every small texture's trilinear lookups bit-identical to
+the float32 chain before (trilinear is the default filter), f16 halves a large texture's largest
+allocation (an 8192^2 grey PNG's render: 347 MiB peak with float32 levels, 307 MiB with f16;
+tests/maps/test_image_limits.py).  Once level 0 is on the GPU the CPU copy is released
+(Texels.release; decoded again from the file if the twin asks), before the mip levels are built.
+Decoding image files is :mod:`wgpu_illum.images.read`'s.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from wgpu_illum.core.texels import level_size, mip_count
+from wgpu_illum.core.texels import gpu_channels, level_size, mip_count, mip_half
 from wgpu_illum.core.constants import (TEXEL_CHANNELS, TEXEL_CODES16, TEXEL_CODES_FLOAT, TEXEL_LUT, WORKGROUP_SIZE_2D,
                                        workgroups)
 from wgpu_illum.core.enums import FILTERS, WRAP_MODES
 from wgpu_illum.gpu import bindings
-from wgpu_illum.images.read import Texels, gpu_channels
+from wgpu_illum.images.read import Texels
 
 
 # Level 0 is uploaded in bands of rows of at most this many bytes (as stored on the GPU), each
@@ -52,11 +54,11 @@ def level0_format(dtype, nc: int, norm16: bool) -> tuple[str, int, object]:
 
 
 class GpuTexture:
-    """Level 0 at the stored precision, its code table and its float32 mip levels 1.. (built on
-    the GPU), from an image as stored (images.read.Texels: ``data`` (h, w, nc), ``lut``, ``rows``)
+    """Level 0 at the stored precision, its code table and its mip levels 1.. (built on the GPU;
+    float32, or f16 for a large texture or with ``half_mips``), from an image as stored (images.read.Texels: ``data`` (h, w, nc), ``lut``, ``rows``)
     or from linear float32 (h, w, nc) texels.  ``fmt``: the texel format word the shaders take."""
 
-    def __init__(self, ctx, image, mipmaps: bool = True, label: str = "texture"):
+    def __init__(self, ctx, image, mipmaps: bool = True, label: str = "texture", half_mips: bool | None = None):
         T = ctx.wgpu.TextureUsage
         self.ctx = ctx
         if not hasattr(image, "rows"):
@@ -81,10 +83,16 @@ class GpuTexture:
         if hasattr(self.image, "release"):
             self.image.release()             # the GPU holds level 0 now; decoded again on request
         self.mips = None
+        g = gpu_channels(nc)
+        # f16 mip levels for a large texture (core/texels.py mip_half; ``half_mips`` overrides);
+        # r16float / rg16float storage needs the adapter's own format features, else rgba16float
+        self.half_mips = mip_half(w, h, g) if half_mips is None else bool(half_mips)
+        narrow = not self.half_mips or "texture-adapter-specific-format-features" in ctx.features
+        self.mip_channels = g if narrow else 4
         if self.levels > 1:
-            g = gpu_channels(nc)
             mw, mh = level_size(w, h, 1)
-            self.mips = ctx.device.create_texture(size=(mw, mh, 1), format=f"{_SUFFIX[g]}32float",
+            self.mips = ctx.device.create_texture(size=(mw, mh, 1),
+                                                  format=f"{_SUFFIX[self.mip_channels]}{16 if self.half_mips else 32}float",
                                                   mip_level_count=self.levels - 1,
                                                   usage=T.TEXTURE_BINDING | T.STORAGE_BINDING | T.COPY_SRC,
                                                   label=f"{label} (mip levels)")
@@ -129,13 +137,14 @@ class GpuTexture:
         ctx = self.ctx
         enc = ctx.device.create_command_encoder(label="mipmaps")
         w, h = self.size
-        mip = _MIP_FEATURE[gpu_channels(self.channels)]
+        mip = _MIP_FEATURE[self.mip_channels]
         for k in range(1, self.levels):
             if k == 1:
                 src, src_fmt = self.view, self.fmt
             else:
                 src, src_fmt = self.mips.create_view(base_mip_level=k - 2, mip_level_count=1), self.fmt & TEXEL_CHANNELS
-            feats = tuple(f for f in (mip, "TEX_LUT" if src_fmt & TEXEL_LUT else None) if f)
+            feats = tuple(f for f in (mip, "MIP_F16" if self.half_mips else None,
+                                      "TEX_LUT" if src_fmt & TEXEL_LUT else None) if f)
             module, _ = ctx.shader("cs_mipmap.wgsl", feats)
             pipeline = ctx.pipeline(("cs_downsample", feats, src_fmt), lambda: ctx.device.create_compute_pipeline(
                 layout="auto", compute={"module": module, "entry_point": "cs_downsample",
@@ -155,8 +164,8 @@ class GpuTexture:
         """Level k read back from the GPU as float32 RGBA, as the shaders see it (level 0's codes
         through the table, grey expanded)."""
         w, h = level_size(*self.size, k)
-        g = gpu_channels(self.channels)
-        dtype = np.dtype(self._upload_dtype if k == 0 else np.float32)
+        g = gpu_channels(self.channels) if k == 0 else self.mip_channels
+        dtype = np.dtype(self._upload_dtype if k == 0 else np.float16 if self.half_mips else np.float32)
         texture = self.texture if k == 0 else self.mips
         bpr = (dtype.itemsize * g * w + 255) // 256 * 256
         raw = self.ctx.queue.read_texture({"texture": texture, "mip_level": max(0, k - 1), "origin": (0, 0, 0)},

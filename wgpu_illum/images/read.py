@@ -21,6 +21,7 @@ import numpy as np
 
 from wgpu_illum.core.enums import COLORSPACES
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.texels import gpu_channels, mip_bytes, mip_half
 from wgpu_illum.images.codec import c_stderr_captured, check_regular_file
 from wgpu_illum.images.color import srgb_to_linear
 
@@ -28,9 +29,9 @@ LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
 
 # The memory one image may take, every copy counted (decode_bytes), in MiB; the environment
 # variable overrides it.  2048 admits an 8192x8192 RGBA8 texture (256 MiB of codes on the CPU until
-# the upload, 256 MiB of level 0 and 341 MiB of float32 mip levels on the GPU, which on lavapipe is
-# host memory: 853 MiB) and a 4096 cube from an equirectangular image (1536 MiB); a 16384x16384
-# RGBA8 PNG (3413 MiB) is refused from its header, a 16384x16384 grey one (853 MiB) is not.
+# the upload, 256 MiB of level 0 and 171 MiB of f16 mip levels on the GPU, which on lavapipe is host
+# memory: 683 MiB) and a 4096 cube from an equirectangular image (1536 MiB); a 16384x16384 RGBA8
+# PNG (2731 MiB) is refused from its header, a 16384x16384 grey one (683 MiB) is not.
 IMAGE_BUDGET_ENV = "WGPU_ILLUM_IMAGE_BUDGET_MIB"
 IMAGE_BUDGET_MIB = 2048
 # GPU bytes per level-0 texel of a map uploaded from float32 RGBA (load_image's arrays): rgba32float
@@ -68,24 +69,16 @@ def image_budget() -> tuple[int, str]:
     return int(mib * (1 << 20)), IMAGE_BUDGET_ENV
 
 
-def gpu_channels(nc: int) -> int:
-    """The channels a texture of nc stored channels has on the GPU (no 3-channel formats: RGB
-    becomes RGBA)."""
-    return 4 if nc == 3 else nc
-
-
 def decode_bytes(w: int, h: int, nc: int, itemsize: int, compact: bool, extra: int = 0) -> int:
     """The memory an image takes, every stage that holds a copy: OpenImageIO's read (nc channels
     as stored: the Texels themselves); kept compact (a base texture, gpu/textures.py), level 0 on
-    the GPU at the stored precision and the float32 mip levels 1.. (1/3 of level 0's texels, an
-    upper bound), else the linear float32 RGBA copy (load_image) and its rgba32float texture with
-    a full mip chain; plus ``extra`` (an environment's cube)."""
+    the GPU at the stored precision and the mip levels 1.. (float32, or f16 for large textures:
+    core/texels.py mip_half), else the linear float32 RGBA copy (load_image) and its rgba32float
+    texture with a full mip chain; plus ``extra`` (an environment's cube)."""
     if compact:
         g = gpu_channels(nc)
-        per = nc * itemsize + g * itemsize + 4 * g / 3
-    else:
-        per = nc * itemsize + 16 + GPU_BYTES_PER_TEXEL
-    return int(w * h * per) + extra
+        return w * h * (nc + g) * itemsize + mip_bytes(w, h, g, 2 if mip_half(w, h, g) else 4) + extra
+    return int(w * h * (nc * itemsize + 16 + GPU_BYTES_PER_TEXEL)) + extra
 
 
 class Texels:

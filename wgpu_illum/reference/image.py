@@ -36,6 +36,7 @@ import numpy as np
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
 from wgpu_illum.core.constants import LOD_RHO_MIN
+from wgpu_illum.core.texels import gpu_channels, mip_half
 
 EPS = B.EPS
 INTERP_EPS = 2 * 9.5       # (3 + 4 + 2.5) eps, for the varying and for the barycentrics (see above)
@@ -351,9 +352,11 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
     tex = obj.texture
     key = ("chain",) + tuple(tex.key)
     chain = _CHAINS.get(key)
+    h, w = tex.image.shape[:2]
+    # f16 mip levels for a large texture (core/texels.py mip_half), as the GPU builds them
+    half = mip_half(w, h, gpu_channels(tex.image.shape[2] if len(tex.image.shape) == 3 else 4))
     if chain is None:
-        chain = _CHAINS[key] = mip_chain(tex.image.astype(np.float64))
-    h, w = chain[0].shape[:2]
+        chain = _CHAINS[key] = mip_chain(tex.image.astype(np.float64), half)
     wrap = tex.wrap
     uv, pobj = _uv_of(obj, fid, bary)
     # uv's error: interpolation of the mesh uvs (or of position and normal for intermediate
@@ -407,6 +410,11 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
         for l in probes:
             dt = np.maximum(dt, np.abs(look(uv, l)[:, :3] - t).max(-1))
     dt += 8 * EPS * np.abs(chain[0]).max() + 1e-30
+    if half and tex.filter == "trilinear":
+        # the GPU's level k and the twin's are each rounded to the nearest f16 (2^-11 of the
+        # value each) from values a box filter (a convex combination) keeps as close as the level
+        # below: k 2^-10 of the largest texel, at most the last level's
+        dt += (len(chain) - 1) * 2.0 ** -10 * np.abs(chain[0]).max()
     return t, dt
 
 

@@ -41,13 +41,20 @@ def downsample(src: np.ndarray, dw: int, dh: int) -> np.ndarray:
     return np.einsum("yj,jxc->yxc", wy, np.einsum("jic,xi->jxc", src, wx, optimize=True), optimize=True) / (sw * sh)
 
 
-def mip_chain(level0: np.ndarray) -> list[np.ndarray]:
-    """All levels, each from the previous (as the GPU builds them)."""
+def round_f16(x):
+    """Twin of ``round_f16`` (wgsl/cs_mipmap.wgsl): to the nearest f16 value, ties to even."""
+    return np.asarray(x, np.float64).astype(np.float16).astype(np.float64)
+
+
+def mip_chain(level0: np.ndarray, half: bool = False) -> list[np.ndarray]:
+    """All levels, each from the previous (as the GPU builds them); with ``half`` (core/texels.py
+    mip_half: a large texture) each level 1.. rounded to f16 as the GPU stores it."""
     h, w = level0.shape[:2]
     levels = [np.asarray(level0, np.float64)]
     for k in range(1, mip_count(w, h)):
         dw, dh = level_size(w, h, k)
-        levels.append(downsample(levels[-1], dw, dh))
+        d = downsample(levels[-1], dw, dh)
+        levels.append(round_f16(d) if half else d)
     return levels
 
 
