@@ -249,9 +249,9 @@ def test_peak_memory_of_a_4096_texture(tmp_path):
 @pytest.mark.gpu
 @pytest.mark.slow
 def test_peak_memory_of_an_8192_texture(tmp_path):
-    """Measured: 1838 MiB before; now 307 MiB (bound 396): 64 MiB of level 0, 43 MiB of r16float
-    mip levels (347 MiB with r32float ones), the upload's staging bands (4 MiB each), the codes
-    released before the mip levels are built."""
+    """Measured: 1838 MiB before; now 297 MiB (bound 396): 64 MiB of level 0, 43 MiB of r16float
+    mip levels (347 MiB with r32float ones), the upload's staging bands (4 MiB each); the codes
+    are read from the file again for the upload, band by band, not held (307 MiB held)."""
     assert _peak_mib(tmp_path, 8192) < _bound_mib(8192)
 
 

@@ -140,3 +140,28 @@ def test_f16_mip_levels_round_to_nearest_even(ctx):
     want = [1 + s, 1 + 2 * s, 1.0, 2.0 ** -20]
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(T.round_f16(pairs), want)
+
+
+@pytest.mark.gpu
+def test_a_large_texture_is_streamed_from_the_file_to_the_gpu(ctx, tmp_path, monkeypatch):
+    """A base texture of 16 MiB or more (16 KiB here, and read bands of 2 KiB) is released once
+    checked (its largest colour kept) and its upload reads the file again band by band: the
+    texels never exist whole on the CPU and on the GPU at once (a 16384^2 grey PNG's render: 684
+    MiB peak with the copy held, 626 without)."""
+    import OpenImageIO as oiio
+    monkeypatch.setattr(R, "_STREAM_MIN_BYTES", 16 << 10)
+    monkeypatch.setattr(R, "_READ_BAND_BYTES", 2 << 10)
+    n = 64
+    j, i = np.mgrid[0:n, 0:n]
+    codes = np.stack([(i + j) % 256, (3 * i) % 256, (5 * j) % 256, (i * j) % 256], -1).astype(np.uint8)
+    out = oiio.ImageOutput.create(str(tmp_path / "big.png"))
+    out.open(str(tmp_path / "big.png"), oiio.ImageSpec(n, n, 4, "uint8"))
+    out.write_image(codes)
+    out.close()
+    t = R.decode_image(tmp_path / "big.png")
+    assert t.released and t.nbytes == 16 << 10
+    assert t.colour_max == float(R.code_table("uint8", True)[0][255])
+    g = GpuTexture(ctx, t)
+    assert t.released                                  # the upload did not decode it whole
+    np.testing.assert_array_equal(g.read_level(0), t.linear())       # (t.linear() decodes it again)
+    assert not R.decode_image(tmp_path / "big.png", keep=True).released

@@ -12,8 +12,9 @@ up to 64 MiB of levels and f16 (rounded to nearest even by the shader) beyond
 the float32 chain before (trilinear is the default filter), f16 halves a large texture's largest
 allocation (an 8192^2 grey PNG's render: 347 MiB peak with float32 levels, 307 MiB with f16;
 tests/maps/test_image_limits.py).  Once level 0 is on the GPU the CPU copy is released
-(Texels.release; decoded again from the file if the twin asks), before the mip levels are built.
-Decoding image files is :mod:`wgpu_illum.images.read`'s.
+(Texels.release; decoded again from the file if the twin asks), before the mip levels are built;
+a large one (images/read.py _STREAM_MIN_BYTES) is not held at all: its upload reads the file again
+band by band (Texels.bands).  Decoding image files is :mod:`wgpu_illum.images.read`'s.
 """
 
 from __future__ import annotations
@@ -109,18 +110,17 @@ class GpuTexture:
         g = gpu_channels(nc)
         isz = np.dtype(self._upload_dtype).itemsize
         band = max(1, UPLOAD_BAND_BYTES // (g * isz * w))
-        for y in range(0, h, band):
-            rows = self._stored_rows(y, min(h, y + band), g)
+        for y, stored in self.image.bands(band):
+            rows = self._stored_rows(stored, g)
             ctx.queue.write_texture({"texture": self.texture, "mip_level": 0, "origin": (0, y, 0)}, rows,
                                     {"offset": 0, "bytes_per_row": g * isz * w, "rows_per_image": rows.shape[0]},
                                     (w, rows.shape[0], 1))
-            if h > band:
+            if h > rows.shape[0]:
                 ctx.queue.submit([])         # the queue's staging copy of this band is released
 
-    def _stored_rows(self, y0: int, y1: int, g: int) -> np.ndarray:
-        """Rows [y0, y1) as level 0 holds them: g channels (RGB padded with a full alpha) of the
-        uploaded dtype."""
-        d = self.image.data[y0:y1]
+    def _stored_rows(self, d: np.ndarray, g: int) -> np.ndarray:
+        """Stored texels (n, w, nc) as level 0 holds them: g channels (RGB padded with a full
+        alpha) of the uploaded dtype."""
         if d.shape[2] != g:
             one = np.iinfo(d.dtype).max if d.dtype.kind == "u" else 1
             pad = np.full(d.shape[:2] + (g,), one, d.dtype)

@@ -53,6 +53,11 @@ TEXEL_WHAT = {"texture": "base texture", "lightmap": "light map", "env": "enviro
 _STORED = {"uint8": np.uint8, "uint16": np.uint16, "half": np.float16}
 _BAND_BYTES = 16 << 20            # float64 rows decoded at a time for an sRGB float image
 _READ_BAND_BYTES = 2 << 20        # texels read from the file at a time
+# A base texture of at least this many bytes is not held between the checks and the upload: the
+# GPU upload reads the file again, band by band (Texels.bands), so that its texels never exist
+# whole on the CPU and on the GPU (host memory on lavapipe, where wgpu also clears the whole of
+# level 0 at its first band's write) at once.
+_STREAM_MIN_BYTES = 16 << 20
 
 
 def image_budget() -> tuple[int, str]:
@@ -87,10 +92,11 @@ class Texels:
     colour and alpha.  With ``reload`` (a function that decodes the file again), :meth:`release`
     frees the data once the GPU holds it; the next read of ``data`` decodes it again."""
 
-    def __init__(self, data: np.ndarray, lut: np.ndarray | None = None, reload=None):
+    def __init__(self, data: np.ndarray, lut: np.ndarray | None = None, reload=None, stream=None):
         self._data = data
         self.lut = lut
         self._reload = reload
+        self._stream = stream            # () -> (y0, rows) bands read from the file again
         self.shape = data.shape
         self.dtype = data.dtype
 
@@ -116,6 +122,24 @@ class Texels:
         """Drop the CPU copy (when it can be decoded again)."""
         if self._reload is not None:
             self._data = None
+
+    def bands(self, rows: int):
+        """(y0, texels (n, w, nc) as stored) in bands of about ``rows`` rows: of ``data`` where it
+        is held, else read from the file again band by band (never whole)."""
+        if self._data is None and self._stream is not None:
+            yield from self._stream()
+            return
+        d = self.data
+        for y in range(0, d.shape[0], rows):
+            yield y, d[y:y + rows]
+
+    @property
+    def colour_max(self) -> float:
+        """The largest linear colour value (grey or R, G, B), computed once."""
+        if getattr(self, "_colour_max", None) is None:
+            top = self.colour_codes().max()
+            self._colour_max = float(top if self.lut is None else self.lut[0][int(top)])
+        return self._colour_max
 
     def colour_codes(self) -> np.ndarray:
         """The colour channels of ``data`` (grey or RGB; no alpha)."""
@@ -186,24 +210,49 @@ def _read_texels(oiio, inp, spec, fmt: str, p: Path, src, field) -> np.ndarray:
     array (a whole-image read holds OpenImageIO's buffer and the array at once: 2x, measured on an
     8192^2 PNG); a tiled one whole."""
     w, h, nc = spec.width, spec.height, spec.nchannels
-
-    def failed():
-        err = inp.geterror() or oiio.geterror()
-        return InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
     if spec.tile_width:
         data = inp.read_image(0, 0, 0, nc, fmt)
         if data is None:
-            raise failed()
+            raise _read_failed(oiio, inp, p, src, field)
         return np.asarray(data).reshape(h, w, nc)
-    dtype = np.dtype(_STORED.get(fmt, np.float32))
-    out = np.empty((h, w, nc), dtype)
-    band = max(1, _READ_BAND_BYTES // (w * nc * dtype.itemsize))
-    for y in range(0, h, band):
-        rows = inp.read_scanlines(0, 0, y, min(h, y + band), 0, 0, nc, fmt)
-        if rows is None:
-            raise failed()
-        out[y:y + band] = np.asarray(rows).reshape(-1, w, nc)
+    out = np.empty((h, w, nc), _STORED.get(fmt, np.float32))
+    for y, rows in _scanline_bands(oiio, inp, spec, fmt, p, src, field):
+        out[y:y + len(rows)] = rows
     return out
+
+
+def _read_failed(oiio, inp, p: Path, src, field) -> InputError:
+    err = inp.geterror() or oiio.geterror()
+    return InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
+
+
+def _scanline_bands(oiio, inp, spec, fmt: str, p: Path, src, field):
+    """(y0, rows (n, w, nc) as stored) of a scanline file, in bands of _READ_BAND_BYTES."""
+    w, h, nc = spec.width, spec.height, spec.nchannels
+    band = max(1, _READ_BAND_BYTES // (w * nc * np.dtype(_STORED.get(fmt, np.float32)).itemsize))
+    for y in range(0, h, band):
+        with c_stderr_captured():
+            rows = inp.read_scanlines(0, 0, y, min(h, y + band), 0, 0, nc, fmt)
+        if rows is None:
+            raise _read_failed(oiio, inp, p, src, field)
+        yield y, np.asarray(rows).reshape(-1, w, nc)
+
+
+def _streamed(path: Path, fmt: str, srgb: bool, src, field):
+    """The texels of a scanline file as _scanline_bands gives them, read again (sRGB float
+    colour decoded band by band): Texels.bands of a released image."""
+    import OpenImageIO as oiio
+    cfg = oiio.ImageSpec()
+    cfg.attribute("oiio:UnassociatedAlpha", 1)
+    with c_stderr_captured():
+        inp = oiio.ImageInput.open(str(path), cfg)
+    if inp is None:
+        raise InputError(src, field, f"cannot read image {path}: {oiio.geterror().splitlines()[0] or 'unknown format'}")
+    try:
+        for y, rows in _scanline_bands(oiio, inp, inp.spec(), fmt, path, src, field):
+            yield y, (_srgb_decoded(rows) if srgb and fmt not in ("uint8", "uint16") else rows)
+    finally:
+        inp.close()
 
 
 _TABLES: dict = {}
@@ -253,11 +302,13 @@ def _num(x: float) -> str:
 
 
 def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384,
-                 kind: str = "texture", compact: bool = True, extra_bytes: int = 0) -> Texels:
+                 kind: str = "texture", compact: bool = True, extra_bytes: int = 0, keep: bool = False) -> Texels:
     """The image as stored (:class:`Texels`).  InputError (naming ``source`` and ``field``) for a
     missing, unreadable, truncated or oversized file, an unsupported channel count, more memory
     than the budget (``compact``: no float copy is made; ``extra_bytes``: what a derived texture
-    adds), NaN or Inf texels, or texels outside TEXEL_RANGES[kind]."""
+    adds), NaN or Inf texels, or texels outside TEXEL_RANGES[kind].  A compact scanline image of
+    _STREAM_MIN_BYTES or more is released once checked (its largest colour kept), unless ``keep``:
+    its upload reads the file again band by band, ``data`` decodes it again whole."""
     import OpenImageIO as oiio
     p = Path(path)
     src = source or str(p)
@@ -274,15 +325,19 @@ def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max
         srgb = colorspace == "srgb"
     def reload():
         return decode_image(path, colorspace, source=source, field=field, max_size=max_size, kind=kind,
-                            compact=compact, extra_bytes=extra_bytes).data
+                            compact=compact, extra_bytes=extra_bytes, keep=True).data
+    stream = None if spec.tile_width else (lambda: _streamed(p, fmt, srgb, src, field))
     if fmt in ("uint8", "uint16"):
-        tex = Texels(data, code_table(fmt, srgb), reload)
+        tex = Texels(data, code_table(fmt, srgb), reload, stream)
     else:
         if not (np.isfinite(data.min()) and np.isfinite(data.max())):     # (min and max propagate NaN)
             raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")
-        tex = Texels(_srgb_decoded(data) if srgb else data, None, reload)
+        tex = Texels(_srgb_decoded(data) if srgb else data, None, reload, stream)
     del data
     _check_range(tex, kind, p.name, src, field)
+    if compact and not keep and stream is not None and tex.nbytes >= _STREAM_MIN_BYTES:
+        tex.colour_max                   # (kept: the plan checks it every frame)
+        tex.release()
     return tex
 
 

@@ -107,9 +107,8 @@ class AssetCache:
         took ~100 ms."""
         k = ("largest colour",) + tuple(key)
         if k not in self._items:
-            if hasattr(image, "colour_codes"):          # Texels: grey or RGB, as stored
-                top = image.colour_codes().max()
-                self._items[k] = float(top if image.lut is None else image.lut[0][int(top)])
+            if hasattr(image, "colour_max"):            # Texels: kept with them (when released too)
+                self._items[k] = image.colour_max
             else:
                 self._items[k] = float(np.asarray(image)[..., :3].max())
         return self._items[k]
