@@ -16,6 +16,8 @@ struct DisplaceParams {
     _pad: u32,
 }
 
+override HEIGHT_FORMAT: u32 = TEXEL_LINEAR_RGBA;   // the height map's texel format word (core/constants.py TEXEL_*)
+
 #include "bindings/displace.wgsl"
 
 
@@ -100,10 +102,10 @@ fn cs_displace(@builtin(global_invocation_id) gid: vec3u) {
                    wa * a.pu + wb * b.pu + wd * d.pu, wa * a.pv + wb * b.pv + wd * d.pv);
     }
     let wrap = vec2u(WRAP_REPEAT, WRAP_REPEAT);
-    let h = sample_bilinear(height, TEXEL_LINEAR_RGBA, 0, c.uv, wrap).x;
+    let h = sample_bilinear(height, HEIGHT_FORMAT, 0, c.uv, wrap).x;
     let nn = safe_normalize(c.n);
     let p = c.p + (params.scale * h) * nn;
-    let grad = height_gradient(height, TEXEL_LINEAR_RGBA, c.uv);
+    let grad = height_gradient(height, HEIGHT_FORMAT, c.uv);
     let normal = bump_normal(c.n, c.pu, c.pv, grad, params.scale);
     let o = 8u * v;
     out_vertices[o] = p.x;

@@ -50,7 +50,7 @@ fn fetch_uv2(i: u32) -> vec2f {
 // Light map (fragment): "multiply" I x intensity L, "add" I + intensity k_d L.
 // Bilinear on level 0, clamped; the map was dilated around its charts on the CPU.
 fn apply_lightmap(color: vec3f, base: vec3f, uv2: vec2f) -> vec3f {
-    let l = sample_bilinear(lightmap_texture, TEXEL_LINEAR_RGBA, 0, uv2, vec2u(WRAP_CLAMP, WRAP_CLAMP)).rgb * object.lightmap_intensity;
+    let l = sample_bilinear(lightmap_texture, object.lightmap_format, 0, uv2, vec2u(WRAP_CLAMP, WRAP_CLAMP)).rgb * object.lightmap_intensity;
     if object.lightmap_mode == LIGHTMAP_MULTIPLY {
         return color * l;
     }

@@ -121,10 +121,10 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     load_flat_varyings(in);
 #if HAS_BUMP
 #if BUMP_NORMAL_MAP
-    let rgb = sample_bilinear(bump_texture, TEXEL_LINEAR_RGBA, 0, in.bump_uv, vec2u(WRAP_REPEAT, WRAP_REPEAT)).rgb;
+    let rgb = sample_bilinear(bump_texture, object.bump_format, 0, in.bump_uv, vec2u(WRAP_REPEAT, WRAP_REPEAT)).rgb;
     let shading_normal = normal_map_normal(in.normal, in.pu, in.pv, rgb, object.bump_scale);
 #else
-    let grad = height_gradient(bump_texture, TEXEL_LINEAR_RGBA, in.bump_uv);
+    let grad = height_gradient(bump_texture, object.bump_format, in.bump_uv);
     let shading_normal = bump_normal(in.normal, in.pu, in.pv, grad, object.bump_scale);
 #endif
     let geometry = make_geometry(frame.viewer, in.position, shading_normal);

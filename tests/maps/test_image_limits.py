@@ -153,7 +153,7 @@ def test_heights_may_be_negative(tmp_path):
     img = np.full((4, 8, 1), -0.5, np.float32)
     _write(tmp_path / "h.exr", img, "float")
     plan = _plan(tmp_path, '[materials.m.bump]\npath = "h.exr"')
-    assert plan.objects[0].bump.image.min() == -0.5
+    assert plan.objects[0].bump.image.data.min() == -0.5 and plan.objects[0].bump.image.data.shape == (4, 8, 1)
 
 
 def test_texture_ranges_follow_the_scene_caps():
@@ -276,7 +276,7 @@ def test_maps_that_multiply_the_lit_colour_are_bounded_together(tmp_path, materi
 def test_a_light_map_that_adds_is_not_a_factor(tmp_path):
     _write(tmp_path / "l.exr", np.full((4, 8, 3), 5e5, np.float32), "float")
     plan = _plan(tmp_path, '[materials.m.lightmap]\npath = "l.exr"\nmode = "add"\nintensity = 2.0')
-    assert plan.objects[0].lightmap.image.max() == 5e5
+    assert plan.objects[0].lightmap.image.data.max() == 5e5
 
 
 @pytest.mark.gpu

@@ -54,8 +54,8 @@ def displace_mesh(ctx: Context, obj: ObjectPlan) -> MeshData:
     bufs["indices"] = ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE)
     out = ctx.buffer(size=32 * nf * per, usage=S.STORAGE | S.COPY_SRC)
     module, _ = ctx.shader("cs_displace.wgsl", ())
-    pipe = ctx.pipeline(("cs_displace",), lambda: ctx.device.create_compute_pipeline(
-        layout="auto", compute={"module": module, "entry_point": "cs_displace"}))
+    pipe = ctx.pipeline(("cs_displace", tex.fmt), lambda: ctx.device.create_compute_pipeline(
+        layout="auto", compute={"module": module, "entry_point": "cs_displace", "constants": {"HEIGHT_FORMAT": tex.fmt}}))
     entries = bindings.entries("cs_displace.wgsl", 0, (), {**bufs, "height": tex.view, "out_vertices": out})
     bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=entries)
     groups = workgroups(nf * per)

@@ -103,10 +103,13 @@ class GpuResources:
                                     if not (k[1][0] == "object" and k[1][1] == obj.index)}
             slot["colors"] = self.ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
             slot["colors_n"] = n
-        record = obj.record
-        if obj.texture is not None:      # the texel format word is the uploaded texture's
-            record = record.copy()
+        record = obj.record.copy()       # the maps' texel format words are the uploaded textures'
+        if obj.texture is not None:
             record["tex_format"] = self.texture(obj).fmt
+        if obj.bump is not None:
+            record["bump_format"] = self.bump(obj).fmt
+        if obj.lightmap is not None:
+            record["lightmap_format"] = self.lightmap(obj).fmt
         self.ctx.queue.write_buffer(slot["uniform"], 0, record.tobytes())
         return slot
 

@@ -79,7 +79,8 @@ def decode_bytes(w: int, h: int, nc: int, itemsize: int, compact: bool, extra: i
     as stored: the Texels themselves); kept compact (a base texture, gpu/textures.py), level 0 on
     the GPU at the stored precision and the mip levels 1.. (float32, or f16 for large textures:
     core/texels.py mip_half), else the linear float32 RGBA copy (load_image) and its rgba32float
-    texture with a full mip chain; plus ``extra`` (an environment's cube)."""
+    texture with a full mip chain (an upper bound for light, bump and displacement maps: they keep
+    the file's channels, plan/assets.py); plus ``extra`` (an environment's cube)."""
     if compact:
         g = gpu_channels(nc)
         return w * h * (nc + g) * itemsize + mip_bytes(w, h, g, 2 if mip_half(w, h, g) else 4) + extra
@@ -157,6 +158,19 @@ class Texels:
             out[..., 3] = a if self.lut is None else self.lut[1][a]
         else:
             out[..., 3] = 1.0
+        return out
+
+    def values(self) -> np.ndarray:
+        """The whole image as linear float32 with its own channels (codes through the table: the
+        colour entries for grey and R, G, B, the alpha ones for alpha)."""
+        d = self.data
+        if self.lut is None:
+            return d.astype(np.float32)
+        nc = d.shape[2]
+        alpha = {2: 1, 4: 3}.get(nc)
+        out = np.empty(d.shape, np.float32)
+        for c in range(nc):
+            out[..., c] = self.lut[1 if c == alpha else 0][d[..., c]]
         return out
 
     def linear(self) -> np.ndarray:

@@ -54,10 +54,11 @@ class AssetCache:
 
     def image(self, scene: Scene, field: str, t):
         """(key, texels) of a map's image, loaded once per file, mtime and colour space.  A base
-        texture (scene.model.Texture) stays as stored (images.read.Texels: the GPU upload decodes
-        it band by band); light maps, bump and displacement maps are linear float32 RGBA, as their
-        consumers (dilation, the twins) read them.  Texel ranges by map kind: images.read.TEXEL_RANGES."""
-        from wgpu_illum.images.read import decode_image
+        texture (scene.model.Texture) stays as stored (images.read.Texels: codes and their table,
+        the GPU decodes them); light maps, bump and displacement maps are Texels of linear float32
+        with the file's channels (dilation reads the values; the twins read ``astype``, RGBA).
+        Texel ranges by map kind: images.read.TEXEL_RANGES."""
+        from wgpu_illum.images.read import Texels, decode_image
         from wgpu_illum.scene.model import BumpMap, Displacement, LightMap, Texture
         path = scene.resolve_path(t.path, field=field)
         key = ("image", str(path), _stamp(path), t.colorspace)
@@ -66,7 +67,7 @@ class AssetCache:
                 else "texture"
             tex = decode_image(path, t.colorspace, source=scene.source or "<scene>", field=field, kind=kind,
                                compact=isinstance(t, Texture))
-            self._items[key] = tex if isinstance(t, Texture) else tex.linear()
+            self._items[key] = tex if isinstance(t, Texture) else Texels(tex.values())
         return key, self._items[key]
 
     def cube(self, scene: Scene, env, field: str, max_size: int):
@@ -95,9 +96,10 @@ class AssetCache:
         """A light map dilated by ``margin`` texels around the charts of the mesh's uv2, cached."""
         k = ("dilated", ikey, mesh_key, margin)
         if k not in self._items:
+            from wgpu_illum.images.read import Texels
             h, w = img.shape[:2]
             cov = lightmap_coverage(mesh.uvs2, mesh.faces, w, h)
-            self._items[k] = dilate(img, cov, margin) if margin else img
+            self._items[k] = Texels(dilate(img.data, cov, margin)) if margin else img
         return self._items[k]
 
     def largest_colour(self, key, image) -> float:

@@ -18,7 +18,7 @@ class TexturePlan:
     """A base-colour map."""
 
     key: tuple                  # the image's AssetCache key
-    image: np.ndarray           # (h, w, 4) float32 linear RGBA
+    image: object               # images.read.Texels as stored (codes and their table, or floats)
     filter: str                 # "nearest" | "linear" | "trilinear"
     modulate: str               # "kd" | "kd+ka": which material terms the texel multiplies
     uv: str                     # "mesh" (the mesh's uvs) | "intermediate" (a generated mapping)
@@ -40,7 +40,7 @@ class BumpPlan:
     """A bump (height) or tangent-space normal map."""
 
     key: tuple                  # the image's AssetCache key
-    image: np.ndarray           # (h, w, 4) float32
+    image: object               # images.read.Texels: float32, the file's channels
     kind: str                   # "height" | "normal"
 
 
@@ -49,7 +49,7 @@ class DisplacementPlan:
     """A displacement map, applied on the GPU by subdividing every triangle into 4^level."""
 
     key: tuple                  # the image's AssetCache key
-    image: np.ndarray           # (h, w, 4) float32; the red channel is the height
+    image: object               # images.read.Texels: float32, the file's channels; the first is the height
     scale: float                # object-space displacement per unit height
     level: int                  # subdivision level (the adaptive choice, where asked for)
 
@@ -59,5 +59,5 @@ class LightMapPlan:
     """A light map on the mesh's second uv set."""
 
     key: tuple                  # the image's key + (the light-map mesh's key, the margin)
-    image: np.ndarray           # (h, w, 4) float32, dilated around the uv2 charts
+    image: object               # images.read.Texels: float32, the file's channels, dilated around the uv2 charts
     mode: str                   # "multiply" | "add"
