@@ -55,6 +55,17 @@ RAY_TOP_DEPTH_MIN = 6
 RAY_BOX_SLACK = 1.0 + 2.0 * (3.0 * 2.0 ** -24) / (1.0 - 3.0 * 2.0 ** -24)
 # The t_max of a ray to infinity (a directional light's shadow ray): large and finite.
 RAY_T_FAR = 3.0e38
+# A texture's texel format word (gpu/textures.py, wgsl/textures.wgsl texel_value): its stored
+# channel count less one (bits 0-1); TEXEL_LUT: the texels are integer codes, mapped through the
+# file's table (images.read.code_table: 2^8 or, with TEXEL_CODES16, 2^16 colour entries, then as
+# many alpha ones); the codes are unorm values (code / (2^bits - 1)), or with TEXEL_CODES_FLOAT
+# the codes themselves held as floats (16-bit images on a device without 16-bit norm formats).
+TEXEL_CHANNELS = 3
+TEXEL_LUT = 4
+TEXEL_CODES16 = 8
+TEXEL_CODES_FLOAT = 16
+# The format word of linear float RGBA (bump, displacement and light maps, mip levels 1.. of RGBA).
+TEXEL_LINEAR_RGBA = 3
 
 # (name, WGSL type, value) of every constant emitted into constants.wgsl besides the enumerations
 WGSL_VALUES = (
@@ -66,6 +77,9 @@ WGSL_VALUES = (
     ("RAY_OFFSET_ORIGIN", "f32", RAY_OFFSET_ORIGIN), ("RAY_OFFSET_FLOAT_SCALE", "f32", RAY_OFFSET_FLOAT_SCALE),
     ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
     ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
+    ("TEXEL_CHANNELS", "u32", TEXEL_CHANNELS), ("TEXEL_LUT", "u32", TEXEL_LUT),
+    ("TEXEL_CODES16", "u32", TEXEL_CODES16), ("TEXEL_CODES_FLOAT", "u32", TEXEL_CODES_FLOAT),
+    ("TEXEL_LINEAR_RGBA", "u32", TEXEL_LINEAR_RGBA),
 )
 
 # The cube map's faces +X, -X, +Y, -Y, +Z, -Z: the (unnormalised) direction through face

@@ -70,15 +70,19 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # this object's lights when light culling is on (feature LIGHT_LIST): the light buffer's
         # records [offset, offset + count), copies of plan.lights[plan.light_indices[offset ..]]
         ("light_offset", "u32"), ("light_count", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
-        # base-colour texture (feature HAS_TEXTURE): wrap modes (core/enums.py WRAP_MODES) and, for
+        # base-colour texture (feature HAS_TEXTURE): wrap modes (core/enums.py WRAP_MODES), its texel
+        # format word (core/constants.py TEXEL_*; set by gpu/resources.py from the uploaded texture) and, for
         # UV_INTERMEDIATE, the intermediate surface (object space)
-        ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("_pad3", "u32"), ("_pad4", "u32"),
+        ("tex_wrap_u", "u32"), ("tex_wrap_v", "u32"), ("tex_format", "u32"), ("_pad4", "u32"),
         ("uvmap", "UvMapping"),
         # environment map (feature HAS_ENV): ENV_COMBINES mode, reflectivity, refraction ratio
         # (0: reflection)
         ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("bump_scale", "f32"),
         # light map (feature HAS_LIGHTMAP): core/enums.py LIGHTMAP_MODES; intensity
-        ("lightmap_mode", "u32"), ("lightmap_intensity", "f32"), ("_pad6", "u32"), ("_pad7", "u32"),
+        ("lightmap_mode", "u32"), ("lightmap_intensity", "f32"),
+        # the texel format words (core/constants.py TEXEL_*) of the bump and light maps (set by
+        # gpu/resources.py from the uploaded textures)
+        ("bump_format", "u32"), ("lightmap_format", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

@@ -1,38 +1,41 @@
 """Texture images on the CPU: loading (OpenImageIO), colour spaces, cube-map layouts.
 
-Images are decoded at the precision the file stores (:class:`Texels`): 8- and 16-bit integer
-files stay integers, with a table of their linear float32 values (sRGB through the IEC 61966-2-1
-curve, computed once per code in float64 exactly as a per-texel decode would), half-float EXRs stay
-half, float files float32.  ``Texels.rows`` gives linear float32 rows on demand, so the GPU upload
-(:mod:`wgpu_illum.gpu.textures`) converts band by band and no float copy of a large image exists on
-the CPU.  Before any texel is decoded the header is checked: the size, the channel count and the
-memory the image needs (:func:`decode_bytes`, against :func:`image_budget`); after decoding, the
-texel range of the map kind (:data:`TEXEL_RANGES`).
+Images are decoded at the precision the file stores (:class:`Texels`), with the file's channel
+count (1 grey, 2 grey + alpha, 3 RGB, 4 RGBA): 8- and 16-bit integer files stay integer codes,
+with a table of their linear float32 values (sRGB through the IEC 61966-2-1 curve, computed once
+per code in float64 exactly as a per-texel decode would), half-float EXRs stay half, float files
+float32.  The GPU keeps level 0 in that form too (:mod:`wgpu_illum.gpu.textures`: the shader maps
+a code through the table and expands grey), after which the CPU copy is released and decoded
+again only if something asks for it (``Texels.release``).  ``Texels.rows`` gives linear float32
+RGBA rows on demand (the twin's view).  Before any texel is decoded the header is checked: the
+size, the channel count and the memory the image needs (:func:`decode_bytes`, against
+:func:`image_budget`); after decoding, the texel range of the map kind (:data:`TEXEL_RANGES`).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from wgpu_illum.core.enums import COLORSPACES
 from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.texels import gpu_channels, mip_bytes, mip_half
 from wgpu_illum.images.codec import c_stderr_captured, check_regular_file
 from wgpu_illum.images.color import srgb_to_linear
 
 LINEAR_EXTENSIONS = {".exr", ".hdr", ".pfm"}
 
 # The memory one image may take, every copy counted (decode_bytes), in MiB; the environment
-# variable overrides it.  2048 admits an 8192x8192 texture (256 MiB stored as uint8 RGBA + 1365 MiB
-# of rgba32float mip chain on the GPU, which on lavapipe is host memory) and a 4096 cube from an
-# equirectangular image (1536 MiB); a 16384x16384 PNG (6.3 GiB) is refused from its header.
+# variable overrides it.  2048 admits an 8192x8192 RGBA8 texture (256 MiB of codes on the CPU until
+# the upload, 256 MiB of level 0 and 171 MiB of f16 mip levels on the GPU, which on lavapipe is host
+# memory: 683 MiB) and a 4096 cube from an equirectangular image (1536 MiB); a 16384x16384 RGBA8
+# PNG (2731 MiB) is refused from its header, a 16384x16384 grey one (683 MiB) is not.
 IMAGE_BUDGET_ENV = "WGPU_ILLUM_IMAGE_BUDGET_MIB"
 IMAGE_BUDGET_MIB = 2048
-# GPU bytes per level-0 texel: rgba32float with a full mip chain (4/3 of level 0; an upper bound
-# for the maps uploaded without mip levels).
+# GPU bytes per level-0 texel of a map uploaded from float32 RGBA (load_image's arrays): rgba32float
+# with a full mip chain (4/3 of level 0; an upper bound for the maps uploaded without mip levels).
 GPU_BYTES_PER_TEXEL = 16 * 4 / 3
 
 # The texels each map kind accepts (every channel), so that the output stays finite.  With every
@@ -49,6 +52,12 @@ TEXEL_WHAT = {"texture": "base texture", "lightmap": "light map", "env": "enviro
               "height": "bump or displacement map"}
 _STORED = {"uint8": np.uint8, "uint16": np.uint16, "half": np.float16}
 _BAND_BYTES = 16 << 20            # float64 rows decoded at a time for an sRGB float image
+_READ_BAND_BYTES = 2 << 20        # texels read from the file at a time
+# A base texture of at least this many bytes is not held between the checks and the upload: the
+# GPU upload reads the file again, band by band (Texels.bands), so that its texels never exist
+# whole on the CPU and on the GPU (host memory on lavapipe, where wgpu also clears the whole of
+# level 0 at its first band's write) at once.
+_STREAM_MIN_BYTES = 16 << 20
 
 
 def image_budget() -> tuple[int, str]:
@@ -67,41 +76,106 @@ def image_budget() -> tuple[int, str]:
 
 def decode_bytes(w: int, h: int, nc: int, itemsize: int, compact: bool, extra: int = 0) -> int:
     """The memory an image takes, every stage that holds a copy: OpenImageIO's read (nc channels
-    as stored), the RGBA expansion (when nc < 4), the linear float32 copy (unless kept compact),
-    the GPU texture with its mip levels; plus ``extra`` (an environment's cube)."""
-    per = nc * itemsize + (4 * itemsize if nc < 4 else 0) + (0 if compact else 16) + GPU_BYTES_PER_TEXEL
-    return int(w * h * per) + extra
+    as stored: the Texels themselves); kept compact (a base texture, gpu/textures.py), level 0 on
+    the GPU at the stored precision and the mip levels 1.. (float32, or f16 for large textures:
+    core/texels.py mip_half), else the linear float32 RGBA copy (load_image) and its rgba32float
+    texture with a full mip chain (an upper bound for light, bump and displacement maps: they keep
+    the file's channels, plan/assets.py); plus ``extra`` (an environment's cube)."""
+    if compact:
+        g = gpu_channels(nc)
+        return w * h * (nc + g) * itemsize + mip_bytes(w, h, g, 2 if mip_half(w, h, g) else 4) + extra
+    return int(w * h * (nc * itemsize + 16 + GPU_BYTES_PER_TEXEL)) + extra
 
 
-@dataclass
 class Texels:
-    """An image as stored: (h, w, 4) RGBA ``data`` (uint8, uint16, float16 or float32) and, for
-    integer data, ``lut``: (2, 2^bits) float32 linear values of each code, colour and alpha."""
+    """An image as stored: (h, w, nc) ``data`` (uint8, uint16, float16 or float32; nc the file's
+    channel count) and, for integer data, ``lut``: (2, 2^bits) float32 linear values of each code,
+    colour and alpha.  With ``reload`` (a function that decodes the file again), :meth:`release`
+    frees the data once the GPU holds it; the next read of ``data`` decodes it again."""
 
-    data: np.ndarray
-    lut: np.ndarray | None = None
+    def __init__(self, data: np.ndarray, lut: np.ndarray | None = None, reload=None, stream=None):
+        self._data = data
+        self.lut = lut
+        self._reload = reload
+        self._stream = stream            # () -> (y0, rows) bands read from the file again
+        self.shape = data.shape
+        self.dtype = data.dtype
 
     @property
-    def shape(self) -> tuple:
-        return self.data.shape
+    def data(self) -> np.ndarray:
+        if self._data is None:
+            self._data = self._reload()
+        return self._data
 
     @property
     def nbytes(self) -> int:
-        return self.data.nbytes
+        return int(np.prod(self.shape)) * self.dtype.itemsize
+
+    @property
+    def channels(self) -> int:
+        return self.shape[2]
+
+    @property
+    def released(self) -> bool:
+        return self._data is None
+
+    def release(self) -> None:
+        """Drop the CPU copy (when it can be decoded again)."""
+        if self._reload is not None:
+            self._data = None
+
+    def bands(self, rows: int):
+        """(y0, texels (n, w, nc) as stored) in bands of about ``rows`` rows: of ``data`` where it
+        is held, else read from the file again band by band (never whole)."""
+        if self._data is None and self._stream is not None:
+            yield from self._stream()
+            return
+        d = self.data
+        for y in range(0, d.shape[0], rows):
+            yield y, d[y:y + rows]
+
+    @property
+    def colour_max(self) -> float:
+        """The largest linear colour value (grey or R, G, B), computed once."""
+        if getattr(self, "_colour_max", None) is None:
+            top = self.colour_codes().max()
+            self._colour_max = float(top if self.lut is None else self.lut[0][int(top)])
+        return self._colour_max
+
+    def colour_codes(self) -> np.ndarray:
+        """The colour channels of ``data`` (grey or RGB; no alpha)."""
+        return self.data[..., :1] if self.channels < 3 else self.data[..., :3]
 
     def rows(self, y0: int, y1: int) -> np.ndarray:
-        """Rows [y0, y1) as linear float32 RGBA."""
+        """Rows [y0, y1) as linear float32 RGBA: grey to RGB, alpha 1 where the file has none."""
         d = self.data[y0:y1]
+        nc = d.shape[2]
+        out = np.empty(d.shape[:2] + (4,), np.float32)
+        colour = d[..., :1] if nc < 3 else d[..., :3]
+        out[..., :3] = colour if self.lut is None else self.lut[0][colour]
+        if nc in (2, 4):
+            a = d[..., nc - 1]
+            out[..., 3] = a if self.lut is None else self.lut[1][a]
+        else:
+            out[..., 3] = 1.0
+        return out
+
+    def values(self) -> np.ndarray:
+        """The whole image as linear float32 with its own channels (codes through the table: the
+        colour entries for grey and R, G, B, the alpha ones for alpha)."""
+        d = self.data
         if self.lut is None:
             return d.astype(np.float32)
+        nc = d.shape[2]
+        alpha = {2: 1, 4: 3}.get(nc)
         out = np.empty(d.shape, np.float32)
-        out[..., :3] = self.lut[0][d[..., :3]]
-        out[..., 3] = self.lut[1][d[..., 3]]
+        for c in range(nc):
+            out[..., c] = self.lut[1 if c == alpha else 0][d[..., c]]
         return out
 
     def linear(self) -> np.ndarray:
         """The whole image as linear float32 RGBA (what load_image returns)."""
-        return self.rows(0, self.data.shape[0])
+        return self.rows(0, self.shape[0])
 
     def astype(self, dtype) -> np.ndarray:
         return self.linear().astype(dtype, copy=False)
@@ -140,25 +214,75 @@ def _decode(oiio, p: Path, src, field, max_size: int, compact: bool, extra: int)
         if need > budget:
             raise InputError(src, field, f"image {p.name} is {w}x{h}: decoding needs {-(-need >> 20)} MiB, over "
                              f"the budget of {budget >> 20} MiB ({origin}; raise it with {IMAGE_BUDGET_ENV}=<MiB>)")
-        data = inp.read_image(0, 0, 0, nc, fmt)
-        if data is None:
-            err = inp.geterror() or oiio.geterror()
-            raise InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
-        return np.asarray(data).reshape(h, w, nc), spec, fmt
+        return _read_texels(oiio, inp, spec, fmt, p, src, field), spec, fmt
     finally:
         inp.close()
 
 
-def _rgba(d: np.ndarray, one) -> np.ndarray:
-    """(h, w, 4) RGBA of (h, w, nc) texels in their own dtype: grey to RGB, alpha ``one`` where
-    the file has none."""
-    h, w, nc = d.shape
-    if nc == 4:
-        return np.ascontiguousarray(d)
-    out = np.empty((h, w, 4), d.dtype)
-    out[..., :3] = d[..., :1] if nc < 3 else d[..., :3]
-    out[..., 3] = d[..., 1] if nc == 2 else one
+def _read_texels(oiio, inp, spec, fmt: str, p: Path, src, field) -> np.ndarray:
+    """(h, w, nc) texels as stored, in one copy: a scanline file is read in bands of rows into the
+    array (a whole-image read holds OpenImageIO's buffer and the array at once: 2x, measured on an
+    8192^2 PNG); a tiled one whole."""
+    w, h, nc = spec.width, spec.height, spec.nchannels
+    if spec.tile_width:
+        data = inp.read_image(0, 0, 0, nc, fmt)
+        if data is None:
+            raise _read_failed(oiio, inp, p, src, field)
+        return np.asarray(data).reshape(h, w, nc)
+    out = np.empty((h, w, nc), _STORED.get(fmt, np.float32))
+    for y, rows in _scanline_bands(oiio, inp, spec, fmt, p, src, field):
+        out[y:y + len(rows)] = rows
     return out
+
+
+def _read_failed(oiio, inp, p: Path, src, field) -> InputError:
+    err = inp.geterror() or oiio.geterror()
+    return InputError(src, field, f"image {p.name} is truncated or corrupt: {(err or 'read failed').splitlines()[0]}")
+
+
+def _scanline_bands(oiio, inp, spec, fmt: str, p: Path, src, field):
+    """(y0, rows (n, w, nc) as stored) of a scanline file, in bands of _READ_BAND_BYTES."""
+    w, h, nc = spec.width, spec.height, spec.nchannels
+    band = max(1, _READ_BAND_BYTES // (w * nc * np.dtype(_STORED.get(fmt, np.float32)).itemsize))
+    for y in range(0, h, band):
+        with c_stderr_captured():
+            rows = inp.read_scanlines(0, 0, y, min(h, y + band), 0, 0, nc, fmt)
+        if rows is None:
+            raise _read_failed(oiio, inp, p, src, field)
+        yield y, np.asarray(rows).reshape(-1, w, nc)
+
+
+def _streamed(path: Path, fmt: str, srgb: bool, src, field, shape: tuple, kind: str):
+    """The texels of a scanline file as _scanline_bands gives them, read again (sRGB float
+    colour decoded band by band): Texels.bands of a released image.  The file may have changed
+    since it was checked: it must still be a regular file of the same size, channels and format,
+    and float texels are checked again band by band (finite, within TEXEL_RANGES[kind]), so what
+    reaches the GPU always passed the checks (InputError otherwise)."""
+    import OpenImageIO as oiio
+    check_regular_file(path, src, field)
+    cfg = oiio.ImageSpec()
+    cfg.attribute("oiio:UnassociatedAlpha", 1)
+    with c_stderr_captured():
+        inp = oiio.ImageInput.open(str(path), cfg)
+    if inp is None:
+        raise InputError(src, field, f"cannot read image {path}: {oiio.geterror().splitlines()[0] or 'unknown format'}")
+    try:
+        spec = inp.spec()
+        if (spec.height, spec.width, spec.nchannels) != shape or _stored_format(oiio, spec) != fmt or spec.tile_width:
+            raise InputError(src, field, f"image {path.name} changed while it was being read ({shape[1]}x{shape[0]}, "
+                             f"{shape[2]} channels, {fmt} when checked); nothing of it was used")
+        lo_ok, hi_ok = TEXEL_RANGES[kind]
+        for y, rows in _scanline_bands(oiio, inp, spec, fmt, path, src, field):
+            if fmt not in ("uint8", "uint16"):
+                rows = _srgb_decoded(rows) if srgb else rows
+                lo, hi = rows.min(), rows.max()            # (NaN propagates: the test below fails)
+                if not (lo >= lo_ok and hi <= hi_ok):
+                    raise InputError(src, field, f"image {path.name} changed while it was being read: texels in "
+                                     f"[{_num(float(lo))}, {_num(float(hi))}] now; {TEXEL_WHAT[kind]} texels must be "
+                                     f"in [{_num(lo_ok)}, {_num(hi_ok)}]")
+            yield y, rows
+    finally:
+        inp.close()
 
 
 _TABLES: dict = {}
@@ -180,13 +304,15 @@ def code_table(fmt: str, srgb: bool) -> np.ndarray:
     return _TABLES[key]
 
 
-def _srgb_decoded(rgba: np.ndarray) -> np.ndarray:
-    """Float RGBA with its colour decoded from sRGB (clipped to [0, 1], the curve in float64),
-    in bands of rows so the float64 temporaries stay small; float32."""
-    out = rgba if rgba.dtype == np.float32 else rgba.astype(np.float32)
-    band = max(1, _BAND_BYTES // (rgba.shape[1] * 3 * 8))
-    for y in range(0, rgba.shape[0], band):
-        out[y:y + band, :, :3] = srgb_to_linear(np.clip(rgba[y:y + band, :, :3].astype(np.float64), 0, 1))
+def _srgb_decoded(d: np.ndarray) -> np.ndarray:
+    """Float texels (h, w, nc) with their colour channels (grey or RGB) decoded from sRGB (clipped
+    to [0, 1], the curve in float64), in bands of rows so the float64 temporaries stay small;
+    float32."""
+    out = d if d.dtype == np.float32 else d.astype(np.float32)
+    c = 1 if d.shape[2] < 3 else 3
+    band = max(1, _BAND_BYTES // (d.shape[1] * c * 8))
+    for y in range(0, d.shape[0], band):
+        out[y:y + band, :, :c] = srgb_to_linear(np.clip(d[y:y + band, :, :c].astype(np.float64), 0, 1))
     return out
 
 
@@ -206,11 +332,13 @@ def _num(x: float) -> str:
 
 
 def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max_size: int = 16384,
-                 kind: str = "texture", compact: bool = True, extra_bytes: int = 0) -> Texels:
+                 kind: str = "texture", compact: bool = True, extra_bytes: int = 0, keep: bool = False) -> Texels:
     """The image as stored (:class:`Texels`).  InputError (naming ``source`` and ``field``) for a
     missing, unreadable, truncated or oversized file, an unsupported channel count, more memory
     than the budget (``compact``: no float copy is made; ``extra_bytes``: what a derived texture
-    adds), NaN or Inf texels, or texels outside TEXEL_RANGES[kind]."""
+    adds), NaN or Inf texels, or texels outside TEXEL_RANGES[kind].  A compact scanline image of
+    _STREAM_MIN_BYTES or more is released once checked (its largest colour kept), unless ``keep``:
+    its upload reads the file again band by band, ``data`` decodes it again whole."""
     import OpenImageIO as oiio
     p = Path(path)
     src = source or str(p)
@@ -225,15 +353,22 @@ def decode_image(path, colorspace: str = "auto", *, source=None, field=None, max
         srgb = ("srgb" in cs) or (is_int and p.suffix.lower() not in LINEAR_EXTENSIONS and "lin" not in cs)
     else:
         srgb = colorspace == "srgb"
+    def reload():
+        return decode_image(path, colorspace, source=source, field=field, max_size=max_size, kind=kind,
+                            compact=compact, extra_bytes=extra_bytes, keep=True).data
+    shape = data.shape
+    stream = None if spec.tile_width else (lambda: _streamed(p, fmt, srgb, src, field, shape, kind))
     if fmt in ("uint8", "uint16"):
-        tex = Texels(_rgba(data, np.iinfo(data.dtype).max), code_table(fmt, srgb))
+        tex = Texels(data, code_table(fmt, srgb), reload, stream)
     else:
         if not (np.isfinite(data.min()) and np.isfinite(data.max())):     # (min and max propagate NaN)
             raise InputError(src, field, f"image {p.name} holds NaN or Inf texels")
-        rgba = _rgba(data, 1.0)
-        tex = Texels(_srgb_decoded(rgba) if srgb else rgba)
+        tex = Texels(_srgb_decoded(data) if srgb else data, None, reload, stream)
     del data
     _check_range(tex, kind, p.name, src, field)
+    if compact and not keep and stream is not None and tex.nbytes >= _STREAM_MIN_BYTES:
+        tex.colour_max                   # (kept: the plan checks it every frame)
+        tex.release()
     return tex
 
 
