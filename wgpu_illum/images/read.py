@@ -119,6 +119,13 @@ class Texels:
     def released(self) -> bool:
         return self._data is None
 
+    def pin(self) -> "Texels":
+        """Keep the CPU copy for good (its file is gone: release() then frees nothing, and nothing
+        is read from the file again)."""
+        self.data
+        self._reload = self._stream = None
+        return self
+
     def release(self) -> None:
         """Drop the CPU copy (when it can be decoded again)."""
         if self._reload is not None:

@@ -72,9 +72,9 @@ class AssetCache:
             kind = "lightmap" if isinstance(t, LightMap) else "height" if isinstance(t, (BumpMap, Displacement)) \
                 else "texture"
             args = dict(source=scene.source or "<scene>", field=field, kind=kind, compact=isinstance(t, Texture))
-            if embedded:                  # (kept: its temporary file is gone once decoded)
+            if embedded:                  # (pinned: its temporary file is gone once decoded)
                 tex = _decode_embedded(embedded, t.colorspace, PathPolicy(scene.base_dir, scene.restrict_paths),
-                                       dict(args, keep=True))
+                                       dict(args, keep=True)).pin()
             else:
                 tex = decode_image(path, t.colorspace, **args)
             self._items[key] = tex if isinstance(t, Texture) else Texels(tex.values())
