@@ -169,6 +169,24 @@ def test_peer_pygfx_frame():
     assert img[..., :3].max() > 50                            # something is lit
 
 
+def test_peer_pygfx_camera_spans_our_height_on_non_square_images():
+    """pygfx's fov spans (width + height) / 2: the peer converts our fov_y (bench/peers.pygfx_fov),
+    so its vertical half-angle is ours (projection[1, 1] = 1 / tan(fov_y / 2)) on a 48x24 image too."""
+    pytest.importorskip("pygfx")
+    pytest.importorskip("rendercanvas.offscreen")
+    import math
+    from wgpu_illum.bench import peers
+    scene = configs.bench_scene("phong", "1k", (48, 24))
+    p = peers.PygfxPeer(scene)
+    try:
+        p.frame()                    # pygfx sets the camera's view size from the canvas when it draws
+        proj = np.asarray(p.camera.projection_matrix)
+    finally:
+        p.close()
+    assert proj[1, 1] == pytest.approx(1 / math.tan(math.radians(scene.camera.fov_y) / 2), rel=1e-6)
+    assert proj[0, 0] == pytest.approx(proj[1, 1] / 2, rel=1e-6)      # aspect 2
+
+
 def test_missing_peer_is_reported(monkeypatch, tmp_path, ctx):
     """A peer whose package is missing is named, and the bench goes on."""
     import builtins

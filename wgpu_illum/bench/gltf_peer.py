@@ -38,19 +38,13 @@ from pathlib import Path
 
 import numpy as np
 
+from wgpu_illum.bench.peers import pygfx_fov
 from wgpu_illum.core.glb import read_gltf_bytes, write_glb
 from wgpu_illum.images.color import srgb_to_linear
 from wgpu_illum.core.text import size_argument
 
 THRESHOLDS = {"framing_iou": 0.95, "lit_side_degrees": 30.0, "spot_centroid": 0.05, "spot_area_factor": 2.0,
               "floor_factor": 1.25}
-
-
-def pygfx_fov(yfov: float, aspect: float) -> float:
-    """pygfx's ``fov`` (degrees) for a vertical field of view ``yfov`` (radians): pygfx's fov spans
-    the mean of the width and height (height = 2 size / (1 + aspect) in its projection), so
-    tan(fov / 2) = tan(yfov / 2) (1 + aspect) / 2."""
-    return math.degrees(2 * math.atan(math.tan(yfov / 2) * (1 + aspect) / 2))
 
 
 def pygfx_copy(src: Path, dst: Path, far: float, drop_lights=()) -> None:

@@ -32,6 +32,14 @@ from wgpu_illum.core.camera import transform_matrix
 from wgpu_illum.scene.model import (DirectionalLight, PointLight, Scene, SpotLight)
 
 
+def pygfx_fov(yfov: float, aspect: float) -> float:
+    """pygfx's ``fov`` (degrees) for a vertical field of view ``yfov`` (radians): pygfx's fov spans
+    the mean of the width and height (height = 2 size / (1 + aspect) in its projection), so
+    tan(fov / 2) = tan(yfov / 2) (1 + aspect) / 2.  Shared by this module's :class:`PygfxPeer` and
+    bench/gltf_peer.py."""
+    return math.degrees(2 * math.atan(math.tan(yfov / 2) * (1 + aspect) / 2))
+
+
 class PeerUnavailable(Exception):
     """A peer cannot run here (package or library missing); the message says which."""
 
@@ -99,7 +107,9 @@ class PygfxPeer:
                 gl.local.position = tuple(-np.asarray(light.direction))
             self.scene.add(gl)
         c = scene.camera
-        self.camera = gfx.PerspectiveCamera(float(c.fov_y), w / h, depth_range=(float(c.near), float(c.far)))
+        # pygfx's fov spans (width + height) / 2, ours the height: converted, or non-square images zoom
+        self.camera = gfx.PerspectiveCamera(pygfx_fov(math.radians(float(c.fov_y)), w / h), w / h,
+                                            depth_range=(float(c.near), float(c.far)))
         self.camera.local.position = tuple(c.eye)
         self.camera.look_at(tuple(c.target))
         self.canvas.request_draw(lambda: self.renderer.render(self.scene, self.camera))
