@@ -64,10 +64,11 @@ def test_export_then_import_gives_the_same_image(renderer, tmp_path):
     assert (diff <= bound_a + bound_b)[inner].all()
 
 
-def _picture_quad(tmp_path, how: str):
+def _picture_quad(tmp_path, how: str, primitives: int = 1):
     """A quad facing +z under a directional light along -z, textured with an embedded PNG whose
     top half is red and bottom half blue (``how``: "view" - a GLB bufferView - or "data" - a
-    data: URI), with glTF's uvs (v down: v = 0 is the image's top row)."""
+    data: URI), with glTF's uvs (v down: v = 0 is the image's top row).  ``primitives`` 2 adds a
+    second, hidden copy behind it (z = -0.5) in the same mesh."""
     import base64
 
     from wgpu_illum.images.write import png_bytes
@@ -90,7 +91,9 @@ def _picture_quad(tmp_path, how: str):
     mat = b.material(pbrMetallicRoughness={"baseColorTexture": {"index": 0}, "metallicFactor": 0.0})
     p = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
     uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], float)
-    b.node(mesh=b.mesh(b.primitive(p, np.tile([0.0, 0, 1], (4, 1)), uv, faces=[[0, 1, 2], [0, 2, 3]], material=mat)))
+    prims = [b.primitive(p + [0, 0, -0.5 * k], np.tile([0.0, 0, 1], (4, 1)), uv, faces=[[0, 1, 2], [0, 2, 3]],
+                         material=mat) for k in range(primitives)]
+    b.node(mesh=b.mesh(*prims))
     b.node(extensions={"KHR_lights_punctual": {"light": b.light(type="directional", intensity=float(np.pi))}})
     return b.write(tmp_path / f"pic_{how}.glb")
 
@@ -103,3 +106,21 @@ def test_embedded_images_are_textures_the_right_way_up(renderer, tmp_path, how, 
     within_reference(res)
     top, bottom = res.color[24, 32, :3], res.color[40, 32, :3]
     assert top[0] > 0.9 and top[2] < 0.05 and bottom[2] > 0.9 and bottom[0] < 0.05
+
+
+@pytest.mark.parametrize("primitives", [1, 2])
+def test_whole_file_gltf_mesh_is_textured_as_its_parts(renderer, tmp_path, primitives):
+    """``mesh = "x.glb"`` without ``part`` (trimesh's loader, which turns v up) and ``part = [0, 0]``
+    (our accessors) give the same uvs, glTF's: the red top half of the picture at the top."""
+    import dataclasses
+    scene = load_scene(_picture_quad(tmp_path, "view", primitives))
+    assert scene.objects[0].part == (0, 0)
+    whole = dataclasses.replace(scene, objects=[dataclasses.replace(scene.objects[0], part=None)])
+    a = renderer.render_frame(scene, size=(64, 64), visibility=True)
+    b = renderer.render_frame(whole, size=(64, 64), visibility=True)
+    for res in (a, b):
+        top, bottom = res.color[24, 32, :3], res.color[40, 32, :3]
+        assert top[0] > 0.9 and top[2] < 0.05 and bottom[2] > 0.9 and bottom[0] < 0.05
+    covered = (a.visibility[..., 0] > 0) & (b.visibility[..., 0] > 0)
+    assert covered.sum() > 1000
+    assert np.abs(a.color[..., :3] - b.color[..., :3])[covered].max() <= 1 / 255

@@ -690,3 +690,20 @@ def test_meshdata_validates_shapes():
         MeshData(np.zeros((3, 3)), np.zeros((3, 3)), [[0, 1, 3]], None, False)
     with pytest.raises(ValueError):
         MeshData(np.zeros((3, 3)), np.zeros((3, 3)), [[0, 1, 2]], np.zeros((3, 3)), False)
+
+
+@pytest.mark.parametrize("primitives", [1, 2])
+def test_whole_file_gltf_uvs_are_the_files(tmp_path, primitives):
+    """trimesh's glTF reader turns v up (1 - v); the whole-file mesh keeps glTF's v (down the image,
+    as textures.wgsl reads it), as ``part`` does: the same uvs both ways, the file's to float32."""
+    from wgpu_illum.testing.gltf_files import GltfBuilder, quad
+    b = GltfBuilder()
+    mat = b.material(pbrMetallicRoughness={"baseColorFactor": [1, 1, 1, 1]})   # trimesh keeps uvs with one
+    p, n, _, f = quad()
+    uv = np.array([[0.1, 0.2], [0.9, 0.3], [0.7, 0.95], [0.05, 0.6]])
+    b.node(mesh=b.mesh(*[b.primitive(p + [0, k, 0], n, uv, faces=f, material=mat) for k in range(primitives)]))
+    path = b.write(tmp_path / "q.glb")
+    whole = load_mesh(path)
+    parts = np.concatenate([load_mesh(path, part=(0, k)).uvs for k in range(primitives)])
+    np.testing.assert_allclose(parts, np.tile(uv, (primitives, 1)), atol=1e-7)
+    np.testing.assert_allclose(whole.uvs, parts, atol=1e-7)

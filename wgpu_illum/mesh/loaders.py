@@ -338,14 +338,18 @@ def _read_parts(file: _MeshFile, ext: str, data: bytes, side: SideFiles) -> list
             n_faces += len(geom.faces)
             check_mesh_size(n_vertices, n_faces, source=file.source, field=file.field,
                             what=f"mesh file {file.shown}")
-            parts.append(_part(file, geom, matrix))
+            parts.append(_part(file, geom, matrix, gltf_uvs=ext in ("gltf", "glb")))
     finally:
         logger.setLevel(old_level)
     return parts
 
 
-def _part(file: _MeshFile, geom, matrix) -> tuple:
-    """One trimesh geometry as (v, f, vn, uv), checked and moved by its node's matrix."""
+def _part(file: _MeshFile, geom, matrix, gltf_uvs: bool = False) -> tuple:
+    """One trimesh geometry as (v, f, vn, uv), checked and moved by its node's matrix.  trimesh's
+    glTF reader turns TEXCOORD_0's v (down the image, as glTF and textures.wgsl have it) into its
+    own v-up convention (1 - v); ``gltf_uvs`` undoes that, in float64 (off by at most 2^-25 of the
+    stored float32 where v < 0.5, where trimesh's float32 1 - v rounded), so a whole-file glTF
+    mesh's uvs are the file's, as the ``part`` path reads them."""
     shown = file.shown
     v = np.asarray(geom.vertices, dtype=np.float64)
     f = np.asarray(geom.faces, dtype=np.int64)
@@ -367,6 +371,8 @@ def _part(file: _MeshFile, geom, matrix) -> tuple:
         uv = np.asarray(visual_uv, dtype=np.float64)
         if uv.shape != (len(v), 2):
             uv = None
+        elif gltf_uvs:
+            uv[:, 1] = 1.0 - uv[:, 1]
     matrix = np.asarray(matrix, dtype=np.float64)
     if not np.all(np.isfinite(matrix)):
         file.fail(f"mesh file {shown} has a node transform that is not finite")
@@ -432,8 +438,8 @@ def _unitize(v):
 
 def _gltf_uv_sets(gltf: tuple, files: dict, n: int, uvs):
     """(uvs, uvs2) of a glTF/GLB file of n vertices (``gltf``: its JSON and BIN chunk, ``files``:
-    the checked buffers): TEXCOORD_1 as uvs2, and TEXCOORD_0 where trimesh gave no uvs (it drops
-    them from primitives without a material); uvs2 None where the accessors cannot be read here."""
+    the checked buffers): TEXCOORD_1 as uvs2, and TEXCOORD_0 as stored where the file has one
+    primitive (else trimesh's, v turned back by :func:`_part`); uvs2 None where the accessors cannot be read here."""
     uvs2 = None
     try:
         sets = gltf_texcoords(gltf[0], gltf[1], files)
@@ -441,6 +447,6 @@ def _gltf_uv_sets(gltf: tuple, files: dict, n: int, uvs):
         sets = None                       # the uv sets are optional: trimesh read the geometry
     if sets is not None and 1 in sets and len(sets[1]) == n:
         uvs2 = sets[1]
-    if uvs is None and sets is not None and 0 in sets and len(sets[0]) == n:
-        uvs = sets[0]                     # trimesh drops TEXCOORD_0 from primitives without a material
+    if sets is not None and 0 in sets and len(sets[0]) == n:
+        uvs = sets[0]     # exactly as stored (trimesh drops TEXCOORD_0 from primitives without a material)
     return uvs, uvs2
