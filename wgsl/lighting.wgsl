@@ -52,6 +52,19 @@ fn radial_attenuation(attenuation: vec3f, d: f32) -> f32 {
     return 1.0 / max(denom, ATTEN_DENOM_MIN);
 }
 
+// glTF's range window (KHR_lights_punctual's recommended falloff to 0 at the light's range),
+// a factor of f_rad for point and spot lights; 1 without a range (light_range <= 0):
+//   w(d) = clamp(1 - (d / light_range)^4, 0, 1)^2
+fn range_window(light_range: f32, d: f32) -> f32 {
+    if !(light_range > 0.0) {
+        return 1.0;
+    }
+    let q = d / light_range;
+    let q2 = q * q;
+    let t = clamp(1.0 - q2 * q2, 0.0, 1.0);
+    return t * t;
+}
+
 // x^n for the specular and spot powers, with the cases WGSL leaves undefined decided:
 //   x <= 0 -> 0 (for every n, n = 0 included: pow(0, 0) is 0 on lavapipe and 1 in NumPy; both
 //   sides now say 0), x > 0 -> exp2(n log2 x) (so x^0 = 1 for x > 0).
@@ -123,12 +136,17 @@ fn specular_term(model: u32, k_s: vec3f, light_color: vec3f, n: vec3f, l: vec3f,
 #endif
 }
 
-// Point light at light.position: L = (P_l - P)/d, d = |P_l - P|.
+// Point light at light.position: L = (P_l - P)/d, d = |P_l - P|; f_rad(d), times
+// range_window(light.range, d) with HAS_RANGE (a light with a range in the plan).
 fn get_point_light(light: Light, p: vec3f) -> IncidentLight {
     let to_light = light.position - p;
     let d = length(to_light);
-    return IncidentLight(safe_normalize(to_light), radial_attenuation(light.attenuation, d), 1.0,
-                         light.diffuse, light.specular, light.ambient);
+#if HAS_RANGE
+    let f_rad = radial_attenuation(light.attenuation, d) * range_window(light.range, d);
+#else
+    let f_rad = radial_attenuation(light.attenuation, d);
+#endif
+    return IncidentLight(safe_normalize(to_light), f_rad, 1.0, light.diffuse, light.specular, light.ambient);
 }
 
 // Directional light: L = light.direction (towards the light), no attenuation, as OpenGL's w = 0.

@@ -92,3 +92,20 @@ def test_export_embeds_again_an_image_embedded_in_a_gltf(tmp_path):
     view = js["bufferViews"][js["images"][0]["bufferView"]]
     assert blob[view["byteOffset"]:view["byteOffset"] + view["byteLength"]] == png
     assert js["images"][0]["mimeType"] == "image/png"
+
+
+def test_export_writes_a_lights_range_and_reads_it_back(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[[lights]]\ntype = "point"\nposition = [0, 3, 0]\nattenuation = [0, 0, 1]\nrange = 4.5\n'
+                     '[[lights]]\ntype = "point"\nposition = [1, 3, 0]\n'
+                     '[[objects]]\nprimitive = "sphere"\n')
+    out = tmp_path / "x.glb"
+    assert main(["export", str(scene), "-o", str(out)]) == 0
+    _, js, _ = glb_container(out.read_bytes())
+    a, b = js["extensions"]["KHR_lights_punctual"]["lights"]
+    assert a["range"] == 4.5 and "range" not in b
+    del a["extras"]                                  # as another tool would write it: range alone
+    from wgpu_illum.core.glb import write_glb
+    blob = glb_container(out.read_bytes())[2]
+    out.write_bytes(write_glb(js, blob))
+    assert [l.range for l in load_scene(out).lights] == [4.5, None]

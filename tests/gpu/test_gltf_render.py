@@ -124,3 +124,28 @@ def test_whole_file_gltf_mesh_is_textured_as_its_parts(renderer, tmp_path, primi
     covered = (a.visibility[..., 0] > 0) & (b.visibility[..., 0] > 0)
     assert covered.sum() > 1000
     assert np.abs(a.color[..., :3] - b.color[..., :3])[covered].max() <= 1 / 255
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud"])
+def test_light_range_window_renders_within_the_twin(renderer, tmp_path, within_reference, shading):
+    """A point light with range 3 one unit above a floor: lit inside d < 3 (r < 2.83 on the floor),
+    black beyond, darker than without the range near the edge; within the twin's bound (the Phong
+    pass without flat varyings: the five flat vec4 of a light have no room for its range)."""
+    text = ('[camera]\neye = [0, 9, 0.01]\ntarget = [0, 0, 0]\nfov_y = 60\n'
+            '[[lights]]\ntype = "point"\nposition = [0, 1, 0]\nattenuation = [0, 0, 1]\nintensity = 2\nRANGE\n'
+            f'[[objects]]\nprimitive = {{kind = "plane", size = [10, 10], divisions = [DIV, DIV]}}\nshading = "{shading}"\n')
+    text = text.replace("DIV", "64" if shading == "gouraud" else "2")     # Phong: large triangles
+    (tmp_path / "r.toml").write_text(text.replace("RANGE", "range = 3"))
+    (tmp_path / "n.toml").write_text(text.replace("RANGE", ""))
+    a = renderer.render_frame(load_scene(tmp_path / "r.toml"), size=(96, 96), visibility=True)
+    b = renderer.render_frame(load_scene(tmp_path / "n.toml"), size=(96, 96), visibility=True)
+    within_reference(a)
+    within_reference(b)
+    lum = a.color[..., :3].mean(-1)
+    lum_b = b.color[..., :3].mean(-1)
+    # pixel (row, col) -> floor radius: the image spans 2 * 9 tan(30 deg) = 10.39 units
+    yy, xx = np.mgrid[0:96, 0:96]
+    r = np.hypot(xx + 0.5 - 48, yy + 0.5 - 48) * (2 * 9 * np.tan(np.radians(30)) / 96)
+    inside, beyond, edge = r < 1.0, (r > 3.2) & (r < 4.5), (r > 2.0) & (r < 2.6)
+    assert (lum[inside] > 0.5).all() and (lum[beyond] == 0).all() and (lum_b[beyond] > 0).all()
+    assert (lum[edge] < 0.6 * lum_b[edge]).all()

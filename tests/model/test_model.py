@@ -268,3 +268,33 @@ def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
         else:
             assert py_args == wgsl_args, f"{name}: WGSL ({wgsl_args}) vs NumPy ({py_args})"
         assert name in (getattr(twin, name).__doc__ or ""), f"{name}: docstring must name its WGSL twin"
+
+
+# -- glTF's range window ----------------------------------------------------------------------------
+
+def test_range_window_closed_form():
+    d = np.array([0.0, 1.0, 2.0, 4.0, 5.0, 1e30])
+    w = ref.range_window(4.0, d)
+    np.testing.assert_allclose(w, [1.0, (1 - 1 / 256) ** 2, (1 - 1 / 16) ** 2, 0.0, 0.0, 0.0], rtol=1e-15)
+    assert (ref.range_window(0.0, d) == 1.0).all()          # no range: exactly 1
+
+
+@pytest.mark.parametrize("kind", [enums.LIGHT_POINT, enums.LIGHT_SPOT])
+def test_range_window_on_the_gpu_within_bounds(ctx, kind):
+    """Points from the light out past its range (d in [0, 1.3 range], many near d = range, where
+    w ~ 16 (1 - d/range)^2): the GPU's f_rad and terms within the derived bound, 0 beyond it."""
+    rng = 3.0
+    d = np.concatenate([np.linspace(0.01, 1.3 * rng, 400), rng * (1 + np.linspace(-1e-3, 1e-3, 200))])
+    pts, mats, lights, frame = _case(len(d), {"kind": kind, "position": (0, 0, -1), "direction": (0, 0, -1),
+                                              "cos_cutoff": 0.5, "spot_exponent": 2.0,
+                                              "attenuation": (0, 0, 1), "range": rng})
+    pts["position"] = np.stack([np.zeros_like(d), np.zeros_like(d), -1 - d], -1)
+    pts["normal"] = (0, 0, 1)
+    g, r, b = _run(ctx, pts, mats, lights, frame)
+    d64 = -1.0 - pts["position"][:, 2].astype(np.float64)        # d as the float32 positions hold it
+    exact = ref.range_window(np.float32(rng), d64) / np.maximum(d64 * d64, 1e-6)
+    assert r["factors"][:, 0] == pytest.approx(exact, rel=1e-12, abs=1e-300)
+    assert (np.abs(g["factors"][:, 0] - r["factors"][:, 0]) <= b["f_rad"]).all()
+    assert (np.abs(g["diffuse"][:, :3] - r["diffuse"][:, :3]) <= b["diffuse"]).all()
+    assert (g["factors"][d64 > rng * 1.0001, 0] == 0).all() and (g["factors"][d64 < rng * 0.999, 0] > 0).all()
+    assert r["factors"][10, 0] < 1 / d64[10] ** 2                                   # the window is on

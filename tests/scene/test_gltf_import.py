@@ -330,3 +330,19 @@ def test_malformed_files_are_one_line_errors(tmp_path, what):
     with pytest.raises(InputError) as e:
         make_plan(load_scene(path), AssetCache())
     assert "\n" not in str(e.value) and str(e.value).startswith(str(path))
+
+
+def test_light_range_becomes_the_lights_range_window(tmp_path):
+    """KHR_lights_punctual's range is honoured (docs/gltf.md: the light's range window) without a
+    warning; one that is not a number > 0 is one warning line and no window."""
+    b = lit_scene(camera=False)
+    lights = b.js["extensions"]["KHR_lights_punctual"]["lights"]
+    lights[0]["range"] = 7.5
+    lights[1]["range"] = -2
+    s = load_scene(b.write(tmp_path / "r.glb"))
+    point, spot = s.lights
+    assert point.range == 7.5 and spot.range is None
+    assert [w.split(": ", 1)[1] for w in s.warnings if ".range:" in w] == [
+        "KHR_lights_punctual.lights[*].range: -2 not used: glTF's range is a number > 0"]
+    plan = make_plan(s, AssetCache())
+    assert list(plan.lights["range"]) == [7.5, 0.0]

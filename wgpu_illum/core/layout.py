@@ -27,14 +27,15 @@ _SCALARS = {
 # All vectors of the lighting structs are in eye space (camera at the origin looking down -z).
 STRUCTS: dict[str, list[tuple[str, str]]] = {
     # One light.  direction: for a directional light the unit vector *towards* the light (L);
-    # for a spot, the unit cone axis V_light (pointing away from the light).
+    # for a spot, the unit cone axis V_light (pointing away from the light).  range: glTF's
+    # range window (lighting.wgsl range_window, feature HAS_RANGE); 0 = none.
     "Light": [
         ("position", "vec3f"), ("kind", "u32"),
         ("direction", "vec3f"), ("cos_cutoff", "f32"),
         ("diffuse", "vec3f"), ("spot_exponent", "f32"),
         ("specular", "vec3f"), ("_pad0", "f32"),
         ("ambient", "vec3f"), ("_pad1", "f32"),
-        ("attenuation", "vec3f"), ("_pad2", "f32"),
+        ("attenuation", "vec3f"), ("range", "f32"),
     ],
     "Material": [
         ("k_a", "vec3f"), ("n_s", "f32"),

@@ -43,6 +43,8 @@ def shading_features(shading: str, specular_model: str, plan: FramePlan, special
     light kind, the specular model chosen per material at run time), for measuring what
     specialisation gains."""
     f = {f"SHADING_{shading.upper()}"}
+    if len(plan.lights) and bool((plan.lights["range"] > 0).any()):
+        f.add("HAS_RANGE")        # a light with a range (lighting.wgsl range_window); else none
     if not specialise:
         f |= {"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"}
         return f | ({"LIGHT_LIST"} if plan.light_indices is not None else set())
@@ -167,6 +169,8 @@ class Pipelines:
         1..FLAT_LIGHTS_MAX lights; FLAT_MATERIAL unless those lights reach its locations (4 flat
         lights do); every location below the device's max-inter-stage-shader-variables."""
         if not (self.flat_varyings and self.specialise):
+            return
+        if "HAS_RANGE" in feats:      # the five flat vec4 of a light are full: no room for its range
             return
         if obj is not None and pixels_per_triangle(obj, plan) < FLAT_MIN_PIXELS_PER_TRIANGLE:
             return

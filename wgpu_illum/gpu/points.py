@@ -14,7 +14,8 @@ from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, WORKGROUP_SIZE, workg
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
 
-_FEATURES = frozenset({"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"})
+# HAS_RANGE: range_window is exactly 1 for a light without a range, so every light is shaded
+_FEATURES = frozenset({"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL", "HAS_RANGE"})
 
 
 def shade_points_gpu(points: np.ndarray, materials: np.ndarray, lights: np.ndarray, frame: np.ndarray,

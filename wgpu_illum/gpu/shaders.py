@@ -44,6 +44,8 @@ FEATURES = frozenset({
     "SHADING_PHONG", "SHADING_GOURAUD", "SHADING_FLAT", "VISIBILITY",
     # the model: light kinds present, one specular model per pipeline (neither: chosen per material)
     "HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL", "SPECULAR_PHONG", "SPECULAR_BLINN",
+    # a light with glTF's range window (lighting.wgsl range_window)
+    "HAS_RANGE",
     # the light loop: per-object light lists, the uniform light array, the count fixed per pipeline
     "LIGHT_LIST", "LIGHTS_UNIFORM", "LIGHT_COUNT_FIXED",
     # flat varyings of the Phong pass (gpu/varyings.py): lights 0 .. FLAT_LIGHTS_MAX-1, the material

@@ -117,6 +117,7 @@ def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
         else:
             rec["position"] = (view @ np.append(np.asarray(light.position, dtype=np.float64), 1.0))[:3]
             rec["kind"] = enums.LIGHT_POINT
+            rec["range"] = 0.0 if light.range is None else float(light.range)   # 0: none
             if isinstance(light, SpotLight) and float(light.cutoff) < 180.0:
                 d = r3 @ np.asarray(light.direction, dtype=np.float64)
                 rec["kind"] = enums.LIGHT_SPOT

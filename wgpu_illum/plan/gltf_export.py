@@ -150,6 +150,8 @@ def _light(w: _Writer, light) -> None:
         m[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
     if light.type != "directional":
         m[:3, 3] = light.position
+        if light.range is not None:
+            ld["range"] = float(light.range)             # the same window in glTF (docs/gltf.md)
     if light.type == "spot":
         outer = math.radians(min(float(light.cutoff), 90.0))
         ld["spot"] = {"innerConeAngle": 0.0, "outerConeAngle": min(outer, math.pi / 2)}

@@ -16,6 +16,7 @@ operation               allowance used
                         10 eps in direction for an exact input; 2|dv|/|v| more for an input error dv
 ``dot(a, b)``           |da| + |db| + 3 eps for unit vectors
 ``length``              7 eps relative (dot 5, sqrt of it)
+``range_window``        :func:`range_window_error` (glTF's window; none without a range)
 ``pow(x, y)``           exp2(y log2 x): log2 absolute 2^-21 on [0.5, 2], else 3 ULP; exp2 (3 + 2|t|)
                         ULP; an input error dx adds expm1(|y| dx / x)
 flush to zero           any denormal input or output: an absolute 2^-126 per operation
@@ -77,6 +78,23 @@ def power_bound(x, dx, n):
     return val, np.nan_to_num(bound, nan=np.inf, posinf=np.inf) + FLUSH, ambiguous
 
 
+def range_window_error(light_range, d, e_d):
+    """Absolute bound on the GPU's range_window(range, d) times f_rad's rounding, for d with a
+    relative error e_d (0 without a range):  q = d / range: e_q = e_d + 2.5 eps;  q^4 = (q q)(q q):
+    4 e_q + 3 eps;  t = clamp(1 - q^4, 0, 1): dt = q^4 (4 e_q + 3 eps) + eps (the subtraction's
+    rounding; the clamp only shrinks it; 0 where q^4 >= 2, where both sides are 0);  w = t t:
+    (2 t + dt) dt + eps (t + dt)^2;  the product f_rad w: eps w more.  Continuous at d = range
+    (w ~ 16 (1 - q)^2 there), so a point the GPU puts on the other side costs at most dt^2."""
+    r, d, e_d = _f(light_range), _f(d), _f(e_d)
+    has = r > 0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        q4 = (d / np.where(has, r, 1.0)) ** 4
+        t = np.clip(1.0 - q4, 0.0, 1.0)
+        dt = np.where(q4 < 2.0, q4 * (4 * (e_d + 2.5 * EPS) + 3 * EPS) + EPS, 0.0)
+        dw = (2 * t + dt) * dt + EPS * (t + dt) ** 2 + EPS * t * t
+    return np.where(has, np.nan_to_num(dw, nan=np.inf, posinf=np.inf), 0.0)
+
+
 def single_light_bounds(p, n, light, material, frame, dp=0.0, dn=0.0):
     """Bounds of one light's contribution at points p with (unnormalised) normals n.
 
@@ -107,6 +125,8 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
         dL = np.where(is_dir, 0.0, 11 * EPS + 2 * dp / d)
         e_d = 7 * EPS + dp / d
         e_rad = np.where(is_dir, 0.0, 2 * e_d + 6.5 * EPS)
+        f_rad0 = np.where(is_dir, 1.0, ref.radial_attenuation(light["attenuation"], d))
+        d_win = np.where(is_dir, 0.0, range_window_error(light["range"], d, e_d))
 
         # spot factor: value inside the cone (even where the reference is outside) and its error
         axis = _f(light["direction"])
@@ -124,6 +144,9 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
         att = inc.f_rad * f_ang
         att_inside = inc.f_rad * np.where(is_spot, inside_val, 1.0)
         e_att = e_rad + e_ang + EPS
+        # the range window's absolute error, at the largest f_ang the GPU may take
+        f_ang_hi = np.where(is_spot, np.maximum(inside_val, f_ang) * (1 + e_ang_inside), 1.0)
+        W = np.where(d_win > 0, f_rad0 * f_ang_hi * d_win * (1 + e_att), 0.0)[..., None]
 
         ndl = np.sum(geometry.normal * inc.direction, -1)
         dndl = dN + dL + 3 * EPS
@@ -168,8 +191,11 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
     b_diff = np.where(cone, b_diff + Ai * kd_i * (pos + dndl[..., None]) * (1 + E + e_ang_inside[..., None]), b_diff)
     b_spec = np.where(cone, b_spec + Ai * ks_i * (sp[..., None] + sp_b[..., None]) * (1 + E + e_ang_inside[..., None]), b_spec)
     b_amb = np.where(cone, b_amb + Ai * ka_i * (1 + E + e_ang_inside[..., None]), b_amb)
+    b_diff = b_diff + W * kd_i * (pos + dndl[..., None])
+    b_spec = b_spec + W * ks_i * (sp[..., None] + sp_b[..., None])
+    b_amb = b_amb + W * ka_i
     fix = lambda b: np.nan_to_num(b, nan=np.inf, posinf=np.inf) + FLUSH
-    b_frad = inc.f_rad * e_rad
+    b_frad = inc.f_rad * e_rad + np.where(d_win > 0, f_rad0 * d_win * (1 + e_rad), 0.0)
     b_fang = np.where(cone_amb, np.maximum(inside_val, f_ang) * (1 + e_ang_inside), f_ang * e_ang)
     return {"ambient": fix(b_amb), "diffuse": fix(b_diff), "specular": fix(b_spec),
             "f_rad": fix(b_frad), "f_ang": fix(b_fang),

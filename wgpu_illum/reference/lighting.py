@@ -13,6 +13,8 @@ Decisions shared with the WGSL (and tested on both sides):
 - ``safe_normalize``: the zero vector for a zero or non-normalisable input; a zero normal shades
   with emission and ambient only.
 - ``radial_attenuation``: the denominator is floored at ATTEN_DENOM_MIN (f_rad <= 1e6).
+- ``range_window``: exactly 1 for a light without a range (range 0), so the shaders leave it out
+  (no HAS_RANGE) and every image without one is what it was.
 """
 
 from __future__ import annotations
@@ -77,6 +79,17 @@ def radial_attenuation(attenuation, d):
     return 1.0 / np.maximum(denom, ATTEN_DENOM_MIN)
 
 
+def range_window(light_range, d):
+    """Twin of ``range_window`` (wgsl/lighting.wgsl): glTF's window clamp(1 - (d/range)^4, 0, 1)^2,
+    1 where light_range <= 0 (no range)."""
+    r, d = _f(light_range), _f(d)
+    has = r > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = d / np.where(has, r, 1.0)
+        t = np.clip(1.0 - (q * q) * (q * q), 0.0, 1.0)
+    return np.where(has, t * t, 1.0)
+
+
 def specular_power(x, n):
     """Twin of ``specular_power``: 0 for x <= 0 (n = 0 included), min(x, 1)^n for x > 0."""
     x = _f(x)
@@ -135,11 +148,13 @@ def specular_term(model, k_s, light_color, n, l, v, n_s):
 
 
 def get_point_light(light, p):
-    """Twin of ``get_point_light``: L = (P_l - P)/d, f_rad(d)."""
+    """Twin of ``get_point_light``: L = (P_l - P)/d, f_rad(d) range_window(range, d) (the window
+    is 1 without a range, as the shader without HAS_RANGE)."""
     to_light = _f(light["position"]) - _f(p)
     d = np.sqrt(_dot(to_light, to_light))
     shape = d.shape
-    return IncidentLight(safe_normalize(to_light), radial_attenuation(light["attenuation"], d),
+    f_rad = radial_attenuation(light["attenuation"], d) * range_window(light["range"], d)
+    return IncidentLight(safe_normalize(to_light), f_rad,
                          np.ones(shape), _bc(light["diffuse"], shape), _bc(light["specular"], shape),
                          _bc(light["ambient"], shape))
 

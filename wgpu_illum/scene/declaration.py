@@ -208,6 +208,10 @@ _LIGHT = (
 _TYPE = Field("type", Choice(LIGHT_TYPES), "the kind of light (required)")
 _POSITION_FIELD = Field("position", _POSITION, "world-space position")
 _ATTENUATION_CHECK = "a0 + a1 + a2 > 0"
+_RANGE_FIELD = Field("range", Number(0, MAX_COORDINATE, lo_open=True),
+                     "glTF's range (KHR_lights_punctual): f_rad is multiplied by the window "
+                     "clamp(1 - (d / range)^4, 0, 1)^2, which falls smoothly to 0 at d = range",
+                     optional=True, default_doc="none (no window)")
 
 #: Every section of the file, by key: "scene" is the top level; "light" the fields every light
 #: type has, "point" / "directional" / "spot" what each adds.
@@ -273,7 +277,7 @@ SECTIONS: dict[str, Section] = {
               "perspective: `fov_y` in (0, 180) degrees and `near` > 0",
               "orthographic: `height` in [1e-30, 1e30]", "`far` > `near`")),
     "light": Section("_LightBase", _LIGHT, cross=(_ATTENUATION_CHECK,)),
-    "point": Section("PointLight", (_TYPE, *_LIGHT, _POSITION_FIELD), cross=(_ATTENUATION_CHECK,), tag="point"),
+    "point": Section("PointLight", (_TYPE, *_LIGHT, _POSITION_FIELD, _RANGE_FIELD), cross=(_ATTENUATION_CHECK,), tag="point"),
     "directional": Section("DirectionalLight", (
         _TYPE, *_LIGHT,
         Field("direction", Direction(), "the direction the light *travels* (from the light into the scene); "
@@ -290,6 +294,7 @@ SECTIONS: dict[str, Section] = {
         Field("exponent", Number(0, MAX_SPOT_EXPONENT), "a_l: f_ang = (V_obj . V_light)^a_l inside the cone; 0 "
               "gives a hard-edged cone of uniform brightness, larger values concentrate the light towards the "
               "axis"),
+        _RANGE_FIELD,
     ), cross=(_ATTENUATION_CHECK,), tag="spot"),
     "material": Section("Material", (
         _colour("k_a", "ambient reflectance: multiplies I_a and every I_l,amb"),

@@ -23,7 +23,7 @@ import math
 import os
 from urllib.parse import unquote
 
-from wgpu_illum.scene.declaration import MAX_SHININESS, MAX_SPOT_EXPONENT
+from wgpu_illum.scene.declaration import MAX_COORDINATE, MAX_SHININESS, MAX_SPOT_EXPONENT
 from wgpu_illum.scene.model import BumpMap, DirectionalLight, Material, PointLight, SpotLight, Texture
 
 #: What is read of each kind of glTF object ("name" and "extras" are never warned about).
@@ -145,13 +145,16 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
     color = tuple(float(x) for x in ld.get("color", (1.0, 1.0, 1.0)))
     intensity = float(ld.get("intensity", 1.0)) / math.pi
     kind = ld.get("type")
-    if "range" in ld and kind != "directional":
-        notes.unused(f"{where}.range", "not used: the falloff is inverse square at every distance (glTF's "
-                     "range window is a hint, see docs/gltf.md)")
+    rng = ld.get("range")
+    rng = float(rng) if isinstance(rng, (int, float)) and not isinstance(rng, bool) and 0 < rng <= MAX_COORDINATE \
+        else None
+    if "range" in ld and kind != "directional" and rng is None:
+        notes.unused(f"{where}.range", f"{ld['range']!r} not used: glTF's range is a number > 0")
     if kind == "directional":
         return DirectionalLight(color=color, intensity=intensity, direction=direction)
     if kind == "point":
-        return PointLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position)
+        return PointLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position,
+                          range=rng)
     if kind == "spot":
         spot = ld.get("spot") or {}
         notes.unknown_keys(spot, USED["spot"], f"{where}.spot")
@@ -161,7 +164,7 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
                      f"degrees drawn as cutoff {math.degrees(outer):.4g} with exponent {exponent:.4g} (largest "
                      f"error of the fit {err:.3f})")
         return SpotLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position,
-                         direction=direction, cutoff=min(math.degrees(outer), 90.0), exponent=exponent)
+                         direction=direction, cutoff=min(math.degrees(outer), 90.0), exponent=exponent, range=rng)
     notes.unused(f"{where}.type", f"light type {kind!r} not used")
     return None
 

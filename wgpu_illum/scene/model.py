@@ -65,6 +65,7 @@ class _LightBase:
 class PointLight(_LightBase):
     position: Vec3 = (0.0, 5.0, 5.0)
     type: Literal["point"] = "point"
+    range: float | None = None            # glTF's range window: f_rad x clamp(1 - (d/range)^4, 0, 1)^2; None: none
 
 
 @dataclass
@@ -80,6 +81,7 @@ class SpotLight(_LightBase):
     cutoff: float = 30.0                  # theta_l in degrees, [0, 90] or exactly 180 (180 = no cone, as OpenGL)
     exponent: float = 0.0                 # a_l, >= 0
     type: Literal["spot"] = "spot"
+    range: float | None = None            # as PointLight.range
 
 
 Light = Union[PointLight, DirectionalLight, SpotLight]

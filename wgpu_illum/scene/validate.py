@@ -118,7 +118,7 @@ class _Validator:
         if lo is not None and hi is not None and not spec.split:
             if below or above:
                 also = f" or exactly {fmt_number(spec.also)} ({spec.also_note})" if spec.also is not None else ""
-                self.fail(path, f"must be in [{fmt_number(lo)}, {fmt_number(hi)}]{spec.unit}{also}{got}")
+                self.fail(path, f"must be in {'(' if spec.lo_open else '['}{fmt_number(lo)}, {fmt_number(hi)}]{spec.unit}{also}{got}")
         elif below:
             self.fail(path, f"must be {'>' if spec.lo_open else '>='} {fmt_number(lo)}{spec.unit}{got}")
         elif above:
