@@ -57,6 +57,19 @@ fn apply_lightmap(color: vec3f, base: vec3f, uv2: vec2f) -> vec3f {
     return color + base * l;
 }
 #endif
+#if HAS_EMISSION_MAP
+#include "textures.wgsl"
+
+// Emission map (fragment, on the mesh's uvs): the material's emission e becomes e E(uv), glTF's
+// emissiveFactor x emissiveTexture, by adding what the shaded colour lacks:
+//   I' = I + e (E - 1)
+// Bilinear on level 0, the map's own wraps (object.emission_wrap_u / _v).
+fn apply_emission_map(color: vec3f, emission: vec3f, uv: vec2f) -> vec3f {
+    let wrap = vec2u(object.emission_wrap_u, object.emission_wrap_v);
+    let e = sample_bilinear(emission_texture, 0, uv, wrap).rgb;
+    return color + emission * (e - vec3f(1.0));
+}
+#endif
 #if HAS_ENV
 #include "cubemap.wgsl"
 #endif

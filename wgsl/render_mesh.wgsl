@@ -20,8 +20,10 @@ struct PhongVarying {
     @location(3) p_obj: vec3f,        // object space, for intermediate-surface mapping and the lod
     @location(4) n_obj: vec3f,
 #endif
+#if MESH_UV_VARYING
+    @location(5) bump_uv: vec2f,      // mesh uvs (the bump and the emission map's)
+#endif
 #if HAS_BUMP
-    @location(5) bump_uv: vec2f,      // mesh uvs
     @location(6) pu: vec3f,           // eye-space dP/du, dP/dv
     @location(7) pv: vec3f,
 #endif
@@ -104,8 +106,10 @@ fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
     out.n_obj = fetch_normal(i);
     out.uv = vertex_uv(i);
 #endif
-#if HAS_BUMP
+#if MESH_UV_VARYING
     out.bump_uv = fetch_uv(i);
+#endif
+#if HAS_BUMP
     out.pu = eye_vector(fetch_pu(i));
     out.pv = eye_vector(fetch_pv(i));
 #endif
@@ -145,6 +149,9 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let e2w = mat3x3f(frame.eye_to_world[0].xyz, frame.eye_to_world[1].xyz, frame.eye_to_world[2].xyz);
     let env = sample_cube(env_map, env_direction(geometry.view, geometry.normal, object.env_refraction, e2w));
     color = env_combine(color, env.rgb, object.env_combine, object.env_reflectivity);
+#endif
+#if HAS_EMISSION_MAP
+    color = apply_emission_map(color, object.material.emission, in.bump_uv);
 #endif
 #if HAS_LIGHTMAP
     color = apply_lightmap(color, object.material.k_d, in.uv2);
@@ -215,6 +222,9 @@ struct StoredVarying {
 #if HAS_LIGHTMAP
     @location(6) uv2: vec2f,
 #endif
+#if HAS_EMISSION_MAP
+    @location(7) emission_uv: vec2f,
+#endif
 }
 
 // Vertex i of the mesh, shaded with entry k of the colour buffer (k = i for Gouraud, the face for flat).
@@ -234,6 +244,9 @@ fn stored_vertex(i: u32, k: u32) -> StoredVarying {
 #if HAS_LIGHTMAP
     out.uv2 = fetch_uv2(i);
 #endif
+#if HAS_EMISSION_MAP
+    out.emission_uv = fetch_uv(i);
+#endif
     return out;
 }
 
@@ -242,6 +255,9 @@ fn stored_fragment(in: StoredVarying) -> vec4f {
 #if HAS_TEXTURE
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
     c = combine_split(in.color.xyz, in.diffuse, in.specular, tex.rgb);
+#endif
+#if HAS_EMISSION_MAP
+    c = vec4f(apply_emission_map(c.xyz, object.material.emission, in.emission_uv), 1.0);
 #endif
 #if HAS_LIGHTMAP
     c = vec4f(apply_lightmap(c.xyz, object.material.k_d, in.uv2), 1.0);

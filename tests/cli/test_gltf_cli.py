@@ -109,3 +109,25 @@ def test_export_writes_a_lights_range_and_reads_it_back(tmp_path):
     blob = glb_container(out.read_bytes())[2]
     out.write_bytes(write_glb(js, blob))
     assert [l.range for l in load_scene(out).lights] == [4.5, None]
+
+
+def test_export_writes_the_emission_map_as_emissive_texture_and_reads_it_back(tmp_path):
+    import numpy as np
+
+    from wgpu_illum.images.write import write_image
+    write_image(tmp_path / "e.png", np.full((4, 4, 3), 0.5, np.float32))
+    scene = tmp_path / "s.toml"
+    scene.write_text('[materials.m]\nemission = [2, 1, 0]\nemission_map = {path = "e.png", wrap = ["clamp", "mirror"]}\n'
+                     '[[objects]]\nprimitive = "sphere"\nmaterial = "m"\n')
+    out = tmp_path / "x.glb"
+    assert main(["export", str(scene), "-o", str(out)]) == 0
+    _, js, _ = glb_container(out.read_bytes())
+    md = js["materials"][0]
+    tex = js["textures"][md["emissiveTexture"]["index"]]
+    assert js["images"][tex["source"]] == {"uri": "e.png"}
+    assert js["samplers"][tex["sampler"]] == {"magFilter": 9729, "minFilter": 9729, "wrapS": 33071, "wrapT": 33648}
+    back = load_scene(out)
+    m = next(v for k, v in back.materials.items() if k != "default")
+    assert m.emission == (2.0, 1.0, 0.0) and m.emission_map.path == "e.png"
+    assert m.emission_map.wrap == ["clamp", "mirror"] and m.emission_map.colorspace == "srgb"
+    assert not [w for w in back.warnings if "emissive" in w]

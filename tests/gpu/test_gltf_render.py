@@ -64,11 +64,12 @@ def test_export_then_import_gives_the_same_image(renderer, tmp_path):
     assert (diff <= bound_a + bound_b)[inner].all()
 
 
-def _picture_quad(tmp_path, how: str, primitives: int = 1):
+def _picture_quad(tmp_path, how: str, primitives: int = 1, emissive: bool = False):
     """A quad facing +z under a directional light along -z, textured with an embedded PNG whose
     top half is red and bottom half blue (``how``: "view" - a GLB bufferView - or "data" - a
     data: URI), with glTF's uvs (v down: v = 0 is the image's top row).  ``primitives`` 2 adds a
-    second, hidden copy behind it (z = -0.5) in the same mesh."""
+    second, hidden copy behind it (z = -0.5) in the same mesh; ``emissive``: the picture is the
+    emissiveTexture (emissiveFactor 1) of a black material instead of its base colour."""
     import base64
 
     from wgpu_illum.images.write import png_bytes
@@ -88,7 +89,11 @@ def _picture_quad(tmp_path, how: str, primitives: int = 1):
         b.js["images"] = [{"uri": "data:image/png;base64," + base64.b64encode(png).decode()}]
     b.js["textures"] = [{"source": 0, "sampler": 0}]
     b.js["samplers"] = [{"magFilter": 9728, "minFilter": 9728}]
-    mat = b.material(pbrMetallicRoughness={"baseColorTexture": {"index": 0}, "metallicFactor": 0.0})
+    if emissive:
+        mat = b.material(pbrMetallicRoughness={"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0.0},
+                         emissiveTexture={"index": 0}, emissiveFactor=[1.0, 1.0, 1.0])
+    else:
+        mat = b.material(pbrMetallicRoughness={"baseColorTexture": {"index": 0}, "metallicFactor": 0.0})
     p = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float)
     uv = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], float)
     prims = [b.primitive(p + [0, 0, -0.5 * k], np.tile([0.0, 0, 1], (4, 1)), uv, faces=[[0, 1, 2], [0, 2, 3]],
@@ -149,3 +154,51 @@ def test_light_range_window_renders_within_the_twin(renderer, tmp_path, within_r
     inside, beyond, edge = r < 1.0, (r > 3.2) & (r < 4.5), (r > 2.0) & (r < 2.6)
     assert (lum[inside] > 0.5).all() and (lum[beyond] == 0).all() and (lum_b[beyond] > 0).all()
     assert (lum[edge] < 0.6 * lum_b[edge]).all()
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
+def test_emissive_texture_is_the_emission_the_right_way_up(renderer, tmp_path, within_reference, shading):
+    """glTF's emissiveTexture (x emissiveFactor) as the material's emission map: a black quad
+    emitting the picture (red top, blue bottom) in every shading mode, within the twin's bound."""
+    import dataclasses
+    scene = load_scene(_picture_quad(tmp_path, "view", emissive=True))
+    assert not [w for w in scene.warnings if "emissiveTexture" in w]
+    mat = scene.materials[scene.objects[0].material]
+    assert mat.emission == (1.0, 1.0, 1.0) and mat.emission_map.path == "pic_view.glb#images/0"
+    scene = dataclasses.replace(scene, objects=[dataclasses.replace(scene.objects[0], shading=shading)])
+    res = renderer.render_frame(scene, size=(64, 64), visibility=True)
+    within_reference(res)
+    top, bottom = res.color[24, 32, :3], res.color[40, 32, :3]
+    assert top[0] > 0.99 and top[1:].max() < 0.01 and bottom[2] > 0.99 and bottom[:2].max() < 0.01
+
+
+def test_emission_map_with_the_other_maps_within_the_twin(renderer, tmp_path, within_reference):
+    """An emission map beside a base texture on a Gouraud sphere (the split terms), beside a bump
+    map on a Phong sphere (one mesh-uv varying for both) and alone on a flat one: within the
+    twin's bound, and the map's green top rows emitted at each sphere's pole (v = 0)."""
+    from wgpu_illum.images.write import write_image
+    img = np.full((16, 32, 3), 0.25, np.float32)
+    img[:4] = (0, 1, 0)
+    write_image(tmp_path / "em.png", img)
+    chk = np.indices((8, 8)).sum(0) % 2
+    write_image(tmp_path / "base.png", np.repeat(chk[..., None], 3, -1).astype(np.float32) * 0.7 + 0.3)
+    (tmp_path / "s.toml").write_text(
+        'ambient = 0.05\n[camera]\neye = [0, 0, 6]\nfov_y = 50\n[[lights]]\ntype = "point"\nposition = [3, 3, 3]\n'
+        '[materials.t]\nk_d = 0.6\nemission = [0.8, 0.8, 0.8]\ntexture = {path = "base.png"}\n'
+        'emission_map = {path = "em.png", wrap = ["repeat", "clamp"]}\n'
+        '[materials.b]\nk_d = 0.6\nk_s = 0.3\nemission = 0.5\nemission_map = {path = "em.png"}\n'
+        'bump = {path = "base.png", scale = 0.05}\n'
+        '[materials.f]\nemission = [2, 1, 1]\nemission_map = {path = "em.png"}\n'
+        '[[objects]]\nprimitive = "sphere"\nmaterial = "t"\nshading = "gouraud"\ntransform = {translate = [-1.6, 0, 0]}\n'
+        '[[objects]]\nprimitive = "sphere"\nmaterial = "b"\ntransform = {translate = [0.0, 0, 0]}\n'
+        '[[objects]]\nprimitive = "sphere"\nmaterial = "f"\nshading = "flat"\ntransform = {translate = [1.6, 0, 0]}\n')
+    res = renderer.render_frame(load_scene(tmp_path / "s.toml"), size=(160, 80), visibility=True)
+    _, _, covered = within_reference(res)
+    assert covered.sum() > 0.1 * covered.size
+    top_rows = []
+    for k in range(3):                                      # just below each sphere's top pixel
+        rows, cols = np.nonzero(res.visibility[..., 0] == k + 1)
+        c = int(np.median(cols))
+        top_rows.append(res.color[rows[cols == c].min() + 1, c, :3])
+    for rgb in top_rows:
+        assert rgb[1] > rgb[0] + 0.2 and rgb[1] > rgb[2] + 0.2, rgb

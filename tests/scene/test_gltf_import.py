@@ -346,3 +346,14 @@ def test_light_range_becomes_the_lights_range_window(tmp_path):
         "KHR_lights_punctual.lights[*].range: -2 not used: glTF's range is a number > 0"]
     plan = make_plan(s, AssetCache())
     assert list(plan.lights["range"]) == [7.5, 0.0]
+
+
+def test_an_emission_map_needs_mesh_uvs_one_line(tmp_path):
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "e.png").write_bytes(b"")
+    (tmp_path / "s.toml").write_text('[materials.m]\nemission = 1\nemission_map = {path = "e.png"}\n'
+                                     '[[objects]]\nmesh = "t.obj"\nmaterial = "m"\n')
+    with pytest.raises(InputError) as e:
+        make_plan(load_scene(tmp_path / "s.toml"), AssetCache())
+    assert str(e.value).count("\n") == 0
+    assert "materials.m.emission_map" in str(e.value) and "needs mesh uvs" in str(e.value)

@@ -79,7 +79,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # (0: reflection)
         ("env_combine", "u32"), ("env_reflectivity", "f32"), ("env_refraction", "f32"), ("bump_scale", "f32"),
         # light map (feature HAS_LIGHTMAP): core/enums.py LIGHTMAP_MODES; intensity
-        ("lightmap_mode", "u32"), ("lightmap_intensity", "f32"), ("_pad6", "u32"), ("_pad7", "u32"),
+        # and the emission map's wrap modes (feature HAS_EMISSION_MAP)
+        ("lightmap_mode", "u32"), ("lightmap_intensity", "f32"), ("emission_wrap_u", "u32"), ("emission_wrap_v", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

@@ -62,6 +62,7 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(1, 9, "bump_texture", "texture", "texture_2d<f32>", ("HAS_BUMP",)),
         _b(1, 10, "uvs2", "storage", "array<f32>", ("HAS_LIGHTMAP",)),
         _b(1, 11, "lightmap_texture", "texture", "texture_2d<f32>", ("HAS_LIGHTMAP",)),
+        _b(1, 12, "emission_texture", "texture", "texture_2d<f32>", ("HAS_EMISSION_MAP",)),
     ),
     # the Gouraud/flat intensities: read by the render pass (render_mesh.wgsl), written by the
     # compute pass (cs_shade_mesh.wgsl)

@@ -83,6 +83,10 @@ def map_features(mode: str, obj: ObjectPlan) -> set:
         f.add("HAS_LIGHTMAP")
     if obj.bump is not None and mode == "phong":
         f |= {"HAS_BUMP", "UV_MESH"} | ({"BUMP_NORMAL_MAP"} if obj.bump.kind == "normal" else set())
+    if obj.emission_map is not None and mode != "visibility":
+        f |= {"HAS_EMISSION_MAP", "UV_MESH"}
+    if mode == "phong" and f & {"HAS_BUMP", "HAS_EMISSION_MAP"}:
+        f.add("MESH_UV_VARYING")
     return f
 
 

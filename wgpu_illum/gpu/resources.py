@@ -137,6 +137,12 @@ class GpuResources:
             self.textures[key] = GpuTexture(self.ctx, obj.lightmap.image, mipmaps=False, label="light map")
         return self.textures[key]
 
+    def emission_map(self, obj: ObjectPlan):
+        key = ("emission",) + tuple(obj.emission_map.key)
+        if key not in self.textures:
+            self.textures[key] = GpuTexture(self.ctx, obj.emission_map.image, mipmaps=False, label="emission map")
+        return self.textures[key]
+
     # -- bind groups ---------------------------------------------------------------------------------
     def bind(self, pipeline, group: int, key, entries_fn):
         """The cached bind group ``group`` of ``pipeline`` for ``key`` (made from entries_fn())."""
@@ -161,6 +167,7 @@ class GpuResources:
         tex = self.texture(obj) if "HAS_TEXTURE" in feats else None
         bump = self.bump(obj) if "HAS_BUMP" in feats else None
         lmap = self.lightmap(obj) if "HAS_LIGHTMAP" in feats else None
+        emap = self.emission_map(obj) if "HAS_EMISSION_MAP" in feats else None
         cube = self.cube(obj) if "HAS_ENV" in feats else None
 
         def view(t):
@@ -171,9 +178,10 @@ class GpuResources:
                 "object": slot["uniform"], "positions": mesh["positions"], "normals": mesh["normals"],
                 "indices": mesh["indices"], "colors": slot["colors"], "uvs": mesh["uvs"],
                 "base_texture": view(tex), "env_map": view(cube), "derivs": mesh["derivs"],
-                "bump_texture": view(bump), "uvs2": mesh["uvs2"], "lightmap_texture": view(lmap)})
+                "bump_texture": view(bump), "uvs2": mesh["uvs2"], "lightmap_texture": view(lmap),
+                "emission_texture": view(emap)})
         return self.bind(pipeline, 1, ("object", obj.index, obj.mesh_key, id(slot["colors"]), id(tex), id(cube),
-                                       id(bump), id(lmap)), entries)
+                                       id(bump), id(lmap), id(emap)), entries)
 
     def background_group(self, pipeline, env: EnvPlan):
         """Group 0 of the background pass: the frame uniforms and the environment cube."""

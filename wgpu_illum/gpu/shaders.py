@@ -55,6 +55,8 @@ FEATURES = frozenset({
     # maps: base-colour texture (its uvs, filter, k_a modulation), bump, light and environment maps
     "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR",
     "TEX_MODULATE_KA", "HAS_BUMP", "BUMP_NORMAL_MAP", "HAS_LIGHTMAP", "HAS_ENV",
+    # the emission map (on the mesh uvs), and the Phong pass's mesh-uv varying (bump or emission map)
+    "HAS_EMISSION_MAP", "MESH_UV_VARYING",
 })
 
 GENERATED = {"layout.wgsl": layout.wgsl_structs, "constants.wgsl": constants.wgsl_constants,

@@ -30,7 +30,7 @@ from wgpu_illum.images.read import TEXEL_RANGES
 from wgpu_illum.mesh.data import MAX_TRIANGLES, MeshData
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.framing import framed_camera
-from wgpu_illum.plan.maps import BumpPlan, DisplacementPlan, EnvPlan, LightMapPlan, TexturePlan
+from wgpu_illum.plan.maps import BumpPlan, DisplacementPlan, EmissionMapPlan, EnvPlan, LightMapPlan, TexturePlan
 from wgpu_illum.scene.model import DirectionalLight, Material, Scene, SpotLight
 
 
@@ -51,6 +51,7 @@ class ObjectPlan:
     bump: BumpPlan | None = None          # bump / normal map
     displace: DisplacementPlan | None = None   # displacement map (applied by the renderer)
     lightmap: LightMapPlan | None = None  # light map
+    emission_map: EmissionMapPlan | None = None   # emission map (on the mesh uvs)
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
     cull_back: bool = False        # draw with cull_mode "back" (exact for this object; see backface_cullable)
 
@@ -277,6 +278,7 @@ class ObjectAssets:
     bump: BumpPlan | None = None
     displace: DisplacementPlan | None = None  # level: the largest allowed (adaptive: see make_plan)
     lightmap: LightMapPlan | None = None
+    emission_map: EmissionMapPlan | None = None
 
 
 def load_assets(scene: Scene, assets: AssetCache, max_texture: int = 16384) -> tuple[list[ObjectAssets], EnvPlan | None]:
@@ -327,6 +329,13 @@ def load_object_assets(scene: Scene, i: int, obj, assets: AssetCache, max_textur
         a.displace = _load_displacement(scene, i, obj.displacement, a.mesh, assets)
     if getattr(material, "bump", None) is not None:
         a.bump = _load_bump(scene, i, obj, material.bump, a.mesh, assets)
+    em = getattr(material, "emission_map", None)
+    if em is not None:
+        if a.mesh.uvs is None:
+            raise InputError(src, f"materials.{obj.material}.emission_map", f"needs mesh uvs: objects[{i}]'s mesh "
+                             "has none (primitives and glTF TEXCOORD_0 have them)")
+        ekey, eimg = assets.image(scene, f"materials.{obj.material}.emission_map.path", em)
+        a.emission_map = EmissionMapPlan(ekey, eimg, (WRAP_MODES[em.wrap[0]], WRAP_MODES[em.wrap[1]]))
     e = getattr(material, "env", None)
     if e is not None:
         if obj.shading != "phong":
@@ -470,7 +479,8 @@ def _object_plan(scene: Scene, i: int, a: ObjectAssets, plan: FramePlan, assets:
     rec["num_vertices"] = mesh.positions.shape[0]
     rec["num_faces"] = mesh.faces.shape[0]
     op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading, material.specular_model, mv, rec,
-                    texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap)
+                    texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap,
+                    emission_map=a.emission_map)
     _map_records(rec, material, a)
     dm = getattr(obj, "displacement", None)
     if dm is not None and dm.adaptive:
@@ -494,6 +504,8 @@ def _map_records(rec: np.ndarray, material: Material, a: ObjectAssets) -> None:
     if lm is not None:
         rec["lightmap_mode"] = LIGHTMAP_MODES[lm.mode]
         rec["lightmap_intensity"] = float(lm.intensity)
+    if a.emission_map is not None:
+        rec["emission_wrap_u"], rec["emission_wrap_v"] = a.emission_map.wrap
     if a.texture is not None:
         rec["uvmap"] = a.uvmap
         rec["tex_wrap_u"], rec["tex_wrap_v"] = a.texture.wrap

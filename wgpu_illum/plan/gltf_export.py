@@ -123,6 +123,12 @@ class _Writer:
                                         "wrapS": _WRAP_CODES[t.wrap[0]], "wrapT": _WRAP_CODES[t.wrap[1]]})
             md["pbrMetallicRoughness"]["baseColorTexture"] = {"index": self.add("textures", {"source": img,
                                                                                            "sampler": smp})}
+        em = getattr(m, "emission_map", None)
+        if em is not None:                             # bilinear on level 0: LINEAR both ways
+            img = self.add("images", self.image(em.path))
+            smp = self.add("samplers", {"magFilter": 9729, "minFilter": 9729, "wrapS": _WRAP_CODES[em.wrap[0]],
+                                        "wrapT": _WRAP_CODES[em.wrap[1]]})
+            md["emissiveTexture"] = {"index": self.add("textures", {"source": img, "sampler": smp})}
         if t is not None and t.uv_transform is not None:
             self.notes.append(f"materials.{name}.texture.uv_transform: not written (the texture without it is)")
         for kind in ("texture", "env", "bump", "lightmap"):

@@ -1,7 +1,7 @@
 """The maps of one planned object, as the renderer uploads them and the reference reads them.
 
 Each is built from the scene's description (``scene.model.Texture``, ``EnvMap``, ``BumpMap``,
-``Displacement``, ``LightMap``) once its images are loaded; ``key`` names the loaded image (file,
+``Displacement``, ``LightMap``, ``EmissionMap``) once its images are loaded; ``key`` names the loaded image (file,
 mtime, colour space) so that the GPU textures and the reference's mip chains are made once per
 image, not once per object.
 """
@@ -52,6 +52,15 @@ class DisplacementPlan:
     image: np.ndarray           # (h, w, 4) float32; the red channel is the height
     scale: float                # object-space displacement per unit height
     level: int                  # subdivision level (the adaptive choice, where asked for)
+
+
+@dataclass
+class EmissionMapPlan:
+    """An emission map on the mesh's uvs: the material's emission times its texel."""
+
+    key: tuple                  # the image's AssetCache key
+    image: np.ndarray           # (h, w, 4) float32 linear RGBA
+    wrap: tuple[int, int]       # (u, v) address modes, core.enums.WRAP_MODES values
 
 
 @dataclass

@@ -224,6 +224,8 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
         material = obj.record["material"]
         if obj.texture is not None:
             c, b = _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys)
+            if obj.emission_map is not None:
+                c, b = apply_emission_map(obj, fid, bary, grads, px, py, c, b)
             if obj.lightmap is not None:
                 c, b = apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan)
             color[sel] = c
@@ -252,6 +254,8 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             cf = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
             bf = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)["total"]
             c, b = cf[fid], bf[fid]
+        if obj.emission_map is not None:
+            c, b = apply_emission_map(obj, fid, bary, grads, px, py, c, b)
         if obj.lightmap is not None:
             c, b = apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan)
         color[sel] = c
@@ -518,22 +522,43 @@ def apply_env(plan, obj, g, p, dp, dn, c, b):
 
 # -- light maps ---------------------------------------------------------------------------------------
 
+def _bilinear_at_uvs(image, uvs, wrap, faces, fid, bary, grads, px, py):
+    """(texel rgb, its bound) of ``image`` looked up bilinearly on level 0 at the interpolated
+    ``uvs``: the uv's interpolation error by perturbation of the lookup (the spread over +-duv)
+    and the bilinear arithmetic (8 eps of the largest texel)."""
+    from wgpu_illum.reference.texture import sample_bilinear
+    levels = [image.astype(np.float64)]
+    uv, _ = interpolate(uvs.astype(np.float64), faces, fid, bary)
+    duv = interpolation_allowance(uvs.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
+    L = sample_bilinear(levels, 0, uv, wrap)[:, :3]
+    spread = np.zeros(len(L))
+    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        spread = np.maximum(spread, np.abs(sample_bilinear(levels, 0, uv + duv[:, None] * np.array(d, float), wrap)[:, :3] - L).max(-1))
+    return L, (2 * spread + 8 * EPS * np.abs(levels[0]).max())[:, None]
+
+
+def apply_emission_map(obj, fid, bary, grads, px, py, c, b):
+    """Twin of apply_emission_map (wgsl/mesh_common.wgsl): I + e (E - 1), E the map at the
+    interpolated mesh uv (bilinear, level 0, the map's wraps); the bound adds e dE and the
+    rounding of the three operations."""
+    faces = obj.mesh.faces.astype(np.int64)
+    E, dE = _bilinear_at_uvs(obj.emission_map.image, obj.mesh.uvs, obj.emission_map.wrap, faces, fid, bary,
+                             grads, px, py)
+    e = obj.record["material"]["emission"].astype(np.float64)
+    out = c + e * (E - 1.0)
+    return out, b + e * dE + 4 * EPS * (np.abs(out) + np.abs(c) + e * (np.abs(E) + 1.0))
+
+
 def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):
     """Twin of apply_lightmap (wgsl/mesh_common.wgsl): the light map at the interpolated uv2, and
     the bound through the mode: the uv2's interpolation error by perturbation of the lookup, and
     the bilinear arithmetic."""
-    from wgpu_illum.reference.texture import WRAP_MODES, sample_bilinear
+    from wgpu_illum.reference.texture import WRAP_MODES
     faces = obj.mesh.faces.astype(np.int64)
-    levels = [obj.lightmap.image.astype(np.float64)]
-    uv2, _ = interpolate(obj.mesh.uvs2.astype(np.float64), faces, fid, bary)
-    duv = interpolation_allowance(obj.mesh.uvs2.astype(np.float64), faces, fid, grads, px, py) + 8 * EPS
     wrap = (WRAP_MODES["clamp"], WRAP_MODES["clamp"])
     inten = float(obj.record["lightmap_intensity"])
-    L = sample_bilinear(levels, 0, uv2, wrap)[:, :3]
-    spread = np.zeros(len(L))
-    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-        spread = np.maximum(spread, np.abs(sample_bilinear(levels, 0, uv2 + duv[:, None] * np.array(d, float), wrap)[:, :3] - L).max(-1))
-    dL = (2 * spread + 8 * EPS * np.abs(levels[0]).max())[:, None] * inten
+    L, dL = _bilinear_at_uvs(obj.lightmap.image, obj.mesh.uvs2, wrap, faces, fid, bary, grads, px, py)
+    dL = dL * inten
     L = L * inten
     if obj.lightmap.mode == "multiply":
         out = c * L

@@ -310,6 +310,8 @@ SECTIONS: dict[str, Section] = {
         Field("env", Table("env"), "a cube environment map, see below", optional=True),
         Field("bump", Table("bump"), "a bump or normal map, see below", optional=True),
         Field("lightmap", Table("lightmap"), "a light map, see below", optional=True),
+        Field("emission_map", Table("emission_map"), "an emission map (glTF's emissiveTexture), see below",
+              optional=True),
     )),
     "texture": Section("Texture", (
         Field("path", Path(), "relative to the scene file's folder; size checked from the header (each side <= "
@@ -355,6 +357,13 @@ SECTIONS: dict[str, Section] = {
         Field("intensity", Number(0, 1e6), "scales the map"),
         Field("colorspace", _COLORSPACE, _AS_TEXTURES),
         Field("margin", Integer(0, 64), "dilation, in texels"),
+    )),
+    "emission_map": Section("EmissionMap", (
+        Field("path", Path(), "the map; `emission` x its texel is the emission at each fragment (glTF's "
+              "emissiveFactor x emissiveTexture), on the mesh's uvs, bilinear on level 0, in every shading mode",
+              allowed="a mesh with uvs", default_doc="required"),
+        Field("colorspace", _COLORSPACE, _AS_TEXTURES),
+        Field("wrap", Choices(TEXTURE_WRAPS, 2, "2 wrap modes [u, v]"), "u and v addressing"),
     )),
     "env": Section("EnvMap", (
         Field("faces", Path(6, "6 images +X, -X, +Y, -Y, +Z, -Z"), "the cube's faces +X, -X, +Y, -Y, +Z, -Z "

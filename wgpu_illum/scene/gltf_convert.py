@@ -24,12 +24,13 @@ import os
 from urllib.parse import unquote
 
 from wgpu_illum.scene.declaration import MAX_COORDINATE, MAX_SHININESS, MAX_SPOT_EXPONENT
-from wgpu_illum.scene.model import BumpMap, DirectionalLight, Material, PointLight, SpotLight, Texture
+from wgpu_illum.scene.model import (BumpMap, DirectionalLight, EmissionMap, Material, PointLight, SpotLight,
+                                    Texture)
 
 #: What is read of each kind of glTF object ("name" and "extras" are never warned about).
 USED = {
-    "material": {"pbrMetallicRoughness", "normalTexture", "emissiveFactor", "alphaMode", "doubleSided",
-                 "extensions"},
+    "material": {"pbrMetallicRoughness", "normalTexture", "emissiveFactor", "emissiveTexture", "alphaMode",
+                 "doubleSided", "extensions"},
     "pbr": {"baseColorFactor", "baseColorTexture", "metallicFactor", "roughnessFactor"},
     "material_ext": {"KHR_materials_emissive_strength", "KHR_materials_specular"},
     "specular": {"specularFactor", "specularColorFactor"},
@@ -208,7 +209,7 @@ def convert_material(md: dict, where: str, images: "Images", notes: Notes) -> Ma
     kept = ours(md)
     if kept is not None:                     # written by wgpu-illum export: the original values
         orig = _read_back("materials", {k: v for k, v in kept.items() if k not in ("texture", "env", "bump",
-                                                                                   "lightmap")}, where)
+                                                                                   "lightmap", "emission_map")}, where)
         mat = Material(k_a=orig.k_a, k_d=orig.k_d, k_s=orig.k_s, n_s=orig.n_s, emission=orig.emission,
                        specular_model=orig.specular_model)
     if "baseColorTexture" in pbr:
@@ -218,6 +219,11 @@ def convert_material(md: dict, where: str, images: "Images", notes: Notes) -> Ma
         path = images.path_of(info, f"{where}.normalTexture")
         if path is not None:
             mat.bump = BumpMap(path=path, kind="normal", scale=float(info.get("scale", 1.0)), colorspace="linear")
+    if "emissiveTexture" in md:
+        info = md["emissiveTexture"]
+        path = images.path_of(info, f"{where}.emissiveTexture")
+        if path is not None:      # emission = emissiveFactor x strength x the texel (sRGB, as glTF's)
+            mat.emission_map = EmissionMap(path=path, colorspace="srgb", wrap=images.sampler(info)[1])
     return mat
 
 
@@ -258,20 +264,24 @@ class Images:
             return None
         return os.path.join(self.folder, unquote(uri)) if self.folder else unquote(uri)
 
+    def sampler(self, info: dict) -> tuple[str, list[str]]:
+        """(filter, [wrap u, wrap v]) of a textureInfo's sampler (glTF's defaults without one:
+        mipmapped, REPEAT)."""
+        tex = self.js["textures"][info["index"]]
+        try:
+            s = self.js["samplers"][tex["sampler"]] if "sampler" in tex else {}
+        except (KeyError, IndexError, TypeError):
+            s = {}
+        mn = s.get("minFilter")
+        filt = _FILTERS.get(mn, "trilinear") if mn is not None else _FILTERS.get(s.get("magFilter"), "trilinear")
+        return filt, [_WRAPS.get(s.get("wrapS", 10497), "repeat"), _WRAPS.get(s.get("wrapT", 10497), "repeat")]
+
     def texture(self, info: dict, where: str) -> Texture | None:
         path = self.path_of(info, where)
         if path is None:
             return None
         t = Texture(path=path, colorspace="srgb", modulate="kd+ka", mapping="mesh")
-        tex = self.js["textures"][info["index"]]
-        if "sampler" in tex:
-            try:
-                s = self.js["samplers"][tex["sampler"]]
-            except (KeyError, IndexError, TypeError):
-                s = {}
-            mn = s.get("minFilter")
-            t.filter = _FILTERS.get(mn, "trilinear") if mn is not None else _FILTERS.get(s.get("magFilter"), "trilinear")
-            t.wrap = [_WRAPS.get(s.get("wrapS", 10497), "repeat"), _WRAPS.get(s.get("wrapT", 10497), "repeat")]
+        t.filter, t.wrap = self.sampler(info)
         tt = (info.get("extensions") or {}).get("KHR_texture_transform")
         if isinstance(tt, dict):
             self.notes.unknown_keys(tt, USED["transform"], f"{where}.extensions.KHR_texture_transform")

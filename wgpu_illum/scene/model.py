@@ -141,6 +141,15 @@ class LightMap:
 
 
 @dataclass
+class EmissionMap:
+    """An emission map (glTF's emissiveTexture): the material's emission e becomes e E(uv) per
+    fragment, on the mesh's uvs, bilinear on level 0, in every shading mode."""
+    path: str | Path = ""
+    colorspace: Literal[COLORSPACES] = "auto"
+    wrap: list[str] = field(default_factory=lambda: ["repeat", "repeat"])   # [u, v]
+
+
+@dataclass
 class EnvMap:
     """A cube environment (reflection) map, looked up per fragment with R = reflect(-V, N) in world
     space (or the refracted ray when refraction > 0: the index ratio eta), combined with the local
@@ -169,6 +178,7 @@ class Material:
     env: EnvMap | None = None            # cube environment map (see EnvMap)
     bump: BumpMap | None = None          # bump or normal map (see BumpMap)
     lightmap: LightMap | None = None     # light map (see LightMap)
+    emission_map: EmissionMap | None = None   # multiplies emission (see EmissionMap)
 
 
 @dataclass

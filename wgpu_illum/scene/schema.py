@@ -250,7 +250,7 @@ DOC_TABLES = {
     "scene": ("scene", ()), "output": ("output", ()), "camera": ("camera", ()), "light": ("light", ()),
     "point": ("point", _LIGHT_FIELDS), "directional": ("directional", _LIGHT_FIELDS),
     "spot": ("spot", _LIGHT_FIELDS), "material": ("material", ()), "texture": ("texture", ()),
-    "bump": ("bump", ()), "lightmap": ("lightmap", ()), "env": ("env", ()), "object": ("object", ()),
+    "bump": ("bump", ()), "lightmap": ("lightmap", ()), "emission_map": ("emission_map", ()), "env": ("env", ()), "object": ("object", ()),
     "displacement": ("displacement", ()), "transform": ("transform", ()), "gltf": ("gltf", ()),
 }
 
