@@ -27,14 +27,15 @@ _SCALARS = {
 # All vectors of the lighting structs are in eye space (camera at the origin looking down -z).
 STRUCTS: dict[str, list[tuple[str, str]]] = {
     # One light.  direction: for a directional light the unit vector *towards* the light (L);
-    # for a spot, the unit cone axis V_light (pointing away from the light).
+    # for a spot, the unit cone axis V_light (pointing away from the light).  range: glTF's
+    # range window (lighting.wgsl range_window, feature HAS_RANGE); 0 = none.
     "Light": [
         ("position", "vec3f"), ("kind", "u32"),
         ("direction", "vec3f"), ("cos_cutoff", "f32"),
         ("diffuse", "vec3f"), ("spot_exponent", "f32"),
         ("specular", "vec3f"), ("_pad0", "f32"),
         ("ambient", "vec3f"), ("_pad1", "f32"),
-        ("attenuation", "vec3f"), ("_pad2", "f32"),
+        ("attenuation", "vec3f"), ("range", "f32"),
     ],
     "Material": [
         ("k_a", "vec3f"), ("n_s", "f32"),
@@ -83,6 +84,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # the texel format words (core/constants.py TEXEL_*) of the bump and light maps (set by
         # gpu/resources.py from the uploaded textures)
         ("bump_format", "u32"), ("lightmap_format", "u32"),
+        # the emission map (feature HAS_EMISSION_MAP): its wrap modes and texel format word
+        ("emission_wrap_u", "u32"), ("emission_wrap_v", "u32"), ("emission_format", "u32"), ("_pad5", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

@@ -66,6 +66,7 @@ SETS: dict[str, tuple[Binding, ...]] = {
            "the base texture's mip levels 1.. (linear floats)"),
         _b(1, 13, "map_lut", "storage", "array<f32>", ("HAS_TEXTURE", "TEX_LUT"),
            "the base texture's code table: colour, then alpha"),
+        _b(1, 14, "emission_texture", "texture", "texture_2d<f32>", ("HAS_EMISSION_MAP",)),
     ),
     # the Gouraud/flat intensities: read by the render pass (render_mesh.wgsl), written by the
     # compute pass (cs_shade_mesh.wgsl)

@@ -44,6 +44,8 @@ FEATURES = frozenset({
     "SHADING_PHONG", "SHADING_GOURAUD", "SHADING_FLAT", "VISIBILITY",
     # the model: light kinds present, one specular model per pipeline (neither: chosen per material)
     "HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL", "SPECULAR_PHONG", "SPECULAR_BLINN",
+    # a light with glTF's range window (lighting.wgsl range_window)
+    "HAS_RANGE",
     # the light loop: per-object light lists, the uniform light array, the count fixed per pipeline
     "LIGHT_LIST", "LIGHTS_UNIFORM", "LIGHT_COUNT_FIXED",
     # flat varyings of the Phong pass (gpu/varyings.py): lights 0 .. FLAT_LIGHTS_MAX-1, the material
@@ -56,6 +58,8 @@ FEATURES = frozenset({
     "TEX_MODULATE_KA", "HAS_BUMP", "BUMP_NORMAL_MAP", "HAS_LIGHTMAP", "HAS_ENV",
     # ray casting against the scene (wgsl/raycast.wgsl, group 2)
     "RAYCAST",
+    # the emission map (on the mesh uvs), and the Phong pass's mesh-uv varying (bump or emission map)
+    "HAS_EMISSION_MAP", "MESH_UV_VARYING",
 })
 
 GENERATED = {"layout.wgsl": layout.wgsl_structs, "constants.wgsl": constants.wgsl_constants,

@@ -23,13 +23,14 @@ import math
 import os
 from urllib.parse import unquote
 
-from wgpu_illum.scene.declaration import MAX_SHININESS, MAX_SPOT_EXPONENT
-from wgpu_illum.scene.model import BumpMap, DirectionalLight, Material, PointLight, SpotLight, Texture
+from wgpu_illum.scene.declaration import MAX_COORDINATE, MAX_SHININESS, MAX_SPOT_EXPONENT
+from wgpu_illum.scene.model import (BumpMap, DirectionalLight, EmissionMap, Material, PointLight, SpotLight,
+                                    Texture)
 
 #: What is read of each kind of glTF object ("name" and "extras" are never warned about).
 USED = {
-    "material": {"pbrMetallicRoughness", "normalTexture", "emissiveFactor", "alphaMode", "doubleSided",
-                 "extensions"},
+    "material": {"pbrMetallicRoughness", "normalTexture", "emissiveFactor", "emissiveTexture", "alphaMode",
+                 "doubleSided", "extensions"},
     "pbr": {"baseColorFactor", "baseColorTexture", "metallicFactor", "roughnessFactor"},
     "material_ext": {"KHR_materials_emissive_strength", "KHR_materials_specular"},
     "specular": {"specularFactor", "specularColorFactor"},
@@ -145,13 +146,16 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
     color = tuple(float(x) for x in ld.get("color", (1.0, 1.0, 1.0)))
     intensity = float(ld.get("intensity", 1.0)) / math.pi
     kind = ld.get("type")
-    if "range" in ld and kind != "directional":
-        notes.unused(f"{where}.range", "not used: the falloff is inverse square at every distance (glTF's "
-                     "range window is a hint, see docs/gltf.md)")
+    rng = ld.get("range")
+    rng = float(rng) if isinstance(rng, (int, float)) and not isinstance(rng, bool) and 0 < rng <= MAX_COORDINATE \
+        else None
+    if "range" in ld and kind != "directional" and rng is None:
+        notes.unused(f"{where}.range", f"{ld['range']!r} not used: glTF's range is a number > 0")
     if kind == "directional":
         return DirectionalLight(color=color, intensity=intensity, direction=direction)
     if kind == "point":
-        return PointLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position)
+        return PointLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position,
+                          range=rng)
     if kind == "spot":
         spot = ld.get("spot") or {}
         notes.unknown_keys(spot, USED["spot"], f"{where}.spot")
@@ -161,7 +165,7 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
                      f"degrees drawn as cutoff {math.degrees(outer):.4g} with exponent {exponent:.4g} (largest "
                      f"error of the fit {err:.3f})")
         return SpotLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position,
-                         direction=direction, cutoff=min(math.degrees(outer), 90.0), exponent=exponent)
+                         direction=direction, cutoff=min(math.degrees(outer), 90.0), exponent=exponent, range=rng)
     notes.unused(f"{where}.type", f"light type {kind!r} not used")
     return None
 
@@ -205,7 +209,7 @@ def convert_material(md: dict, where: str, images: "Images", notes: Notes) -> Ma
     kept = ours(md)
     if kept is not None:                     # written by wgpu-illum export: the original values
         orig = _read_back("materials", {k: v for k, v in kept.items() if k not in ("texture", "env", "bump",
-                                                                                   "lightmap")}, where)
+                                                                                   "lightmap", "emission_map")}, where)
         mat = Material(k_a=orig.k_a, k_d=orig.k_d, k_s=orig.k_s, n_s=orig.n_s, emission=orig.emission,
                        specular_model=orig.specular_model)
     if "baseColorTexture" in pbr:
@@ -215,6 +219,11 @@ def convert_material(md: dict, where: str, images: "Images", notes: Notes) -> Ma
         path = images.path_of(info, f"{where}.normalTexture")
         if path is not None:
             mat.bump = BumpMap(path=path, kind="normal", scale=float(info.get("scale", 1.0)), colorspace="linear")
+    if "emissiveTexture" in md:
+        info = md["emissiveTexture"]
+        path = images.path_of(info, f"{where}.emissiveTexture")
+        if path is not None:      # emission = emissiveFactor x strength x the texel (sRGB, as glTF's)
+            mat.emission_map = EmissionMap(path=path, colorspace="srgb", wrap=images.sampler(info)[1])
     return mat
 
 
@@ -255,20 +264,24 @@ class Images:
             return None
         return os.path.join(self.folder, unquote(uri)) if self.folder else unquote(uri)
 
+    def sampler(self, info: dict) -> tuple[str, list[str]]:
+        """(filter, [wrap u, wrap v]) of a textureInfo's sampler (glTF's defaults without one:
+        mipmapped, REPEAT)."""
+        tex = self.js["textures"][info["index"]]
+        try:
+            s = self.js["samplers"][tex["sampler"]] if "sampler" in tex else {}
+        except (KeyError, IndexError, TypeError):
+            s = {}
+        mn = s.get("minFilter")
+        filt = _FILTERS.get(mn, "trilinear") if mn is not None else _FILTERS.get(s.get("magFilter"), "trilinear")
+        return filt, [_WRAPS.get(s.get("wrapS", 10497), "repeat"), _WRAPS.get(s.get("wrapT", 10497), "repeat")]
+
     def texture(self, info: dict, where: str) -> Texture | None:
         path = self.path_of(info, where)
         if path is None:
             return None
         t = Texture(path=path, colorspace="srgb", modulate="kd+ka", mapping="mesh")
-        tex = self.js["textures"][info["index"]]
-        if "sampler" in tex:
-            try:
-                s = self.js["samplers"][tex["sampler"]]
-            except (KeyError, IndexError, TypeError):
-                s = {}
-            mn = s.get("minFilter")
-            t.filter = _FILTERS.get(mn, "trilinear") if mn is not None else _FILTERS.get(s.get("magFilter"), "trilinear")
-            t.wrap = [_WRAPS.get(s.get("wrapS", 10497), "repeat"), _WRAPS.get(s.get("wrapT", 10497), "repeat")]
+        t.filter, t.wrap = self.sampler(info)
         tt = (info.get("extensions") or {}).get("KHR_texture_transform")
         if isinstance(tt, dict):
             self.notes.unknown_keys(tt, USED["transform"], f"{where}.extensions.KHR_texture_transform")

@@ -65,6 +65,7 @@ class _LightBase:
 class PointLight(_LightBase):
     position: Vec3 = (0.0, 5.0, 5.0)
     type: Literal["point"] = "point"
+    range: float | None = None            # glTF's range window: f_rad x clamp(1 - (d/range)^4, 0, 1)^2; None: none
 
 
 @dataclass
@@ -80,6 +81,7 @@ class SpotLight(_LightBase):
     cutoff: float = 30.0                  # theta_l in degrees, [0, 90] or exactly 180 (180 = no cone, as OpenGL)
     exponent: float = 0.0                 # a_l, >= 0
     type: Literal["spot"] = "spot"
+    range: float | None = None            # as PointLight.range
 
 
 Light = Union[PointLight, DirectionalLight, SpotLight]
@@ -139,6 +141,15 @@ class LightMap:
 
 
 @dataclass
+class EmissionMap:
+    """An emission map (glTF's emissiveTexture): the material's emission e becomes e E(uv) per
+    fragment, on the mesh's uvs, bilinear on level 0, in every shading mode."""
+    path: str | Path = ""
+    colorspace: Literal[COLORSPACES] = "auto"
+    wrap: list[str] = field(default_factory=lambda: ["repeat", "repeat"])   # [u, v]
+
+
+@dataclass
 class EnvMap:
     """A cube environment (reflection) map, looked up per fragment with R = reflect(-V, N) in world
     space (or the refracted ray when refraction > 0: the index ratio eta), combined with the local
@@ -167,6 +178,7 @@ class Material:
     env: EnvMap | None = None            # cube environment map (see EnvMap)
     bump: BumpMap | None = None          # bump or normal map (see BumpMap)
     lightmap: LightMap | None = None     # light map (see LightMap)
+    emission_map: EmissionMap | None = None   # multiplies emission (see EmissionMap)
 
 
 @dataclass
