@@ -239,13 +239,13 @@ _FN = re.compile(r"^fn\s+(\w+)\s*\(([^)]*)\)", re.M)
 
 
 def _twin_module(wgsl_file):
-    from wgpu_illum.reference import bump, cubemap, texture, uvmap
+    from wgpu_illum.reference import bump, cubemap, shadows, texture, uvmap
     return {"lighting.wgsl": ref, "light_loop.wgsl": ref, "textures.wgsl": texture, "uvmap.wgsl": uvmap,
-            "cubemap.wgsl": cubemap, "bump.wgsl": bump}[wgsl_file]
+            "cubemap.wgsl": cubemap, "bump.wgsl": bump, "shadows.wgsl": shadows}[wgsl_file]
 
 
 @pytest.mark.parametrize("wgsl_file", ["lighting.wgsl", "light_loop.wgsl", "textures.wgsl", "uvmap.wgsl", "cubemap.wgsl",
-                                       "bump.wgsl"])
+                                       "bump.wgsl", "shadows.wgsl"])
 def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
     src = read_source(wgsl_file)
     fns = _FN.findall(src)
@@ -261,8 +261,14 @@ def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
         # a texture_2d argument `t` is the list of mip levels `levels` in the twin
         wgsl_args = ["levels" if a == "t" else a for a in wgsl_args]
         py_args = list(inspect.signature(getattr(twin, name)).parameters)
-        if name == "shade":          # the WGSL reads frame and lights from bindings
-            assert py_args[:2] == wgsl_args and py_args[2:] == ["frame", "lights"]
+        # what the WGSL reads from bindings is an argument of the twin: the frame and its lights, and
+        # the ray caster of the shadow term (the scene's triangles behind ray_occluded, group 2)
+        if name == "shade":
+            assert py_args[:2] == wgsl_args and py_args[2:] == ["frame", "lights", "shadow"]
+        elif name in ("add_light", "apply_shadow"):
+            assert py_args == wgsl_args + ["shadow"]
+        elif name == "shadow_visibility":
+            assert py_args == wgsl_args + ["eye_to_world", "occluded", "ray_offset"]
         elif name == "get_directional_light":
             assert py_args[0] == wgsl_args[0]
         else:

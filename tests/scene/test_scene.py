@@ -384,6 +384,18 @@ BAD = [
     ("objects[0].transform.rotate", [0, math.inf, 0], "objects[0].transform.rotate", "must be finite"),
     ("objects[0].transform.translate", [0, math.nan, 0], "objects[0].transform.translate", "must be finite"),
     ("objects[0].primitive.radius", math.nan, "objects[0].primitive.radius", "must be finite"),
+    # shadows (issue 14)
+    ("lights[0].shadows", "yes", "lights[0].shadows", "expected true or false (got 'yes')"),
+    ("lights[0].shadows", 1, "lights[0].shadows", "expected true or false"),
+    ("lights[0].radius", 0, "lights[0].radius", "must be > 0 (got 0)"),
+    ("lights[2].radius", -0.5, "lights[2].radius", "must be > 0 (got -0.5)"),
+    ("lights[0].radius", 1e31, "lights[0].radius", "must be <= 1e+30"),
+    ("lights[0].radius", math.inf, "lights[0].radius", "must be finite"),
+    ("lights[3].radius", 0.1, "lights[3].radius", "unknown field ('radius' is a field of point and spot lights)"),
+    ("lights[3].shadow_samples", 4, "lights[3].shadow_samples", "unknown field ('shadow_samples' is a field of"),
+    ("lights[0].shadow_samples", 0, "lights[0].shadow_samples", "must be an integer in [1, 256] (got 0)"),
+    ("lights[2].shadow_samples", 257, "lights[2].shadow_samples", "must be an integer in [1, 256] (got 257)"),
+    ("lights[0].shadow_samples", 2.5, "lights[0].shadow_samples", "expected an integer"),
 ]
 
 
@@ -441,6 +453,11 @@ GOOD = [
     ("camera.height", 0),                                # height ignored for perspective
     ("objects[0].primitive", "box"),
     ("viewer", "infinite"),
+    ("lights[0].shadows", True),
+    ("lights[3].shadows", True),
+    ("lights[0].radius", 1e-30),
+    ("lights[2].shadow_samples", 1),
+    ("lights[2].shadow_samples", 256),
 ]
 
 

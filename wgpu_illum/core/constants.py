@@ -32,6 +32,13 @@ FIXED_LIGHT_COUNT_MAX = 8
 # two-dimensional ones (mip levels, cube faces).
 WORKGROUP_SIZE = 64
 WORKGROUP_SIZE_2D = 8
+# The sphere light's sample pattern (core/geometry.py disk_sample, wgsl/shadows.wgsl): sample i
+# of n turns by i golden angles, 2 pi g radians with g = (3 - sqrt 5) / 2 turns.
+GOLDEN_FRACTION = (3.0 - math.sqrt(5.0)) / 2.0
+# Shadow rays to a directional light end here (wgsl/shadows.wgsl): "infinity" as a finite f32.
+SHADOW_T_FAR = 1.0e30
+# The most shadow rays per light and shading point (scene field shadow_samples).
+SHADOW_SAMPLES_MAX = 256
 # WebGPU's guaranteed maxComputeWorkgroupsPerDimension.
 DISPATCH_GROUPS_MAX = 65535
 
@@ -41,6 +48,7 @@ WGSL_VALUES = (
     ("UV_LIMIT", "f32", UV_LIMIT), ("LOD_RHO_MIN", "f32", LOD_RHO_MIN),
     ("INV_PI", "f32", INV_PI), ("INV_TWO_PI", "f32", INV_TWO_PI),
     ("FIXED_LIGHT_COUNT_MAX", "u32", FIXED_LIGHT_COUNT_MAX),
+    ("GOLDEN_FRACTION", "f32", GOLDEN_FRACTION), ("TWO_PI", "f32", 2.0 * math.pi), ("SHADOW_T_FAR", "f32", SHADOW_T_FAR),
     ("WORKGROUP_SIZE", "u32", WORKGROUP_SIZE), ("WORKGROUP_SIZE_2D", "u32", WORKGROUP_SIZE_2D),
 )
 

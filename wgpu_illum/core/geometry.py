@@ -7,14 +7,17 @@ vertex by vertex.  It is the shared convention, not the computation the two side
 other on (positions, normals and uvs are computed separately by each).
 
 ``surface_derivatives`` is the tangent frame that bump and displacement mapping take as input,
-computed once on the CPU for both sides; ``bounding_sphere`` is what the plan's estimates (light
+computed once on the CPU for both sides; ``disk_sample`` the sphere light's shadow-ray pattern
+(both sides compute it, from this one definition); ``bounding_sphere`` is what the plan's estimates (light
 culling, shading = "auto", pixels per triangle) bound an object by.  Meshes are taken duck-typed
-(``positions``, ``faces``, ``uvs``, ``bounds()``), so this module imports nothing.
+(``positions``, ``faces``, ``uvs``, ``bounds()``), so this module imports only core/constants.py.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from wgpu_illum.core.constants import GOLDEN_FRACTION
 
 
 def subdivision_pattern(n: int):
@@ -66,3 +69,19 @@ def bounding_sphere(mesh, model_view: np.ndarray) -> tuple[np.ndarray, float]:
     c = (model_view @ np.append((lo + hi) / 2.0, 1.0))[:3]
     r = 0.5 * np.linalg.norm(hi - lo) * np.linalg.norm(model_view[:3, :3], 2)
     return c, float(r)
+
+
+def disk_sample(i, n):
+    """The sphere light's sample pattern, defined once: sample ``i`` of ``n`` on the unit disk, a
+    Vogel (golden-angle) spiral stratified in area: radius sqrt((i + 1/2) / n), so that each
+    sample owns an annulus of area pi/n, and angle 2 pi (fract(i g + 1/2) - 1/2), g = GOLDEN_FRACTION
+    (i golden angles, reduced to [-pi, pi) where WGSL's sin and cos are accurate); ``n = 1`` is the
+    centre (a point light's hard shadow).  Deterministic, the same at every shading point (no
+    noise from frame to frame).  Its WGSL twin is ``disk_sample`` in wgsl/shadows.wgsl; float64
+    here, (..., 2) for array ``i``."""
+    i = np.asarray(i, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    rho = np.where(n > 1, np.sqrt((i + 0.5) / np.maximum(n, 1.0)), 0.0)
+    t = i * GOLDEN_FRACTION + 0.5
+    phi = 2.0 * np.pi * (t - np.floor(t) - 0.5)
+    return np.stack([rho * np.cos(phi), rho * np.sin(phi)], axis=-1)

@@ -27,13 +27,16 @@ _SCALARS = {
 # All vectors of the lighting structs are in eye space (camera at the origin looking down -z).
 STRUCTS: dict[str, list[tuple[str, str]]] = {
     # One light.  direction: for a directional light the unit vector *towards* the light (L);
-    # for a spot, the unit cone axis V_light (pointing away from the light).
+    # for a spot, the unit cone axis V_light (pointing away from the light).  Shadows
+    # (wgsl/shadows.wgsl): shadow_samples = 0 casts none (every record of a scene without
+    # shadows is byte for byte what it was before they existed); radius > 0 makes a point or spot
+    # light a sphere light whose visibility is averaged over shadow_samples rays.
     "Light": [
         ("position", "vec3f"), ("kind", "u32"),
         ("direction", "vec3f"), ("cos_cutoff", "f32"),
         ("diffuse", "vec3f"), ("spot_exponent", "f32"),
-        ("specular", "vec3f"), ("_pad0", "f32"),
-        ("ambient", "vec3f"), ("_pad1", "f32"),
+        ("specular", "vec3f"), ("radius", "f32"),
+        ("ambient", "vec3f"), ("shadow_samples", "u32"),
         ("attenuation", "vec3f"), ("_pad2", "f32"),
     ],
     "Material": [
@@ -46,8 +49,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("projection", "mat4x4f"),
         ("ambient", "vec3f"), ("num_lights", "u32"),
         ("viewer", "u32"), ("_pad0", "u32"), ("_pad1", "u32"), ("_pad2", "u32"),
-        # eye -> world rotation (the view's inverse, upper 3x3 in a mat4x4f): environment lookups
-        # are in world space
+        # eye -> world, the view's inverse (rigid: rotation and the eye's world position):
+        # environment lookups use its upper 3x3, shadow rays (wgsl/shadows.wgsl) the whole affine
         ("eye_to_world", "mat4x4f"),
     ],
     # An intermediate surface for two-part texture mapping (wgsl/uvmap.wgsl), in object space:

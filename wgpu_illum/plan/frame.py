@@ -81,6 +81,16 @@ class FramePlan:
     def light_kinds(self) -> set:
         return {int(k) for k in self.lights["kind"]}
 
+    @property
+    def shadow_lights(self) -> list[int]:
+        """The indices of the lights that cast shadows (their records' shadow_samples > 0)."""
+        return [i for i, n in enumerate(self.lights["shadow_samples"]) if int(n) > 0]
+
+    @property
+    def eye_to_world(self) -> np.ndarray:
+        """(4, 4) float64: eye -> world as the GPU reads it (Frame.eye_to_world, float32 values)."""
+        return self.frame["eye_to_world"].T.astype(np.float64)
+
 
 def _rgb(v) -> np.ndarray:
     return np.broadcast_to(np.asarray(v, dtype=np.float64), (3,))
@@ -92,6 +102,17 @@ def cos_degrees(deg: float) -> float:
     exact = {0.0: 1.0, 60.0: 0.5, 90.0: 0.0, 120.0: -0.5, 180.0: -1.0}
     deg = float(deg)
     return exact.get(deg, math.cos(math.radians(deg)))
+
+
+def shadow_fields(light) -> tuple[float, int]:
+    """(radius, shadow_samples) of a light's record: (0, 0) without shadows (no ray is cast), one
+    ray to a point or a directional light, shadow_samples rays to a sphere light (radius > 0)."""
+    if not getattr(light, "shadows", False):
+        return 0.0, 0
+    radius = getattr(light, "radius", None)
+    if radius is None:
+        return 0.0, 1
+    return float(radius), int(light.shadow_samples)
 
 
 def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
@@ -106,6 +127,7 @@ def light_records(scene: Scene, view: np.ndarray) -> np.ndarray:
         rec["ambient"] = _rgb(light.ambient)
         rec["attenuation"] = _rgb(light.attenuation)
         rec["cos_cutoff"] = -1.0
+        rec["radius"], rec["shadow_samples"] = shadow_fields(light)
         if isinstance(light, DirectionalLight):
             rec["kind"] = enums.LIGHT_DIRECTIONAL
             d = r3 @ np.asarray(light.direction, dtype=np.float64)
@@ -427,6 +449,7 @@ def _frame_plan(scene: Scene) -> FramePlan:
     frame["projection"] = proj.T
     e2w = np.eye(4)
     e2w[:3, :3] = view[:3, :3].T                  # the inverse of the view's rotation
+    e2w[:3, 3] = np.asarray(c.eye, dtype=np.float64)   # and the eye (look_at's view is rigid)
     frame["eye_to_world"] = e2w.T
     frame["ambient"] = _rgb(scene.ambient)
     frame["num_lights"] = len(scene.lights)

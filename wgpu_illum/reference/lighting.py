@@ -24,6 +24,7 @@ import numpy as np
 from wgpu_illum.core import layout
 from wgpu_illum.core import enums
 from wgpu_illum.core.constants import ATTEN_DENOM_MIN, F32_MAX_SAFE
+from wgpu_illum.reference.shadows import apply_shadow
 
 
 def _f(x):
@@ -210,22 +211,29 @@ def reflected_sum(r):
     return r.ambient + r.diffuse + r.specular
 
 
-def add_light(total, light, geometry, material):
+def add_light(total, light, geometry, material, shadow=None):
     """Twin of ``add_light`` (wgsl/light_loop.wgsl): ``total`` (a ReflectedLight of arrays, added
-    to in place, as the WGSL's pointer) += one light's contribution."""
+    to in place, as the WGSL's pointer) += one light's contribution.  A light with shadows
+    (shadow_samples > 0) has its diffuse and specular terms, f_rad f_ang (I_diff + I_spec),
+    multiplied by its visibility V_l (reference/shadows.py: apply_shadow); ambient and emission
+    are not shadowed."""
     r = re_direct(get_incident_light(light, geometry.position), geometry, material)
+    if shadow is not None:
+        r = apply_shadow(r, light, geometry, shadow)
     total.ambient[...] += r.ambient
     total.diffuse[...] += r.diffuse
     total.specular[...] += r.specular
 
 
-def shade(geometry, material, frame, lights):
+def shade(geometry, material, frame, lights, shadow=None):
     """Twin of ``shade`` (wgsl/light_loop.wgsl).  The WGSL reads ``frame`` and ``lights`` from its
-    bindings; here they are arguments: ``frame`` a Frame record, ``lights`` a (k,) Light array."""
+    bindings; here they are arguments: ``frame`` a Frame record, ``lights`` a (k,) Light array;
+    ``shadow``: the visibility term of the lights with shadows (see :func:`add_light`; None: no
+    light is shadowed, the pipelines without RAYCAST)."""
     amb = np.broadcast_to(ambient_emission(material, frame["ambient"]), geometry.position.shape).copy()
     result = ReflectedLight(amb, np.zeros_like(amb), np.zeros_like(amb))
     for light in np.asarray(lights)[: int(frame["num_lights"])]:
-        add_light(result, light, geometry, material)
+        add_light(result, light, geometry, material, shadow)
     return result
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from wgpu_illum.core import enums
+from wgpu_illum.core.constants import SHADOW_SAMPLES_MAX
 from wgpu_illum.core.enums import COLORSPACES, NORMAL_MODES
 
 SHADING_MODES = ("flat", "gouraud", "phong", "auto")     # auto: Gouraud or Phong per object (plan/auto.py)
@@ -204,6 +205,21 @@ _LIGHT = (
     _colour("specular", "I_l,spec, a separate specular colour (OpenGL `GL_SPECULAR`); when given it replaces "
             "`color` x `intensity` for the specular term", optional=True, default_doc="`color` x `intensity`"),
 )
+_LIGHT = _LIGHT + (
+    Field("shadows", Flag(), "cast shadows: each shaded point's visibility V_l of the light (a ray cast against "
+          "every object of the scene) multiplies f_rad f_ang (I_diff + I_spec); ambient and emission are not "
+          "shadowed. Per fragment for Phong objects, per vertex for Gouraud (the classic per-vertex shadow, with "
+          "its artefacts), per face for flat; directional lights cast rays to infinity, spotlights only inside "
+          "their cone"),
+)
+_SPHERE_LIGHT = (
+    Field("radius", Number(0, MAX_COORDINATE, lo_open=True, split=True), "with `shadows`: a sphere light of this "
+          "radius, for soft shadows: V_l is the fraction of `shadow_samples` rays, to a fixed stratified pattern on "
+          "the disk of the sphere facing the point (core/geometry.py: disk_sample), that reach it. The shading "
+          "itself stays the point light's", optional=True, default_doc="none (a point: hard shadows)"),
+    Field("shadow_samples", Integer(1, SHADOW_SAMPLES_MAX), "rays per shaded point to a sphere light (`radius`); "
+          "a point light casts one"),
+)
 _TYPE = Field("type", Choice(LIGHT_TYPES), "the kind of light (required)")
 _POSITION_FIELD = Field("position", _POSITION, "world-space position")
 _ATTENUATION_CHECK = "a0 + a1 + a2 > 0"
@@ -259,7 +275,8 @@ SECTIONS: dict[str, Section] = {
               "perspective: `fov_y` in (0, 180) degrees and `near` > 0",
               "orthographic: `height` in [1e-30, 1e30]", "`far` > `near`")),
     "light": Section("_LightBase", _LIGHT, cross=(_ATTENUATION_CHECK,)),
-    "point": Section("PointLight", (_TYPE, *_LIGHT, _POSITION_FIELD), cross=(_ATTENUATION_CHECK,), tag="point"),
+    "point": Section("PointLight", (_TYPE, *_LIGHT, _POSITION_FIELD, *_SPHERE_LIGHT), cross=(_ATTENUATION_CHECK,),
+                     tag="point"),
     "directional": Section("DirectionalLight", (
         _TYPE, *_LIGHT,
         Field("direction", Direction(), "the direction the light *travels* (from the light into the scene); "
@@ -276,6 +293,7 @@ SECTIONS: dict[str, Section] = {
         Field("exponent", Number(0, MAX_SPOT_EXPONENT), "a_l: f_ang = (V_obj . V_light)^a_l inside the cone; 0 "
               "gives a hard-edged cone of uniform brightness, larger values concentrate the light towards the "
               "axis"),
+        *_SPHERE_LIGHT,
     ), cross=(_ATTENUATION_CHECK,), tag="spot"),
     "material": Section("Material", (
         _colour("k_a", "ambient reflectance: multiplies I_a and every I_l,amb"),

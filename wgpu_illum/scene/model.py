@@ -56,10 +56,19 @@ class _LightBase:
     ambient: Vec3 = (0.0, 0.0, 0.0)       # per-light ambient I_l,amb (OpenGL GL_AMBIENT), >= 0
     diffuse: Vec3 | None = None           # optional separate diffuse colour (GL_DIFFUSE); default color*intensity
     specular: Vec3 | None = None          # optional separate specular colour (GL_SPECULAR); default color*intensity
+    shadows: bool = False                 # cast shadows: the visibility V_l multiplies the diffuse and specular terms
 
 
 @dataclass
-class PointLight(_LightBase):
+class _SphereLight:
+    """What a point or spot light adds for soft shadows: a sphere of ``radius`` (None: a point)
+    whose visibility is averaged over ``shadow_samples`` rays (wgsl/shadows.wgsl)."""
+    radius: float | None = None           # > 0: a sphere light (soft shadows); None: a point
+    shadow_samples: int = 16              # [1, 256] rays per shading point to a sphere light
+
+
+@dataclass
+class PointLight(_SphereLight, _LightBase):
     position: Vec3 = (0.0, 5.0, 5.0)
     type: Literal["point"] = "point"
 
@@ -71,7 +80,7 @@ class DirectionalLight(_LightBase):
 
 
 @dataclass
-class SpotLight(_LightBase):
+class SpotLight(_SphereLight, _LightBase):
     position: Vec3 = (0.0, 5.0, 5.0)
     direction: Vec3 = (0.0, -1.0, -1.0)   # V_light: the cone axis, pointing away from the light
     cutoff: float = 30.0                  # theta_l in degrees, [0, 90] or exactly 180 (180 = no cone, as OpenGL)

@@ -179,9 +179,11 @@ class _Reader:
         kwargs = {}
         for k, v in value.items():
             if k not in schema:
-                hint = did_you_mean(str(k), schema)
-                if not hint and other_fields and k in other_fields:
+                # a field of another light type is a surer hint than a spelling close to one of this type's
+                if other_fields and k in other_fields:
                     hint = f" ({k!r} is a field of {other_fields[k]})"
+                else:
+                    hint = did_you_mean(str(k), schema)
                 self.fail(_join(path, _key(k)), "unknown field" + hint)
             kwargs[k] = self.convert(v, schema[k], _join(path, k), k)
         return cls(**kwargs)
@@ -194,11 +196,12 @@ class _Reader:
             self.fail(_join(path, _TAG), f"missing (must be one of {_fmt_choices(by_tag)})")
         tag = self.choice(value[_TAG], tuple(by_tag), _join(path, _TAG))
         cls = by_tag[tag]
-        others = {}
+        owners: dict[str, list[str]] = {}
         for m in members:
             if m is not cls:
                 for f in _schema(m):
-                    others.setdefault(f, f"{_tag_of(m)} lights")
+                    owners.setdefault(f, []).append(_tag_of(m))
+        others = {f: " and ".join(tags) + " lights" for f, tags in owners.items()}
         return self.dataclass(value, cls, path, others)
 
     def primitive(self, value, path: str) -> Primitive:

@@ -1,0 +1,76 @@
+// shadows.wgsl - the visibility term V_l of a light with shadows.     (any stage, with RAYCAST)
+//
+//   V_l = 1 - occluded(o, L_w, SHADOW_T_FAR)                         directional light
+//   V_l = 1 - occluded(o, c - o, 1)                                  point or spot light
+//   V_l = (1/n) sum_i (1 - occluded(o, s_i - o, 1))                  sphere light (radius r, n rays)
+//   s_i = c + r (d_i.x e1 + d_i.y e2),  d_i = disk_sample(i, n),  w = (c - o)/|c - o|
+//   o = ray_offset(P_w, N_w)
+//
+// in world space, where the scene's ray-casting structure is (wgsl/raycast.wgsl, group 2): the
+// eye-space point, normal and light are moved by frame.eye_to_world (the view's inverse), so moving
+// the camera or a light rebuilds nothing.  light_loop.wgsl's add_light multiplies the light's
+// diffuse and specular terms by it, and casts only where they are > 0 (so spotlights cast only
+// inside their cone, and nothing is cast for a surface facing away from the light).
+// Needs the module-scope binding `frame` (bindings_frame.wgsl).
+// Twin: wgpu_illum/reference/shadows.py.
+
+#include "raycast.wgsl"
+
+// The sphere light's sample pattern (defined once: core/geometry.py disk_sample, its twin): sample i
+// of n on the unit disk, radius sqrt((i + 1/2)/n) (equal-area annuli), angle i golden angles
+// reduced to [-pi, pi); n = 1 is the centre.
+fn disk_sample(i: u32, n: u32) -> vec2f {
+    if n <= 1u {
+        return vec2f(0.0);
+    }
+    let rho = sqrt((f32(i) + 0.5) / f32(n));
+    let phi = TWO_PI * (fract(f32(i) * GOLDEN_FRACTION + 0.5) - 0.5);
+    return rho * vec2f(cos(phi), sin(phi));
+}
+
+// (e1, e2) with (e1, e2, w) orthonormal for a unit w: Duff et al. 2017, "Building an orthonormal
+// basis, revisited" (s = +1 for w.z >= 0, else -1).
+fn orthonormal_basis(w: vec3f) -> array<vec3f, 2> {
+    let s = select(-1.0, 1.0, w.z >= 0.0);
+    let a = -1.0 / (s + w.z);
+    let b = w.x * w.y * a;
+    return array<vec3f, 2>(vec3f(1.0 + s * w.x * w.x * a, s * b, -s * w.x), vec3f(b, s + w.y * w.y * a, -w.y));
+}
+
+// s_i = c + r (d.x e1 + d.y e2), d = disk_sample(i, n): sample i of n on the sphere light's disk
+// facing the point (w: the unit direction from the point to the centre c).
+fn light_sample_point(center: vec3f, radius: f32, w: vec3f, i: u32, n: u32) -> vec3f {
+    let e = orthonormal_basis(w);
+    let d = disk_sample(i, n);
+    return center + radius * (d.x * e[0] + d.y * e[1]);
+}
+
+// V_l at the eye-space point p with the unit normal n (see the top of this file).
+fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
+    let m = frame.eye_to_world;
+    let o = ray_offset((m * vec4f(p, 1.0)).xyz, (m * vec4f(n, 0.0)).xyz);
+    if light.kind == LIGHT_DIRECTIONAL {
+        return select(1.0, 0.0, ray_occluded(o, (m * vec4f(light.direction, 0.0)).xyz, SHADOW_T_FAR));
+    }
+    let c = (m * vec4f(light.position, 1.0)).xyz;
+    if light.radius == 0.0 || light.shadow_samples == 1u {
+        return select(1.0, 0.0, ray_occluded(o, c - o, 1.0));
+    }
+    let w = normalize(c - o);
+    var visible = 0u;
+    for (var i = 0u; i < light.shadow_samples; i++) {
+        let s = light_sample_point(c, light.radius, w, i, light.shadow_samples);
+        visible += select(1u, 0u, ray_occluded(o, s - o, 1.0));
+    }
+    return f32(visible) / f32(light.shadow_samples);
+}
+
+// One light's ReflectedLight with its diffuse and specular terms, f_rad f_ang (I_diff + I_spec),
+// times V_l when the light casts shadows; rays are cast only where those terms are > 0.
+fn apply_shadow(r: ReflectedLight, light: Light, geometry: Geometry) -> ReflectedLight {
+    if light.shadow_samples == 0u || !any(r.diffuse + r.specular > vec3f(0.0)) {
+        return r;
+    }
+    let v = shadow_visibility(light, geometry.position, geometry.normal);
+    return ReflectedLight(r.ambient, v * r.diffuse, v * r.specular);
+}
