@@ -16,7 +16,7 @@ from wgpu_illum.core import enums, layout
 from wgpu_illum.core.geometry import disk_sample
 from wgpu_illum.plan.frame import light_records, shadow_fields
 from wgpu_illum.reference import lighting as ref
-from wgpu_illum.reference.shadows import orthonormal_basis, shadow_term, shadow_visibility
+from wgpu_illum.reference.shadows import orthonormal_basis, shadow_band, shadow_term, shadow_visibility
 from wgpu_illum.scene.model import Camera, DirectionalLight, PointLight, Scene, SpotLight
 
 IDENTITY = np.eye(4)
@@ -100,6 +100,20 @@ def test_point_light_shadow_is_the_cone_circle():
     p, n = plane_points(radii)
     v = shadow_visibility(light(position=(0, H, 0)), p, n, IDENTITY, occ, no_offset)
     assert v.tolist() == [0, 0, 0, 1, 1, 1]
+
+
+def test_the_ambiguity_band_is_the_edge_within_delta():
+    """Rays moved by delta: only points whose ray passes within about delta of the occluder's
+    silhouette are in the band (the shadow's edge on the plane, +- delta scaled by the cone)."""
+    occ = sphere_occluder((0, h, 0), R)
+    radii = SHADOW_RADIUS * np.array([0.5, 0.999, 1.001, 1.5])
+    p, n = plane_points(radii)
+    band = shadow_band(light(position=(0, H, 0)), p, n, IDENTITY, occ, no_offset, np.full(4, 1e-3))
+    assert band.tolist() == [False, True, True, False]
+    assert not shadow_band(light(position=(0, H, 0)), p, n, IDENTITY, occ, no_offset, np.full(4, 1e-9)).any()
+    sun = light(enums.LIGHT_DIRECTIONAL, direction=(0, 1, 0))
+    p, n = plane_points(R * np.array([0.5, 0.9995, 1.0005, 2.0]))
+    assert shadow_band(sun, p, n, IDENTITY, occ, no_offset, np.full(4, 1e-3)).tolist() == [False, True, True, False]
 
 
 def test_directional_light_shadow_is_the_cylinder():

@@ -42,6 +42,7 @@ class ObjectPlan:
     specular_model: str
     model_view: np.ndarray         # (4, 4) float64
     record: np.ndarray             # () Object record (float32 matrices as uploaded)
+    model: np.ndarray | None = None   # (4, 4) float64 object -> world (the shadow rays' scene)
     culled: list = field(default_factory=list)       # light indices culled for this object
     auto_predicted: float | None = None   # shading = "auto": the predicted Gouraud error (auto.py)
     texture: TexturePlan | None = None    # base-colour map
@@ -475,7 +476,7 @@ def _object_plan(scene: Scene, i: int, a: ObjectAssets, plan: FramePlan, assets:
     rec["num_vertices"] = mesh.positions.shape[0]
     rec["num_faces"] = mesh.faces.shape[0]
     op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading, material.specular_model, mv, rec,
-                    texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap)
+                    model=a.model, texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap)
     _map_records(rec, material, a)
     dm = getattr(obj, "displacement", None)
     if dm is not None and dm.adaptive:

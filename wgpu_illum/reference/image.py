@@ -194,8 +194,9 @@ def flat_inputs(P, dP, faces):
     return centroid, fn, dp, dn
 
 
-def reshade(plan, visibility: np.ndarray, exact: bool = False):
-    """Reference image of ``plan`` at the coverage of ``visibility``.
+def reshade(plan, visibility: np.ndarray, exact: bool = False, shadow=None):
+    """Reference image of ``plan`` at the coverage of ``visibility``; ``shadow``: the lights'
+    visibility term (reference/shadows.py shadow_term; None: no light is shadowed).
 
     Returns (color (H, W, 3) float64, bound (H, W, 3) float64, covered (H, W) bool).  Background
     pixels get the background colour and a zero bound.  ``exact=True`` shades from the float64
@@ -223,7 +224,7 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
         grads = barycentric_gradients(plan, obj, fid, bary, P)
         material = obj.record["material"]
         if obj.texture is not None:
-            c, b = _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys)
+            c, b = _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys, shadow)
             if obj.lightmap is not None:
                 c, b = apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan)
             color[sel] = c
@@ -234,13 +235,13 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
             if obj.bump is not None:
                 n, dn = bumped(obj, n, dn, faces, fid, bary, grads, px, py)
             g = ref.make_geometry(plan.frame["viewer"], p, n)
-            c = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
+            c = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights, shadow))
             b = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)["total"]
             if obj.env is not None:
                 c, b = apply_env(plan, obj, g, p, dp, dn, c, b)
         elif obj.shading == "gouraud":
             g = ref.make_geometry(plan.frame["viewer"], P, N)
-            cv = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
+            cv = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights, shadow))
             nn = np.maximum(np.linalg.norm(N, axis=-1), 1e-300)
             bv = B.shade_bounds(P, N, material, plan.frame, plan.lights, dP, dN / nn)["total"]
             c, _ = interpolate(cv, faces, fid, bary)
@@ -249,7 +250,7 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False):
         else:   # flat
             centroid, fn, dp, dn = flat_inputs(P, dP, faces)
             g = ref.make_geometry(plan.frame["viewer"], centroid, fn)
-            cf = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights))
+            cf = ref.reflected_sum(ref.shade(g, material, plan.frame, plan.lights, shadow))
             bf = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)["total"]
             c, b = cf[fid], bf[fid]
         if obj.lightmap is not None:
@@ -413,7 +414,7 @@ def _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads):
 _CHAINS: dict = {}
 
 
-def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
+def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys, shadow=None):
     """Colour and bound of a textured object's pixels (see the section comment)."""
     faces = obj.mesh.faces.astype(np.int64)
     material = obj.record["material"].copy()
@@ -426,7 +427,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
         if obj.bump is not None:
             n, dn = bumped(obj, n, dn, faces, fid, bary, grads, px, py)
         g = ref.make_geometry(plan.frame["viewer"], p, n)
-        r = ref.shade(g, material, plan.frame, plan.lights)
+        r = ref.shade(g, material, plan.frame, plan.lights, shadow)
         A, D, S = r.ambient, r.diffuse, r.specular
         bb = B.shade_bounds(p, n, material, plan.frame, plan.lights, dp, dn)
         bA, bD, bS = bb["ambient"], bb["diffuse"], bb["specular"]
@@ -435,7 +436,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
             g = ref.make_geometry(plan.frame["viewer"], P, N)
             nn = np.maximum(np.linalg.norm(N, axis=-1), 1e-300)
             bb = B.shade_bounds(P, N, material, plan.frame, plan.lights, dP, dN / nn)
-            r = ref.shade(g, material, plan.frame, plan.lights)
+            r = ref.shade(g, material, plan.frame, plan.lights, shadow)
             terms = []
             for val, bnd in ((r.ambient, bb["ambient"]), (r.diffuse, bb["diffuse"]), (r.specular, bb["specular"])):
                 v, _ = interpolate(val, faces, fid, bary)
@@ -444,7 +445,7 @@ def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys):
         else:
             centroid, fn, dp, dn = flat_inputs(P, dP, faces)
             g = ref.make_geometry(plan.frame["viewer"], centroid, fn)
-            r = ref.shade(g, material, plan.frame, plan.lights)
+            r = ref.shade(g, material, plan.frame, plan.lights, shadow)
             bb = B.shade_bounds(centroid, fn, material, plan.frame, plan.lights, dp, dn)
             terms = [(r.ambient[fid], bb["ambient"][fid]), (r.diffuse[fid], bb["diffuse"][fid]),
                      (r.specular[fid], bb["specular"][fid])]

@@ -63,18 +63,30 @@ def shadow_visibility(light, p, n, eye_to_world, occluded, ray_offset):
     """Twin of ``shadow_visibility``: V_l in [0, 1] at eye-space points ``p`` (..., 3) with normals
     ``n`` (see the module's docstring); ``occluded`` and ``ray_offset`` are the ray caster's
     twins."""
+    o, c = world_ray_ends(light, p, n, eye_to_world, ray_offset)
+    return visibility_from(light, o, c, occluded)
+
+
+def world_ray_ends(light, p, n, eye_to_world, ray_offset):
+    """(o, c): the shadow rays' world-space origin ray_offset(P_w, N_w) and the light's world
+    position (its direction L_w for a directional light), broadcast to o's shape."""
     p_w, n_w = to_world(eye_to_world, p, 1.0), to_world(eye_to_world, n, 0.0)
     o = ray_offset(p_w, n_w)
+    if int(light["kind"]) == enums.LIGHT_DIRECTIONAL:
+        return o, np.broadcast_to(to_world(eye_to_world, light["direction"], 0.0), o.shape)
+    return o, np.broadcast_to(to_world(eye_to_world, light["position"], 1.0), o.shape)
+
+
+def visibility_from(light, o, c, occluded):
+    """V_l of rays from the world-space origins ``o`` to the light at ``c`` (a directional light:
+    along the direction ``c``), as in :func:`shadow_visibility`."""
     shape = o.shape[:-1]
     if int(light["kind"]) == enums.LIGHT_DIRECTIONAL:
-        d = np.broadcast_to(to_world(eye_to_world, light["direction"], 0.0), o.shape)
-        return np.where(occluded(o, d, np.full(shape, SHADOW_T_FAR)), 0.0, 1.0)
-    c = to_world(eye_to_world, light["position"], 1.0)
+        return np.where(occluded(o, c, np.full(shape, SHADOW_T_FAR)), 0.0, 1.0)
     count = int(light["shadow_samples"])
     radius = float(light["radius"])
     if radius == 0.0 or count == 1:
-        hit = occluded(o, c - o, np.ones(shape))
-        return np.where(hit, 0.0, 1.0)
+        return np.where(occluded(o, c - o, np.ones(shape)), 0.0, 1.0)
     to_c = c - o
     w = to_c / np.linalg.norm(to_c, axis=-1, keepdims=True)
     visible = np.zeros(shape)
@@ -82,6 +94,25 @@ def shadow_visibility(light, p, n, eye_to_world, occluded, ray_offset):
         s = light_sample_point(c, np.full(shape, radius), w, i, count)
         visible += np.where(occluded(o, s - o, np.ones(shape)), 0.0, 1.0)
     return visible / count
+
+
+def shadow_band(light, p, n, eye_to_world, occluded, ray_offset, delta):
+    """The ambiguity band of V_l: True where moving the shadow rays by ``delta`` (..., world units:
+    the GPU's rounding of the origin and of the light's position, derived by the caller) changes
+    V_l.  Each ray is moved along the six axis directions twice: origin only (its end at the light
+    fixed), and whole (origin and light together), which between them cover a ray whose origin and
+    end are each off by up to ``delta``: such a ray passes within rounding of an occluder's edge."""
+    o, c = world_ray_ends(light, p, n, eye_to_world, ray_offset)
+    v = visibility_from(light, o, c, occluded)
+    band = np.zeros(v.shape, bool)
+    d = np.asarray(delta, np.float64)[..., None]
+    moves_end = int(light["kind"]) != enums.LIGHT_DIRECTIONAL
+    for axis in np.concatenate([np.eye(3), -np.eye(3)]):
+        shift = d * axis
+        band |= visibility_from(light, o + shift, c, occluded) != v
+        if moves_end:
+            band |= visibility_from(light, o + shift, c + shift, occluded) != v
+    return band
 
 
 def apply_shadow(r, light, geometry, shadow):
