@@ -25,6 +25,11 @@
 fn fixed_light(i: u32) -> Light {
 #if FLAT_LIGHTS
     var light = flat_lights[i];
+#if RAYCAST
+    // the flat varyings carry the shading fields only; the shadow's two come from the buffer
+    light.radius = lights[i].radius;
+    light.shadow_samples = lights[i].shadow_samples;
+#endif
 #else
     var light = lights[i];
 #endif

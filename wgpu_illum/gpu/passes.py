@@ -66,9 +66,17 @@ def _writes(stamps: Timestamps | None, name: str):
     return None if stamps is None else stamps.writes(name)
 
 
-def encode_compute(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, stamps=None) -> None:
+def _bind_rays(p, pipeline, feats, rays) -> None:
+    """Group 2, the scene's shadow rays (gpu/shadows.py ShadowScene), for a pass with RAYCAST."""
+    if "RAYCAST" in feats:
+        p.set_bind_group(2, rays.group(pipeline, feats))
+
+
+def encode_compute(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, stamps=None,
+                   rays=None) -> None:
     """1. Per-vertex (Gouraud) and per-face (flat) shading in compute, into the objects' colour
-    buffers; no pass at all without such an object."""
+    buffers; no pass at all without such an object.  ``rays``: the ShadowScene of a plan with
+    shadows."""
     compute = [(o, s, m) for o, s, m in objs if o.shading in ("gouraud", "flat")]
     if not compute:
         return
@@ -78,13 +86,14 @@ def encode_compute(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
         cp.set_pipeline(pipeline)
         cp.set_bind_group(0, res.frame_group(pipeline, feats))
         cp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "cs_shade_mesh.wgsl"))
+        _bind_rays(cp, pipeline, feats, rays)
         n = obj.mesh.positions.shape[0] if obj.shading == "gouraud" else obj.mesh.faces.shape[0]
         cp.dispatch_workgroups(workgroups(n))
     cp.end()
 
 
 def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
-                   stamps=None) -> None:
+                   stamps=None, rays=None) -> None:
     """2. The shading render pass: the background, then every object front to back, into the
     target's colour (resolved from its multisampled colour under MSAA) and depth."""
     fmt, samples = target["format"], plan.samples
@@ -112,6 +121,7 @@ def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
         rp.set_pipeline(pipeline)
         rp.set_bind_group(0, res.frame_group(pipeline, feats))
         rp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
+        _bind_rays(rp, pipeline, feats, rays)
         if obj.shading == "flat":
             rp.draw(mesh["n_indices"])
         else:
@@ -139,11 +149,12 @@ def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FrameP
 
 
 def encode_frame(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
-                 stamps: Timestamps | None = None) -> None:
+                 stamps: Timestamps | None = None, rays=None) -> None:
     """Every pass of the frame, in order (the visibility pass where the target has its texture),
-    and the timestamps' resolve."""
-    encode_compute(encoder, pipes, res, plan, objs, stamps)
-    encode_shading(encoder, pipes, res, plan, objs, target, stamps)
+    and the timestamps' resolve.  ``rays``: the ShadowScene (gpu/shadows.py) of a plan with
+    shadows, bound to the passes compiled with RAYCAST."""
+    encode_compute(encoder, pipes, res, plan, objs, stamps, rays)
+    encode_shading(encoder, pipes, res, plan, objs, target, stamps, rays)
     if "vis" in target:
         encode_visibility(encoder, pipes, res, plan, objs, target, stamps)
     if stamps is not None:

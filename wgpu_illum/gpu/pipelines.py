@@ -39,10 +39,13 @@ FLAT_MIN_PIXELS_PER_TRIANGLE = 4.0
 
 
 def shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
-    """The WGSL features of one pass.  ``specialise=False`` gives the all-features variant (every
-    light kind, the specular model chosen per material at run time), for measuring what
-    specialisation gains."""
+    """The WGSL features of one pass (the Phong render pass, the Gouraud and flat compute passes).
+    ``specialise=False`` gives the all-features variant (every light kind, the specular model
+    chosen per material at run time), for measuring what specialisation gains.  RAYCAST (shadow
+    rays, group 2) only in the passes of a plan with a light that casts shadows."""
     f = {f"SHADING_{shading.upper()}"}
+    if plan.shadow_lights:
+        f.add("RAYCAST")          # shadow rays (wgsl/shadows.wgsl) against the scene (group 2)
     if not specialise:
         f |= {"HAS_LIGHTS", "HAS_SPOT", "HAS_DIRECTIONAL"}
         return f | ({"LIGHT_LIST"} if plan.light_indices is not None else set())

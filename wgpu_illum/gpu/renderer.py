@@ -31,6 +31,7 @@ from wgpu_illum.gpu.displace import apply_displacement
 from wgpu_illum.gpu.pipelines import Pipelines
 from wgpu_illum.gpu.readback import copy_to_stage, read_stage, read_texture, read_vertex_colors
 from wgpu_illum.gpu.resources import GpuResources
+from wgpu_illum.gpu.shadows import ShadowScene
 from wgpu_illum.gpu.targets import COLOR_DTYPES, COLOR_FORMATS, RenderTargets, target_bytes
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.frame import FramePlan, make_plan
@@ -69,7 +70,8 @@ class Renderer:
     CPU adapter); the image is the same either way.
 
     What it owns: ``pipelines`` (gpu/pipelines.py), ``resources`` (gpu/resources.py), ``targets``
-    (gpu/targets.py), the displaced meshes, and the timestamp queries of timed frames.
+    (gpu/targets.py), the displaced meshes, ``shadow_scene`` (gpu/shadows.py: the SceneBVH shadow
+    rays are cast against), and the timestamp queries of timed frames.
     """
 
     def __init__(self, context: Context | None = None, assets: AssetCache | None = None, specialise: bool = True,
@@ -90,6 +92,8 @@ class Renderer:
         self.resources = GpuResources(self.ctx)
         self.targets = RenderTargets(self.ctx)
         self._displaced: dict = {}
+        # the scene shadow rays are cast against, built once per set of meshes (gpu/shadows.py)
+        self.shadow_scene = ShadowScene(self.ctx)
         self._timestamps: passes.Timestamps | None = None
         self.frames = 0
 
@@ -169,7 +173,8 @@ class Renderer:
         encoder = ctx.device.create_command_encoder(label="wgpu-illum frame")
         stamps = self._stamps() if timing else None
         objs = self.resources.objects(plan)
-        passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps)
+        rays = self.shadow_scene if self.shadow_scene.for_plan(plan) is not None else None
+        passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays)
         # the colour readback's copy goes into the frame's own submission, into the target's
         # persistent staging buffer: one submission and one wait per frame, not two (measured on
         # lavapipe, bench scene: 1-light Phong at rgba32float 56 -> 52 ms, Gouraud at 8 bits 25 -> 23)

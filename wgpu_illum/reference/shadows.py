@@ -12,10 +12,9 @@ direction.  The sphere's samples lie on its disk facing the shaded point, strati
 pattern of core/geometry.py (``disk_sample``), the same at every point (noise-free, no frame to
 frame change).  The shading of a sphere light stays the point light's; only V is averaged.
 
-The rays themselves are not cast here: ``occluded(origins, dirs, t_max) -> bool`` and
-``ray_offset(p, n)`` are the ray caster's twins (reference/raycast.py, over the scene's world-space
-triangles, or a closed-form occluder in the tests), passed in by the caller, so this module stays
-on the core alone.  Vectorised over leading axes like reference/lighting.py; ``light`` is one
+The rays themselves are cast by what the caller passes in: ``occluded(origins, dirs, t_max) ->
+bool`` and ``ray_offset(p, n)``, the ray caster's twins over the scene's world-space triangles
+(:func:`scene_shadow`: reference/raycast.py), or a closed-form occluder in the tests.  Vectorised over leading axes like reference/lighting.py; ``light`` is one
 Light record.
 """
 
@@ -26,6 +25,7 @@ import numpy as np
 from wgpu_illum.core import enums
 from wgpu_illum.core.constants import SHADOW_T_FAR
 from wgpu_illum.core.geometry import disk_sample  # noqa: F401  (the pattern's one definition; the WGSL's twin)
+from wgpu_illum.reference import raycast
 
 
 def _f(x):
@@ -96,19 +96,30 @@ def visibility_from(light, o, c, occluded):
     return visible / count
 
 
+def tangent_shifts(n_w, delta):
+    """The four moves of the ambiguity band at points with world normals ``n_w``: ``delta`` along
+    +-e1 and +-e2 of orthonormal_basis(N_w), the surface's tangent plane.  A move along the normal
+    is the origin offset's business (ray_offset beats the rounding there), not the band's: moved
+    into the surface, every ray would hit its own triangle."""
+    nn = _f(n_w)
+    nn = nn / np.maximum(np.linalg.norm(nn, axis=-1, keepdims=True), 1e-300)
+    e1, e2 = orthonormal_basis(nn)
+    d = _f(delta)[..., None]
+    return [d * e1, -d * e1, d * e2, -d * e2]
+
+
 def shadow_band(light, p, n, eye_to_world, occluded, ray_offset, delta):
     """The ambiguity band of V_l: True where moving the shadow rays by ``delta`` (..., world units:
-    the GPU's rounding of the origin and of the light's position, derived by the caller) changes
-    V_l.  Each ray is moved along the six axis directions twice: origin only (its end at the light
-    fixed), and whole (origin and light together), which between them cover a ray whose origin and
-    end are each off by up to ``delta``: such a ray passes within rounding of an occluder's edge."""
+    the GPU's rounding of the origin and of the light's position, :func:`shadow_ray_delta`)
+    changes V_l.  Each ray is moved along the four tangent directions of :func:`tangent_shifts`
+    twice: origin only (its end at the light fixed), and whole (origin and light together), which
+    between them cover a ray whose origin and end are each off by up to ``delta``: such a ray
+    passes within rounding of an occluder's edge."""
     o, c = world_ray_ends(light, p, n, eye_to_world, ray_offset)
     v = visibility_from(light, o, c, occluded)
     band = np.zeros(v.shape, bool)
-    d = np.asarray(delta, np.float64)[..., None]
     moves_end = int(light["kind"]) != enums.LIGHT_DIRECTIONAL
-    for axis in np.concatenate([np.eye(3), -np.eye(3)]):
-        shift = d * axis
+    for shift in tangent_shifts(to_world(eye_to_world, n, 0.0), delta):
         band |= visibility_from(light, o + shift, c, occluded) != v
         if moves_end:
             band |= visibility_from(light, o + shift, c + shift, occluded) != v
@@ -137,3 +148,62 @@ def shadow_term(eye_to_world, occluded, ray_offset):
                                    occluded, ray_offset)
         return v
     return shadow
+
+
+def scene_triangles(objects):
+    """World-space triangles (m, 3, 3) of a plan's objects (each with ``mesh`` and ``model``):
+    every object of the scene, as the GPU's SceneBVH holds them (gpu/shadows.py)."""
+    return raycast.world_triangles([(o.mesh.positions, o.mesh.faces, o.model) for o in objects])[0]
+
+
+def scene_shadow(objects, eye_to_world):
+    """The ``shadow`` term of shade() for a plan's objects (see :func:`scene_triangles`) and its
+    eye -> world affine (FramePlan.eye_to_world): V_l by the twin's ray caster, brute force."""
+    tris = scene_triangles(objects)
+    return shadow_term(eye_to_world, lambda o, d, t: raycast.ray_occluded(o, d, t, tris), raycast.ray_offset)
+
+
+# f32's unit roundoff; the roundings of a GPU shadow ray's ends (see shadow_ray_delta)
+EPS = 2.0 ** -24
+ORIGIN_ROUNDINGS = 4 + 19 + 4     # vertex transform, interpolation (reference/image.py INTERP_EPS), eye -> world
+LIGHT_ROUNDINGS = 4               # the light's eye -> world
+
+
+def shadow_ray_delta(plan) -> float:
+    """How far, in world units, the GPU's shadow ray may lie from the twin's, bounded once per
+    frame: its origin is the eye-space point (the f32 vertex transform, 4 eps of |P| and the
+    translation; the varying's interpolation, INTERP_EPS = 19 eps; the gradient term of edge-on
+    triangles aside) moved by eye_to_world in f32 (4 eps of |P_e| + |eye|), and its end the light's
+    position moved the same way (4 eps of |c_e| + |eye|); both ends take the larger, with every
+    magnitude the scene's largest.  Used as the ambiguity band's half width (:func:`shadow_band`)."""
+    eye = float(np.abs(plan.eye_to_world[:3, 3]).max())
+    p_max = 0.0
+    for o in plan.objects:
+        mv = o.mv32
+        p = np.abs(o.mesh.positions.astype(np.float64)) @ np.abs(mv[:3, :3]).T + np.abs(mv[:3, 3])
+        p_max = max(p_max, float(p.max()) if len(p) else 0.0)
+    lights = plan.lights[plan.lights["kind"] != enums.LIGHT_DIRECTIONAL]
+    c_max = float(np.abs(lights["position"]).max()) if len(lights) else 0.0
+    return float(ORIGIN_ROUNDINGS * EPS * 2 * (p_max + eye) + LIGHT_ROUNDINGS * EPS * 2 * (c_max + eye))
+
+
+def shifted_shadows(objects, eye_to_world, delta):
+    """The shadow terms of the twin's rays moved as :func:`shadow_band` moves them (each tangent
+    direction, origin only and whole: 8 terms), for re-shading a frame once per term: a pixel
+    whose colour changes under any of them lies in the ambiguity band."""
+    tris = scene_triangles(objects)
+
+    def occluded(o, d, t):
+        return raycast.ray_occluded(o, d, t, tris)
+
+    def term(k, whole):
+        def shadow(light, geometry, lit):
+            p, n = geometry.position[lit], geometry.normal[lit]
+            o, c = world_ray_ends(light, p, n, eye_to_world, raycast.ray_offset)
+            s = tangent_shifts(to_world(eye_to_world, n, 0.0), np.full(len(p), delta))[k]
+            moved_end = whole and int(light["kind"]) != enums.LIGHT_DIRECTIONAL
+            v = np.ones(lit.shape)
+            v[lit] = visibility_from(light, o + s, c + s if moved_end else c, occluded)
+            return v
+        return shadow
+    return [term(k, whole) for k in range(4) for whole in (False, True)]

@@ -1,0 +1,71 @@
+"""The scene that shadow rays are cast against: a renderer's SceneBVH of every object, kept
+across frames.
+
+A frame whose plan has a light with shadows (FramePlan.shadow_lights) has its Phong render passes
+and its Gouraud/flat compute passes compiled with RAYCAST (gpu/pipelines.py) and bound to group 2
+of the :class:`~wgpu_illum.gpu.raycast.SceneBVH` of all the plan's objects (displaced meshes after
+displacement, mirrored ones with their reversed winding: a ray hits both windings).  The BVH is
+built once per set of meshes (their mesh keys, which name a displaced mesh's map, scale and
+level too); a frame with the same meshes moved rewrites only the instance transforms
+(SceneBVH.update_transforms), and moving the camera or a light changes neither: the rays are cast
+in world space (wgsl/shadows.wgsl moves the eye-space point back by Frame.eye_to_world).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wgpu_illum.gpu.context import Context
+from wgpu_illum.gpu.raycast import SceneBVH
+from wgpu_illum.plan.frame import FramePlan
+
+
+def shadow_objects(plan: FramePlan) -> list:
+    """The (positions, triangles, model) of every object of ``plan``, as SceneBVH takes them."""
+    return [(o.mesh.positions, o.mesh.faces, o.model) for o in plan.objects]
+
+
+class ShadowScene:
+    """A renderer's ray-casting scene: :meth:`for_plan` gives the SceneBVH of a plan's objects
+    (None when no light of the plan casts shadows), rebuilt only when the meshes change;
+    :meth:`group` the group-2 bind group of a pipeline, cached per pipeline."""
+
+    def __init__(self, ctx: Context):
+        self.ctx = ctx
+        self.bvh: SceneBVH | None = None
+        self.keys: tuple | None = None
+        self.models: list | None = None
+        self.builds = 0               # BVH builds (tests: moving the camera or a light adds none)
+        self.transform_updates = 0
+        self._groups: dict = {}
+
+    def for_plan(self, plan: FramePlan) -> SceneBVH | None:
+        if not plan.shadow_lights:
+            return None
+        keys = tuple(o.mesh_key for o in plan.objects)
+        models = [o.model for o in plan.objects]
+        if self.bvh is None or keys != self.keys:
+            self.release()
+            self.bvh = SceneBVH(self.ctx, shadow_objects(plan))
+            self.keys, self.models = keys, models
+            self.builds += 1
+        elif any(not np.array_equal(a, b) for a, b in zip(models, self.models)):
+            self.bvh.update_transforms(models)
+            self.models = models
+            self.transform_updates += 1
+        return self.bvh
+
+    def group(self, pipeline, feats):
+        """The group-2 bind group of ``pipeline`` (compiled with ``feats``, RAYCAST among them)."""
+        key = id(pipeline)
+        hit = self._groups.get(key)
+        if hit is None or hit[0] is not pipeline:
+            hit = (pipeline, self.bvh.bind_group(pipeline, feats))
+            self._groups[key] = hit
+        return hit[1]
+
+    def release(self) -> None:
+        if self.bvh is not None:
+            self.bvh.destroy()
+        self.bvh, self.keys, self.models = None, None, None
+        self._groups.clear()
