@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_illum.core import layout
-from wgpu_illum.core.constants import RAY_OFFSET_FLOAT_SCALE, RAY_OFFSET_INT_SCALE, RAY_OFFSET_ORIGIN
+from wgpu_illum.core.constants import RAY_BOX_SLACK, RAY_OFFSET_FLOAT_SCALE, RAY_OFFSET_INT_SCALE, RAY_OFFSET_ORIGIN
 from wgpu_illum.core.rays import check_rays
 
 _BLOCK = 1 << 21   # ray x triangle pairs per block
@@ -66,6 +66,19 @@ def triangle_hit(a, b, c):
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(hit, 1.0 / np.where(hit, det, 1.0), 0.0)
     return hit, (u * a[..., 2] + v * b[..., 2] + w * c[..., 2]) * inv, v * inv, w * inv
+
+
+def box_entry(lo, hi, o, d, t_max) -> np.ndarray:
+    """Twin of rc_box: the robust slab test (Ize 2013) of rays (o, d) against boxes [lo, hi]
+    (all (n, 3)): t_near = max(min(t0, t1), 0), t_far = min(max(t0, t1), t_max)
+    RAY_BOX_SLACK with t0,1 = (lo, hi - o) / d; t_near where t_near <= t_far, else -1."""
+    d = np.asarray(d, np.float64)
+    inv = np.where(np.abs(d) < 1e-30, 1e30, 1.0 / np.where(d == 0, 1.0, d))
+    t0 = (np.asarray(lo, np.float64) - o) * inv
+    t1 = (np.asarray(hi, np.float64) - o) * inv
+    t_near = np.maximum(np.minimum(t0, t1).max(1), 0.0)
+    t_far = np.minimum(np.maximum(t0, t1).min(1), t_max) * RAY_BOX_SLACK
+    return np.where(t_near <= t_far, t_near, -1.0)
 
 
 def _blocks(n_rays: int, n_tris: int):
@@ -134,26 +147,31 @@ def world_triangles(objects) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(tris), np.concatenate(ids)
 
 
-# f32's unit roundoff, and the count of roundings each error bound below allows for (see
-# hit_bounds)
+# f32's unit roundoff, and the multiple of it in each error bound below (derived in hit_bounds)
 F32_U = 2.0 ** -24
-HIT_ROUNDINGS = 16
+HIT_ROUNDINGS = 192
 
 
 def hit_bounds(origins, dirs, tris, moved=None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on the f32 GPU's error in t and in the barycentrics of a hit of ray i on triangle
-    tris[i] (both (n, 3) / (n, 3, 3)), from WGSL's accuracy rules (+, -, * correctly rounded).
+    tris[i] (both (n, 3) / (n, 3, 3)), from WGSL's accuracy rules (+, -, * correctly rounded:
+    error <= u |x|, u = 2^-24; division within 2.5 ulp <= 5u).
 
-    With P_j = v_j - o (|S_x|, |S_y| <= 1: each sheared coordinate is within 2|P_j| and carries
-    an error of a few u |P_j|, u = 2^-24, the ray's move into object space included), each edge
-    function e(p, q) = p_x q_y - p_y q_x is off by a few u |P_p| |P_q|, so with
-    E = |P_0||P_1| + |P_1||P_2| + |P_2||P_0| and det = U + V + W:
-        |db| <= K u E / |det|,   |dt| <= K u E max_j |P_j| / |det| + K u t,
-    K = HIT_ROUNDINGS, which counts the roundings with margin.  ``moved`` (n,) bool: the hit
-    object's model matrix is not the identity; the ray's move into object space (an f32 matrix
-    of its own, rounded entries) then shifts it by a few u (|o| + |v|), so |P_j| + |o| + |v_j|
-    replaces |P_j| in E.  A hit within |db| of an edge, or
-    two hits within |dt|, are the ambiguity band where f32 and float64 may rightly disagree."""
+    With P_j = v_j - o and M_j = |P_j|: a sheared coordinate x_j = P_kx - S_x P_kz (|S_x| <= 1, so
+    |x_j| <= 2 M_j) carries u M (the subtraction v - o) + u M (that error times S_x) + 5u M (S_x's
+    division) + u M (the product) + 2u M (the difference) <= 10 u M_j.  An edge function
+    e(p, q) = x_p y_q - y_p x_q then errs by 2 (10u M_p 2 M_q + 2 M_p 10u M_q) from its inputs and
+    16 u M_p M_q from its own two products and difference: |de| <= 96 u M_p M_q.  With
+    E = M_0 M_1 + M_1 M_2 + M_2 M_0 and det = U + V + W, b = V / det moves by at most
+    (|dV| + |b| |d det|) / |det| <= 2 96 u E / |det| (|b| <= 1 on a hit), and
+    t = (U a_z + V b_z + W c_z) / det, |a_z| <= M / |d_kz|, by at most K u E (max_j M_j / |d_kz| + |t|) / |det|:
+        |db| <= K u E / |det|,   |dt| <= K u E (max_j M_j / |d_kz| + |t|) / |det| + K u |t|,
+    K = HIT_ROUNDINGS = 192 (the smaller terms - 1/det's division, the sums' roundings - are
+    inside the factor 2 taken on 96).  ``moved`` (n,) bool: the hit object's model matrix is not
+    the identity; the ray's move into object space (an f32 matrix of its own, rounded entries)
+    then shifts it by a few u (|o| + |v|), so M_j + |o| + |v_j| replaces M_j.  A hit within |db|
+    of an edge, or two hits within |dt|, are the ambiguity band where f32 and float64 may rightly
+    disagree."""
     o = np.asarray(origins, np.float64)
     d = np.asarray(dirs, np.float64)
     tris = np.asarray(tris, np.float64)
@@ -168,5 +186,26 @@ def hit_bounds(origins, dirs, tris, moved=None) -> tuple[np.ndarray, np.ndarray]
     with np.errstate(divide="ignore"):
         db = HIT_ROUNDINGS * F32_U * E / det
         hit, t, _, _ = triangle_hit(*[x[:, None] for x in s])
-    dt = db * L.max(1) / np.abs(np.take_along_axis(np.abs(d), shear[2][:, None], 1)[:, 0]) + HIT_ROUNDINGS * F32_U * np.abs(t[:, 0])
+    dz = np.take_along_axis(np.abs(d), shear[2][:, None], 1)[:, 0]
+    dt = db * (L.max(1) / dz + np.abs(t[:, 0])) + HIT_ROUNDINGS * F32_U * np.abs(t[:, 0])
     return dt, db
+
+
+def pair_hit(origins, dirs, tris):
+    """Ray i against triangle tris[i] in float64, signed: (t, smallest barycentric) with the
+    barycentrics U/det, V/det, W/det of the watertight test (negative: outside that edge), for the
+    ambiguity bands of the conformance suite.  det = 0 (a degenerate triangle or a ray in its
+    plane): t = inf, smallest barycentric 0 (always in the edge band)."""
+    o = np.asarray(origins, np.float64)
+    d = np.asarray(dirs, np.float64)
+    tris = np.asarray(tris, np.float64)
+    shear = ray_shear(d)
+    a, b, c = [shear_vertex(tris[:, None, j], o, shear)[:, 0] for j in range(3)]
+    u, v, w = edge_function(c, b), edge_function(a, c), edge_function(b, a)
+    det = u + v + w
+    ok = det != 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        t = np.where(ok, (u * a[:, 2] + v * b[:, 2] + w * c[:, 2]) * inv, np.inf)
+    bmin = np.where(ok, np.minimum(np.minimum(u * inv, v * inv), w * inv), 0.0)
+    return t, bmin
