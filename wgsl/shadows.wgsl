@@ -45,24 +45,26 @@ fn light_sample_point(center: vec3f, radius: f32, w: vec3f, i: u32, n: u32) -> v
     return center + radius * (d.x * e[0] + d.y * e[1]);
 }
 
-// V_l at the eye-space point p with the unit normal n (see the top of this file).
+// V_l at the eye-space point p with the unit normal n (see the top of this file).  One loop and
+// one ray_occluded call for every case (a point light is the sphere light of one sample at its
+// centre, disk_sample(0, 1) = 0; a directional light one ray along L_w): lavapipe runs every side of
+// a branch under a lane mask and inlines each call, so three call sites cost three traversals.
 fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
     let m = frame.eye_to_world;
     let o = ray_offset((m * vec4f(p, 1.0)).xyz, (m * vec4f(n, 0.0)).xyz);
-    if light.kind == LIGHT_DIRECTIONAL {
-        return select(1.0, 0.0, ray_occluded(o, (m * vec4f(light.direction, 0.0)).xyz, SHADOW_T_FAR));
-    }
+    let directional = light.kind == LIGHT_DIRECTIONAL;
     let c = (m * vec4f(light.position, 1.0)).xyz;
-    if light.radius == 0.0 || light.shadow_samples == 1u {
-        return select(1.0, 0.0, ray_occluded(o, c - o, 1.0));
-    }
+    let l_w = (m * vec4f(light.direction, 0.0)).xyz;
+    let count = select(max(light.shadow_samples, 1u), 1u, directional);
     let w = normalize(c - o);
     var visible = 0u;
-    for (var i = 0u; i < light.shadow_samples; i++) {
-        let s = light_sample_point(c, light.radius, w, i, light.shadow_samples);
-        visible += select(1u, 0u, ray_occluded(o, s - o, 1.0));
+    for (var i = 0u; i < count; i++) {
+        // a point light's one sample is its centre, even where w is undefined (the light at the point)
+        let s = select(light_sample_point(c, light.radius, w, i, count), c, light.radius == 0.0);
+        let dir = select(s - o, l_w, directional);
+        visible += select(1u, 0u, ray_occluded(o, dir, select(1.0, SHADOW_T_FAR, directional)));
     }
-    return f32(visible) / f32(light.shadow_samples);
+    return f32(visible) / f32(count);
 }
 
 // One light's ReflectedLight with its diffuse and specular terms, f_rad f_ang (I_diff + I_spec),
