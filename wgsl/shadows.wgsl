@@ -12,6 +12,11 @@
 // diffuse and specular terms by it, and casts only where they are > 0 (so spotlights cast only
 // inside their cone, and nothing is cast for a surface facing away from the light).
 // Needs the module-scope binding `frame` (bindings_frame.wgsl).
+// lavapipe (llvmpipe's loop limiter) ends every loop of an invocation once 65535 iterations have
+// run in all its loops together, silently: the sample loop and the traversal inside it must stay
+// under that per fragment or vertex (measured: a 100000-trip loop stops at 65535; a 300 x 300 nest
+// after 65092 inner trips).  The BVH keeps a ray to tens of steps; the brute-force traversal of
+// 10k triangles ran out after 6 rays, counting 7 of 16 samples.
 // Twin: wgpu_illum/reference/shadows.py.
 
 #include "raycast.wgsl"

@@ -161,3 +161,16 @@ def test_bvh_is_built_once_per_scene(ctx):
     assert compare(res, band_check=False)[1] == 0
     r.render_frame(scene("phong", s.lights, size=(32, 24), divisions=6))      # other meshes: a new BVH
     assert r.shadow_scene.builds == 2
+
+
+@pytest.mark.parametrize("options", [{"specialise": False}, {"light_cull": 1e-6}, {"flat_varyings": False},
+                                     {"flat_varyings": True}])
+def test_every_pipeline_variant_shadows(ctx, options):
+    """The all-features pipeline, per-object light lists (light culling), and the Phong pass with
+    and without flat varyings (whose lights take the shadow fields from the buffer) all shadow."""
+    from wgpu_illum.gpu.renderer import Renderer
+    cull = options.pop("light_cull", None)
+    r = Renderer(ctx, **options)
+    res = r.render_frame(scene("phong", size=(32, 24), divisions=4), visibility=True, light_cull=cull)
+    beyond, outside_band, band, shadowed = compare(res, band_check=False)
+    assert shadowed > 20 and outside_band == 0, (beyond, band)
