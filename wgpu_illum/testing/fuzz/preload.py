@@ -53,6 +53,7 @@ import wgpu_illum.gpu.readback
 import wgpu_illum.gpu.renderer
 import wgpu_illum.gpu.resources
 import wgpu_illum.gpu.shaders
+import wgpu_illum.gpu.shadows
 import wgpu_illum.gpu.startup
 import wgpu_illum.gpu.targets
 import wgpu_illum.gpu.textures
@@ -90,6 +91,7 @@ import wgpu_illum.reference.image
 import wgpu_illum.reference.lighting
 import wgpu_illum.reference.raster
 import wgpu_illum.reference.raycast
+import wgpu_illum.reference.shadows
 import wgpu_illum.reference.texture
 import wgpu_illum.reference.uvmap
 import wgpu_illum.scene
