@@ -174,3 +174,20 @@ def test_every_pipeline_variant_shadows(ctx, options):
     res = r.render_frame(scene("phong", size=(32, 24), divisions=4), visibility=True, light_cull=cull)
     beyond, outside_band, band, shadowed = compare(res, band_check=False)
     assert shadowed > 20 and outside_band == 0, (beyond, band)
+
+
+def test_displaced_meshes_cast_their_displaced_shadows(ctx):
+    """The shadow rays' scene holds a displaced object's subdivided, displaced mesh: the triangles
+    drawn, not the mesh file's."""
+    from pathlib import Path
+
+    from wgpu_illum.gpu.renderer import Renderer
+    from wgpu_illum.scene.files import load_scene
+    s = load_scene(Path(__file__).parents[2] / "assets" / "scenes" / "displacement.toml")
+    s.lights = [dataclasses.replace(x, shadows=True) for x in s.lights]
+    r = Renderer(ctx)
+    res = r.render_frame(s, size=(40, 24), visibility=True)
+    drawn = sum(o.mesh.faces.shape[0] for o in res.plan.objects)
+    displaced = [o for o in res.plan.objects if o.displace is not None]
+    assert displaced and all(o.mesh_key[-4] == "displaced" for o in displaced)
+    assert r.shadow_scene.bvh.num_triangles == drawn
