@@ -1,6 +1,6 @@
 """The ``wgpu-illum`` command.
 
-    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N]
+    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--method M]
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -16,7 +16,7 @@ import time
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
 from wgpu_illum.core.text import size_argument
-from wgpu_illum.scene.declaration import SHADING_MODES
+from wgpu_illum.scene.declaration import RENDER_METHODS, SHADING_MODES
 
 
 
@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--size", type=size_argument, help="override output size, WxH")
     r.add_argument("--shading", choices=SHADING_MODES, help="override every object's shading mode")
     r.add_argument("--samples", type=int, choices=(1, 4), help="MSAA samples")
+    r.add_argument("--method", choices=RENDER_METHODS, help="override the scene's method: the rasteriser or the "
+                   "Whitted ray tracer")
     r.add_argument("--quiet", action="store_true", help="print only the output path")
     r.add_argument("--restrict-paths", action="store_true",
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
@@ -216,7 +218,7 @@ def cmd_render(args) -> int:
         print(f"wgpu-illum: warning: {args.scene}: the scene has no objects; the image is the background only",
               file=sys.stderr)
     w, h = args.size if args.size else (None, None)
-    scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
+    scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples, method=args.method)
     assets = AssetCache()
     make_plan(scene, assets)                            # loads and checks every file before any GPU work
     renderer = Renderer(assets=assets)

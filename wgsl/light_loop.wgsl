@@ -1,6 +1,6 @@
 // light_loop.wgsl - the sum over lights.                              (shared: every stage includes it)
 //
-//   I = emission + k_a I_a + sum_l re_direct(l)
+//   I = emission + k_a I_a + sum_l re_direct(l)        (with RAYCAST: V_l times its diffuse and specular)
 //
 // Needs the module-scope bindings `frame` and, when the scene has lights, `lights`
 // (declared by bindings_frame.wgsl); with LIGHT_LIST (light culling) also `object`: the light
@@ -9,6 +9,10 @@
 // Twin: shade() in wgpu_illum/reference/lighting.py.
 
 #include "lighting.wgsl"
+#if RAYCAST
+// shadows: a light with shadow_samples > 0 has its diffuse and specular terms times V_l
+#include "shadows.wgsl"
+#endif
 
 #if LIGHT_COUNT_FIXED
 // The number of lights, fixed per pipeline (a pipeline-overridable constant; equals
@@ -19,9 +23,13 @@ override LIGHT_COUNT: u32 = 1u;
 // Light i and its kind: fixed_light(i) and fixed_light_kind(i) in bindings_frame.wgsl.
 #endif
 
-// total += one light's contribution
+// total += one light's contribution (with RAYCAST, shadowed: shadows.wgsl apply_shadow)
 fn add_light(total: ptr<function, ReflectedLight>, light: Light, geometry: Geometry, material: Material) {
+#if RAYCAST
+    let r = apply_shadow(re_direct(get_incident_light(light, geometry.position), geometry, material), light, geometry);
+#else
     let r = re_direct(get_incident_light(light, geometry.position), geometry, material);
+#endif
     (*total).ambient += r.ambient;
     (*total).diffuse += r.diffuse;
     (*total).specular += r.specular;

@@ -112,6 +112,18 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 0, "rays", "storage", "array<vec4f>", note="(origin, t_max), (direction, 0) per ray"),
         _b(0, 1, "hits", "storage_rw", "array<RayRecord>"),
     ),
+    # the Whitted ray tracer's shading pass (cs_raytrace.wgsl, gpu/raytrace.py), group 3
+    "rt_rays": (
+        _b(3, 0, "rt_params", "uniform", "array<vec4f, 3>", note="(count, spawn), (k_r, ior), (k_t, -)"),
+        _b(3, 1, "rt_in", "storage", "array<vec4f>", note="3 per ray: (d_eye, tri), (w, b1), (b2, flags)"),
+        _b(3, 2, "rt_out", "storage_rw", "array<vec4f>", note="7 per ray: w I_local, reflected and refracted child"),
+    ),
+    # its escaping rays (cs_rt_background.wgsl)
+    "rt_background": (
+        _b(0, 0, "env_map", "texture", "texture_2d_array<f32>"),
+        _b(0, 1, "rt_miss_in", "storage", "array<vec4f>", note="(dir_world, 0), (weight, 0) per ray"),
+        _b(0, 2, "rt_miss_out", "storage_rw", "array<vec4f>"),
+    ),
     "ray_offset_points": (
         _b(0, 0, "offset_pn", "storage", "array<vec4f>", note="p, n interleaved"),
         _b(0, 1, "offset_points", "storage_rw", "array<vec4f>"),
@@ -129,6 +141,8 @@ ENTRY_SETS: dict[str, tuple[str, ...]] = {
     "cs_shade_mesh.wgsl": ("frame", "object", "shaded_colors", "raycast"),
     "cs_raycast.wgsl": ("raycast_rays", "raycast"),
     "cs_ray_offset.wgsl": ("ray_offset_points", "raycast"),
+    "cs_raytrace.wgsl": ("frame", "object", "raycast", "rt_rays"),
+    "cs_rt_background.wgsl": ("rt_background",),
     "cs_shade_points.wgsl": ("frame", "shade_points"),
     "render_background.wgsl": ("background",),
     "cs_displace.wgsl": ("displace",),

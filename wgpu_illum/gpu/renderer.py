@@ -34,6 +34,7 @@ from wgpu_illum.gpu.resources import GpuResources
 from wgpu_illum.gpu.targets import COLOR_DTYPES, COLOR_FORMATS, RenderTargets, target_bytes
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.frame import FramePlan, make_plan
+from wgpu_illum.scene.declaration import RENDER_METHODS
 from wgpu_illum.scene.model import Scene
 
 
@@ -110,7 +111,7 @@ class Renderer:
                      shading: str | None = None, depth: bool = False, visibility: bool = False,
                      color_format: str | None = None, gpu_timing: bool = False,
                      light_cull: float | None = None, vertex_colors: bool = False,
-                     dtype: str = "float32") -> RenderResult:
+                     dtype: str = "float32", method: str | None = None) -> RenderResult:
         """Render ``scene`` (after ``size=(w, h)``, ``samples`` and ``shading`` overrides).
 
         color_format: the render target, "rgba32float" (default; with MSAA "rgba16float", since
@@ -121,12 +122,17 @@ class Renderer:
         ``timings["gpu_ms"]`` from timestamp queries, where the adapter has them.
         light_cull: drop, per object, the lights whose contribution anywhere on it is provably below
         this (absolute, linear) value, and spotlights whose cone misses it; the error this adds is
-        at most ``plan.objects[i].cull_error`` (see plan.cull_lights).  None (default): exact."""
+        at most ``plan.objects[i].cull_error`` (see plan.cull_lights).  None (default): exact.
+        method: "raster" or "raytrace" (None: the scene's ``method``); a ray-traced frame
+        (gpu/raytrace.py) has no depth, and its visibility (with 1 sample per pixel) is the
+        primary rays' hits, in the visibility pass's layout."""
         t0 = time.perf_counter()
         dtype = _check_color_args(color_format, dtype)
-        if size is not None or samples is not None or shading is not None:
+        if size is not None or samples is not None or shading is not None or method is not None:
+            if method is not None and method not in RENDER_METHODS:
+                raise InputError("<api>", "method", f"must be one of {', '.join(RENDER_METHODS)} (got {method!r})")
             w, h = size if size is not None else (None, None)
-            scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples)
+            scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples, method=method)
         plan = make_plan(scene, self.assets, self.ctx.limits.get("max-texture-dimension-2d", 8192),
                          light_cull if light_cull is not None else self.light_cull, self.cull_backfaces)
         for obj in plan.objects:
@@ -134,6 +140,13 @@ class Renderer:
                 apply_displacement(self.ctx, obj, self._displaced)
         t1 = time.perf_counter()
         self._refuse_oversized(plan, scene.source)
+        if plan.method == "raytrace":
+            res = self.ctx.checked(f"ray tracing a {plan.width}x{plan.height} frame",
+                                   lambda: self._trace(plan, depth, visibility, color_format, dtype))
+            res.plan = plan
+            res.timings.update(prepare_s=t1 - t0, gpu_and_readback_s=time.perf_counter() - t1)
+            self.frames += 1
+            return res
         res = self.ctx.checked(f"drawing a {plan.width}x{plan.height} frame", lambda: self._draw(
             plan, depth, visibility, color_format, gpu_timing and "timestamp-query" in self.ctx.features, vertex_colors,
             dtype))
@@ -187,10 +200,34 @@ class Renderer:
             res.vertex_colors = read_vertex_colors(ctx, objs)
         return res
 
+    def _trace(self, plan: FramePlan, want_depth: bool, want_vis: bool, color_format, dtype: str) -> RenderResult:
+        """A ray-traced frame (gpu/raytrace.py), its colour as render_frame's color_format and dtype."""
+        from wgpu_illum.gpu.raytrace import trace_frame, visibility_of
+        if want_depth:
+            raise InputError("<api>", "depth", "a ray-traced frame has no depth buffer (method = \"raytrace\")")
+        color, hits, counts = trace_frame(self, plan)
+        color = _as_format(color, color_format, dtype)
+        res = RenderResult(color=color, timings={"rays_per_wave": counts})
+        if want_vis:
+            res.visibility = visibility_of(plan, hits)
+        return res
+
     def _stamps(self) -> passes.Timestamps:
         if self._timestamps is None:
             self._timestamps = passes.Timestamps(self.ctx)
         return self._timestamps.start()
+
+
+def _as_format(color: np.ndarray, color_format: str | None, dtype: str) -> np.ndarray:
+    """A float32 image as the raster path returns it from a ``color_format`` target: rgba8unorm
+    quantised to k/255 (uint8 with dtype="uint8"), rgba16float rounded to half."""
+    if color_format == "rgba8unorm":
+        q = np.rint(np.clip(color, 0.0, 1.0) * 255.0).astype(np.uint8)
+        return q if dtype == "uint8" else np.divide(q, np.float32(255.0), dtype=np.float32)
+    if color_format == "rgba16float":
+        h = color.astype(np.float16)
+        return h if dtype == "float16" else h.astype(np.float32)
+    return color
 
 
 def _check_color_args(color_format: str | None, dtype) -> str:

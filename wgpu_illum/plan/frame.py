@@ -30,6 +30,7 @@ from wgpu_illum.mesh.data import MAX_TRIANGLES, MeshData
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.maps import BumpPlan, DisplacementPlan, EnvPlan, LightMapPlan, TexturePlan
 from wgpu_illum.scene.model import DirectionalLight, Material, Scene, SpotLight
+from wgpu_illum.scene.validate import raster_reflectances
 
 
 @dataclass
@@ -52,6 +53,10 @@ class ObjectPlan:
     lightmap: LightMapPlan | None = None  # light map
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
     cull_back: bool = False        # draw with cull_mode "back" (exact for this object; see backface_cullable)
+    # the ray tracer's (method = "raytrace"): mirror reflectance, transmittance, index of refraction
+    k_r: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    k_t: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ior: float = 1.5
 
     @property
     def mv32(self) -> np.ndarray:
@@ -77,6 +82,9 @@ class FramePlan:
     light_indices: np.ndarray | None = None   # (sum of counts,) uint32 when light culling is on
     light_cull: float | None = None
     background_env: EnvPlan | None = None     # the environment drawn as the background
+    method: str = "raster"                    # "raytrace": gpu/raytrace.py
+    max_depth: int = 4                        # the ray tracer's bounces after the primary ray
+    rt_samples: int = 1                       # the ray tracer's primary rays per pixel
 
     @property
     def light_kinds(self) -> set:
@@ -412,6 +420,7 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
     Raises InputError before any GPU work.
     cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only."""
     scene.validate()
+    raster_reflectances(scene)
     out = scene.output
     src = scene.source or "<scene>"
     for name in ("width", "height"):
@@ -419,6 +428,8 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
             raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
                              f"texture size (got {getattr(out, name)})")
     plan = _frame_plan(scene)
+    plan.method = scene.method
+    plan.max_depth, plan.rt_samples = int(scene.raytrace.max_depth), int(scene.raytrace.samples)
     loaded, plan.background_env = load_assets(scene, assets, max_texture)
     for i, a in enumerate(loaded):
         plan.objects.append(_object_plan(scene, i, a, plan, assets, cull_backfaces))
@@ -477,6 +488,8 @@ def _object_plan(scene: Scene, i: int, a: ObjectAssets, plan: FramePlan, assets:
     rec["num_faces"] = mesh.faces.shape[0]
     op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading, material.specular_model, mv, rec,
                     model=a.model, texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap)
+    op.k_r, op.k_t = _rgb(getattr(material, "k_r", 0.0)).copy(), _rgb(getattr(material, "k_t", 0.0)).copy()
+    op.ior = float(getattr(material, "ior", 1.5))
     _map_records(rec, material, a)
     dm = getattr(obj, "displacement", None)
     if dm is not None and dm.adaptive:

@@ -33,6 +33,10 @@ BUMP_KINDS = ("height", "normal")
 LIGHTMAP_MODES = tuple(enums.LIGHTMAP_MODES)
 ENV_COMBINE_MODES = tuple(enums.ENV_COMBINES)
 MSAA_SAMPLES = (1, 4)
+RENDER_METHODS = ("raster", "raytrace")
+RAYTRACE_DEPTH_MAX = 16
+RAYTRACE_SAMPLES_MAX = 256
+IOR_MAX = 4.0
 
 MAX_IMAGE_SIZE = 16384
 MAX_COORDINATE = 1e30
@@ -239,6 +243,12 @@ SECTIONS: dict[str, Section] = {
         Field("auto_error", Number(0), "for objects with `shading = \"auto\"`: the error budget (linear units) a "
               "Gouraud object must stay under by the estimate of `wgpu_illum/plan/auto.py`, else it is drawn "
               "Phong", optional=True, default_doc="`1/255`"),
+        Field("method", Choice(RENDER_METHODS), "`\"raster\"`: the rasteriser (every shading mode); `\"raytrace\"`: "
+              "a Whitted ray tracer in compute (gpu/raytrace.py): the model of `shading = \"phong\"` at each ray's "
+              "hit, shadow rays for the lights with `shadows`, mirror reflection (`k_r`) and refraction (`k_t`, "
+              "`ior`) to `raytrace.max_depth`, the background for rays that escape"),
+        Field("raytrace", Table("raytrace"), "the ray tracer's settings (`method = \"raytrace\"`)",
+              default_doc="see below"),
         Field("output", Table("output"), "image size, background, MSAA", default_doc="see below"),
         Field("camera", Table("camera"), "the view", default_doc="see below"),
         Field("lights", Tables(by_type=("point", "directional", "spot"), max_count=MAX_LIGHTS, what="lights"),
@@ -256,6 +266,15 @@ SECTIONS: dict[str, Section] = {
         Field("background", Vector(4, "4 numbers [r, g, b, a]", 0, MAX_RADIANCE, split=True, n_min=3),
               "linear RGBA of pixels no object covers; with 3 numbers alpha is 1", type_doc="3 or 4 numbers"),
         Field("samples", Integer(choices=MSAA_SAMPLES), "MSAA samples per pixel (1 = no anti-aliasing)"),
+    )),
+    "raytrace": Section("Raytrace", (
+        Field("max_depth", Integer(0, RAYTRACE_DEPTH_MAX), "bounces after the primary ray: a hit spawns a "
+              "reflected ray (weight `k_r`) and a refracted one (weight `k_t`) while fewer than this many "
+              "bounces led to it; 0: the primary hit only"),
+        Field("samples", Integer(1, RAYTRACE_SAMPLES_MAX), "primary rays per pixel, averaged: 1 through the "
+              "pixel centre; more stratified (one per row and column of an s x s grid of the pixel, jittered "
+              "with a fixed seed: the same image each time). Escaping rays see `background_env` if given, else "
+              "`output.background`"),
     )),
     "camera": Section("Camera", (
         Field("type", Choice(CAMERA_TYPES), "the projection"),
@@ -305,6 +324,11 @@ SECTIONS: dict[str, Section] = {
         _colour("emission", "light the surface emits itself, added unlit (it does not illuminate other objects)"),
         Field("specular_model", Choice(SPECULAR_MODELS), "`\"phong\"`: (R . V)^n_s; `\"blinn\"`: Blinn-Phong "
               "(N . H)^n_s (OpenGL's model)"),
+        _colour("k_r", "mirror reflectance: the weight of the reflected ray (`method = \"raytrace\"` only)"),
+        _colour("k_t", "transmittance: the weight of the refracted ray (`method = \"raytrace\"` only); where "
+                "Snell's law has no solution (total internal reflection) it goes to the reflected ray"),
+        Field("ior", Number(1, IOR_MAX), "index of refraction of the object's inside (outside: 1); a ray "
+              "entering bends by 1/ior, one leaving by ior (`method = \"raytrace\"`)"),
         Field("texture", Table("texture"), "a base-colour map, see below", optional=True),
         Field("env", Table("env"), "a cube environment map, see below", optional=True),
         Field("bump", Table("bump"), "a bump or normal map, see below", optional=True),

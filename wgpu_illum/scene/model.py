@@ -28,7 +28,8 @@ from typing import Literal, Union
 from wgpu_illum.core.enums import COLORSPACES, NORMAL_MODES
 from wgpu_illum.scene import paths, validate
 from wgpu_illum.scene.declaration import (BUMP_KINDS, CAMERA_TYPES, ENV_COMBINE_MODES, LIGHTMAP_MODES, NOT_IN_FILE,
-                                          PRIMITIVE_KINDS, SHADING_MODES, SPECULAR_MODELS, TEXTURE_FILTERS,
+                                          PRIMITIVE_KINDS, RENDER_METHODS, SHADING_MODES, SPECULAR_MODELS,
+                                          TEXTURE_FILTERS,
                                           TEXTURE_MODULATES, UV_MAPPINGS, UV_OMAPS, VIEWER_MODES)
 from wgpu_illum.scene.values import is_array
 
@@ -172,6 +173,9 @@ class Material:
     env: EnvMap | None = None            # cube environment map (see EnvMap)
     bump: BumpMap | None = None          # bump or normal map (see BumpMap)
     lightmap: LightMap | None = None     # light map (see LightMap)
+    k_r: Vec3 = (0.0, 0.0, 0.0)          # mirror reflectance (method = "raytrace")
+    k_t: Vec3 = (0.0, 0.0, 0.0)          # transmittance (method = "raytrace")
+    ior: float = 1.5                      # index of refraction, [1, 4]
 
 
 @dataclass
@@ -243,6 +247,12 @@ class Output:
 
 
 @dataclass
+class Raytrace:
+    max_depth: int = 4                    # [0, 16] bounces after the primary ray
+    samples: int = 1                      # [1, 256] stratified primary rays per pixel
+
+
+@dataclass
 class Scene:
     camera: Camera = field(default_factory=Camera)
     lights: list[Light] = field(default_factory=list)
@@ -253,6 +263,8 @@ class Scene:
     materials: dict[str, Material] = field(default_factory=lambda: {"default": Material()})
     objects: list[Object] = field(default_factory=list)
     output: Output = field(default_factory=Output)
+    method: Literal[RENDER_METHODS] = "raster"
+    raytrace: Raytrace = field(default_factory=Raytrace)
     source: str | None = None             # the file it came from (for messages); None when built in code
     base_dir: Path | None = None          # relative mesh paths resolve against this
     restrict_paths: bool = False          # refuse paths that resolve outside base_dir (not a file field)
@@ -272,10 +284,14 @@ class Scene:
         return paths.resolve_path(p, self.base_dir, self.restrict_paths, self.source, field)
 
     def with_overrides(self, width: int | None = None, height: int | None = None,
-                       shading: str | None = None, samples: int | None = None) -> "Scene":
-        """A deep copy with the given output settings replaced; ``shading`` applies to every object.
-        Arguments left as None keep the scene's value.  The copy is not validated."""
+                       shading: str | None = None, samples: int | None = None,
+                       method: str | None = None) -> "Scene":
+        """A deep copy with the given output settings replaced; ``shading`` applies to every object;
+        ``method``: "raster" or "raytrace".  Arguments left as None keep the scene's value.  The
+        copy is not validated."""
         scene = copy.deepcopy(self)
+        if method is not None:
+            scene.method = method
         if width is not None:
             scene.output.width = width
         if height is not None:

@@ -247,7 +247,7 @@ _LIGHT_FIELDS = ("type",) + tuple(f.name for f in d.SECTIONS["light"].fields)
 
 #: The generated blocks of docs/scene-format.md: block name -> (section, fields left out).
 DOC_TABLES = {
-    "scene": ("scene", ()), "output": ("output", ()), "camera": ("camera", ()), "light": ("light", ()),
+    "scene": ("scene", ()), "output": ("output", ()), "raytrace": ("raytrace", ()), "camera": ("camera", ()), "light": ("light", ()),
     "point": ("point", _LIGHT_FIELDS), "directional": ("directional", _LIGHT_FIELDS),
     "spot": ("spot", _LIGHT_FIELDS), "material": ("material", ()), "texture": ("texture", ()),
     "bump": ("bump", ()), "lightmap": ("lightmap", ()), "env": ("env", ()), "object": ("object", ()),

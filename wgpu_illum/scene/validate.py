@@ -328,6 +328,22 @@ def object_material(v: _Validator, obj, path: str):
                + did_you_mean(obj.material, [str(k) for k in materials]))
 
 
+def raster_reflectances(scene) -> None:
+    """k_r and k_t only with method = "raytrace": the rasteriser has no reflected or refracted
+    rays, so a material that asks for them is refused rather than drawn without them.  Run by
+    plan/frame.py make_plan (after any method override), not at load: `--method raytrace` may be
+    what makes a file's k_r legal."""
+    if scene.method == "raytrace":
+        return
+    for name, m in scene.materials.items():
+        for f in ("k_r", "k_t"):
+            v = getattr(m, f)
+            if any(to_float(x) != 0 for x in (v if is_array(v) or isinstance(v, (list, tuple)) else [v])):
+                raise InputError(getattr(scene, "source", None) or "<scene>", f"materials.{name}.{f}",
+                                 f"must be 0 with method = \"raster\" (only the ray tracer reflects and refracts: "
+                                 f"method = \"raytrace\"; got {fmt_value(getattr(m, f))})")
+
+
 #: Section -> its cross-field checks, run after the section's field checks.
 CROSS_FIELD_CHECKS = {
     "camera": (camera_view, camera_projection),
