@@ -1,0 +1,133 @@
+"""The Whitted ray tracer (method = "raytrace"): its fields, its refusals, the depth-0 conformance
+case against the raster Phong image, the GPU against the float64 twin, and the hard cases (ior 1,
+total internal reflection at the critical angle, max_depth 0 and 16)."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from wgpu_illum.conform.raytrace import depth0_case, depth0_scenes, twin_case
+from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.pixelrays import pixel_offsets, primary_rays
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import make_plan
+from wgpu_illum.reference.raytrace import reflect_dir, refract_dir
+from wgpu_illum.scene.model import Material, Object, PointLight, Primitive, Transform
+from wgpu_illum.scene.read import scene_from_dict
+
+
+def _load(d):
+    s = scene_from_dict(d, source="t.toml")
+    s.validate()
+    return s
+
+
+def test_fields_defaults_and_ranges():
+    s = _load({"objects": [{"primitive": "sphere"}]})
+    assert (s.method, s.raytrace.max_depth, s.raytrace.samples) == ("raster", 4, 1)
+    m = s.materials["default"]
+    assert (tuple(m.k_r), tuple(m.k_t), m.ior) == ((0, 0, 0), (0, 0, 0), 1.5)
+    s = _load({"method": "raytrace", "raytrace": {"max_depth": 16, "samples": 256},
+               "materials": {"g": {"k_t": 0.5, "ior": 4}}})
+    assert s.raytrace.max_depth == 16 and tuple(s.materials["g"].k_t) == (0.5,) * 3
+    for bad, field in (({"raytrace": {"max_depth": 17}}, "raytrace.max_depth"),
+                       ({"raytrace": {"samples": 0}}, "raytrace.samples"),
+                       ({"materials": {"g": {"ior": 0.99}}}, "materials.g.ior"),
+                       ({"materials": {"g": {"ior": 4.5}}}, "materials.g.ior"),
+                       ({"method": "pathtrace"}, "method")):
+        with pytest.raises(InputError) as e:
+            _load(bad)
+        assert field in str(e.value) and "\n" not in str(e.value)
+
+
+def test_raster_refuses_k_r_and_k_t():
+    s = _load({"materials": {"m": {"k_r": 0.5}}, "objects": [{"primitive": "sphere", "material": "m"}]})
+    with pytest.raises(InputError, match=r"materials\.m\.k_r.*raytrace"):
+        make_plan(s, AssetCache())
+    plan = make_plan(s.with_overrides(method="raytrace"), AssetCache())
+    assert plan.method == "raytrace" and plan.objects[0].k_r.tolist() == [0.5] * 3
+
+
+def test_primary_rays_centre_and_stratified():
+    from wgpu_illum.core import camera as cam
+    v, p = cam.look_at((0, 0, 5), (0, 0, 0), (0, 1, 0)), cam.perspective(40, 4 / 3, 0.1, 50)
+    o, d, pix = primary_rays(v, p, 4, 3, 1)
+    assert len(o) == 12 and pix.tolist() == list(range(12))
+    # the near-plane point of pixel (0, 0) projects to that pixel's centre
+    h = p @ v @ np.append(o[0], 1.0)
+    assert np.allclose(h[:2] / h[3], [2 * 0.5 / 4 - 1, 1 - 2 * 0.5 / 3]) and abs(h[2] / h[3]) < 1e-9
+    offs = pixel_offsets(8)
+    assert sorted(np.floor(offs[:, 0] * 8).astype(int)) == list(range(8))      # one per column
+    assert sorted(np.floor(offs[:, 1] * 8).astype(int)) == list(range(8))      # and per row
+    assert np.array_equal(offs, pixel_offsets(8))                               # fixed seed
+
+
+def test_refraction_hard_cases():
+    d = np.array([[0.6, -0.8, 0.0]])
+    n = np.array([[0.0, 1.0, 0.0]])
+    assert np.allclose(refract_dir(d, n, 1.0), d, atol=1e-15)                   # ior 1: no bending
+    # leaving glass (eta = 1.5): the critical angle sin(theta_c) = 1/1.5
+    theta_c = np.arcsin(1 / 1.5)
+    for dtheta, tir in ((-1e-9, False), (1e-9, True)):
+        th = theta_c + dtheta
+        dd = np.array([[np.sin(th), -np.cos(th), 0.0]])
+        t = refract_dir(dd, n, 1.5)
+        assert np.all(t == 0.0) == tir
+        if not tir:                                                             # nearly grazing
+            assert abs(t[0, 1]) < 1e-3 and abs(np.linalg.norm(t) - 1) < 1e-9
+    assert np.allclose(reflect_dir(d, n), [[0.6, 0.8, 0.0]])
+
+
+@pytest.mark.parametrize("name", ["sphere-point", "torus-spot-directional"])
+def test_depth0_equals_raster_phong(renderer, name):
+    out = depth0_case(renderer, depth0_scenes((48, 36))[name])
+    assert out["pixels"] > 800 and out["other_triangle"] == 0
+    for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster"):
+        assert out[k].ok, (k, out[k])
+
+
+def _glass_scene(max_depth=4, ior=1.5, size=(32, 24)):
+    s = depth0_scenes(size)["sphere-point"]
+    s.method = "raytrace"
+    s.raytrace.max_depth = max_depth
+    s.lights[0].shadows = True
+    s.materials["floor"].k_r = (0.4,) * 3
+    s.materials["glass"] = Material(k_a=(0.0,) * 3, k_d=(0.0,) * 3, k_s=(0.5,) * 3, n_s=60.0, k_t=(0.9,) * 3,
+                                    k_r=(0.1,) * 3, ior=ior)
+    s.objects.append(Object(primitive=Primitive("sphere", {"segments": 12, "rings": 6, "radius": 0.5}),
+                            material="glass", transform=Transform(translate=(1.2, -0.4, 1.2))))
+    return s
+
+
+@pytest.mark.parametrize("depth", [0, 4, 16])
+def test_gpu_matches_twin(renderer, depth):
+    out = twin_case(renderer, _glass_scene(depth))
+    assert out["pixels"] >= 0.99 * 32 * 24
+    waves = out["rays_per_wave"]
+    assert len(waves) <= depth + 1 and (depth == 0 or len(waves) > 3) and out["max"] < 1e-4, out
+
+
+def test_ior_one_does_not_bend(renderer):
+    """A sphere of ior 1 with k_t = 1 and no local terms over a diffuse floor: the image is the
+    image without it (the rays through it go on unbent)."""
+    s = _glass_scene(max_depth=3, ior=1.0)
+    s.lights[0].shadows = False
+    s.materials["floor"].k_r = (0.0,) * 3
+    s.materials["glass"] = Material(k_a=(0.0,) * 3, k_d=(0.0,) * 3, k_s=(0.0,) * 3, k_t=(1.0,) * 3, ior=1.0)
+    without = copy.deepcopy(s)
+    without.objects.pop()
+    a, b = renderer.render(s), renderer.render(without)
+    assert np.abs(a - b).max() < 1e-5
+
+
+@pytest.mark.gpu
+def test_render_frame_method_checked(renderer):
+    s = depth0_scenes((8, 6))["sphere-point"]
+    with pytest.raises(InputError, match="method"):
+        renderer.render_frame(s, method="bogus")
+    with pytest.raises(InputError, match="depth"):
+        renderer.render_frame(s, method="raytrace", depth=True)
+    u8 = renderer.render_frame(s, method="raytrace", color_format="rgba8unorm", dtype="uint8").color
+    f = renderer.render_frame(s, method="raytrace").color
+    assert u8.dtype == np.uint8 and np.abs(u8 / 255.0 - np.clip(f, 0, 1)).max() <= 0.5 / 255 + 1e-7

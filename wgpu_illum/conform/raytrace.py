@@ -1,0 +1,101 @@
+"""The ray tracer's conformance (``wgpu-illum conform --suite raytrace``).
+
+Depth 0 against the rasteriser: with ``max_depth = 0`` and no shadows, the ray-traced image is the
+Phong raster image sampled at the ray's hit instead of the rasteriser's interpolation.  Both are
+checked against the float64 twin at their own sample points (reference/image.py reshade on each
+one's visibility: the ray tracer's is its primary hits), each with reshade's derived bound B_r,
+B_t; the two images then differ by at most
+
+    |R - T| <= B_r + B_t + |ref_R - ref_T|
+
+on the fully covered pixels where both sampled the same triangle (the last term: the exact model
+at the two sample points, i.e. what the two barycentrics of one pixel centre mean).
+
+Deeper rays against the twin ray tracer (reference/raytrace.py, the same waves in float64): the
+figures are reported (max, 99th percentile, share over 1/255) over the pixels whose primary hit
+agrees; a derived bound for secondary bounces is not written yet.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from wgpu_illum.conform.report import figures
+from wgpu_illum.reference.image import reshade
+from wgpu_illum.reference.raster import FULL, rasterize
+from wgpu_illum.reference.raytrace import trace
+from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene,
+                                    SpotLight, Transform)
+
+
+def depth0_scenes(size=(64, 48)) -> dict:
+    """The depth-0 cases: a Phong sphere over a plane under a point light (local viewer), a torus
+    under a spotlight and a directional light (infinite viewer, Blinn)."""
+    w, h = size
+    mats = {"red": Material(k_d=(0.8, 0.2, 0.2), k_s=(0.5,) * 3, n_s=40.0, specular_model="phong"),
+            "floor": Material(k_d=(0.6,) * 3), "gold": Material(k_d=(0.7, 0.5, 0.1), k_s=(0.6,) * 3, n_s=80.0)}
+    floor = Object(primitive=Primitive("plane", {"size": (6.0, 6.0)}), material="floor",
+                   transform=Transform(translate=(0.0, -1.0, 0.0)), shading="phong")
+    cam = Camera(eye=(0.0, 1.5, 5.0), target=(0.0, 0.0, 0.0), fov_y=40.0)
+    a = Scene(camera=cam, ambient=(0.05,) * 3, lights=[PointLight(position=(3.0, 4.0, 4.0))], materials=mats,
+              objects=[Object(primitive=Primitive("sphere", {"segments": 16, "rings": 8}), material="red",
+                              shading="phong"), floor], output=Output(width=w, height=h))
+    b = Scene(camera=cam, ambient=(0.05,) * 3, viewer="infinite", materials=mats, output=Output(width=w, height=h),
+              lights=[SpotLight(position=(2.0, 4.0, 3.0), direction=(-2.0, -4.0, -3.0), cutoff=35.0, exponent=4.0),
+                      DirectionalLight(direction=(1.0, -1.0, -0.5), intensity=0.5)],
+              objects=[Object(primitive=Primitive("torus", {"major_segments": 24, "minor_segments": 12}),
+                              material="gold", shading="phong", transform=Transform(rotate=(60.0, 0.0, 0.0))),
+                       floor])
+    return {"sphere-point": a, "torus-spot-directional": b}
+
+
+def _raster_twin(scene: Scene) -> Scene:
+    """The scene as the depth-0 comparison draws it: Phong, one sample, no shadows, no k_r / k_t."""
+    s = scene.with_overrides(shading="phong", samples=1)
+    for light in s.lights:
+        light.shadows = False
+    for m in s.materials.values():
+        m.k_r, m.k_t = (0.0,) * 3, (0.0,) * 3
+    return s
+
+
+def depth0_case(renderer, scene: Scene) -> dict:
+    """The depth-0 comparison of the module docstring: figures of R and T against their twins and
+    of T against R with the derived bound, over the fully covered pixels on the same triangle."""
+    s = _raster_twin(scene)
+    r = renderer.render_frame(s, visibility=True, method="raster")
+    st = copy.deepcopy(s)
+    st.raytrace.max_depth, st.raytrace.samples = 0, 1
+    t = renderer.render_frame(st, visibility=True, method="raytrace")
+    ref_r, b_r, cov_r = reshade(r.plan, r.visibility)
+    ref_t, b_t, cov_t = reshade(t.plan, t.visibility)
+    same = np.all(r.visibility[..., :2] == t.visibility[..., :2], -1)
+    full = (rasterize(r.plan).kind == FULL) & cov_r & cov_t & same
+    R, T = (x.color[..., :3].astype(np.float64) for x in (r, t))
+    bound = b_r + b_t + np.abs(ref_r - ref_t)
+    return {"pixels": int(full.sum()), "covered": int(cov_r.sum()),
+            "other_triangle": int((cov_r & cov_t & ~same).sum()),
+            "raster_vs_twin": figures(R[full], ref_r[full], b_r[full]),
+            "raytrace_vs_twin": figures(T[full], ref_t[full], b_t[full]),
+            "raytrace_vs_raster": figures(T[full], R[full], bound[full]),
+            "sample_point_term_max": float(np.abs(ref_r - ref_t)[full].max()) if full.any() else 0.0}
+
+
+def twin_case(renderer, scene: Scene) -> dict:
+    """A ray-traced image against the twin ray tracer: the figures over the pixels whose primary
+    hit (object, triangle) agrees, and the count of those that disagree."""
+    g = renderer.render_frame(scene, visibility=scene.raytrace.samples == 1, method="raytrace")
+    ref, first = trace(g.plan)
+    diff = np.abs(g.color[..., :3].astype(np.float64) - ref).max(-1)
+    agree = np.ones(diff.shape, bool)
+    if g.visibility is not None:
+        vis = g.visibility.reshape(-1, 4)
+        hit = first["hit"].astype(bool)
+        agree = ((vis[:, 0] == np.where(hit, first["object"] + 1, 0))
+                 & (~hit | (vis[:, 1] == first["triangle"]))).reshape(diff.shape)
+    d = diff[agree]
+    return {"pixels": int(agree.sum()), "primary_disagree": int((~agree).sum()), "max": float(d.max()),
+            "p99": float(np.quantile(d, 0.99)), "over_1_255": float((d > 1 / 255).mean()),
+            "rays_per_wave": g.timings.get("rays_per_wave")}
