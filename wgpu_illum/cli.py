@@ -55,8 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
     k = sub.add_parser("conform", help="conformance report: terms, images, hard cases, precision vs distance")
     k.add_argument("scenes", nargs="*", help="scene files to check (default: the built-in suite)")
-    k.add_argument("--suite", choices=("default", "hard", "all", "none"), default=None,
-                   help="built-in suite: default (feature scenes x shading modes), hard (hard cases), all; "
+    k.add_argument("--suite", choices=("default", "hard", "raytrace", "all", "none"), default=None,
+                   help="built-in suite: default (feature scenes x shading modes), hard (hard cases), raytrace "
+                        "(the ray tracer: depth 0 against the raster image, deeper against its twin), all; "
                         "default: 'all' without scene files, 'none' with them")
     k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
     k.add_argument("--precision", action=argparse.BooleanOptionalAction, default=None,
@@ -160,13 +161,17 @@ def cmd_conform(args) -> int:
                                              f"{nonfinite} NaN/Inf, {n_bad} failed; worst err/bound "
                                              f"{max(r.worst_ratio for r in results):.3f} "
                                              f"({max(results, key=lambda r: r.worst_ratio).name})")
+    if suite in ("raytrace", "all"):
+        from wgpu_illum.conform.raytrace import run as raytrace_run
+        report.extra["raytrace"], rt_ok = raytrace_run(renderer, progress=log)
+        report.extra["raytrace_ok"] = rt_ok
     if args.precision or (args.precision is None and suite in ("default", "all")):
         rows = precision.run(renderer, progress=log)
         report.extra["precision vs distance"] = precision.format_table(rows)
         report.extra["precision"] = rows
         png = precision.plot(rows, out / "precision.png")
         report.extra["precision plot"] = png or "(matplotlib not installed: pip install matplotlib)"
-    hard_ok = all(r["ok"] for r in report.extra.get("hard_cases", []))
+    hard_ok = all(r["ok"] for r in report.extra.get("hard_cases", [])) and report.extra.get("raytrace_ok", True)
     report.extra["result"] = "conforms" if report.ok and hard_ok else "BOUND VIOLATED"
     R.write_report(report, out)
     if report.terms:

@@ -7,13 +7,13 @@ import copy
 import numpy as np
 import pytest
 
-from wgpu_illum.conform.raytrace import depth0_case, depth0_scenes, twin_case
+from wgpu_illum.conform.raytrace import depth0_case, depth0_scenes, glass_scene, twin_case
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.pixelrays import pixel_offsets, primary_rays
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.frame import make_plan
 from wgpu_illum.reference.raytrace import reflect_dir, refract_dir
-from wgpu_illum.scene.model import Material, Object, PointLight, Primitive, Transform
+from wgpu_illum.scene.model import Material
 from wgpu_illum.scene.read import scene_from_dict
 
 
@@ -88,16 +88,7 @@ def test_depth0_equals_raster_phong(renderer, name):
 
 
 def _glass_scene(max_depth=4, ior=1.5, size=(32, 24)):
-    s = depth0_scenes(size)["sphere-point"]
-    s.method = "raytrace"
-    s.raytrace.max_depth = max_depth
-    s.lights[0].shadows = True
-    s.materials["floor"].k_r = (0.4,) * 3
-    s.materials["glass"] = Material(k_a=(0.0,) * 3, k_d=(0.0,) * 3, k_s=(0.5,) * 3, n_s=60.0, k_t=(0.9,) * 3,
-                                    k_r=(0.1,) * 3, ior=ior)
-    s.objects.append(Object(primitive=Primitive("sphere", {"segments": 12, "rings": 6, "radius": 0.5}),
-                            material="glass", transform=Transform(translate=(1.2, -0.4, 1.2))))
-    return s
+    return glass_scene(max_depth, ior, size)
 
 
 @pytest.mark.parametrize("depth", [0, 4, 16])

@@ -99,3 +99,44 @@ def twin_case(renderer, scene: Scene) -> dict:
     return {"pixels": int(agree.sum()), "primary_disagree": int((~agree).sum()), "max": float(d.max()),
             "p99": float(np.quantile(d, 0.99)), "over_1_255": float((d > 1 / 255).mean()),
             "rays_per_wave": g.timings.get("rays_per_wave")}
+
+
+def glass_scene(depth: int, ior: float = 1.5, size=(48, 36)) -> Scene:
+    """The sphere-point scene with a mirror floor (k_r 0.4), a glass sphere (k_t 0.9, k_r 0.1,
+    ``ior``) and the point light's shadows, ray traced to ``depth``."""
+    s = depth0_scenes(size)["sphere-point"]
+    s.method = "raytrace"
+    s.raytrace.max_depth = depth
+    s.lights[0].shadows = True
+    s.materials["floor"].k_r = (0.4,) * 3
+    s.materials["glass"] = Material(k_a=(0.0,) * 3, k_d=(0.0,) * 3, k_s=(0.5,) * 3, n_s=60.0, k_t=(0.9,) * 3,
+                                    k_r=(0.1,) * 3, ior=ior)
+    s.objects.append(Object(primitive=Primitive("sphere", {"segments": 12, "rings": 6, "radius": 0.5}),
+                            material="glass", transform=Transform(translate=(1.2, -0.4, 1.2))))
+    return s
+
+
+def twin_scenes(size=(48, 36)) -> dict:
+    """The deeper cases: :func:`glass_scene` at max_depth 0, 4 and 16, and at ior 1 (no bending)."""
+    return {f"glass-depth{d}-ior{ior:g}": glass_scene(d, ior, size) for d, ior in ((0, 1.5), (4, 1.5), (16, 1.5), (4, 1.0))}
+
+
+def run(renderer, progress=None) -> tuple[str, bool]:
+    """The suite: a text table and whether every depth-0 case is within its bound."""
+    lines = ["depth 0 vs raster Phong (fully covered, same triangle): pixels, worst err/bound R-twin, T-twin, T-R"]
+    ok = True
+    for name, s in depth0_scenes().items():
+        r = depth0_case(renderer, s)
+        ok &= all(r[k].ok for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster"))
+        lines.append(f"  {name:26} {r['pixels']:6d}  {r['raster_vs_twin'].worst_ratio:.4f}  "
+                     f"{r['raytrace_vs_twin'].worst_ratio:.4f}  {r['raytrace_vs_raster'].worst_ratio:.4f}")
+        if progress:
+            progress(f"raytrace depth 0: {name}")
+    lines.append("GPU vs twin ray tracer (pixels with the same primary hit): pixels, disagree, max, p99, rays per wave")
+    for name, s in twin_scenes().items():
+        r = twin_case(renderer, s)
+        lines.append(f"  {name:26} {r['pixels']:6d} {r['primary_disagree']:4d}  {r['max']:.2e}  {r['p99']:.2e}  "
+                     f"{r['rays_per_wave']}")
+        if progress:
+            progress(f"raytrace twin: {name}")
+    return "\n".join(lines), bool(ok)
