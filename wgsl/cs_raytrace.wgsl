@@ -20,6 +20,7 @@
 #include "bindings_frame.wgsl"
 #include "mesh_common.wgsl"
 #include "light_loop.wgsl"
+#include "phong_color.wgsl"
 // (compiled with RAYCAST: light_loop.wgsl includes shadows.wgsl, and that raycast.wgsl)
 #if HAS_TEXTURE
 #include "texture_fragment.wgsl"
@@ -90,39 +91,18 @@ fn rt_shading_normal(s: RtSurface) -> vec3f {
 #endif
 }
 
+// I_local at the hit, as fs_phong computes it (texture on level 0, environment and light map).
+fn rt_local(s: RtSurface, geometry: Geometry) -> vec3f {
+    var material = object.material;
 #if HAS_TEXTURE
-// The base colour at a hit: level 0 (a ray has no screen-space derivatives).
-fn rt_base_color(s: RtSurface) -> vec4f {
-    let wrap = vec2u(object.tex_wrap_u, object.tex_wrap_v);
 #if UV_INTERMEDIATE
     let uv = intermediate_uv(object.uvmap, s.p_obj, s.n_obj);
 #else
     let uv = s.uv;
 #endif
-#if TEX_NEAREST
-    return sample_nearest(base_texture, 0, uv, wrap);
-#else
-    return sample_bilinear(base_texture, 0, uv, wrap);
+    material = textured_material(material, base_color_level0(uv).rgb);
 #endif
-}
-#endif
-
-// I_local at the hit, as fs_phong computes it (texture, environment and light map included).
-fn rt_local(s: RtSurface, geometry: Geometry) -> vec3f {
-    var material = object.material;
-#if HAS_TEXTURE
-    material = textured_material(material, rt_base_color(s).rgb);
-#endif
-    var color = reflected_sum(shade(geometry, material));
-#if HAS_ENV
-    let e2w = mat3x3f(frame.eye_to_world[0].xyz, frame.eye_to_world[1].xyz, frame.eye_to_world[2].xyz);
-    let env = sample_cube(env_map, env_direction(geometry.view, geometry.normal, object.env_refraction, e2w));
-    color = env_combine(color, env.rgb, object.env_combine, object.env_reflectivity);
-#endif
-#if HAS_LIGHTMAP
-    color = apply_lightmap(color, object.material.k_d, s.uv2);
-#endif
-    return color;
+    return phong_color(geometry, material, s.uv2);
 }
 
 // Snell's law for the unit direction d at the unit normal n_f (n_f . d <= 0) with eta = n1 / n2:

@@ -10,6 +10,7 @@
 
 #if SHADING_PHONG
 #include "light_loop.wgsl"
+#include "phong_color.wgsl"
 #if HAS_TEXTURE
 #include "texture_fragment.wgsl"
 #endif
@@ -143,16 +144,12 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let tex = base_color(fragment_uv(in.uv, in.p_obj, in.n_obj), in.p_obj);
     material = textured_material(material, tex.rgb);
 #endif
-    var color = reflected_sum(shade(geometry, material));
-#if HAS_ENV
-    let e2w = mat3x3f(frame.eye_to_world[0].xyz, frame.eye_to_world[1].xyz, frame.eye_to_world[2].xyz);
-    let env = sample_cube(env_map, env_direction(geometry.view, geometry.normal, object.env_refraction, e2w));
-    color = env_combine(color, env.rgb, object.env_combine, object.env_reflectivity);
-#endif
 #if HAS_LIGHTMAP
-    color = apply_lightmap(color, object.material.k_d, in.uv2);
+    let uv2 = in.uv2;
+#else
+    let uv2 = vec2f(0.0);
 #endif
-    return vec4f(color, 1.0);
+    return vec4f(phong_color(geometry, material, uv2), 1.0);
 }
 #endif
 

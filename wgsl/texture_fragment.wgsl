@@ -33,16 +33,23 @@ fn texture_lod(uv: vec2f, p_obj: vec3f, size: vec2f) -> f32 {
 }
 
 fn base_color(uv: vec2f, p_obj: vec3f) -> vec4f {
-    let wrap = vec2u(object.tex_wrap_u, object.tex_wrap_v);
 #if TEX_TRILINEAR
+    let wrap = vec2u(object.tex_wrap_u, object.tex_wrap_v);
     let size = vec2f(textureDimensions(base_texture, 0));
     return sample_trilinear(base_texture, texture_lod(uv, p_obj, size), uv, wrap);
 #else
-#if TEX_BILINEAR
-    return sample_bilinear(base_texture, 0, uv, wrap);
-#else
-    return sample_nearest(base_texture, 0, uv, wrap);
+    return base_color_level0(uv);
 #endif
+}
+
+// The base colour on level 0: nearest or bilinear (a trilinear texture is bilinear here: the ray
+// tracer, cs_raytrace.wgsl, has no screen-space derivatives for a level of detail).
+fn base_color_level0(uv: vec2f) -> vec4f {
+    let wrap = vec2u(object.tex_wrap_u, object.tex_wrap_v);
+#if TEX_NEAREST
+    return sample_nearest(base_texture, 0, uv, wrap);
+#else
+    return sample_bilinear(base_texture, 0, uv, wrap);
 #endif
 }
 
