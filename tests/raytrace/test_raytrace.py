@@ -7,7 +7,7 @@ import copy
 import numpy as np
 import pytest
 
-from wgpu_illum.conform.raytrace import depth0_case, depth0_scenes, glass_scene, twin_case
+from wgpu_illum.conform.raytrace import MAP_SCENES, depth0_case, depth0_scenes, glass_scene, map_scenes, twin_case
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.pixelrays import pixel_offsets, primary_rays
 from wgpu_illum.plan.assets import AssetCache
@@ -83,7 +83,17 @@ def test_refraction_hard_cases():
 def test_depth0_equals_raster_phong(renderer, name):
     out = depth0_case(renderer, depth0_scenes((48, 36))[name])
     assert out["pixels"] > 800 and out["other_triangle"] == 0
-    for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster"):
+    for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster", "background"):
+        assert out[k].ok, (k, out[k])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MAP_SCENES)
+def test_depth0_with_maps_equals_raster_phong(renderer, name):
+    """Textures (level 0), bump maps, environment maps on objects and as the background."""
+    out = depth0_case(renderer, map_scenes((48, 27))[name.removesuffix(".toml")])
+    assert out["pixels"] > 400
+    for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster", "background"):
         assert out[k].ok, (k, out[k])
 
 
@@ -91,6 +101,7 @@ def _glass_scene(max_depth=4, ior=1.5, size=(32, 24)):
     return glass_scene(max_depth, ior, size)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("depth", [0, 4, 16])
 def test_gpu_matches_twin(renderer, depth):
     out = twin_case(renderer, _glass_scene(depth))

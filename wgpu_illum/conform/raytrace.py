@@ -9,7 +9,10 @@ B_t; the two images then differ by at most
     |R - T| <= B_r + B_t + |ref_R - ref_T|
 
 on the fully covered pixels where both sampled the same triangle (the last term: the exact model
-at the two sample points, i.e. what the two barycentrics of one pixel centre mean).
+at the two sample points, i.e. what the two barycentrics of one pixel centre mean).  Pixels no
+ray hits are the escaping primary rays' environment (cs_rt_background), checked against the
+background pass's twin and bound (reshade: the cube along the pixel centre's view ray), plus the
+float32 rounding of the stored value (u |ref|, u = 2^-24: all a constant background has).
 
 Deeper rays against the twin ray tracer (reference/raytrace.py, the same waves in float64): the
 figures are reported (max, 99th percentile, share over 1/255) over the pixels whose primary hit
@@ -24,6 +27,7 @@ import numpy as np
 
 from wgpu_illum.conform.report import figures
 from wgpu_illum.reference.image import reshade
+from wgpu_illum.reference.raycast import F32_U
 from wgpu_illum.reference.raster import FULL, rasterize
 from wgpu_illum.reference.raytrace import trace
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene,
@@ -51,9 +55,30 @@ def depth0_scenes(size=(64, 48)) -> dict:
     return {"sphere-point": a, "torus-spot-directional": b}
 
 
+MAP_SCENES = ("textures.toml", "bump.toml", "envmap.toml", "whitted.toml")
+
+
+def map_scenes(size=(64, 36)) -> dict:
+    """The example scenes with maps (textures, bump maps, environment maps on objects and as the
+    background) as depth-0 cases; every texture's filter "linear" (the ray tracer samples level 0,
+    and so does the rasteriser then)."""
+    from pathlib import Path
+    from wgpu_illum.scene.files import load_scene
+    folder = Path(__file__).resolve().parents[2] / "assets" / "scenes"
+    out = {}
+    for name in MAP_SCENES:
+        if (folder / name).is_file():
+            s = load_scene(folder / name).with_overrides(width=size[0], height=size[1])
+            for m in s.materials.values():
+                if m.texture is not None:
+                    m.texture.filter = "linear"
+            out[name.removesuffix(".toml")] = s
+    return out
+
+
 def _raster_twin(scene: Scene) -> Scene:
     """The scene as the depth-0 comparison draws it: Phong, one sample, no shadows, no k_r / k_t."""
-    s = scene.with_overrides(shading="phong", samples=1)
+    s = scene.with_overrides(shading="phong", samples=1, method="raster")
     for light in s.lights:
         light.shadows = False
     for m in s.materials.values():
@@ -75,7 +100,10 @@ def depth0_case(renderer, scene: Scene) -> dict:
     full = (rasterize(r.plan).kind == FULL) & cov_r & cov_t & same
     R, T = (x.color[..., :3].astype(np.float64) for x in (r, t))
     bound = b_r + b_t + np.abs(ref_r - ref_t)
-    return {"pixels": int(full.sum()), "covered": int(cov_r.sum()),
+    bg = ~cov_r & ~cov_t
+    # + the float32 rounding of the image (a constant background's value, once)
+    b_bg = b_r[bg] + F32_U * np.abs(ref_r[bg])
+    return {"background": figures(T[bg], ref_r[bg], b_bg),"pixels": int(full.sum()), "covered": int(cov_r.sum()),
             "other_triangle": int((cov_r & cov_t & ~same).sum()),
             "raster_vs_twin": figures(R[full], ref_r[full], b_r[full]),
             "raytrace_vs_twin": figures(T[full], ref_t[full], b_t[full]),
@@ -123,13 +151,15 @@ def twin_scenes(size=(48, 36)) -> dict:
 
 def run(renderer, progress=None) -> tuple[str, bool]:
     """The suite: a text table and whether every depth-0 case is within its bound."""
-    lines = ["depth 0 vs raster Phong (fully covered, same triangle): pixels, worst err/bound R-twin, T-twin, T-R"]
+    lines = ["depth 0 vs raster Phong (fully covered, same triangle): pixels, worst err/bound R-twin, T-twin, T-R; "
+             "background pixels, worst err/bound"]
     ok = True
-    for name, s in depth0_scenes().items():
+    for name, s in {**depth0_scenes(), **map_scenes()}.items():
         r = depth0_case(renderer, s)
-        ok &= all(r[k].ok for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster"))
+        ok &= all(r[k].ok for k in ("raster_vs_twin", "raytrace_vs_twin", "raytrace_vs_raster", "background"))
         lines.append(f"  {name:26} {r['pixels']:6d}  {r['raster_vs_twin'].worst_ratio:.4f}  "
-                     f"{r['raytrace_vs_twin'].worst_ratio:.4f}  {r['raytrace_vs_raster'].worst_ratio:.4f}")
+                     f"{r['raytrace_vs_twin'].worst_ratio:.4f}  {r['raytrace_vs_raster'].worst_ratio:.4f}; "
+                     f"{r['background'].n // 3:6d}  {r['background'].worst_ratio:.4f}")
         if progress:
             progress(f"raytrace depth 0: {name}")
     lines.append("GPU vs twin ray tracer (pixels with the same primary hit): pixels, disagree, max, p99, rays per wave")
