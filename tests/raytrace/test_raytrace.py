@@ -7,7 +7,7 @@ import copy
 import numpy as np
 import pytest
 
-from wgpu_illum.conform.raytrace import MAP_SCENES, depth0_case, depth0_scenes, glass_scene, map_scenes, twin_case
+from wgpu_illum.conform.raytrace import MAP_SCENES, depth0_case, depth0_scenes, glass_scene, hits_case, map_scenes, twin_case
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.pixelrays import pixel_offsets, primary_rays
 from wgpu_illum.plan.assets import AssetCache
@@ -79,6 +79,7 @@ def test_refraction_hard_cases():
     assert np.allclose(reflect_dir(d, n), [[0.6, 0.8, 0.0]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["sphere-point", "torus-spot-directional"])
 def test_depth0_equals_raster_phong(renderer, name):
     out = depth0_case(renderer, depth0_scenes((48, 36))[name])
@@ -99,6 +100,12 @@ def test_depth0_with_maps_equals_raster_phong(renderer, name):
 
 def _glass_scene(max_depth=4, ior=1.5, size=(32, 24)):
     return glass_scene(max_depth, ior, size)
+
+
+@pytest.mark.parametrize("depth", [1, 4])
+def test_each_wave_within_bound_at_the_gpus_hits(renderer, depth):
+    out = hits_case(renderer, _glass_scene(depth, size=(24, 18)))
+    assert out["ok"] and out["hits"] > 300 and out["ambiguous"] < 0.05 * out["hits"], out
 
 
 @pytest.mark.slow

@@ -14,9 +14,13 @@ ray hits are the escaping primary rays' environment (cs_rt_background), checked 
 background pass's twin and bound (reshade: the cube along the pixel centre's view ray), plus the
 float32 rounding of the stored value (u |ref|, u = 2^-24: all a constant background has).
 
-Deeper rays against the twin ray tracer (reference/raytrace.py, the same waves in float64): the
-figures are reported (max, 99th percentile, share over 1/255) over the pixels whose primary hit
-agrees; a derived bound for secondary bounces is not written yet.
+Deeper rays: every wave's shading is re-evaluated in float64 at the GPU's own rays and hits
+(reference/raytrace.py reshade_hits, whose docstring derives the bounds: w I_local, the children's
+directions and weights), hits near a shadow edge or at the onset of total internal reflection
+counted apart (:func:`hits_case`).  Whole images against the twin ray tracer, which casts its own
+float64 rays (the same waves), are reported too (max, 99th percentile, share over 1/255, over the
+pixels whose primary hit agrees): there two rays that part at an edge may see different things,
+which no rounding bound covers.
 """
 
 from __future__ import annotations
@@ -111,6 +115,36 @@ def depth0_case(renderer, scene: Scene) -> dict:
             "sample_point_term_max": float(np.abs(ref_r - ref_t)[full].max()) if full.any() else 0.0}
 
 
+def hits_case(renderer, scene: Scene) -> dict:
+    """Every wave's shading re-evaluated at the GPU's own hits (reference/raytrace.py reshade_hits):
+    the hits compared and in an ambiguity band, and the worst err/bound of w I_local, of the
+    children's directions and weights (<= 1 conforms)."""
+    from wgpu_illum.gpu.raytrace import trace_frame
+    from wgpu_illum.plan.frame import make_plan
+    from wgpu_illum.reference.raytrace import reshade_hits, scene_casters
+    plan = make_plan(scene.with_overrides(method="raytrace"), renderer.assets)
+    record: list = []
+    renderer.ctx.checked("ray tracing (recorded)", lambda: trace_frame(renderer, plan, record))
+    _, occluded = scene_casters(plan)
+    worst = {"shading": 0.0, "dir_r": 0.0, "dir_t": 0.0, "weights": 0.0}
+    n = amb = 0
+    for entry in record:
+        h = reshade_hits(plan, entry, occluded)
+        ok = ~h["ambiguous"]
+        n += int(ok.sum())
+        amb += int((~ok).sum())
+        if not ok.any():
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            worst["shading"] = max(worst["shading"], float(np.nan_to_num(
+                np.abs(h["gpu"] - h["twin"]) / h["bound"], nan=np.inf)[ok].max()))
+            worst["dir_r"] = max(worst["dir_r"], float(np.nan_to_num(h["dir_r"] / h["dir_r_bound"])[ok].max()))
+            worst["dir_t"] = max(worst["dir_t"], float(np.nan_to_num(h["dir_t"] / h["dir_t_bound"])[ok].max()))
+            wb = np.maximum(h["w_bound"], 1e-300)
+            worst["weights"] = max(worst["weights"], float((np.maximum(h["w_r"], h["w_t"]) / wb)[ok].max()))
+    return {"hits": n, "ambiguous": amb, "worst": worst, "ok": all(v <= 1.0 for v in worst.values())}
+
+
 def twin_case(renderer, scene: Scene) -> dict:
     """A ray-traced image against the twin ray tracer: the figures over the pixels whose primary
     hit (object, triangle) agrees, and the count of those that disagree."""
@@ -162,6 +196,14 @@ def run(renderer, progress=None) -> tuple[str, bool]:
                      f"{r['background'].n // 3:6d}  {r['background'].worst_ratio:.4f}")
         if progress:
             progress(f"raytrace depth 0: {name}")
+    lines.append("each wave at the GPU's hits: hits, ambiguous, worst err/bound of w I, reflected and refracted "
+                 "directions, weights")
+    for name, s in twin_scenes().items():
+        r = hits_case(renderer, s)
+        ok &= r["ok"]
+        w = r["worst"]
+        lines.append(f"  {name:26} {r['hits']:6d} {r['ambiguous']:4d}  {w['shading']:.4f}  {w['dir_r']:.4f}  "
+                     f"{w['dir_t']:.4f}  {w['weights']:.4f}")
     lines.append("GPU vs twin ray tracer (pixels with the same primary hit): pixels, disagree, max, p99, rays per wave")
     for name, s in twin_scenes().items():
         r = twin_case(renderer, s)

@@ -163,9 +163,11 @@ def _children(out: np.ndarray, idx: np.ndarray):
     return o, d, w, np.concatenate([idx, idx])
 
 
-def trace_frame(renderer, plan):
+def trace_frame(renderer, plan, record: list | None = None):
     """Ray-trace ``plan``: (linear RGBA (H, W, 4) float32, the primary hits (RayRecord per pixel
-    sample), rays cast per wave)."""
+    sample), rays cast per wave).  ``record``: a list that gets, per wave and hit object, what
+    its cs_rt_shade dispatch read and wrote ({"object", "wave", "rt_in", "rt_out"}), for the
+    twin to re-shade the GPU's own hits (reference/raytrace.py reshade_hits)."""
     ctx = renderer.ctx
     renderer.resources.upload_frame(plan)
     entries = renderer.resources.objects(plan)
@@ -189,7 +191,11 @@ def trace_frame(renderer, plan):
                 sel = np.nonzero(hit & (hits["object"] == entry[0].index))[0]
                 if len(sel) == 0:
                     continue
-                out = shade_object(renderer, bvh, plan, entry, shade_records(waves, hits, sel), depth < plan.max_depth)
+                rec = shade_records(waves, hits, sel)
+                out = shade_object(renderer, bvh, plan, entry, rec, depth < plan.max_depth)
+                if record is not None:
+                    record.append({"object": entry[0].index, "wave": depth, "rt_in": rec, "rt_out": out,
+                                   "spawn": depth < plan.max_depth})
                 waves.add(sel, out[:, 0, :3].astype(np.float64))
                 kids.append(_children(out, sel))
             if not kids:

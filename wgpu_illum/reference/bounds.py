@@ -77,27 +77,33 @@ def power_bound(x, dx, n):
     return val, np.nan_to_num(bound, nan=np.inf, posinf=np.inf) + FLUSH, ambiguous
 
 
-def single_light_bounds(p, n, light, material, frame, dp=0.0, dn=0.0):
-    """Bounds of one light's contribution at points p with (unnormalised) normals n.
+def single_light_bounds(p, n, light, material, frame, dp=0.0, dn=0.0, view=None):
+    """Bounds of one light's contribution at points p with (unnormalised) normals n; ``view``:
+    given unit view vectors (…, 3) instead of the frame's viewer (the ray tracer's secondary
+    rays, V = -d, normalised on both sides from the same float32 d: 4 eps).
 
     Returns a dict of (…, 3) absolute bounds 'ambient' (the per-light ambient), 'diffuse',
     'specular', and the reference values with the same keys plus 'ambiguous' (…,) bool."""
     with np.errstate(all="ignore"):      # inf * 0 at a light exactly on the point: bound inf, as meant
-        return _single_light_bounds(p, n, light, material, frame, dp, dn)
+        return _single_light_bounds(p, n, light, material, frame, dp, dn, view)
 
 
-def _single_light_bounds(p, n, light, material, frame, dp, dn):
+def _single_light_bounds(p, n, light, material, frame, dp, dn, view=None):
     p, n = _f(p), _f(n)
     dp, dn = np.broadcast_to(_f(dp), p.shape[:-1]), np.broadcast_to(_f(dn), p.shape[:-1])
     viewer = int(frame["viewer"])
     kind = np.broadcast_to(np.asarray(light["kind"]), p.shape[:-1])
     geometry = ref.make_geometry(viewer, p, n)
+    if view is not None:
+        geometry = geometry._replace(view=_f(view))
     inc = ref.get_incident_light(light, p)
 
     nn = _norm(n)
     with np.errstate(divide="ignore", invalid="ignore"):
         dN = np.where(nn > 0, 10 * EPS + 2 * dn, 0.0)
-        if viewer == enums.VIEWER_INFINITE:
+        if view is not None:
+            dV = np.full(p.shape[:-1], 4 * EPS)
+        elif viewer == enums.VIEWER_INFINITE:
             dV = np.zeros(p.shape[:-1])
         else:
             dV = 11 * EPS + 2 * dp / _norm(p)
@@ -177,9 +183,9 @@ def _single_light_bounds(p, n, light, material, frame, dp, dn):
             "ambiguous": ndl_amb | cone_amb | (sp_amb & lit[..., 0])}
 
 
-def shade_bounds(p, n, material, frame, lights, dp=0.0, dn=0.0):
+def shade_bounds(p, n, material, frame, lights, dp=0.0, dn=0.0, view=None):
     """Bounds of ``shade`` (all lights): dict with (…, 3) 'ambient', 'diffuse', 'specular', 'total'
-    and (…,) 'ambiguous'."""
+    and (…,) 'ambiguous'; ``view`` as single_light_bounds."""
     p = _f(p)
     ae = ref.ambient_emission(material, frame["ambient"])
     b_amb = np.broadcast_to(2 * EPS * ae, p.shape).copy()
@@ -189,7 +195,7 @@ def shade_bounds(p, n, material, frame, lights, dp=0.0, dn=0.0):
     amb = np.zeros(p.shape[:-1], bool)
     lights = np.asarray(lights)[: int(frame["num_lights"])]
     for light in lights:
-        b = single_light_bounds(p, n, light, material, frame, dp, dn)
+        b = single_light_bounds(p, n, light, material, frame, dp, dn, view)
         b_amb += b["ambient"]
         b_dif += b["diffuse"]
         b_spe += b["specular"]

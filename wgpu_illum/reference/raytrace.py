@@ -17,10 +17,11 @@ import numpy as np
 from wgpu_illum.core.constants import RAY_T_FAR
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.pixelrays import primary_rays
+from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
 from wgpu_illum.reference.image import vertex_stage
 from wgpu_illum.reference.raycast import ray_closest, ray_occluded, ray_offset, world_triangles
-from wgpu_illum.reference.shadows import shadow_term, to_world
+from wgpu_illum.reference.shadows import shadow_band, shadow_term, to_world
 
 
 def reflect_dir(d, n):
@@ -144,3 +145,89 @@ def trace(plan, closest=None, occluded=None):
         o, d, w, pix = co[keep], cd[keep], cw[keep], cp[keep]
         t_max = np.full(len(o), RAY_T_FAR)
     return total.reshape(plan.height, plan.width, 3), first
+
+
+# -- re-shading the GPU's own hits ------------------------------------------------------------------
+#
+# Each cs_rt_shade dispatch (gpu/raytrace.py trace_frame(record=...)) is re-evaluated here at the
+# very rays and hits the GPU had (its float32 inputs, read back), as reference/image.py re-shades
+# the rasteriser's visibility buffer.  Error allowance, from WGSL's accuracy rules:
+# - P = sum b_i P_i with b_0 = 1 - b_1 - b_2 in float32: sum |b_i| dP_i (the vertex transform's
+#   bound, reference/image.py vertex_stage) + 4 eps sum |b_i| |P_i| + eps (1 + |b_1| + |b_2|) |P_0|;
+#   the same for N (relative to |N|);
+# - the model at (P, N, V) within B.shade_bounds (V = -d of the same float32 d for secondary rays);
+# - w I: one more rounding, eps |w I|;
+# - the lights with shadows: a ray within rounding of an occluder's edge may see the light on
+#   either side - such hits (shadow_band, the origin moved by dp + 4 eps (|P| + |P_w|): the eye ->
+#   world transform's rounding added) are counted, not compared.  Where that move exceeds the
+#   origin offset (Waechter-Binder: 256 ulps, 1.5e-5 at |y| = 1) the band takes in the surface
+#   itself: dp is a bound on the interpolation, far above its typical error;
+# - the children's directions: d unit to 4 eps, N_f to dN = 10 eps + 2 dn; a reflected ray to
+#   3 dd + 4 dN + 10 eps; a refracted one to 2 (eta + 2)(dd + dN) + dk / (2 sqrt k) + 10 eps, with
+#   dk = 2 eta^2 |c| dc + 6 eps, dc = dd + dN + 3 eps, and ambiguous (refracted or totally
+#   reflected) where k <= dk; + 4 eps for the rotation into world space.
+
+
+def _interp_error(V, dV, f, b):
+    """The float32 interpolation's bound (see above) of per-vertex values V (n, 3) with errors dV."""
+    ab = np.abs(b)
+    mag = np.linalg.norm(V[f], axis=-1)                         # (q, 3)
+    return (ab * dV[f]).sum(1) + 4 * B.EPS * (ab * mag).sum(1) + B.EPS * (1 + ab[:, 1] + ab[:, 2]) * mag[:, 0]
+
+
+def reshade_hits(plan, entry: dict, occluded=None) -> dict:
+    """One recorded dispatch (trace_frame(record=...)) re-evaluated in float64 at the GPU's own
+    hits: the GPU's and the twin's w I_local, its bound, the children's direction errors and
+    bounds (world space), and the rays in an ambiguity band (shadow edge, refraction/TIR)."""
+    obj = plan.objects[entry["object"]]
+    rin, out = entry["rt_in"].astype(np.float64), entry["rt_out"].astype(np.float64)
+    tri = entry["rt_in"][:, 0, 3].view(np.uint32).astype(np.int64)
+    b1, b2 = rin[:, 1, 3], rin[:, 2, 0]
+    primary = (entry["rt_in"][:, 2, 1].view(np.uint32) & 1) != 0
+    w = rin[:, 1, :3]
+    if occluded is None:
+        _, occluded = scene_casters(plan)
+    shadow = shadow_term(plan.eye_to_world, occluded, ray_offset)
+    P, N, dP, dN = vertex_stage(obj)
+    f = obj.mesh.faces.astype(np.int64)[tri]
+    b = np.stack([1.0 - b1 - b2, b1, b2], -1)
+    p, n, _ = hit_surface(obj, tri, b1, b2)
+    dp = _interp_error(P, dP, f, b)
+    dn = _interp_error(N, dN, f, b) / np.maximum(np.linalg.norm(n, axis=-1), 1e-300)
+    d = ref.safe_normalize(rin[:, 0, :3])
+    view = np.where(primary[:, None], ref.make_geometry(plan.frame["viewer"], p, n).view, -d)
+    mat = obj.record["material"]
+    local, refl, refr = shade_hits(plan, obj, rin[:, 0, :3], tri, b1, b2, False, entry["spawn"], shadow)
+    if primary.any():                                   # the primary rays' V is the viewer's
+        lp, _, _ = shade_hits(plan, obj, rin[primary, 0, :3], tri[primary], b1[primary], b2[primary], True, False,
+                              shadow)
+        local[primary] = lp
+    twin = w * local
+    bound = w * B.shade_bounds(p, n, mat, plan.frame, plan.lights, dp, dn, view)["total"] + B.EPS * np.abs(twin)
+    ambiguous = np.zeros(len(p), bool)
+    e2w = plan.eye_to_world
+    p_w = to_world(e2w, p, 1.0)
+    delta = dp + 4 * B.EPS * (np.linalg.norm(p, axis=-1) + np.linalg.norm(p_w, axis=-1))   # + eye -> world
+    for i in plan.shadow_lights:
+        ambiguous |= shadow_band(plan.lights[i], p, ref.safe_normalize(n), e2w, occluded, ray_offset, delta)
+    dN_ = 10 * B.EPS + 2 * dn
+    dd = 4 * B.EPS
+    dr = 3 * dd + 4 * dN_ + 14 * B.EPS
+    ior = float(np.float32(obj.ior))
+    entering = np.sum(d * hit_surface(obj, tri, b1, b2)[2], -1) < 0
+    eta = np.where(entering, 1.0 / ior, ior)
+    nf = ref.safe_normalize(n)
+    c = np.abs(np.sum(nf * d, -1))
+    k = 1.0 - eta ** 2 * (1.0 - c ** 2)
+    dk = 2 * eta ** 2 * c * (dd + dN_ + 3 * B.EPS) + 6 * B.EPS
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt = 2 * (eta + 2) * (dd + dN_) + dk / (2 * np.sqrt(np.maximum(k, 0.0))) + 14 * B.EPS
+    if entry["spawn"] and np.any(obj.k_t > 0):
+        ambiguous |= np.abs(k) <= dk
+    dir_r = np.linalg.norm(out[:, 2, :3] - refl[1], axis=-1)
+    dir_t = np.linalg.norm(out[:, 5, :3] - refr[1], axis=-1)
+    return {"gpu": out[:, 0, :3], "twin": twin, "bound": bound, "ambiguous": ambiguous,
+            "dir_r": dir_r, "dir_r_bound": np.where(refl[2].max(-1) > 0, dr, np.inf),
+            "dir_t": dir_t, "dir_t_bound": np.where(refr[2].max(-1) > 0, dt, np.inf),
+            "w_r": np.abs(out[:, 3, :3] - w * refl[2]), "w_t": np.abs(out[:, 6, :3] - w * refr[2]),
+            "w_bound": B.EPS * (np.abs(w * refl[2]) + np.abs(w * refr[2]))}
