@@ -156,7 +156,8 @@ def trace(plan, closest=None, occluded=None):
 #   bound, reference/image.py vertex_stage) + 4 eps sum |b_i| |P_i| + eps (1 + |b_1| + |b_2|) |P_0|;
 #   the same for N (relative to |N|);
 # - the model at (P, N, V) within B.shade_bounds (V = -d of the same float32 d for secondary rays);
-# - w I: one more rounding, eps |w I|;
+# - w I: one more rounding, eps |w I|, and B.FLUSH absolute (deep rays' w I falls below f32's
+#   normal range, 6e-44 at depth 14 in the glass case, where WGSL may flush to zero);
 # - the lights with shadows: a ray within rounding of an occluder's edge may see the light on
 #   either side - such hits (shadow_band, the origin moved by dp + 4 eps (|P| + |P_w|): the eye ->
 #   world transform's rounding added) are counted, not compared.  Where that move exceeds the
@@ -203,7 +204,7 @@ def reshade_hits(plan, entry: dict, occluded=None) -> dict:
                               shadow)
         local[primary] = lp
     twin = w * local
-    bound = w * B.shade_bounds(p, n, mat, plan.frame, plan.lights, dp, dn, view)["total"] + B.EPS * np.abs(twin)
+    bound = w * B.shade_bounds(p, n, mat, plan.frame, plan.lights, dp, dn, view)["total"] + B.EPS * np.abs(twin) + B.FLUSH
     ambiguous = np.zeros(len(p), bool)
     e2w = plan.eye_to_world
     p_w = to_world(e2w, p, 1.0)
@@ -230,4 +231,4 @@ def reshade_hits(plan, entry: dict, occluded=None) -> dict:
             "dir_r": dir_r, "dir_r_bound": np.where(refl[2].max(-1) > 0, dr, np.inf),
             "dir_t": dir_t, "dir_t_bound": np.where(refr[2].max(-1) > 0, dt, np.inf),
             "w_r": np.abs(out[:, 3, :3] - w * refl[2]), "w_t": np.abs(out[:, 6, :3] - w * refr[2]),
-            "w_bound": B.EPS * (np.abs(w * refl[2]) + np.abs(w * refr[2]))}
+            "w_bound": B.EPS * (np.abs(w * refl[2]) + np.abs(w * refr[2])) + B.FLUSH}
