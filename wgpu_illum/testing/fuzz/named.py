@@ -76,6 +76,10 @@ def _field_cases() -> list[tuple[str, Case, str]]:
         ("NaN (JSON)", _json('{"lights": [{"type": "point", "intensity": NaN}]}'), "lights[0].intensity: must be finite (got nan)"),
         ("Inf (TOML)", _toml("ambient = [inf, 0, 0]\n"), "ambient: must be finite (got [inf, 0, 0])"),
         ("1e999 (JSON: inf)", _json('{"camera": {"fov_y": 1e999}}'), "camera.fov_y: must be finite"),
+        ("mirror reflectance with the rasteriser", _toml("[materials.default]\nk_r = 0.5\n[[objects]]\nprimitive = \"sphere\"\n"),
+         'materials.default.k_r: must be 0 with method = "raster"'),
+        ("ray-tracing depth out of range", _toml("[raytrace]\nmax_depth = 17\n"),
+         "raytrace.max_depth: must be an integer in [0, 16] (got 17)"),
     ]
 
 
