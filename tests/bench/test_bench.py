@@ -392,3 +392,18 @@ def test_pareto_flags_compare_only_the_same_image(tmp_path, ctx):
     assert len(same) == 2 and len(other) == 2
     assert all(r["pareto"] is None and r["pareto_ref"] is None for r in other)
     assert all(isinstance(r["pareto"], bool) for r in same) and any(r["pareto"] for r in same)
+
+
+def test_raytrace_samples_axis():
+    """rt_samples: the ray tracer (max_depth 0) with n stratified samples per pixel, 0 = raster."""
+    axes = configs.parse_axes(["rt_samples=0,4"])
+    assert axes == {"rt_samples": [0, 4]}
+    with pytest.raises(ValueError, match="rt_samples"):
+        configs.parse_axes(["rt_samples=300"])
+    base = configs.Config()
+    c = base.replace(rt_samples=4)
+    s = c.scene()
+    assert (s.method, s.raytrace.samples, s.raytrace.max_depth) == ("raytrace", 4, 0)
+    assert base.scene().method == "raster"
+    assert c.varied(base) == "rt_samples" and "raytrace 4 spp" in c.label(base) and c.name().endswith("/raytrace=4spp")
+    assert c in configs.sweep_configs("full", base)

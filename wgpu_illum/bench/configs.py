@@ -122,6 +122,9 @@ class Config:
     # Renderer(flat_varyings=...): None = the renderer's choice (on for a CPU adapter); False reads
     # the lights and material from uniform buffers in the fragment stage
     flat_varyings: bool | None = None
+    # method = "raytrace" with this many stratified primary rays per pixel (0: the rasteriser);
+    # max_depth 0 (the bench scene has no k_r or k_t): the Phong model at each ray's hit
+    rt_samples: int = 0
 
     def replace(self, **kw) -> "Config":
         return dataclasses.replace(self, **kw)
@@ -136,15 +139,20 @@ class Config:
         return "rgba16float" if self.samples > 1 and self.format == "rgba32float" else self.format
 
     def scene(self):
-        return bench_scene(self.shading, self.density, self.size, self.lights, self.specular, self.samples,
-                           self.auto_error)
+        s = bench_scene(self.shading, self.density, self.size, self.lights, self.specular, self.samples,
+                        self.auto_error)
+        if self.rt_samples:
+            s.method = "raytrace"
+            s.raytrace.samples, s.raytrace.max_depth = self.rt_samples, 0
+        return s
 
     def name(self) -> str:
         return (f"{self.shading}/{self.density}/{self.width}x{self.height}/L{self.lights}/{self.specular}/"
                 f"{self.format}/x{self.samples}" + ("" if self.specialise else "/all-features")
                 + ("" if self.cull is None else f"/cull={self.cull:g}")
                 + ("" if self.auto_error is None else f"/auto_error={self.auto_error:.4g}")
-                + ("" if self.flat_varyings is None else f"/flat_varyings={self.flat_varyings}"))
+                + ("" if self.flat_varyings is None else f"/flat_varyings={self.flat_varyings}")
+                + (f"/raytrace={self.rt_samples}spp" if self.rt_samples else ""))
 
     def label(self, base: "Config") -> str:
         """Short label: the shading mode (with auto's budget) and what differs from ``base``."""
@@ -168,11 +176,13 @@ class Config:
             parts.append({None: "flat varyings auto", True: "flat varyings", False: "uniform loads"}[self.flat_varyings])
         if self.cull != base.cull:
             parts.append("exact" if self.cull is None else f"cull {fmt_cull(self.cull)}")
+        if self.rt_samples != base.rt_samples:
+            parts.append(f"raytrace {self.rt_samples} spp" if self.rt_samples else "raster")
         return " ".join(parts)
 
     def varied(self, base: "Config") -> str:
         """Which axis this configuration varies against base (for the plot's markers)."""
-        for axis in ("cull", "samples", "format", "lights", "specular", "size", "specialise", "flat_varyings"):
+        for axis in ("rt_samples", "cull", "samples", "format", "lights", "specular", "size", "specialise", "flat_varyings"):
             if axis == "size":
                 if self.size != base.size:
                     return axis
@@ -198,7 +208,7 @@ def fmt_budget(e: float) -> str:
 
 
 AXES = ("shading", "density", "size", "lights", "specular", "format", "samples", "specialise", "cull", "auto_error",
-        "flat_varyings")
+        "flat_varyings", "rt_samples")
 
 
 def _number(name: str, v: str, allow_fraction: bool = False) -> float | None:
@@ -251,6 +261,10 @@ def parse_axes(items) -> dict:
                 v = int(v)
                 if v not in (1, 4):
                     raise ValueError(f"--axes: samples must be 1 or 4 (got {v})")
+            if name == "rt_samples":
+                v = int(v)
+                if not 0 <= v <= 256:
+                    raise ValueError(f"--axes: rt_samples must be in [0, 256] (0: the rasteriser; got {v})")
             if name == "specialise":
                 if v.lower() not in ("true", "false", "1", "0", "yes", "no"):
                     raise ValueError(f"--axes: specialise must be true or false (got {v!r})")
@@ -317,6 +331,7 @@ def sweep_configs(name: str, base: Config) -> list[Config]:
         cfgs += [base.replace(shading="phong", lights=n, flat_varyings=False) for n in (1, 2, 4)]
         cfgs += [base.replace(shading="phong", lights=n, cull=t) for n in (32, 64, 256) for t in CULL_THRESHOLDS]
         cfgs += [base.replace(shading="auto", auto_error=e) for e in AUTO_ERRORS]
+        cfgs += [base.replace(rt_samples=n) for n in (1, 4, 16)]
     else:
         raise ValueError(f"unknown sweep {name!r}")
     seen, out = set(), []

@@ -17,10 +17,11 @@ COLORS = {"flat": "tab:orange", "gouraud": "tab:green", "phong": "tab:blue",
           "auto": "tab:brown"}             # not purple: the NumPy float64 reference peer is purple
 COLOR_TEXT = {"auto": "auto (Gouraud or Phong per object, by budget)"}
 MARKERS = {"density": "o", "samples": "s", "format": "D", "lights": "^", "specular": "v", "size": "P",
-           "specialise": "X", "cull": "<", "flat_varyings": "*"}
+           "specialise": "X", "cull": "<", "flat_varyings": "*", "rt_samples": "p"}
 MARKER_TEXT = {"density": "sphere density", "samples": "MSAA 4", "format": "output format", "lights": "lights",
                "specular": "specular model", "size": "resolution", "specialise": "all-features pipeline",
-               "cull": "light culling", "flat_varyings": "lights and material per fragment from uniforms"}
+               "cull": "light culling", "flat_varyings": "lights and material per fragment from uniforms",
+               "rt_samples": "ray traced, samples per pixel"}
 
 
 def _place_labels(ax, items, fontsize=7.5, avoid=()):

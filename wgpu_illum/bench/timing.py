@@ -214,8 +214,14 @@ class Bench:
             rec["gpu_ms"] = None
         if errors:
             res = r.render_frame(scene, color_format=cfg.format, visibility=True, light_cull=cfg.cull)
-            rec["err_ref"] = error_vs_reference(res, cfg, o.ref_budget, self.rng)
-            cov = res.visibility[..., 0] > 0
+            if res.visibility is None:
+                # ray traced with several samples per pixel: no one visibility per pixel to re-shade
+                # (the twin comparison is the 1-sample configuration's); coverage from that one
+                rec["err_ref"] = None
+                cov = r.render_frame(self.scene(cfg.replace(rt_samples=1)), visibility=True).visibility[..., 0] > 0
+            else:
+                rec["err_ref"] = error_vs_reference(res, cfg, o.ref_budget, self.rng)
+                cov = res.visibility[..., 0] > 0
             rec["err_gt"] = error_vs_gt(res.color, cov, gt.get(cfg))
             if cfg.cull is not None:
                 # what culling changed: against the exact frame of this configuration (linear, unclamped,
