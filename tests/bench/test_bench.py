@@ -79,7 +79,7 @@ def test_tiny_run_json(tmp_path, ctx):
     assert len(data["configs"]) == 6
     for rec in data["configs"]:
         assert set(rec["config"]) == {"shading", "density", "width", "height", "lights", "specular", "format",
-                                      "samples", "specialise", "cull", "auto_error", "flat_varyings"}
+                                      "samples", "specialise", "cull", "auto_error", "flat_varyings", "rt_samples"}
         assert rec["peak_rss_mib"] > 0 and rec["cull_bound"] is None and "err_exact" not in rec
         w = rec["wall_ms"]
         assert w["n"] == 2 and len(w["samples"]) == 2 and w["min"] <= w["median"] <= w["max"]
