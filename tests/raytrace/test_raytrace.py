@@ -140,3 +140,19 @@ def test_render_frame_method_checked(renderer):
     u8 = renderer.render_frame(s, method="raytrace", color_format="rgba8unorm", dtype="uint8").color
     f = renderer.render_frame(s, method="raytrace").color
     assert u8.dtype == np.uint8 and np.abs(u8 / 255.0 - np.clip(f, 0, 1)).max() <= 0.5 / 255 + 1e-7
+
+
+def test_camera_and_lights_move_rebuild_nothing(renderer):
+    """The ray tracer casts against the renderer's SceneBVH (gpu/shadows.py ShadowScene): a new
+    camera or light rebuilds nothing, a moved object rewrites the instances only."""
+    s = glass_scene(1, size=(8, 6))
+    renderer.render(s)
+    scene = renderer.shadow_scene
+    builds, updates = scene.builds, scene.transform_updates
+    s.camera.eye = (0.5, 2.0, 5.0)
+    s.lights[0].position = (2.0, 5.0, 3.0)
+    renderer.render(s)
+    assert (scene.builds, scene.transform_updates) == (builds, updates)
+    s.objects[0].transform.translate = (0.0, 0.2, 0.0)
+    renderer.render(s)
+    assert (scene.builds, scene.transform_updates) == (builds, updates + 1)

@@ -23,7 +23,6 @@ from wgpu_illum.core.constants import RAY_T_FAR, workgroups
 from wgpu_illum.core.pixelrays import primary_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.pipelines import map_features, shading_features
-from wgpu_illum.gpu.raycast import SceneBVH
 
 ENTRY = "cs_raytrace.wgsl"
 BACKGROUND_ENTRY = "cs_rt_background.wgsl"
@@ -52,11 +51,6 @@ def _shade_pipeline(pipes, obj, plan):
         return ctx.device.create_compute_pipeline(layout="auto", compute={
             "module": module, "entry_point": "cs_rt_shade", **constants})
     return ctx.pipeline(("cs_rt_shade", feats, n_fixed, fixed_kinds(plan, n_fixed)), create), feats
-
-
-def scene_bvh(ctx, plan) -> SceneBVH:
-    """The frame's ray-casting structure, in world space (the shadow rays' space)."""
-    return SceneBVH(ctx, [(o.mesh.positions, o.mesh.faces, o.model) for o in plan.objects])
 
 
 class Waves:
@@ -108,7 +102,7 @@ def _params(obj, n: int, spawn: bool) -> np.ndarray:
     return p
 
 
-def shade_object(renderer, bvh, plan, entry, records, spawn: bool) -> np.ndarray:
+def shade_object(renderer, plan, entry, records, spawn: bool) -> np.ndarray:
     """One cs_rt_shade dispatch for the object of ``entry`` (obj, slot, mesh): (n, 7, 4) float32."""
     obj, slot, mesh = entry
     ctx, res = renderer.ctx, renderer.resources
@@ -122,7 +116,7 @@ def shade_object(renderer, bvh, plan, entry, records, spawn: bool) -> np.ndarray
     g3 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(3), entries=bindings.set_entries(
         "rt_rays", feats, {"rt_params": params, "rt_in": rin, "rt_out": {"buffer": rout, "size": out_bytes}}))
     groups = [res.frame_group(pipe, feats), res.object_group(pipe, feats, obj, slot, mesh, ENTRY),
-              bvh.bind_group(pipe), g3]
+              renderer.shadow_scene.group(pipe, feats), g3]
     ctx.run_compute(pipe, groups, workgroups(n), f"ray tracing: shading the hits on {obj.name}")
     out = np.frombuffer(ctx.read_buffer(rout, out_bytes), np.float32).reshape(n, OUT_VEC4, 4).copy()
     for b in (params, rin, rout):
@@ -168,41 +162,39 @@ def trace_frame(renderer, plan, record: list | None = None):
     sample), rays cast per wave).  ``record``: a list that gets, per wave and hit object, what
     its cs_rt_shade dispatch read and wrote ({"object", "wave", "rt_in", "rt_out"}), for the
     twin to re-shade the GPU's own hits (reference/raytrace.py reshade_hits)."""
-    ctx = renderer.ctx
     renderer.resources.upload_frame(plan)
     entries = renderer.resources.objects(plan)
-    bvh = scene_bvh(ctx, plan)
+    # the renderer's SceneBVH (gpu/shadows.py ShadowScene): built once per set of meshes, a moved
+    # object rewrites the instances only, the camera and the lights change nothing
+    bvh = renderer.shadow_scene.scene_for(plan)
     waves = Waves(plan)
     counts = []
-    try:
-        for depth in range(plan.max_depth + 1):
-            if len(waves.origins) == 0:
-                break
-            counts.append(len(waves.origins))
-            hits = bvh.cast(waves.origins, waves.dirs, waves.t_max, "closest")
-            hit = hits["hit"].astype(bool)
-            if waves.primary:
-                waves.first_hits = hits
-                np.logical_or.at(waves.hit_any, waves.pixel[hit], True)
-            miss = ~hit
-            waves.add(miss, background_rays(renderer, plan, waves.dirs[miss], waves.weights[miss]))
-            kids = []
-            for entry in entries:
-                sel = np.nonzero(hit & (hits["object"] == entry[0].index))[0]
-                if len(sel) == 0:
-                    continue
-                rec = shade_records(waves, hits, sel)
-                out = shade_object(renderer, bvh, plan, entry, rec, depth < plan.max_depth)
-                if record is not None:
-                    record.append({"object": entry[0].index, "wave": depth, "rt_in": rec, "rt_out": out,
-                                   "spawn": depth < plan.max_depth})
-                waves.add(sel, out[:, 0, :3].astype(np.float64))
-                kids.append(_children(out, sel))
-            if not kids:
-                break
-            waves.next_wave(tuple(np.concatenate(k) for k in zip(*kids)))
-    finally:
-        bvh.destroy()
+    for depth in range(plan.max_depth + 1):
+        if len(waves.origins) == 0:
+            break
+        counts.append(len(waves.origins))
+        hits = bvh.cast(waves.origins, waves.dirs, waves.t_max, "closest")
+        hit = hits["hit"].astype(bool)
+        if waves.primary:
+            waves.first_hits = hits
+            np.logical_or.at(waves.hit_any, waves.pixel[hit], True)
+        miss = ~hit
+        waves.add(miss, background_rays(renderer, plan, waves.dirs[miss], waves.weights[miss]))
+        kids = []
+        for entry in entries:
+            sel = np.nonzero(hit & (hits["object"] == entry[0].index))[0]
+            if len(sel) == 0:
+                continue
+            rec = shade_records(waves, hits, sel)
+            out = shade_object(renderer, plan, entry, rec, depth < plan.max_depth)
+            if record is not None:
+                record.append({"object": entry[0].index, "wave": depth, "rt_in": rec, "rt_out": out,
+                               "spawn": depth < plan.max_depth})
+            waves.add(sel, out[:, 0, :3].astype(np.float64))
+            kids.append(_children(out, sel))
+        if not kids:
+            break
+        waves.next_wave(tuple(np.concatenate(k) for k in zip(*kids)))
     h, w = plan.height, plan.width
     rgba = np.empty((h * w, 4), np.float32)
     rgba[:, :3] = waves.sum

@@ -42,6 +42,11 @@ class ShadowScene:
     def for_plan(self, plan: FramePlan) -> SceneBVH | None:
         if not plan.shadow_lights:
             return None
+        return self.scene_for(plan)
+
+    def scene_for(self, plan: FramePlan) -> SceneBVH:
+        """The SceneBVH of the plan's objects whether or not a light casts shadows (the ray
+        tracer, gpu/raytrace.py, casts its own rays against it), rebuilt only when the meshes change."""
         keys = tuple(o.mesh_key for o in plan.objects)
         models = [o.model for o in plan.objects]
         if self.bvh is None or keys != self.keys:
