@@ -156,3 +156,20 @@ def test_camera_and_lights_move_rebuild_nothing(renderer):
     s.objects[0].transform.translate = (0.0, 0.2, 0.0)
     renderer.render(s)
     assert (scene.builds, scene.transform_updates) == (builds, updates + 1)
+
+
+def test_oversized_ray_tree_is_refused(renderer, monkeypatch):
+    """A wave past MAX_WAVE_RAYS is a one-line error naming raytrace.max_depth, not a cut tree."""
+    from wgpu_illum.gpu import raytrace as RT
+    monkeypatch.setattr(RT, "MAX_WAVE_RAYS", 100)
+    with pytest.raises(InputError, match=r"raytrace\.max_depth: wave 0 of the ray tree has 192 rays, more than 100"):
+        renderer.render(glass_scene(4, size=(16, 12)).with_overrides(width=16, height=12))
+
+
+def test_shading_in_chunks_is_the_same_image(renderer, monkeypatch):
+    """Waves larger than one dispatch or binding go in several: the same image."""
+    from wgpu_illum.gpu import raytrace as RT
+    s = glass_scene(2, size=(16, 12))
+    whole = renderer.render(s)
+    monkeypatch.setattr(RT, "ray_chunks", lambda ctx, n, b: [slice(i, min(n, i + 7)) for i in range(0, n, 7)])
+    assert np.array_equal(renderer.render(s), whole)

@@ -19,16 +19,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from wgpu_illum.core.constants import RAY_T_FAR, workgroups
+from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, RAY_T_FAR, WORKGROUP_SIZE, workgroups
+from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.pixelrays import primary_rays
 from wgpu_illum.gpu import bindings
-from wgpu_illum.gpu.pipelines import map_features, shading_features
+from wgpu_illum.gpu.pipelines import fixed_kinds, light_constants, map_features, shading_features
 
 ENTRY = "cs_raytrace.wgsl"
 BACKGROUND_ENTRY = "cs_rt_background.wgsl"
 IN_VEC4 = 3          # rt_in records per ray
 OUT_VEC4 = 7         # rt_out records per ray
 FLAG_PRIMARY = 1
+# the most rays one wave may hold (each costs about 200 host bytes in flight); a tree that grows
+# past it (glass under glass to a deep max_depth) is refused, not cut short
+MAX_WAVE_RAYS = 1 << 24
 
 
 def shade_features(pipes, obj, plan) -> tuple[frozenset, int]:
@@ -41,7 +45,6 @@ def shade_features(pipes, obj, plan) -> tuple[frozenset, int]:
 
 
 def _shade_pipeline(pipes, obj, plan):
-    from wgpu_illum.gpu.pipelines import fixed_kinds, light_constants
     ctx = pipes.ctx
     feats, n_fixed = shade_features(pipes, obj, plan)
     module, _ = ctx.shader(ENTRY, feats)
@@ -102,26 +105,37 @@ def _params(obj, n: int, spawn: bool) -> np.ndarray:
     return p
 
 
+def ray_chunks(ctx, n: int, bytes_per_ray: int):
+    """Slices of at most as many rays as one dispatch and one storage binding hold."""
+    limit = int(ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)) // bytes_per_ray
+    step = max(1, min(DISPATCH_GROUPS_MAX * WORKGROUP_SIZE, limit))
+    return [slice(s, min(n, s + step)) for s in range(0, n, step)]
+
+
 def shade_object(renderer, plan, entry, records, spawn: bool) -> np.ndarray:
-    """One cs_rt_shade dispatch for the object of ``entry`` (obj, slot, mesh): (n, 7, 4) float32."""
+    """cs_rt_shade for the object of ``entry`` (obj, slot, mesh), in as many dispatches as the
+    limits ask: (n, 7, 4) float32."""
     obj, slot, mesh = entry
     ctx, res = renderer.ctx, renderer.resources
     S = ctx.wgpu.BufferUsage
-    n = len(records)
     pipe, feats = _shade_pipeline(renderer.pipelines, obj, plan)
-    params = ctx.buffer(_params(obj, n, spawn), S.UNIFORM)
-    rin = ctx.buffer(records, S.STORAGE)
-    out_bytes = n * OUT_VEC4 * 16
-    rout = ctx.buffer(size=out_bytes, usage=S.STORAGE | S.COPY_SRC)
-    g3 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(3), entries=bindings.set_entries(
-        "rt_rays", feats, {"rt_params": params, "rt_in": rin, "rt_out": {"buffer": rout, "size": out_bytes}}))
     groups = [res.frame_group(pipe, feats), res.object_group(pipe, feats, obj, slot, mesh, ENTRY),
-              renderer.shadow_scene.group(pipe, feats), g3]
-    ctx.run_compute(pipe, groups, workgroups(n), f"ray tracing: shading the hits on {obj.name}")
-    out = np.frombuffer(ctx.read_buffer(rout, out_bytes), np.float32).reshape(n, OUT_VEC4, 4).copy()
-    for b in (params, rin, rout):
-        b.destroy()
-    return out
+              renderer.shadow_scene.group(pipe, feats)]
+    outs = []
+    for sl in ray_chunks(ctx, len(records), OUT_VEC4 * 16):
+        sub = records[sl]
+        n = len(sub)
+        params = ctx.buffer(_params(obj, n, spawn), S.UNIFORM)
+        rin = ctx.buffer(sub, S.STORAGE)
+        out_bytes = n * OUT_VEC4 * 16
+        rout = ctx.buffer(size=out_bytes, usage=S.STORAGE | S.COPY_SRC)
+        g3 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(3), entries=bindings.set_entries(
+            "rt_rays", feats, {"rt_params": params, "rt_in": rin, "rt_out": {"buffer": rout, "size": out_bytes}}))
+        ctx.run_compute(pipe, groups + [g3], workgroups(n), f"ray tracing: shading the hits on {obj.name}")
+        outs.append(np.frombuffer(ctx.read_buffer(rout, out_bytes), np.float32).reshape(n, OUT_VEC4, 4).copy())
+        for b in (params, rin, rout):
+            b.destroy()
+    return np.concatenate(outs)
 
 
 def background_rays(renderer, plan, dirs, weights) -> np.ndarray:
@@ -131,23 +145,25 @@ def background_rays(renderer, plan, dirs, weights) -> np.ndarray:
         return weights * np.asarray(plan.background[:3], np.float64)
     ctx = renderer.ctx
     S = ctx.wgpu.BufferUsage
-    n = len(dirs)
-    rec = np.zeros((n, 2, 4), np.float32)
-    rec[:, 0, :3], rec[:, 1, :3] = dirs, weights
     module, _ = ctx.shader(BACKGROUND_ENTRY, ())
     pipe = ctx.pipeline(("cs_rt_background",), lambda: ctx.device.create_compute_pipeline(
         layout="auto", compute={"module": module, "entry_point": "cs_rt_background"}))
-    rin = ctx.buffer(rec, S.STORAGE)
-    rout = ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
     cube = renderer.resources.cube(env=plan.background_env)
-    bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
-        BACKGROUND_ENTRY, 0, (), {"env_map": cube.view, "rt_miss_in": rin,
-                                  "rt_miss_out": {"buffer": rout, "size": 16 * n}}))
-    ctx.run_compute(pipe, [bg], workgroups(n), "ray tracing: the environment of escaping rays")
-    out = np.frombuffer(ctx.read_buffer(rout, 16 * n), np.float32).reshape(n, 4)[:, :3].astype(np.float64)
-    rin.destroy()
-    rout.destroy()
-    return out
+    outs = []
+    for sl in ray_chunks(ctx, len(dirs), 32):
+        n = sl.stop - sl.start
+        rec = np.zeros((n, 2, 4), np.float32)
+        rec[:, 0, :3], rec[:, 1, :3] = dirs[sl], weights[sl]
+        rin = ctx.buffer(rec, S.STORAGE)
+        rout = ctx.buffer(size=16 * n, usage=S.STORAGE | S.COPY_SRC)
+        bg = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
+            BACKGROUND_ENTRY, 0, (), {"env_map": cube.view, "rt_miss_in": rin,
+                                      "rt_miss_out": {"buffer": rout, "size": 16 * n}}))
+        ctx.run_compute(pipe, [bg], workgroups(n), "ray tracing: the environment of escaping rays")
+        outs.append(np.frombuffer(ctx.read_buffer(rout, 16 * n), np.float32).reshape(n, 4)[:, :3].astype(np.float64))
+        rin.destroy()
+        rout.destroy()
+    return np.concatenate(outs)
 
 
 def _children(out: np.ndarray, idx: np.ndarray):
@@ -173,6 +189,10 @@ def trace_frame(renderer, plan, record: list | None = None):
         if len(waves.origins) == 0:
             break
         counts.append(len(waves.origins))
+        if counts[-1] > MAX_WAVE_RAYS:
+            raise InputError(plan.source or "<scene>", "raytrace.max_depth",
+                             f"wave {depth} of the ray tree has {counts[-1]} rays, more than {MAX_WAVE_RAYS} "
+                             f"(lower max_depth, samples or the image size)")
         hits = bvh.cast(waves.origins, waves.dirs, waves.t_max, "closest")
         hit = hits["hit"].astype(bool)
         if waves.primary:

@@ -85,6 +85,7 @@ class FramePlan:
     method: str = "raster"                    # "raytrace": gpu/raytrace.py
     max_depth: int = 4                        # the ray tracer's bounces after the primary ray
     rt_samples: int = 1                       # the ray tracer's primary rays per pixel
+    source: str | None = None                 # the scene's file (for messages)
 
     @property
     def light_kinds(self) -> set:
@@ -428,7 +429,7 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
             raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
                              f"texture size (got {getattr(out, name)})")
     plan = _frame_plan(scene)
-    plan.method = scene.method
+    plan.method, plan.source = scene.method, scene.source
     plan.max_depth, plan.rt_samples = int(scene.raytrace.max_depth), int(scene.raytrace.samples)
     loaded, plan.background_env = load_assets(scene, assets, max_texture)
     for i, a in enumerate(loaded):
