@@ -92,7 +92,7 @@ def test_every_declared_binding_is_in_the_wgsl_and_back(entry):
         code = assemble(entry, feats).code
         got = sorted((int(g), int(b), name, (space or "").strip("<>"), t) for g, b, space, name, t in _BINDING.findall(code))
         want = sorted((b.group, b.binding, b.name, bindings._SPACES[b.space].strip("<>"), b.type)
-                      for g in (0, 1, 2) for b in bindings.declared(entry, g, feats))
+                      for g in (0, 1, 2, 3) for b in bindings.declared(entry, g, feats))
         assert got == want, (entry, sorted(feats))
         slots = [(g, b) for g, b, *_ in got]
         assert len(slots) == len(set(slots)), (entry, sorted(feats))

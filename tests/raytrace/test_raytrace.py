@@ -173,3 +173,10 @@ def test_shading_in_chunks_is_the_same_image(renderer, monkeypatch):
     whole = renderer.render(s)
     monkeypatch.setattr(RT, "ray_chunks", lambda ctx, n, b: [slice(i, min(n, i + 7)) for i in range(0, n, 7)])
     assert np.array_equal(renderer.render(s), whole)
+
+
+def test_twin_refuses_maps_it_does_not_model():
+    from wgpu_illum.reference.raytrace import check_supported
+    s = map_scenes((8, 6))["envmap"]
+    with pytest.raises(InputError, match="twin has no maps"):
+        check_supported(make_plan(s.with_overrides(method="raytrace"), AssetCache()))

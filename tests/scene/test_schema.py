@@ -21,6 +21,7 @@ from wgpu_illum.scene import declaration, model
 from wgpu_illum.scene.files import parse_scene_bytes
 from wgpu_illum.scene.read import scene_from_dict
 from wgpu_illum.scene.schema import DOC_TABLES, doc_blocks, json_schema, update_doc
+from wgpu_illum.scene.validate import raster_reflectances
 from wgpu_illum.testing.fuzz.named import named_cases
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -122,6 +123,8 @@ REJECTED_BY = {
     'NaN (JSON)': 'checks',
     'Inf (TOML)': 'schema',
     '1e999 (JSON: inf)': 'checks',
+    'mirror reflectance with the rasteriser': 'plan',
+    'ray-tracing depth out of range': 'schema',
     'negative intensity': 'schema',
     'zero attenuation': 'checks',
     'spot cutoff 120': 'schema',
@@ -186,15 +189,19 @@ def _rejected_by(case, expected: str, tmp_path: Path) -> str:
     if any(True for _ in VALIDATOR.iter_errors(data)):
         return "schema"
     try:
-        scene_from_dict(data, base_dir=tmp_path, validate=True)
+        scene = scene_from_dict(data, base_dir=tmp_path, validate=True)
     except InputError:
         return "checks"
+    try:
+        raster_reflectances(scene)          # the method's check, run by make_plan after overrides
+    except InputError:
+        return "plan"
     return "renders" if expected == "rendered" else "mesh"
 
 
 def test_every_named_bad_input_is_rejected_by_the_schema_the_checks_or_the_file_level(tmp_path):
     got = {what: _rejected_by(case, expected, tmp_path) for what, case, expected in named_cases()}
-    assert len(got) == 78
+    assert len(got) == 80
     assert got == REJECTED_BY
 
 

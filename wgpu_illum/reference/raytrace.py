@@ -39,13 +39,14 @@ def refract_dir(d, n_f, eta):
     return np.where(k < 0.0, 0.0, t)
 
 
-def check_supported(plan) -> None:
-    """The twin shades untextured objects with a constant background (see the module docstring)."""
+def check_supported(plan, background: bool = True) -> None:
+    """The twin shades untextured objects (and, with ``background``, a constant background; see
+    the module docstring)."""
     for o in plan.objects:
         if o.texture is not None or o.bump is not None or o.env is not None or o.lightmap is not None:
             raise InputError("<reference>", f"objects[{o.index}]", "the ray tracer's twin has no maps at hits "
                              "(texture, bump, env, lightmap): compare the depth-0 image through reshade instead")
-    if plan.background_env is not None:
+    if background and plan.background_env is not None:
         raise InputError("<reference>", "background_env", "the ray tracer's twin has a constant background only")
 
 
@@ -180,6 +181,7 @@ def reshade_hits(plan, entry: dict, occluded=None) -> dict:
     """One recorded dispatch (trace_frame(record=...)) re-evaluated in float64 at the GPU's own
     hits: the GPU's and the twin's w I_local, its bound, the children's direction errors and
     bounds (world space), and the rays in an ambiguity band (shadow edge, refraction/TIR)."""
+    check_supported(plan, background=False)
     obj = plan.objects[entry["object"]]
     rin, out = entry["rt_in"].astype(np.float64), entry["rt_out"].astype(np.float64)
     tri = entry["rt_in"][:, 0, 3].view(np.uint32).astype(np.int64)

@@ -26,6 +26,7 @@ import wgpu_illum.conform.glref
 import wgpu_illum.conform.hardcases
 import wgpu_illum.conform.modelcheck
 import wgpu_illum.conform.precision
+import wgpu_illum.conform.raytrace
 import wgpu_illum.conform.report
 import wgpu_illum.conform.suites
 import wgpu_illum.core
@@ -36,6 +37,8 @@ import wgpu_illum.core.errors
 import wgpu_illum.core.geometry
 import wgpu_illum.core.layout
 import wgpu_illum.core.paths
+import wgpu_illum.core.pixelrays
+import wgpu_illum.core.rays
 import wgpu_illum.core.texels
 import wgpu_illum.core.text
 import wgpu_illum.gpu
@@ -45,10 +48,13 @@ import wgpu_illum.gpu.displace
 import wgpu_illum.gpu.passes
 import wgpu_illum.gpu.pipelines
 import wgpu_illum.gpu.points
+import wgpu_illum.gpu.raycast
+import wgpu_illum.gpu.raytrace
 import wgpu_illum.gpu.readback
 import wgpu_illum.gpu.renderer
 import wgpu_illum.gpu.resources
 import wgpu_illum.gpu.shaders
+import wgpu_illum.gpu.shadows
 import wgpu_illum.gpu.startup
 import wgpu_illum.gpu.targets
 import wgpu_illum.gpu.textures
@@ -60,6 +66,7 @@ import wgpu_illum.images.color
 import wgpu_illum.images.read
 import wgpu_illum.images.write
 import wgpu_illum.mesh
+import wgpu_illum.mesh.bvh
 import wgpu_illum.mesh.data
 import wgpu_illum.mesh.gltf
 import wgpu_illum.mesh.lightmap_uv
@@ -84,6 +91,9 @@ import wgpu_illum.reference.displace
 import wgpu_illum.reference.image
 import wgpu_illum.reference.lighting
 import wgpu_illum.reference.raster
+import wgpu_illum.reference.raycast
+import wgpu_illum.reference.raytrace
+import wgpu_illum.reference.shadows
 import wgpu_illum.reference.texture
 import wgpu_illum.reference.uvmap
 import wgpu_illum.scene
