@@ -180,3 +180,13 @@ def test_twin_refuses_maps_it_does_not_model():
     s = map_scenes((8, 6))["envmap"]
     with pytest.raises(InputError, match="twin has no maps"):
         check_supported(make_plan(s.with_overrides(method="raytrace"), AssetCache()))
+
+
+def test_stratified_samples_match_the_twin(renderer):
+    """4 samples per pixel: the same stratified rays on both sides, averaged."""
+    s = glass_scene(2, size=(16, 12))
+    s.raytrace.samples = 4
+    out = twin_case(renderer, s)
+    assert out["rays_per_wave"][0] == 4 * 16 * 12 and out["max"] < 1e-4, out
+    one = renderer.render(glass_scene(2, size=(16, 12)))
+    assert np.abs(renderer.render(s) - one).max() > 1e-3          # the samples are not all the centre
