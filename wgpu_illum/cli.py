@@ -1,6 +1,6 @@
 """The ``wgpu-illum`` command.
 
-    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--camera C]
+    wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--camera C] [--method M]
     wgpu-illum batch SWEEP -o DIR [--workers N] [--ray auto|ADDRESS] [--resume]
     wgpu-illum export SCENE -o OUT.glb
     wgpu-illum info
@@ -18,7 +18,7 @@ import time
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError
 from wgpu_illum.core.text import size_argument
-from wgpu_illum.scene.declaration import SHADING_MODES
+from wgpu_illum.scene.declaration import RENDER_METHODS, SHADING_MODES
 
 
 
@@ -37,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--size", type=size_argument, help="override output size, WxH")
     r.add_argument("--shading", choices=SHADING_MODES, help="override every object's shading mode")
     r.add_argument("--samples", type=int, choices=(1, 4), help="MSAA samples")
+    r.add_argument("--method", choices=RENDER_METHODS, help="override the scene's method: the rasteriser or the "
+                   "Whitted ray tracer")
     r.add_argument("--quiet", action="store_true", help="print only the output path")
     r.add_argument("--restrict-paths", action="store_true",
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
@@ -61,9 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
     k = sub.add_parser("conform", help="conformance report: terms, images, hard cases, precision vs distance")
     k.add_argument("scenes", nargs="*", help="scene files to check (default: the built-in suite)")
-    k.add_argument("--suite", choices=("default", "hard", "all", "none", "raytrace"), default=None,
-                   help="built-in suite: default (feature scenes x shading modes), hard (hard cases), all; "
-                        "raytrace (ray casting against Embree, watertightness; on its own); "
+    k.add_argument("--suite", choices=("default", "hard", "raytrace", "all", "none"), default=None,
+                   help="built-in suite: default (feature scenes x shading modes), hard (hard cases), raytrace "
+                        "(ray casting against Embree and watertightness; the ray tracer: depth 0 against the "
+                        "raster image, deeper against its twin), all; "
                         "default: 'all' without scene files, 'none' with them")
     k.add_argument("--rays", type=int, default=1_000_000, help="random rays of the raytrace suite (default 10^6)")
     k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
@@ -152,8 +155,8 @@ def cmd_conform(args) -> int:
         raise InputError("<command line>", "--points", f"must be >= 0 (got {args.points})")
     suite = args.suite or ("none" if args.scenes else "all")
     out = Path(args.out)
-    if suite == "raytrace":
-        return _conform_raytrace(args, out)
+    if suite in ("raytrace", "all") and args.rays < 1:
+        raise InputError("<command line>", "--rays", f"must be >= 1 (got {args.rays})")
     cases = C.scene_cases(args.scenes, args.size)            # loads and validates before GPU work
     if suite in ("default", "all"):
         cases += C.default_suite(args.size or (128, 96))
@@ -172,13 +175,22 @@ def cmd_conform(args) -> int:
                                              f"{nonfinite} NaN/Inf, {n_bad} failed; worst err/bound "
                                              f"{max(r.worst_ratio for r in results):.3f} "
                                              f"({max(results, key=lambda r: r.worst_ratio).name})")
+    if suite in ("raytrace", "all"):
+        from wgpu_illum.conform import raycast
+        from wgpu_illum.conform.raytrace import run as raytrace_run
+        from wgpu_illum.gpu.context import Context
+        casts = raycast.run(Context.default(), rays=args.rays, progress=log)
+        report.extra["ray casting against Embree"] = raycast.format_table(casts)
+        report.extra["ray_casting"] = [dict(vars(c), ok=c.ok) for c in casts]
+        report.extra["raytrace"], rt_ok = raytrace_run(renderer, progress=log)
+        report.extra["raytrace_ok"] = rt_ok and all(c.ok for c in casts)
     if args.precision or (args.precision is None and suite in ("default", "all")):
         rows = precision.run(renderer, progress=log)
         report.extra["precision vs distance"] = precision.format_table(rows)
         report.extra["precision"] = rows
         png = precision.plot(rows, out / "precision.png")
         report.extra["precision plot"] = png or "(matplotlib not installed: pip install matplotlib)"
-    hard_ok = all(r["ok"] for r in report.extra.get("hard_cases", []))
+    hard_ok = all(r["ok"] for r in report.extra.get("hard_cases", [])) and report.extra.get("raytrace_ok", True)
     report.extra["result"] = "conforms" if report.ok and hard_ok else "BOUND VIOLATED"
     R.write_report(report, out)
     if report.terms:
@@ -191,27 +203,6 @@ def cmd_conform(args) -> int:
     print(f"\n({time.perf_counter() - t0:.0f} s) report: {out / 'report.md'}, {out / 'report.json'}, "
           f"heat maps in {out / 'heatmaps'}")
     return 0 if report.ok and hard_ok else 1
-
-
-def _conform_raytrace(args, out) -> int:
-    import json
-
-    from wgpu_illum.conform import raytrace
-    from wgpu_illum.gpu.context import Context
-    if args.rays < 1:
-        raise InputError("<command line>", "--rays", f"must be >= 1 (got {args.rays})")
-    t0 = time.perf_counter()
-    cases = raytrace.run(Context.default(), rays=args.rays, progress=lambda m: print(m, file=sys.stderr, flush=True))
-    table = raytrace.format_table(cases)
-    ok = all(c.ok for c in cases)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "raytrace.json").write_text(json.dumps([dict(vars(c), ok=c.ok) for c in cases], indent=1))
-    (out / "raytrace.md").write_text(f"# Ray casting conformance\n\n```\n{table}\n```\n\n"
-                                     f"result: {'conforms' if ok else 'FAILED'}\n")
-    print(table)
-    print(f"\nresult: {'conforms' if ok else 'FAILED'} ({time.perf_counter() - t0:.0f} s) report: "
-          f"{out / 'raytrace.md'}, {out / 'raytrace.json'}")
-    return 0 if ok else 1
 
 
 def cmd_time(args) -> int:
@@ -253,7 +244,7 @@ def cmd_render(args) -> int:
         print(f"wgpu-illum: warning: {args.scene}: the scene has no objects; the image is the background only",
               file=sys.stderr)
     w, h = args.size if args.size else (None, None)
-    scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples)
+    scene = scene.with_overrides(width=w, height=h, shading=args.shading, samples=args.samples, method=args.method)
     assets = AssetCache()
     make_plan(scene, assets)                            # loads and checks every file before any GPU work
     renderer = Renderer(assets=assets)

@@ -79,7 +79,7 @@ def test_tiny_run_json(tmp_path, ctx):
     assert len(data["configs"]) == 6
     for rec in data["configs"]:
         assert set(rec["config"]) == {"shading", "density", "width", "height", "lights", "specular", "format",
-                                      "samples", "specialise", "cull", "auto_error", "flat_varyings"}
+                                      "samples", "specialise", "cull", "auto_error", "flat_varyings", "rt_samples"}
         assert rec["peak_rss_mib"] > 0 and rec["cull_bound"] is None and "err_exact" not in rec
         w = rec["wall_ms"]
         assert w["n"] == 2 and len(w["samples"]) == 2 and w["min"] <= w["median"] <= w["max"]
@@ -410,3 +410,18 @@ def test_pareto_flags_compare_only_the_same_image(tmp_path, ctx):
     assert len(same) == 2 and len(other) == 2
     assert all(r["pareto"] is None and r["pareto_ref"] is None for r in other)
     assert all(isinstance(r["pareto"], bool) for r in same) and any(r["pareto"] for r in same)
+
+
+def test_raytrace_samples_axis():
+    """rt_samples: the ray tracer (max_depth 0) with n stratified samples per pixel, 0 = raster."""
+    axes = configs.parse_axes(["rt_samples=0,4"])
+    assert axes == {"rt_samples": [0, 4]}
+    with pytest.raises(ValueError, match="rt_samples"):
+        configs.parse_axes(["rt_samples=300"])
+    base = configs.Config()
+    c = base.replace(rt_samples=4)
+    s = c.scene()
+    assert (s.method, s.raytrace.samples, s.raytrace.max_depth) == ("raytrace", 4, 0)
+    assert base.scene().method == "raster"
+    assert c.varied(base) == "rt_samples" and "raytrace 4 spp" in c.label(base) and c.name().endswith("/raytrace=4spp")
+    assert c in configs.sweep_configs("full", base)

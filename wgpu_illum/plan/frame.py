@@ -32,6 +32,7 @@ from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.framing import framed_camera
 from wgpu_illum.plan.maps import BumpPlan, DisplacementPlan, EmissionMapPlan, EnvPlan, LightMapPlan, TexturePlan
 from wgpu_illum.scene.model import DirectionalLight, Material, Scene, SpotLight
+from wgpu_illum.scene.validate import raster_reflectances
 
 
 @dataclass
@@ -55,6 +56,10 @@ class ObjectPlan:
     emission_map: EmissionMapPlan | None = None   # emission map (on the mesh uvs)
     cull_error: float = 0.0        # upper bound of what the culled lights could have added
     cull_back: bool = False        # draw with cull_mode "back" (exact for this object; see backface_cullable)
+    # the ray tracer's (method = "raytrace"): mirror reflectance, transmittance, index of refraction
+    k_r: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    k_t: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ior: float = 1.5
 
     @property
     def mv32(self) -> np.ndarray:
@@ -81,6 +86,10 @@ class FramePlan:
     light_cull: float | None = None
     background_env: EnvPlan | None = None     # the environment drawn as the background
     camera: object = None                      # the scene's Camera as drawn (camera.frame resolved)
+    method: str = "raster"                    # "raytrace": gpu/raytrace.py
+    max_depth: int = 4                        # the ray tracer's bounces after the primary ray
+    rt_samples: int = 1                       # the ray tracer's primary rays per pixel
+    source: str | None = None                 # the scene's file (for messages)
 
     @property
     def light_kinds(self) -> set:
@@ -435,6 +444,7 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
         scene = copy.deepcopy(scene)
         expand_imports(scene)
     scene.validate()
+    raster_reflectances(scene)
     out = scene.output
     src = scene.source or "<scene>"
     for name in ("width", "height"):
@@ -446,6 +456,8 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
         scene = copy.copy(scene)
         scene.camera = framed_camera(scene.camera, out.width / out.height, [(a.mesh, a.model) for a in loaded])
     plan = _frame_plan(scene)
+    plan.method, plan.source = scene.method, scene.source
+    plan.max_depth, plan.rt_samples = int(scene.raytrace.max_depth), int(scene.raytrace.samples)
     plan.background_env = background
     for i, a in enumerate(loaded):
         plan.objects.append(_object_plan(scene, i, a, plan, assets, cull_backfaces))
@@ -505,6 +517,8 @@ def _object_plan(scene: Scene, i: int, a: ObjectAssets, plan: FramePlan, assets:
     op = ObjectPlan(i, obj.name or f"objects[{i}]", mesh, key, obj.shading, material.specular_model, mv, rec,
                     model=a.model, texture=a.texture, env=a.env, bump=a.bump, displace=a.displace, lightmap=a.lightmap,
                     emission_map=a.emission_map)
+    op.k_r, op.k_t = _rgb(getattr(material, "k_r", 0.0)).copy(), _rgb(getattr(material, "k_t", 0.0)).copy()
+    op.ior = float(getattr(material, "ior", 1.5))
     _map_records(rec, material, a)
     dm = getattr(obj, "displacement", None)
     if dm is not None and dm.adaptive:

@@ -40,6 +40,7 @@ import wgpu_illum.conform.glref
 import wgpu_illum.conform.hardcases
 import wgpu_illum.conform.modelcheck
 import wgpu_illum.conform.precision
+import wgpu_illum.conform.raycast
 import wgpu_illum.conform.raytrace
 import wgpu_illum.conform.report
 import wgpu_illum.conform.suites
@@ -52,6 +53,7 @@ import wgpu_illum.core.geometry
 import wgpu_illum.core.glb
 import wgpu_illum.core.layout
 import wgpu_illum.core.paths
+import wgpu_illum.core.pixelrays
 import wgpu_illum.core.rays
 import wgpu_illum.core.texels
 import wgpu_illum.core.text
@@ -63,6 +65,7 @@ import wgpu_illum.gpu.passes
 import wgpu_illum.gpu.pipelines
 import wgpu_illum.gpu.points
 import wgpu_illum.gpu.raycast
+import wgpu_illum.gpu.raytrace
 import wgpu_illum.gpu.readback
 import wgpu_illum.gpu.renderer
 import wgpu_illum.gpu.resources
@@ -107,6 +110,7 @@ import wgpu_illum.reference.image
 import wgpu_illum.reference.lighting
 import wgpu_illum.reference.raster
 import wgpu_illum.reference.raycast
+import wgpu_illum.reference.raytrace
 import wgpu_illum.reference.shadows
 import wgpu_illum.reference.texture
 import wgpu_illum.reference.uvmap

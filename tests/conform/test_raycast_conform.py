@@ -1,10 +1,10 @@
-"""The ray-casting conformance suite (conform/raytrace.py): its classification of disagreements
+"""The ray-casting conformance suite (conform/raycast.py): its classification of disagreements
 with Embree (edge, tie and start bands, failures), and the suite itself on the GPU."""
 
 import numpy as np
 import pytest
 
-from wgpu_illum.conform import raytrace as RT
+from wgpu_illum.conform import raycast as RT
 
 TRIS = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
                  [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],      # a coplanar twin: ties
