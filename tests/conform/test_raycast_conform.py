@@ -60,12 +60,16 @@ def test_the_command_refuses_a_bad_ray_count(capsys):
 
 
 @pytest.mark.gpu
+@pytest.mark.slow
 def test_the_command_writes_the_report(ctx, tmp_path, capsys):
+    """--suite raytrace: ray casting against Embree and the ray tracer's cases in one report (about
+    30 s: the ray tracer's cases run whole)."""
     pytest.importorskip("embreex")
     from wgpu_illum.cli import main
     from unittest import mock
     real = RT.run
     with mock.patch.object(RT, "run", lambda c, rays, progress: real(c, rays=rays, progress=progress, adversarial=500)):
         assert main(["conform", "--suite", "raytrace", "--rays", "2000", "--out", str(tmp_path)]) == 0
-    assert "result: conforms" in (tmp_path / "raytrace.md").read_text()
+    report = (tmp_path / "report.md").read_text()
+    assert "conforms" in report and "watertight" in report      # one report: ray casting and the ray tracer
     assert "watertight" in capsys.readouterr().out
