@@ -1,0 +1,202 @@
+"""The GPU bake: radiosity on light-map texels by gathering, with form factors from rays cast
+with the scene's BVH (gpu/raycast.py SceneBVH.cast, wgsl/raycast.wgsl's ray_closest and
+ray_occluded) and direct light from wgsl/lighting.wgsl's functions (cs_shade_points, the
+diffuse part with k_d = 1) times ray-cast shadows.
+
+Per texel i (bake/texels.py), with the renderer's units (reference/radiosity.py):
+
+    L_i = D_i + (1/N) sum_r C(hit_r),   C = E + rho L,
+
+where the N rays leave ray_offset(x_i, n_i) cosine-distributed (stratified on a sqrt(N) x sqrt(N)
+grid, rotated per texel), so that their mean estimates sum_j F_ij C_j, and C(hit) is the colour of
+the texel the hit lands in (0 for a miss).  The hits are cast once; the bounces are then Jacobi
+steps on those fixed ray sets (C_0 = E + rho D, C_k = E + rho (D + mean C_{k-1}(hit))), so the
+estimate's noise is the same in every bounce and the residual (reference/radiosity.py's gather)
+falls as rho^k.  The rays are cast in passes of PASS_RAYS per texel so that a time limit stops
+between passes with every texel holding as many rays.  Twin: reference/radiosity.py, on patches.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wgpu_illum.bake.texels import ObjectTexels, hit_texels
+from wgpu_illum.core import enums, layout
+from wgpu_illum.gpu.points import shade_points_gpu
+from wgpu_illum.gpu.raycast import SceneBVH, ray_offset_gpu
+
+#: rays per texel cast in one pass (a 4 x 4 stratification)
+PASS_RAYS = 16
+#: t_max of a ray to a directional light or of a gathering ray (raycast.wgsl: a large finite f32)
+FAR = 3.0e38
+
+
+@dataclass
+class BakeObject:
+    """One object as the bake sees it: object-space mesh, model matrix, material."""
+    positions: np.ndarray
+    faces: np.ndarray
+    uvs2: np.ndarray
+    model: np.ndarray
+    rho: np.ndarray             # k_d (3,)
+    emission: np.ndarray        # (3,)
+    normals: np.ndarray | None = None
+
+
+@dataclass
+class BakeResult:
+    """Per texel (all objects' texels in order): the light map's L (direct and interreflected),
+    the direct part D, the colour C = E + rho L, and the standard error of the gathered mean."""
+    texels: list[ObjectTexels]
+    light: np.ndarray
+    direct: np.ndarray
+    colour: np.ndarray
+    stderr: np.ndarray
+    rays: int                   # rays per texel cast
+    bounces: int
+    residual: float
+    stopped: str | None = None  # why it stopped early ("time limit"), else None
+    timings: dict = field(default_factory=dict)
+
+    def indirect(self) -> np.ndarray:
+        return self.light - self.direct
+
+    def per_object(self, values) -> list[np.ndarray]:
+        """Split per-texel values into the objects' parts."""
+        offs = np.cumsum([0] + [t.count for t in self.texels])
+        return [values[offs[i]:offs[i + 1]] for i in range(len(self.texels))]
+
+
+def frame_record() -> np.ndarray:
+    """A Frame for cs_shade_points in world space: no ambient, a local viewer."""
+    fr = layout.zeros("Frame")
+    fr["viewer"] = enums.VIEWER_MODES["local"]
+    return fr
+
+
+def direct_gpu(ctx, bvh: SceneBVH, origins, x, n, lights) -> np.ndarray:
+    """D (k, 3) at points x with normals n: for each Light record, cs_shade_points' diffuse term
+    (a material of k_d = 1, nothing else) where ray_occluded from ``origins`` to the light finds
+    nothing (point and spot lights: the segment, t_max = 1; directional: t_max = FAR)."""
+    out = np.zeros((len(x), 3))
+    if not len(x):
+        return out
+    mat = layout.zeros("Material", 1)
+    mat["k_d"] = 1.0
+    for li, light in enumerate(np.atleast_1d(lights)):
+        pts = layout.zeros("ShadePoint", len(x))
+        pts["position"], pts["normal"], pts["light"] = x, n, li
+        lit = shade_points_gpu(pts, mat, np.atleast_1d(lights), frame_record(), ctx)["diffuse"][:, :3].astype(np.float64)
+        act = np.flatnonzero(lit.max(1) > 0)
+        if len(act):
+            if int(light["kind"]) == enums.LIGHT_DIRECTIONAL:
+                d = np.broadcast_to(np.asarray(light["direction"], np.float64), (len(act), 3))
+                blocked = bvh.cast(origins[act], d, FAR, "occluded")
+            else:
+                d = np.asarray(light["position"], np.float64) - origins[act]
+                blocked = bvh.cast(origins[act], d, 1.0, "occluded")
+            lit[act[blocked]] = 0.0
+        out += lit
+    return out
+
+
+def frames(n) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents (k, 3) completing each unit normal n (k, 3) to an orthonormal frame
+    (Duff et al. 2017, "Building an orthonormal basis, revisited")."""
+    s = np.where(n[:, 2] >= 0, 1.0, -1.0)
+    a = -1.0 / (s + n[:, 2])
+    b = n[:, 0] * n[:, 1] * a
+    t = np.stack([1 + s * n[:, 0] ** 2 * a, s * b, -s * n[:, 0]], 1)
+    u = np.stack([b, s + n[:, 1] ** 2 * a, -n[:, 1]], 1)
+    return t, u
+
+
+def cosine_directions(n, k: int, rng) -> np.ndarray:
+    """k cosine-distributed directions (m, k, 3) about each unit normal n (m, 3): a jittered
+    sqrt(k) x sqrt(k) grid on the unit square, mapped by phi = 2 pi u1, sin(theta) = sqrt(u2)
+    (pdf cos(theta) / pi), the grid's rotation about n random per texel."""
+    g = int(math.isqrt(k))
+    i, j = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+    u1 = (i.ravel()[None, :] + rng.random((len(n), g * g))) / g
+    u2 = (j.ravel()[None, :] + rng.random((len(n), g * g))) / g
+    phi = 2 * np.pi * (u1 + rng.random((len(n), 1)))
+    r = np.sqrt(u2)
+    z = np.sqrt(np.maximum(0.0, 1 - u2))
+    t, u = frames(n)
+    return (r * np.cos(phi))[..., None] * t[:, None] + (r * np.sin(phi))[..., None] * u[:, None] + z[..., None] * n[:, None]
+
+
+def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], lights, rays: int = 64,
+                bounces: int = 4, residual: float = 0.0, time_limit: float | None = None, seed: int = 0,
+                progress=None) -> BakeResult:
+    """Cast, then gather (see the module docstring).  ``rays`` per texel, rounded up to whole
+    passes of PASS_RAYS; ``progress(stage, done, total, residual)`` after each pass and bounce."""
+    t0 = time.perf_counter()
+    bvh = SceneBVH(ctx, [(o.positions, o.faces, o.model) for o in objects])
+    try:
+        x = np.concatenate([t.position for t in texels])
+        n = np.concatenate([t.normal for t in texels])
+        rho = np.concatenate([np.broadcast_to(o.rho, (t.count, 3)) for o, t in zip(objects, texels)])
+        e = np.concatenate([np.broadcast_to(o.emission, (t.count, 3)) for o, t in zip(objects, texels)])
+        area = np.concatenate([t.area for t in texels])
+        origins = ray_offset_gpu(ctx, x, n).astype(np.float64)
+        d = direct_gpu(ctx, bvh, origins, x, n, lights) if len(np.atleast_1d(lights)) else np.zeros((len(x), 3))
+        t_direct = time.perf_counter() - t0
+        hits, stopped = _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress)
+    finally:
+        bvh.destroy()
+    t_cast = time.perf_counter() - t0 - t_direct
+    c, light, k, res, se = _bounce(hits, rho, e, d, area, bounces, residual, t0, time_limit, progress)
+    if stopped is None and time_limit is not None and time.perf_counter() - t0 > time_limit and k < bounces and res > residual:
+        stopped = "time limit"
+    return BakeResult(texels, light, d, c, se, hits.shape[1], k, res, stopped,
+                      {"direct_s": t_direct, "cast_s": t_cast, "total_s": time.perf_counter() - t0})
+
+
+def _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress):
+    rng = np.random.default_rng(seed)
+    offsets = np.cumsum([0] + [t.count for t in texels])
+    passes = max(1, -(-int(rays) // PASS_RAYS))
+    cols, stopped = [], None
+    for p in range(passes):
+        if p and time_limit is not None and time.perf_counter() - t0 > time_limit:
+            stopped = "time limit"
+            break
+        dirs = cosine_directions(n, PASS_RAYS, rng)                      # (T, 16, 3)
+        o = np.repeat(origins, PASS_RAYS, axis=0)
+        rec = bvh.cast(o, dirs.reshape(-1, 3), FAR, "closest")
+        cols.append(hit_texels(texels, [ob.uvs2 for ob in objects], [ob.faces for ob in objects], offsets,
+                               rec).reshape(len(n), PASS_RAYS))
+        if progress:
+            progress("rays", (p + 1) * PASS_RAYS, passes * PASS_RAYS, None)
+    return np.concatenate(cols, 1), stopped
+
+
+def _bounce(hits, rho, e, d, area, bounces, residual, t0, time_limit, progress):
+    valid = hits >= 0
+    idx = np.where(valid, hits, 0)
+    c = e + rho * d
+    gathered = np.zeros_like(c)
+    res, k = (1.0 if bounces else 0.0), 0
+    while k < bounces:
+        if k and time_limit is not None and time.perf_counter() - t0 > time_limit:
+            break
+        samples = np.where(valid[..., None], c[idx], 0.0)                # (T, N, 3)
+        gathered = samples.mean(1)
+        nxt = e + rho * (d + gathered)
+        tot = float((area[:, None] * nxt).sum())
+        res = float((area[:, None] * np.abs(nxt - c)).sum()) / tot if tot > 0 else 0.0
+        c, k = nxt, k + 1
+        if progress:
+            progress("bounce", k, bounces, res)
+        if res <= residual:
+            break
+    if k:
+        se = samples.std(1) / math.sqrt(max(1, hits.shape[1] - 1))
+    else:
+        se = np.zeros_like(c)
+    return c, d + gathered, k, res, se
