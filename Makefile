@@ -6,7 +6,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 export XDG_RUNTIME_DIR ?= /tmp
 
-.PHONY: demo test test-quick setup clean fuzz bench
+.PHONY: demo test test-quick setup clean fuzz bench bake-demo
 
 demo: $(STAMP)
 	@mkdir -p out
@@ -27,6 +27,12 @@ bench: $(STAMP)
 	$(VENV)/bin/pip install -q -e '.[bench]'
 	@dpkg -s libosmesa6 >/dev/null 2>&1 || apt-get install -y -qq libosmesa6 >/dev/null 2>&1 || echo "no libosmesa6: the Mesa GL peer is skipped"
 	$(VENV)/bin/wgpu-illum bench
+
+# the Cornell box baked by radiosity, then rendered with its light maps (README: "Baking light maps")
+bake-demo: $(STAMP)
+	@mkdir -p out
+	$(VENV)/bin/wgpu-illum bake assets/scenes/cornell.toml -o out/cornell
+	$(VENV)/bin/wgpu-illum render out/cornell/baked.toml -o out/cornell.png
 
 setup: $(STAMP)
 

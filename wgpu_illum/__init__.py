@@ -4,6 +4,7 @@
     scene = wi.load_scene("assets/scenes/default.toml")
     img = wi.render(scene)                 # (H, W, 4) float32 linear RGBA
     r = wi.Renderer()                      # holds the device and pipelines; reuse across frames
+    wi.bake(scene, "out/baked")            # radiosity light maps + out/baked/baked.toml
 """
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError, WgpuIllumError
@@ -12,9 +13,10 @@ from wgpu_illum.images.write import write_image
 from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
 from wgpu_illum.scene.files import load_scene
+from wgpu_illum.bake.run import bake
 
 __version__ = "0.1.0"
 
 __all__ = ["Camera", "Context", "DirectionalLight", "GPUError", "InputError", "Material", "NoAdapterError",
            "Object", "Output", "PointLight", "Primitive", "RenderResult", "Renderer", "Scene", "SpotLight",
-           "Transform", "WgpuIllumError", "load_scene", "render", "write_image"]
+           "Transform", "WgpuIllumError", "bake", "load_scene", "render", "write_image"]

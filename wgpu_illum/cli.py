@@ -1,6 +1,7 @@
 """The ``wgpu-illum`` command.
 
     wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N]
+    wgpu-illum bake SCENE -o DIR [--bounces N|converge] [--resolution TEXELS_PER_UNIT] [--time-limit S]
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -19,6 +20,15 @@ from wgpu_illum.core.text import size_argument
 from wgpu_illum.scene.declaration import SHADING_MODES
 
 
+
+
+def _bounces(text: str):
+    if text == "converge":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer in [0, 64] or 'converge' (got {text!r})") from None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,6 +50,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="refuse mesh and texture paths that resolve outside the scene file's folder "
                         "(for services rendering scenes they did not write)")
     sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
+    b = sub.add_parser("bake", help="bake light maps by radiosity (the scene's lights and emissive surfaces) "
+                       "into DIR, with DIR/baked.toml using them")
+    b.add_argument("scene", help="scene file (.toml or .json); its [bake] table holds the defaults")
+    b.add_argument("-o", "--output", required=True, help="output folder (light maps lightmap_NNN.exr, baked.toml)")
+    b.add_argument("--bounces", type=_bounces, help="interreflection steps (0 to 64), or 'converge' (until the residual)")
+    b.add_argument("--resolution", type=float, help="light-map texels per scene unit")
+    b.add_argument("--rays", type=int, help="gathering rays per texel (16 to 4096)")
+    b.add_argument("--time-limit", type=float, help="seconds: stop with the best maps so far")
+    b.add_argument("--quiet", action="store_true", help="print only the baked scene's path")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
     m = sub.add_parser("model-check", help="GPU model vs float64 twin on random shading points, per term")
@@ -233,6 +252,43 @@ def cmd_render(args) -> int:
     return 0
 
 
+def cmd_bake(args) -> int:
+    from wgpu_illum.bake.run import bake
+    from wgpu_illum.scene.files import load_scene
+
+    scene = load_scene(args.scene)
+    progress = None if args.quiet else _BakeProgress()
+    report = bake(scene, args.output, bounces=args.bounces, resolution=args.resolution, rays=args.rays,
+                  time_limit=args.time_limit, progress=progress)
+    if not args.quiet:
+        progress.done()
+        print(report.summary(), file=sys.stderr)
+    print(report.scene_path)
+    return 0
+
+
+class _BakeProgress:
+    """One status line on stderr (rewritten in place on a terminal): rays cast, bounces, residual, time."""
+
+    def __init__(self):
+        self.t0 = time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self.last = ""
+
+    def __call__(self, stage, done, total, residual):
+        res = f", residual {residual:.2e}" if residual is not None else ""
+        what = "rays per texel" if stage == "rays" else "bounces"
+        self.last = f"bake: {what} {done}/{total}{res}, {time.perf_counter() - self.t0:.1f} s"
+        if self.tty:
+            print("\r" + self.last.ljust(72), end="", file=sys.stderr, flush=True)
+        elif stage == "bounce" or done == total:
+            print(self.last, file=sys.stderr)
+
+    def done(self):
+        if self.tty and self.last:
+            print(file=sys.stderr)
+
+
 def cmd_info(args) -> int:
     from wgpu_illum.gpu.context import Context
     info = Context.default().info()
@@ -265,7 +321,7 @@ def main(argv=None) -> int:
         if args.command == "bench":
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema, "bake": cmd_bake}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)

@@ -1,7 +1,8 @@
 """The GPU bake (bake/gather.py, bake/texels.py) against exact answers and its twin.
 
 - The furnace on the GPU: in a closed box every gathering ray hits a texel (a leak or a miss
-  would show), so after k bounces C = E sum_{i <= k} rho^i at every texel, to rounding.
+  would show), and the emitters' direct light (closed-form form factors) sums to E, so after k
+  bounces C = E sum_{i <= k + 1} rho^i at every texel, to rounding.
 - The twin (reference/radiosity.py, a dense solve on a coarse patch mesh) on a box room with a
   floating block, a point light and an emissive ceiling: per twin patch, the GPU's texel mean
   agrees within a bound from the discretisation (the twin's piecewise-constant patches converge
@@ -45,7 +46,7 @@ def test_furnace_on_the_gpu_is_exact(ctx):
     objs = quad_objects(tris, [[0.5, 0.7, 0.9]] * 6, [[0.25, 0.25, 0.25]] * 6)
     r = G.bake_texels(ctx, objs, texels_of(objs, 8), no_lights(), rays=32, bounces=3)
     rho = np.array([0.5, 0.7, 0.9])
-    exact = 0.25 * (1 + rho + rho ** 2 + rho ** 3)
+    exact = 0.25 * (1 + rho + rho ** 2 + rho ** 3 + rho ** 4)     # the emitters' light is direct (bounce 0)
     np.testing.assert_allclose(r.colour, np.broadcast_to(exact, r.colour.shape), rtol=1e-12)
     assert r.bounces == 3 and r.rays == 32
     assert r.stderr.max() < 1e-15                     # every ray saw the same colour
@@ -107,3 +108,15 @@ def test_gpu_bake_agrees_with_the_twin(ctx):
     assert ratio.max() <= 1.0, (ratio.max(), np.unravel_index(ratio.argmax(), ratio.shape))
     # and the bound is not vacuous: well under the values themselves
     assert np.median(bound / np.abs(twin_n)) < 0.2
+
+
+def test_no_bounce_is_direct_light_only_and_casts_no_gathering_rays(ctx):
+    tris, _ = R.box_inside([0, 0, 0], [1, 1, 1], 1)
+    objs = quad_objects(tris, [[0.5, 0.5, 0.5]] * 6, [[0.25, 0.25, 0.25]] + [[0, 0, 0]] * 5)
+    r = G.bake_texels(ctx, objs, texels_of(objs, 4), no_lights(), rays=64, bounces=0)
+    assert r.rays == 0 and r.bounces == 0
+    np.testing.assert_array_equal(r.light, r.direct)
+    # the emitter's light on the opposite face: its closed-form form factor to the whole face
+    # (unit squares at distance 1: Howell's 0.1998) on average over the face's texels
+    opposite = r.per_object(r.direct)[1]
+    assert opposite.mean() == pytest.approx(0.25 * R.howell_parallel(1, 1, 1), rel=0.02)

@@ -7,12 +7,16 @@ Per texel i (bake/texels.py), with the renderer's units (reference/radiosity.py)
 
     L_i = D_i + (1/N) sum_r C(hit_r),   C = E + rho L,
 
-where the N rays leave ray_offset(x_i, n_i) cosine-distributed (stratified on a sqrt(N) x sqrt(N)
+(D: the lights' and the emitters' direct light, below) where the N rays leave ray_offset(x_i, n_i) cosine-distributed (stratified on a sqrt(N) x sqrt(N)
 grid, rotated per texel), so that their mean estimates sum_j F_ij C_j, and C(hit) is the colour of
 the texel the hit lands in (0 for a miss).  The hits are cast once; the bounces are then Jacobi
-steps on those fixed ray sets (C_0 = E + rho D, C_k = E + rho (D + mean C_{k-1}(hit))), so the
+steps on those fixed ray sets (C_0 = E + rho D, C_k = E + rho (D + mean (C_{k-1} - E)(hit))), so the
 estimate's noise is the same in every bounce and the residual (reference/radiosity.py's gather)
-falls as rho^k.  The rays are cast in passes of PASS_RAYS per texel so that a time limit stops
+falls as rho^k.  Emissive surfaces are not found by the gathering rays (a small bright emitter
+would make every texel's estimate noisy): their first bounce, sum_j F_ij E_j, is the closed-form
+form factor from the texel's point to each emitter sub-triangle (Lambert's contour integral, as
+in the twin) times a shadow ray to its centre, and a gathering ray that hits an emitter takes
+C - E there.  The rays are cast in passes of PASS_RAYS per texel so that a time limit stops
 between passes with every texel holding as many rays.  Twin: reference/radiosity.py, on patches.
 """
 
@@ -24,15 +28,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wgpu_illum.bake.texels import ObjectTexels, hit_texels
+from wgpu_illum.bake.texels import ObjectTexels, hit_texels, world_geometry
 from wgpu_illum.core import enums, layout
 from wgpu_illum.gpu.points import shade_points_gpu
 from wgpu_illum.gpu.raycast import SceneBVH, ray_offset_gpu
+from wgpu_illum.reference.radiosity import point_triangle_form_factor, subdivide
 
 #: rays per texel cast in one pass (a 4 x 4 stratification)
 PASS_RAYS = 16
 #: t_max of a ray to a directional light or of a gathering ray (raycast.wgsl: a large finite f32)
 FAR = 3.0e38
+#: emitters: each triangle cut into EMITTER_ORDER^2 sub-triangles, one shadow ray to each
+EMITTER_ORDER = 3
+#: (texel, emitter sub-triangle) pairs evaluated at once
+_PAIRS = 1 << 18
 
 
 @dataclass
@@ -104,6 +113,31 @@ def direct_gpu(ctx, bvh: SceneBVH, origins, x, n, lights) -> np.ndarray:
     return out
 
 
+def emitter_gpu(ctx, bvh: SceneBVH, origins, x, n, objects) -> np.ndarray:
+    """sum_j F_ij E_j (k, 3) over the emissive objects' triangles j: per sub-triangle (EMITTER_ORDER^2
+    per triangle) the closed-form point-to-triangle form factor times one ray_occluded shadow
+    ray from ``origins`` to its centroid (moved off the emitter by ray_offset)."""
+    out = np.zeros((len(x), 3))
+    for o in objects:
+        if not np.asarray(o.emission).max() > 0:
+            continue
+        tri, nrm, _ = world_geometry(o.positions, o.faces, o.model, o.normals)
+        subs = subdivide(tri, EMITTER_ORDER).reshape(-1, 3, 3)
+        sub_n = np.repeat(nrm, EMITTER_ORDER ** 2, axis=0)
+        targets = ray_offset_gpu(ctx, subs.mean(1), sub_n).astype(np.float64)
+        step = max(1, _PAIRS // len(subs))
+        for s in range(0, len(x), step):
+            sl = slice(s, min(len(x), s + step))
+            f = point_triangle_form_factor(x[sl, None], n[sl, None], subs[None], sub_n[None])   # (b, K)
+            ti, k = np.nonzero(f > 0)
+            if len(ti):
+                o_ = origins[sl][ti]
+                blocked = bvh.cast(o_, targets[k] - o_, 1.0, "occluded")
+                f[ti[blocked], k[blocked]] = 0.0
+            out[sl] += f.sum(1)[:, None] * np.asarray(o.emission, np.float64)
+    return out
+
+
 def frames(n) -> tuple[np.ndarray, np.ndarray]:
     """Two unit tangents (k, 3) completing each unit normal n (k, 3) to an orthonormal frame
     (Duff et al. 2017, "Building an orthonormal basis, revisited")."""
@@ -145,12 +179,17 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
         area = np.concatenate([t.area for t in texels])
         origins = ray_offset_gpu(ctx, x, n).astype(np.float64)
         d = direct_gpu(ctx, bvh, origins, x, n, lights) if len(np.atleast_1d(lights)) else np.zeros((len(x), 3))
+        d_e = emitter_gpu(ctx, bvh, origins, x, n, objects)
         t_direct = time.perf_counter() - t0
-        hits, stopped = _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress)
+        if bounces:
+            hits, stopped = _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress)
+        else:                                                            # direct light only: no rays
+            hits, stopped = np.zeros((len(x), 0), np.int64), None
     finally:
         bvh.destroy()
     t_cast = time.perf_counter() - t0 - t_direct
-    c, light, k, res, se = _bounce(hits, rho, e, d, area, bounces, residual, t0, time_limit, progress)
+    c, light, k, res, se = _bounce(hits, rho, e, d, d_e, area, bounces, residual, t0, time_limit, progress)
+    d = d + d_e
     if stopped is None and time_limit is not None and time.perf_counter() - t0 > time_limit and k < bounces and res > residual:
         stopped = "time limit"
     return BakeResult(texels, light, d, c, se, hits.shape[1], k, res, stopped,
@@ -176,16 +215,20 @@ def _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, pro
     return np.concatenate(cols, 1), stopped
 
 
-def _bounce(hits, rho, e, d, area, bounces, residual, t0, time_limit, progress):
+def _bounce(hits, rho, e, d, d_e, area, bounces, residual, t0, time_limit, progress):
+    """Jacobi steps on the fixed hits: L_0 = D + D_E (the emitters' light counts as direct),
+    L_k = D + D_E + mean (C_{k-1} - E)(hit), C_k = E + rho L_k."""
     valid = hits >= 0
     idx = np.where(valid, hits, 0)
+    d = d + d_e
     c = e + rho * d
     gathered = np.zeros_like(c)
+    samples = np.zeros(hits.shape + (3,))
     res, k = (1.0 if bounces else 0.0), 0
     while k < bounces:
         if k and time_limit is not None and time.perf_counter() - t0 > time_limit:
             break
-        samples = np.where(valid[..., None], c[idx], 0.0)                # (T, N, 3)
+        samples = np.where(valid[..., None], (c - e)[idx], 0.0)          # (T, N, 3)
         gathered = samples.mean(1)
         nxt = e + rho * (d + gathered)
         tot = float((area[:, None] * nxt).sum())

@@ -32,6 +32,8 @@ BUMP_KINDS = ("height", "normal")
 LIGHTMAP_MODES = tuple(enums.LIGHTMAP_MODES)
 ENV_COMBINE_MODES = tuple(enums.ENV_COMBINES)
 MSAA_SAMPLES = (1, 4)
+BAKE_MODES = ("indirect", "all")
+MAX_BOUNCES = 64
 
 MAX_IMAGE_SIZE = 16384
 MAX_COORDINATE = 1e30
@@ -63,10 +65,13 @@ class Number:
 
 @dataclass(frozen=True)
 class Integer:
-    """An integer in [lo, hi], or one of ``choices``."""
+    """An integer in [lo, hi], or one of ``choices``; ``also``: one string allowed besides (the
+    bake's bounces = "converge"), ``also_note`` says what it means."""
     lo: int | None = None
     hi: int | None = None
     choices: tuple = ()
+    also: str | None = None
+    also_note: str = ""
 
 
 @dataclass(frozen=True)
@@ -231,6 +236,8 @@ SECTIONS: dict[str, Section] = {
               "named materials; `default` is added when not given", default_doc="`{default = {}}`"),
         Field("objects", Tables("object", max_count=MAX_OBJECTS, what="objects"), "the things drawn",
               default_doc="`[]`"),
+        Field("bake", Table("bake"), "light-map baking (`wgpu-illum bake`), see below; the renderer ignores it",
+              optional=True),
     )),
     "output": Section("Output", (
         Field("width", Integer(1, MAX_IMAGE_SIZE), "image width in pixels",
@@ -369,6 +376,8 @@ SECTIONS: dict[str, Section] = {
         Field("transform", Table("transform"), "placement in the world", default_doc="identity"),
         Field("name", Text(), "a label for messages and reports", optional=True),
         Field("displacement", Table("displacement"), "a displacement map, see below", optional=True),
+        Field("bake", Flag(), "`wgpu-illum bake` writes a light map for this object (every object takes part in "
+              "the bake as geometry either way)"),
     ), one_of=("mesh", "primitive"), cross=("`material` names a key of `materials`",)),
     "transform": Section("Transform", (
         Field("translate", _POSITION, "translation in scene units"),
@@ -378,6 +387,18 @@ SECTIONS: dict[str, Section] = {
               "down the axis towards the origin (right-handed)", type_doc="3-vector, degrees"),
         Field("scale", Scale(), "per-axis scale; a single number is a uniform scale. Negative components mirror "
               "the object"),
+    )),
+    "bake": Section("BakeSettings", (
+        Field("bounces", Integer(0, MAX_BOUNCES, also="converge", also_note="until `residual`"),
+              "interreflection steps after the direct light (0: direct light only)", type_doc="integer or string"),
+        Field("resolution", Number(0, 1024, lo_open=True, split=True), "light-map texels per scene unit along the surface "
+              "(each map's side between 4 and 4096)"),
+        Field("residual", Number(0, 1), "stop when the last bounce added less than this share of the light "
+              "(the unshot energy)"),
+        Field("mode", Choice(BAKE_MODES), "`\"indirect\"`: bake the interreflected light only and keep the lights "
+              "live (highlights, Gouraud/Phong direct light); `\"all\"`: bake the direct diffuse light too (with "
+              "ray-cast shadows), and the baked scene's lights keep only their specular part"),
+        Field("rays", Integer(16, 4096), "gathering rays per texel (rounded up to a multiple of 16)"),
     )),
     "displacement": Section("Displacement", (
         Field("path", Path(), "the height map", default_doc="required"),

@@ -27,7 +27,7 @@ from typing import Literal, Union
 
 from wgpu_illum.core.enums import COLORSPACES, NORMAL_MODES
 from wgpu_illum.scene import paths, validate
-from wgpu_illum.scene.declaration import (BUMP_KINDS, CAMERA_TYPES, ENV_COMBINE_MODES, LIGHTMAP_MODES, NOT_IN_FILE,
+from wgpu_illum.scene.declaration import (BAKE_MODES, BUMP_KINDS, CAMERA_TYPES, ENV_COMBINE_MODES, LIGHTMAP_MODES, NOT_IN_FILE,
                                           PRIMITIVE_KINDS, SHADING_MODES, SPECULAR_MODELS, TEXTURE_FILTERS,
                                           TEXTURE_MODULATES, UV_MAPPINGS, UV_OMAPS, VIEWER_MODES)
 from wgpu_illum.scene.values import is_array
@@ -214,10 +214,24 @@ class Object:
     transform: Transform = field(default_factory=Transform)
     name: str | None = None
     displacement: Displacement | None = None   # displacement map (see Displacement)
+    bake: bool = True                     # wgpu-illum bake writes this object's light map
 
     def __post_init__(self):
         if isinstance(self.primitive, str):       # the file format's shorthand: primitive = "sphere"
             self.primitive = Primitive(self.primitive)
+
+
+@dataclass
+class BakeSettings:
+    """The scene's [bake] table (wgpu-illum bake, bake/run.py): bounces (0..64 or "converge":
+    until the residual), light-map texels per unit, the residual that ends a bake, the mode
+    ("indirect": interreflection only, lights stay live; "all": every diffuse term baked) and
+    the gathering rays per texel."""
+    bounces: int | str = "converge"
+    resolution: float = 8.0
+    residual: float = 1e-3
+    mode: Literal[BAKE_MODES] = "indirect"
+    rays: int = 64
 
 
 @dataclass
@@ -244,6 +258,7 @@ class Scene:
     materials: dict[str, Material] = field(default_factory=lambda: {"default": Material()})
     objects: list[Object] = field(default_factory=list)
     output: Output = field(default_factory=Output)
+    bake: BakeSettings | None = None      # [bake]: wgpu-illum bake's settings (the renderer ignores them)
     source: str | None = None             # the file it came from (for messages); None when built in code
     base_dir: Path | None = None          # relative mesh paths resolve against this
     restrict_paths: bool = False          # refuse paths that resolve outside base_dir (not a file field)

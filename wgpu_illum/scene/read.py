@@ -132,6 +132,8 @@ class _Reader:
                 if not isinstance(value, str):
                     self.expected(value, tp, path, name)
                 return value
+            if set(members) == {int, str}:          # an integer or a word (the bake's bounces)
+                return value if isinstance(value, str) else self.convert(value, int, path, name)
             if len(members) == 1:
                 return self.convert(value, members[0], path, name)
             raise TypeError(f"scene schema: no reader for {tp!r} ({path})")

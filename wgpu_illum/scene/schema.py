@@ -47,7 +47,8 @@ def _spec_schema(spec) -> dict:
     if isinstance(spec, d.Integer):
         if spec.choices:
             return {"type": "integer", "enum": list(spec.choices)}
-        return {"type": "integer", "minimum": spec.lo, "maximum": spec.hi}
+        out = {"type": "integer", "minimum": spec.lo, "maximum": spec.hi}
+        return {"anyOf": [out, {"const": spec.also}]} if spec.also is not None else out
     if isinstance(spec, d.Vector):
         item = _number(spec.lo, spec.hi)
         vec = _array(item, spec.n, spec.n_min)
@@ -203,7 +204,10 @@ def _allowed_doc(spec) -> str:
         text = _interval(spec.lo, spec.hi, spec.lo_open) + spec.unit
         return text + (f", or exactly `{_num(spec.also)}` ({spec.also_note})" if spec.also is not None else "")
     if isinstance(spec, d.Integer):
-        return " or ".join(f"`{c}`" for c in spec.choices) if spec.choices else _interval(spec.lo, spec.hi)
+        if spec.choices:
+            return " or ".join(f"`{c}`" for c in spec.choices)
+        also = f", or `\"{spec.also}\"` ({spec.also_note})" if spec.also is not None else ""
+        return _interval(spec.lo, spec.hi) + also
     if isinstance(spec, d.Vector):
         return f"each {'in ' if spec.hi is not None and spec.lo is not None else ''}" \
                f"{_interval(spec.lo, spec.hi)}" if spec.lo is not None or spec.hi is not None else "finite"
@@ -251,7 +255,7 @@ DOC_TABLES = {
     "point": ("point", _LIGHT_FIELDS), "directional": ("directional", _LIGHT_FIELDS),
     "spot": ("spot", _LIGHT_FIELDS), "material": ("material", ()), "texture": ("texture", ()),
     "bump": ("bump", ()), "lightmap": ("lightmap", ()), "env": ("env", ()), "object": ("object", ()),
-    "displacement": ("displacement", ()), "transform": ("transform", ()),
+    "displacement": ("displacement", ()), "transform": ("transform", ()), "bake": ("bake", ()),
 }
 
 _BLOCK = re.compile(r"^(<!-- generated: (?P<name>\w+) \(python -m wgpu_illum\.scene\.schema --write-doc\) -->\n)"

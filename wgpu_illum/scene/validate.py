@@ -125,7 +125,12 @@ class _Validator:
             self.fail(path, f"must be <= {fmt_number(hi)}{spec.unit}{got}")
 
     def check_integer(self, spec: d.Integer, value, path: str):
-        if spec.choices:
+        if spec.also is not None:
+            whole = is_number(value) and isinstance(value, numbers.Integral) and not isinstance(value, bool)
+            if value != spec.also and not (whole and spec.lo <= value <= spec.hi):
+                self.fail(path, f"must be an integer in [{spec.lo}, {spec.hi}] or {fmt_value(spec.also)} "
+                          f"(got {fmt_value(value)})")
+        elif spec.choices:
             if not is_number(value) or not isinstance(value, numbers.Integral) or value not in spec.choices:
                 self.fail(path, f"must be {' or '.join(str(c) for c in spec.choices)} (got {fmt_value(value)})")
         else:

@@ -1,0 +1,212 @@
+"""``wgpu-illum bake`` and ``wgpu_illum.bake``: a scene in, light maps and a scene that uses them out.
+
+Every object takes part as geometry and gets texels (its light-map uvs are the renderer's own:
+plan/assets.py's lightmap_mesh, xatlas cached by the mesh's content, so the render of the baked
+scene reads the maps on the very uvs they were baked on).  Each object with ``bake = true`` gets
+DIR/lightmap_NNN.exr (atomic, images/write.py) holding L of bake/gather.py (mode "all": direct +
+interreflected; "indirect": interreflected only), dilated by MARGIN texels around the texels it
+owns, and DIR/baked.toml is the scene with those objects' materials copied, each with a light map
+in mode "add" (I' = I + k_d L), margin 0 (the bake dilated it), its paths rebased to DIR.  In mode
+"all" the baked scene's lights keep only their specular part (their diffuse light is in the maps).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from wgpu_illum.bake.gather import BakeObject, BakeResult, bake_texels
+from wgpu_illum.bake.texels import map_size, object_texels, world_geometry
+from wgpu_illum.core import camera as cam
+from wgpu_illum.core.errors import InputError
+from wgpu_illum.images.write import write_image
+from wgpu_illum.mesh.lightmap_uv import dilate
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import light_records
+from wgpu_illum.scene import declaration as d
+from wgpu_illum.scene.model import BakeSettings, Scene, scene_to_dict
+
+#: texels of dilation written around each map's own texels
+MARGIN = 2
+#: bounces = "converge": at most this many, ending at the residual
+CONVERGE = d.MAX_BOUNCES
+
+
+@dataclass
+class BakeReport:
+    """What a bake wrote and how it went."""
+    scene_path: Path
+    maps: dict = field(default_factory=dict)        # object index -> EXR path
+    texels: int = 0
+    result: BakeResult | None = None
+
+    def summary(self) -> str:
+        r = self.result
+        s = (f"baked {len(self.maps)} light maps ({self.texels} texels, {r.rays} rays each, {r.bounces} bounces, "
+             f"residual {r.residual:.2e}) in {r.timings['total_s']:.1f} s")
+        return s + (f"; stopped at the {r.stopped}: the best maps so far" if r.stopped else "")
+
+
+def bake_settings(scene: Scene, bounces=None, resolution=None, rays=None) -> tuple[int, float, float, str, int]:
+    """(bounces, residual, resolution, mode, rays): the scene's [bake] with the overrides; bounces
+    "converge" is CONVERGE bounces ending at the residual, a number of bounces ignores it."""
+    b = scene.bake or BakeSettings()
+    src = scene.source or "<scene>"
+    bounces = b.bounces if bounces is None else bounces
+    if bounces != "converge" and not (isinstance(bounces, int) and 0 <= bounces <= d.MAX_BOUNCES):
+        raise InputError(src, "--bounces", f"must be an integer in [0, {d.MAX_BOUNCES}] or 'converge' (got {bounces!r})")
+    resolution = float(b.resolution if resolution is None else resolution)
+    if not (0 < resolution <= 1024):
+        raise InputError(src, "--resolution", f"must be in (0, 1024] texels per unit (got {resolution:g})")
+    rays = int(b.rays if rays is None else rays)
+    if not 16 <= rays <= 4096:
+        raise InputError(src, "--rays", f"must be an integer in [16, 4096] (got {rays})")
+    if bounces == "converge":
+        return CONVERGE, float(b.residual), resolution, b.mode, rays
+    return int(bounces), 0.0, resolution, b.mode, rays
+
+
+def bake_objects(scene: Scene, assets: AssetCache) -> list[BakeObject]:
+    """Every object's mesh with its light-map uvs, model matrix and diffuse material, before any
+    GPU work (a bad mesh or an unwrap that fails is an InputError here)."""
+    src = scene.source or "<scene>"
+    out = []
+    for i, obj in enumerate(scene.objects):
+        if getattr(obj, "displacement", None) is not None:
+            raise InputError(src, f"objects[{i}].displacement", "displaced objects cannot be baked (the "
+                             "subdivided mesh has no light-map uvs); remove the displacement to bake the scene")
+        t = obj.transform
+        model = cam.model_matrix(t.translate, t.rotate, t.scale)
+        mesh, key = assets.mesh(scene, i, obj, bool(np.linalg.det(model[:3, :3]) < 0))
+        mesh, _ = assets.lightmap_mesh(key, mesh, src, f"objects[{i}]")
+        m = scene.materials[obj.material]
+        out.append(BakeObject(mesh.positions, mesh.faces, mesh.uvs2, model, _rgb(m.k_d), _rgb(m.emission),
+                              mesh.normals))
+    return out
+
+
+def _rgb(v) -> np.ndarray:
+    return np.broadcast_to(np.asarray(v, np.float64), (3,)).copy()
+
+
+def bake(scene: Scene, out_dir, *, bounces=None, resolution=None, rays=None, time_limit: float | None = None,
+         ctx=None, progress=None, seed: int = 0) -> BakeReport:
+    """Bake ``scene``'s light maps into ``out_dir`` (see the module docstring)."""
+    from wgpu_illum.gpu.context import Context
+    src = scene.source or "<scene>"
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(src, "--time-limit", f"must be > 0 seconds (got {time_limit:g})")
+    n_bounces, residual, res, mode, n_rays = bake_settings(scene, bounces, resolution, rays)
+    if not any(o.bake for o in scene.objects):
+        raise InputError(src, "objects", "no object to bake (every object has bake = false, or there are none)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    objs = bake_objects(scene, AssetCache())
+    texels = []
+    for i, o in enumerate(objs):
+        _, _, area = world_geometry(o.positions, o.faces, o.model)
+        side = map_size(o.uvs2, o.faces, area, res)
+        texels.append(object_texels(i, o.positions, o.faces, o.uvs2, o.model, side, side, o.normals))
+    ctx = ctx or Context.default()
+    result = bake_texels(ctx, objs, texels, light_records(scene, np.eye(4)), rays=n_rays, bounces=n_bounces,
+                         residual=residual, time_limit=time_limit, seed=seed, progress=progress)
+    report = BakeReport(out / "baked.toml", texels=sum(t.count for t in texels), result=result)
+    values = result.per_object(result.light if mode == "all" else result.indirect())
+    for i, (obj, tx, v) in enumerate(zip(scene.objects, texels, values)):
+        if obj.bake:
+            report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v))
+    write_baked_scene(scene, out, report.maps, mode)
+    return report
+
+
+def light_map_image(tx, values) -> np.ndarray:
+    """The (h, w, 3) float32 map of an object's texel values, dilated MARGIN texels around them."""
+    img = np.zeros((tx.h * tx.w, 3), np.float32)
+    img[tx.index] = values
+    covered = np.zeros(tx.h * tx.w, bool)
+    covered[tx.index] = True
+    return dilate(img.reshape(tx.h, tx.w, 3), covered.reshape(tx.h, tx.w), MARGIN)
+
+
+def write_baked_scene(scene: Scene, out: Path, maps: dict, mode: str) -> Path:
+    """DIR/baked.toml (see the module docstring), written atomically."""
+    data = scene_to_dict(scene)
+    data.pop("bake", None)
+    _rebase(data, "scene", scene, out.resolve())
+    for i, path in maps.items():
+        o = data["objects"][i]
+        name = f"{o['material']}__baked_{i:03d}"
+        m = copy.deepcopy(data["materials"][o["material"]])
+        m["lightmap"] = {"path": path.name, "mode": "add", "intensity": 1.0, "colorspace": "linear", "margin": 0}
+        data["materials"][name] = m
+        o["material"] = name
+    if mode == "all":
+        for rec, light in zip(data.get("lights", []), scene.lights):
+            base = _rgb(light.color) * float(light.intensity)
+            rec["specular"] = [float(x) for x in (base if light.specular is None else _rgb(light.specular))]
+            rec["diffuse"] = [0.0, 0.0, 0.0]
+    target = out / "baked.toml"
+    tmp = out / f".baked.toml.{os.getpid()}.tmp"
+    tmp.write_text(toml_text(data), encoding="utf-8")
+    os.replace(tmp, target)
+    return target
+
+
+def _rebase(data, section: str, scene: Scene, out: Path) -> None:
+    """Every path field under ``data`` (of ``section``) made relative to ``out``."""
+    for f in d.SECTIONS[section].fields:
+        v = data.get(f.name)
+        if v is None:
+            continue
+        spec = f.spec
+        if isinstance(spec, d.Path):
+            data[f.name] = [_rel(scene, p, out) for p in v] if isinstance(v, list) else _rel(scene, v, out)
+        elif isinstance(spec, d.Table):
+            _rebase(v, spec.section, scene, out)
+        elif isinstance(spec, d.Tables):
+            items = v.values() if spec.named else v
+            for item in items:
+                _rebase(item, item.get("type", "light") if spec.by_type else spec.section, scene, out)
+
+
+def _rel(scene: Scene, p: str, out: Path) -> str:
+    return os.path.relpath(Path(scene.resolve_path(p)).absolute(), out)
+
+
+def toml_text(data: dict) -> str:
+    """Plain data (the scene's dict) as TOML: top-level keys, tables inline."""
+    lines = ["# written by wgpu-illum bake"]
+    for k, v in data.items():
+        if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            lines.append(f"{_key(k)} = [\n" + "".join(f"  {_value(x)},\n" for x in v) + "]")
+        else:
+            lines.append(f"{_key(k)} = {_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def _key(k) -> str:
+    return json.dumps(str(k))
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"cannot write {v!r} as TOML")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items() if x is not None) + "}"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
