@@ -13,7 +13,7 @@ from wgpu_illum.images.write import write_image
 from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
 from wgpu_illum.scene.files import load_scene
-from wgpu_illum.bake.run import bake
+from wgpu_illum.radiosity.run import bake
 
 __version__ = "0.1.0"
 

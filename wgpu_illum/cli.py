@@ -278,7 +278,7 @@ def cmd_render(args) -> int:
 
 
 def cmd_bake(args) -> int:
-    from wgpu_illum.bake.run import bake
+    from wgpu_illum.radiosity.run import bake
     from wgpu_illum.scene.files import load_scene
 
     scene = load_scene(args.scene)

@@ -1,4 +1,4 @@
-"""wgpu-illum bake / wi.bake (bake/run.py): the maps and DIR/baked.toml it writes, the [bake]
+"""wgpu-illum bake / wi.bake (radiosity/run.py): the maps and DIR/baked.toml it writes, the [bake]
 table and per-object `bake`, the time limit, and the one-line errors before any GPU work."""
 
 import tomllib
@@ -9,7 +9,7 @@ import pytest
 
 import wgpu_illum as wi
 from wgpu_illum import cli
-from wgpu_illum.bake.run import bake_settings, toml_text
+from wgpu_illum.radiosity.run import bake_settings, toml_text
 from wgpu_illum.images.write import read_image
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,4 +1,4 @@
-"""The GPU bake (bake/gather.py, bake/texels.py) against exact answers and its twin.
+"""The GPU bake (radiosity/gather.py, radiosity/texels.py) against exact answers and its twin.
 
 - The furnace on the GPU: in a closed box every gathering ray hits a texel (a leak or a miss
   would show), and the emitters' direct light (closed-form form factors) sums to E, so after k
@@ -13,8 +13,8 @@
 import numpy as np
 import pytest
 
-from wgpu_illum.bake import gather as G
-from wgpu_illum.bake import texels as T
+from wgpu_illum.radiosity import gather as G
+from wgpu_illum.radiosity import texels as T
 from wgpu_illum.core import enums, layout
 from wgpu_illum.reference import radiosity as R
 

@@ -223,7 +223,7 @@ class Object:
 
 @dataclass
 class BakeSettings:
-    """The scene's [bake] table (wgpu-illum bake, bake/run.py): bounces (0..64 or "converge":
+    """The scene's [bake] table (wgpu-illum bake, radiosity/run.py): bounces (0..64 or "converge":
     until the residual), light-map texels per unit, the residual that ends a bake, the mode
     ("indirect": interreflection only, lights stay live; "all": every diffuse term baked) and
     the gathering rays per texel."""

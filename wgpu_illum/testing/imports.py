@@ -11,7 +11,7 @@ function (a lazy import is still a dependency).  The layers, bottom to top::
     reference                 the float64 twin                          (core only: never the GPU side)
     plan                      a Scene turned into records and meshes    (core, scene, mesh, images)
     gpu                       context, shaders, pipelines, passes, readback   (+ plan)
-    conform  bench  bake      tools on top of the renderer and the twin (bake: the light-map baker)
+    conform  bench  radiosity tools on top of the renderer and the twin (radiosity: the light-map baker)
     app                       the package root, __main__ and the command line (everything but testing)
     testing                   the fuzzer and this module (may import test-only dependencies)
 
@@ -42,9 +42,9 @@ _BELOW = {
     "gpu": {"core", "scene", "mesh", "images", "plan"},
 }
 _BELOW["conform"] = set(_BELOW) | {"gpu"}
-_BELOW["bake"] = set(_BELOW["conform"])
+_BELOW["radiosity"] = set(_BELOW["conform"])
 _BELOW["bench"] = _BELOW["conform"] | {"conform"}
-_BELOW["app"] = _BELOW["bench"] | {"bench", "bake"}
+_BELOW["app"] = _BELOW["bench"] | {"bench", "radiosity"}
 _BELOW["testing"] = _BELOW["app"] | {"app"}
 #: each layer and the layers it may import (besides itself)
 ALLOWED: dict[str, frozenset] = {k: frozenset(v) for k, v in _BELOW.items()}

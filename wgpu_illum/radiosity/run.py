@@ -3,7 +3,7 @@
 Every object takes part as geometry and gets texels (its light-map uvs are the renderer's own:
 plan/assets.py's lightmap_mesh, xatlas cached by the mesh's content, so the render of the baked
 scene reads the maps on the very uvs they were baked on).  Each object with ``bake = true`` gets
-DIR/lightmap_NNN.exr (atomic, images/write.py) holding L of bake/gather.py (mode "all": direct +
+DIR/lightmap_NNN.exr (atomic, images/write.py) holding L of radiosity/gather.py (mode "all": direct +
 interreflected; "indirect": interreflected only), dilated by MARGIN texels around the texels it
 owns, and DIR/baked.toml is the scene with those objects' materials copied, each with a light map
 in mode "add" (I' = I + k_d L), margin 0 (the bake dilated it), its paths rebased to DIR.  In mode
@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from wgpu_illum.bake.gather import BakeObject, BakeResult, bake_texels
-from wgpu_illum.bake.texels import map_size, object_texels, world_geometry
+from wgpu_illum.radiosity.gather import BakeObject, BakeResult, bake_texels
+from wgpu_illum.radiosity.texels import map_size, object_texels, world_geometry
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.images.write import write_image

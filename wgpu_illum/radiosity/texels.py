@@ -136,6 +136,17 @@ def _closest_barycentrics(p, tri2) -> tuple[np.ndarray, np.ndarray]:
     return np.where(inside[:, None], bc, best_b), np.where(inside, 0.0, best_d)
 
 
+def frames(n) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents (k, 3) completing each unit normal n (k, 3) to an orthonormal frame
+    (Duff et al. 2017, "Building an orthonormal basis, revisited")."""
+    s = np.where(n[:, 2] >= 0, 1.0, -1.0)
+    a = -1.0 / (s + n[:, 2])
+    b = n[:, 0] * n[:, 1] * a
+    t = np.stack([1 + s * n[:, 0] ** 2 * a, s * b, -s * n[:, 0]], 1)
+    u = np.stack([b, s + n[:, 1] ** 2 * a, -n[:, 1]], 1)
+    return t, u
+
+
 def hit_texels(texels: list[ObjectTexels], uvs2: list[np.ndarray], faces: list[np.ndarray], offsets,
                hits) -> np.ndarray:
     """The global texel index (the objects' texels one after another, from ``offsets``) that each

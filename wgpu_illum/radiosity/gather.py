@@ -3,7 +3,7 @@ with the scene's BVH (gpu/raycast.py SceneBVH.cast, wgsl/raycast.wgsl's ray_clos
 ray_occluded) and direct light from wgsl/lighting.wgsl's functions (cs_shade_points, the
 diffuse part with k_d = 1) times ray-cast shadows.
 
-Per texel i (bake/texels.py), with the renderer's units (reference/radiosity.py):
+Per texel i (radiosity/texels.py), with the renderer's units (reference/radiosity.py):
 
     L_i = D_i + (1/N) sum_r C(hit_r),   C = E + rho L,
 
@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wgpu_illum.bake.texels import ObjectTexels, hit_texels, world_geometry
+from wgpu_illum.radiosity.quality import push_out
+from wgpu_illum.radiosity.texels import ObjectTexels, frames, hit_texels, world_geometry
 from wgpu_illum.core import enums, layout
 from wgpu_illum.gpu.points import shade_points_gpu
 from wgpu_illum.gpu.raycast import SceneBVH, ray_offset_gpu
@@ -70,6 +71,8 @@ class BakeResult:
     residual: float
     stopped: str | None = None  # why it stopped early ("time limit"), else None
     timings: dict = field(default_factory=dict)
+    samples: np.ndarray | None = None   # (T, 3) the sample points used (after radiosity/quality.py's push)
+    pushed: np.ndarray | None = None    # (T,) whether the sample was pushed out of geometry
 
     def indirect(self) -> np.ndarray:
         return self.light - self.direct
@@ -138,17 +141,6 @@ def emitter_gpu(ctx, bvh: SceneBVH, origins, x, n, objects) -> np.ndarray:
     return out
 
 
-def frames(n) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit tangents (k, 3) completing each unit normal n (k, 3) to an orthonormal frame
-    (Duff et al. 2017, "Building an orthonormal basis, revisited")."""
-    s = np.where(n[:, 2] >= 0, 1.0, -1.0)
-    a = -1.0 / (s + n[:, 2])
-    b = n[:, 0] * n[:, 1] * a
-    t = np.stack([1 + s * n[:, 0] ** 2 * a, s * b, -s * n[:, 0]], 1)
-    u = np.stack([b, s + n[:, 1] ** 2 * a, -n[:, 1]], 1)
-    return t, u
-
-
 def cosine_directions(n, k: int, rng) -> np.ndarray:
     """k cosine-distributed directions (m, k, 3) about each unit normal n (m, 3): a jittered
     sqrt(k) x sqrt(k) grid on the unit square, mapped by phi = 2 pi u1, sin(theta) = sqrt(u2)
@@ -166,9 +158,10 @@ def cosine_directions(n, k: int, rng) -> np.ndarray:
 
 def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], lights, rays: int = 64,
                 bounces: int = 4, residual: float = 0.0, time_limit: float | None = None, seed: int = 0,
-                progress=None) -> BakeResult:
+                progress=None, push: bool = True) -> BakeResult:
     """Cast, then gather (see the module docstring).  ``rays`` per texel, rounded up to whole
-    passes of PASS_RAYS; ``progress(stage, done, total, residual)`` after each pass and bounce."""
+    passes of PASS_RAYS; ``progress(stage, done, total, residual)`` after each pass and bounce;
+    ``push``: samples inside other geometry moved out first (radiosity/quality.py)."""
     t0 = time.perf_counter()
     bvh = SceneBVH(ctx, [(o.positions, o.faces, o.model) for o in objects])
     try:
@@ -178,6 +171,11 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
         e = np.concatenate([np.broadcast_to(o.emission, (t.count, 3)) for o, t in zip(objects, texels)])
         area = np.concatenate([t.area for t in texels])
         origins = ray_offset_gpu(ctx, x, n).astype(np.float64)
+        moved = np.zeros(len(x), bool)
+        if push and len(x):
+            x, moved = push_out(bvh, objects, x, n, origins, area)
+            if moved.any():
+                origins[moved] = ray_offset_gpu(ctx, x[moved], n[moved]).astype(np.float64)
         d = direct_gpu(ctx, bvh, origins, x, n, lights) if len(np.atleast_1d(lights)) else np.zeros((len(x), 3))
         d_e = emitter_gpu(ctx, bvh, origins, x, n, objects)
         t_direct = time.perf_counter() - t0
@@ -193,7 +191,7 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
     if stopped is None and time_limit is not None and time.perf_counter() - t0 > time_limit and k < bounces and res > residual:
         stopped = "time limit"
     return BakeResult(texels, light, d, c, se, hits.shape[1], k, res, stopped,
-                      {"direct_s": t_direct, "cast_s": t_cast, "total_s": time.perf_counter() - t0})
+                      {"direct_s": t_direct, "cast_s": t_cast, "total_s": time.perf_counter() - t0}, x, moved)
 
 
 def _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress):
