@@ -14,8 +14,10 @@ import wgpu_illum.bench.configs
 import wgpu_illum.bench.contest
 import wgpu_illum.bench.f16probe
 import wgpu_illum.bench.floor
+import wgpu_illum.bench.mitsuba
 import wgpu_illum.bench.peers
 import wgpu_illum.bench.plot
+import wgpu_illum.bench.raycast
 import wgpu_illum.bench.report
 import wgpu_illum.bench.run
 import wgpu_illum.bench.timing
@@ -26,6 +28,7 @@ import wgpu_illum.conform.glref
 import wgpu_illum.conform.hardcases
 import wgpu_illum.conform.modelcheck
 import wgpu_illum.conform.precision
+import wgpu_illum.conform.raytrace
 import wgpu_illum.conform.report
 import wgpu_illum.conform.suites
 import wgpu_illum.core
@@ -36,6 +39,7 @@ import wgpu_illum.core.errors
 import wgpu_illum.core.geometry
 import wgpu_illum.core.layout
 import wgpu_illum.core.paths
+import wgpu_illum.core.rays
 import wgpu_illum.core.texels
 import wgpu_illum.core.text
 import wgpu_illum.gpu
@@ -45,6 +49,7 @@ import wgpu_illum.gpu.displace
 import wgpu_illum.gpu.passes
 import wgpu_illum.gpu.pipelines
 import wgpu_illum.gpu.points
+import wgpu_illum.gpu.raycast
 import wgpu_illum.gpu.readback
 import wgpu_illum.gpu.renderer
 import wgpu_illum.gpu.resources
@@ -60,6 +65,7 @@ import wgpu_illum.images.color
 import wgpu_illum.images.read
 import wgpu_illum.images.write
 import wgpu_illum.mesh
+import wgpu_illum.mesh.bvh
 import wgpu_illum.mesh.data
 import wgpu_illum.mesh.gltf
 import wgpu_illum.mesh.lightmap_uv
@@ -76,6 +82,11 @@ import wgpu_illum.plan.assets
 import wgpu_illum.plan.auto
 import wgpu_illum.plan.frame
 import wgpu_illum.plan.maps
+import wgpu_illum.radiosity
+import wgpu_illum.radiosity.gather
+import wgpu_illum.radiosity.quality
+import wgpu_illum.radiosity.run
+import wgpu_illum.radiosity.texels
 import wgpu_illum.reference
 import wgpu_illum.reference.bounds
 import wgpu_illum.reference.bump
@@ -83,7 +94,9 @@ import wgpu_illum.reference.cubemap
 import wgpu_illum.reference.displace
 import wgpu_illum.reference.image
 import wgpu_illum.reference.lighting
+import wgpu_illum.reference.radiosity
 import wgpu_illum.reference.raster
+import wgpu_illum.reference.raycast
 import wgpu_illum.reference.texture
 import wgpu_illum.reference.uvmap
 import wgpu_illum.scene
