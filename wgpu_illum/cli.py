@@ -72,9 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
     k = sub.add_parser("conform", help="conformance report: terms, images, hard cases, precision vs distance")
     k.add_argument("scenes", nargs="*", help="scene files to check (default: the built-in suite)")
-    k.add_argument("--suite", choices=("default", "hard", "all", "none", "raytrace"), default=None,
+    k.add_argument("--suite", choices=("default", "hard", "all", "none", "raytrace", "radiosity"), default=None,
                    help="built-in suite: default (feature scenes x shading modes), hard (hard cases), all; "
                         "raytrace (ray casting against Embree, watertightness; on its own); "
+                        "radiosity (the baker's twin against closed forms, the GPU bake against the twin; on its own); "
                         "default: 'all' without scene files, 'none' with them")
     k.add_argument("--rays", type=int, default=1_000_000, help="random rays of the raytrace suite (default 10^6)")
     k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
@@ -163,6 +164,8 @@ def cmd_conform(args) -> int:
     out = Path(args.out)
     if suite == "raytrace":
         return _conform_raytrace(args, out)
+    if suite == "radiosity":
+        return _conform_radiosity(out)
     cases = C.scene_cases(args.scenes, args.size)            # loads and validates before GPU work
     if suite in ("default", "all"):
         cases += C.default_suite(args.size or (128, 96))
@@ -203,23 +206,37 @@ def cmd_conform(args) -> int:
 
 
 def _conform_raytrace(args, out) -> int:
-    import json
-
     from wgpu_illum.conform import raytrace
     from wgpu_illum.gpu.context import Context
     if args.rays < 1:
         raise InputError("<command line>", "--rays", f"must be >= 1 (got {args.rays})")
     t0 = time.perf_counter()
     cases = raytrace.run(Context.default(), rays=args.rays, progress=lambda m: print(m, file=sys.stderr, flush=True))
-    table = raytrace.format_table(cases)
-    ok = all(c.ok for c in cases)
+    return _suite_report(out, "raytrace", "Ray casting conformance", raytrace.format_table(cases),
+                         [dict(vars(c), ok=c.ok) for c in cases], t0)
+
+
+def _conform_radiosity(out) -> int:
+    from wgpu_illum.gpu.context import Context
+    from wgpu_illum.radiosity import checks
+    t0 = time.perf_counter()
+    cases = checks.cases(Context.default(), progress=lambda m: print(m, file=sys.stderr, flush=True))
+    table = "\n".join(f"{c['name']:52s} error {c['error']:10.3g}  bound {c['bound']:10.3g}  "
+                      f"{'ok' if c['ok'] else 'FAILED'}" for c in cases)
+    return _suite_report(out, "radiosity", "Radiosity conformance", table, cases, t0)
+
+
+def _suite_report(out, stem: str, title: str, table: str, cases: list[dict], t0: float) -> int:
+    """A suite's OUT/STEM.md and OUT/STEM.json (every case with its ok) and its table; status 1
+    when a case failed."""
+    import json
+    ok = all(c["ok"] for c in cases)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "raytrace.json").write_text(json.dumps([dict(vars(c), ok=c.ok) for c in cases], indent=1))
-    (out / "raytrace.md").write_text(f"# Ray casting conformance\n\n```\n{table}\n```\n\n"
-                                     f"result: {'conforms' if ok else 'FAILED'}\n")
+    (out / f"{stem}.json").write_text(json.dumps(cases, indent=1))
+    (out / f"{stem}.md").write_text(f"# {title}\n\n```\n{table}\n```\n\nresult: {'conforms' if ok else 'FAILED'}\n")
     print(table)
     print(f"\nresult: {'conforms' if ok else 'FAILED'} ({time.perf_counter() - t0:.0f} s) report: "
-          f"{out / 'raytrace.md'}, {out / 'raytrace.json'}")
+          f"{out / (stem + '.md')}, {out / (stem + '.json')}")
     return 0 if ok else 1
 
 

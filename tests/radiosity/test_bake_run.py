@@ -160,3 +160,13 @@ def test_bake_table_ranges(tmp_path, line, message):
 def test_toml_text_reads_back():
     data = {"a": 1, "b": [1.5, 2.0], "c": {"x y": "q\"uote", "t": True}, "objects": [{"k": 1}, {"k": 2}]}
     assert tomllib.loads(toml_text(data)) == data
+
+
+@pytest.mark.gpu
+@pytest.mark.slow
+def test_conform_suite_radiosity_writes_its_report(tmp_path, capsys):
+    assert cli.main(["conform", "--suite", "radiosity", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Howell C-11" in out and "GPU against the twin" in out and "result: conforms" in out
+    cases = __import__("json").loads((tmp_path / "radiosity.json").read_text())
+    assert len(cases) == 5 and all(c["ok"] and c["error"] <= c["bound"] for c in cases)

@@ -7,10 +7,10 @@ block and texels in the open stay where they were."""
 import numpy as np
 
 from wgpu_illum.radiosity import gather as G
+from wgpu_illum.radiosity.checks import quad_objects, texels_of
 from wgpu_illum.core import enums, layout
 from wgpu_illum.reference import radiosity as R
 
-from test_gpu_bake import quad_objects, texels_of
 
 HALF = 0.65          # the block's half side: texel centres at +-0.625 lie under it, 40% of their square outside
 SIDE = 16            # texels per side of the 4 x 4 floor: 0.25 units each

@@ -9,7 +9,7 @@ tests allow |F_2s - F_s| / 2, i.e. any convergence faster than a factor 3 per ha
 import numpy as np
 import pytest
 
-from wgpu_illum.core import enums, layout
+from wgpu_illum.radiosity.checks import point_light
 from wgpu_illum.reference import radiosity as R
 
 NONE = np.zeros((0, 3, 3))
@@ -79,20 +79,11 @@ def test_furnace_with_occluder_within_the_row_defect_bound():
     assert np.abs(sol.colour - b).max() <= rho * delta * b / (1 - rho) * (1 + 1e-9)
 
 
-def _point_light(pos, intensity, attenuation=(0.0, 0.0, 1.0)):
-    light = layout.zeros("Light", 1)
-    light["kind"] = enums.LIGHT_POINT
-    light["position"] = pos
-    light["diffuse"] = intensity
-    light["attenuation"] = attenuation
-    return light
-
-
 def test_point_light_over_a_plane_texel_by_texel():
     """L_dir(x) = I h / d^3 at each point (f_rad = 1/d^2), and its patch mean is I Omega / A, the
     rectangle's solid angle from the light (int cos / d^2 dA = Omega)."""
     h, intensity = 0.7, np.array([2.0, 1.0, 0.5])
-    light = _point_light([0.3, 0.2, h], intensity)
+    light = point_light([0.3, 0.2, h], intensity)
     tris, groups = R.grid_quad([-1, -1, 0], [2, 0, 0], [0, 2, 0], 4, 4)
     mesh = R.PatchMesh(tris, groups)
     x = R.sample_points(tris, 3).reshape(-1, 3)
@@ -107,11 +98,11 @@ def test_point_light_over_a_plane_texel_by_texel():
     d4, d8 = R.direct(mesh, light, order=4), R.direct(mesh, light, order=8)
     assert (np.abs(d8 - exact) <= np.abs(d8 - d4) / 2 + 1e-12).all()
     # below the plane the light does not reach it
-    assert not R.direct_at_points(x, np.tile([0, 0, 1.0], (len(x), 1)), _point_light([0, 0, -1], intensity), tris).any()
+    assert not R.direct_at_points(x, np.tile([0, 0, 1.0], (len(x), 1)), point_light([0, 0, -1], intensity), tris).any()
 
 
 def test_shadow_rays_block_direct_light():
-    light = _point_light([0, 0, 2.0], np.ones(3), attenuation=(1.0, 0.0, 0.0))
+    light = point_light([0, 0, 2.0], np.ones(3), attenuation=(1.0, 0.0, 0.0))
     floor = R.grid_quad([-2, -2, 0], [4, 0, 0], [0, 4, 0], 1, 1)[0]
     blocker = R.grid_quad([-0.5, -0.5, 1.0], [0, 1, 0], [1, 0, 0], 1, 1)[0]
     x = np.array([[0.0, 0.0, 0.0], [1.9, 0.0, 0.0]])

@@ -83,6 +83,7 @@ import wgpu_illum.plan.auto
 import wgpu_illum.plan.frame
 import wgpu_illum.plan.maps
 import wgpu_illum.radiosity
+import wgpu_illum.radiosity.checks
 import wgpu_illum.radiosity.gather
 import wgpu_illum.radiosity.quality
 import wgpu_illum.radiosity.run
