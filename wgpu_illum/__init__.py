@@ -6,6 +6,7 @@
     r = wi.Renderer()                      # holds the device and pipelines; reuse across frames
     for res in wi.render_many("assets/sweeps/lights.toml"):   # a sweep's frames, in frame order
         res.frame, res.values, res.color
+    wi.bake(scene, "out/baked")            # radiosity light maps + out/baked/baked.toml
 """
 
 from wgpu_illum.core.errors import GPUError, InputError, NoAdapterError, WgpuIllumError
@@ -16,6 +17,7 @@ from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, 
 from wgpu_illum.scene.files import load_scene
 from wgpu_illum.batch.run import render_many, run_batch
 from wgpu_illum.batch.sweep import load_sweep
+from wgpu_illum.radiosity.run import bake
 
 __version__ = "0.1.0"
 
@@ -31,4 +33,4 @@ Scene._repr_png_ = _scene_png
 
 __all__ = ["Camera", "Context", "DirectionalLight", "GPUError", "InputError", "Material", "NoAdapterError",
            "Object", "Output", "PointLight", "Primitive", "RenderResult", "Renderer", "Scene", "SpotLight",
-           "Transform", "WgpuIllumError", "load_scene", "load_sweep", "render", "render_many", "run_batch", "write_image"]
+           "Transform", "WgpuIllumError", "bake", "load_scene", "load_sweep", "render", "render_many", "run_batch", "write_image"]

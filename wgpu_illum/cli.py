@@ -3,6 +3,7 @@
     wgpu-illum render SCENE -o OUT.png|OUT.exr [--size WxH] [--shading MODE] [--samples N] [--camera C] [--method M]
     wgpu-illum batch SWEEP -o DIR [--workers N] [--ray auto|ADDRESS] [--resume]
     wgpu-illum export SCENE -o OUT.glb
+    wgpu-illum bake SCENE -o DIR [--bounces N|converge] [--resolution TEXELS_PER_UNIT] [--time-limit S]
     wgpu-illum info
 
 Bad input (missing file, unknown field, value out of range, unsupported format) prints one line
@@ -21,6 +22,15 @@ from wgpu_illum.core.text import size_argument
 from wgpu_illum.scene.declaration import RENDER_METHODS, SHADING_MODES
 
 
+
+
+def _bounces(text: str):
+    if text == "converge":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer in [0, 64] or 'converge' (got {text!r})") from None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,6 +60,15 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("-o", "--output", required=True, help="output .glb")
     x.add_argument("--restrict-paths", action="store_true", help="as for render")
     sub.add_parser("schema", help="print the JSON Schema of scene files (for editors), see docs/scene-format.md")
+    b = sub.add_parser("bake", help="bake light maps by radiosity (the scene's lights and emissive surfaces) "
+                       "into DIR, with DIR/baked.toml using them")
+    b.add_argument("scene", help="scene file (.toml or .json); its [bake] table holds the defaults")
+    b.add_argument("-o", "--output", required=True, help="output folder (light maps lightmap_NNN.exr, baked.toml)")
+    b.add_argument("--bounces", type=_bounces, help="interreflection steps (0 to 64), or 'converge' (until the residual)")
+    b.add_argument("--resolution", type=float, help="light-map texels per scene unit")
+    b.add_argument("--rays", type=int, help="gathering rays per texel (16 to 4096)")
+    b.add_argument("--time-limit", type=float, help="seconds: stop with the best maps so far")
+    b.add_argument("--quiet", action="store_true", help="print only the baked scene's path")
     i = sub.add_parser("info", help="adapter, backend and limits")
     i.add_argument("--json", action="store_true", help="print as JSON")
     m = sub.add_parser("model-check", help="GPU model vs float64 twin on random shading points, per term")
@@ -63,10 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "dark blue 1e-4, green 1e-2, red 1 = the bound, white above it)")
     k = sub.add_parser("conform", help="conformance report: terms, images, hard cases, precision vs distance")
     k.add_argument("scenes", nargs="*", help="scene files to check (default: the built-in suite)")
-    k.add_argument("--suite", choices=("default", "hard", "raytrace", "all", "none"), default=None,
+    k.add_argument("--suite", choices=("default", "hard", "raytrace", "radiosity", "all", "none"), default=None,
                    help="built-in suite: default (feature scenes x shading modes), hard (hard cases), raytrace "
                         "(ray casting against Embree and watertightness; the ray tracer: depth 0 against the "
-                        "raster image, deeper against its twin), all; "
+                        "raster image, deeper against its twin), radiosity (the baker's twin against closed forms, the GPU "
+                        "bake against the twin; on its own), all; "
                         "default: 'all' without scene files, 'none' with them")
     k.add_argument("--rays", type=int, default=1_000_000, help="random rays of the raytrace suite (default 10^6)")
     k.add_argument("--points", type=int, default=100_000, help="random shading points per viewer mode (0: skip)")
@@ -155,6 +175,8 @@ def cmd_conform(args) -> int:
         raise InputError("<command line>", "--points", f"must be >= 0 (got {args.points})")
     suite = args.suite or ("none" if args.scenes else "all")
     out = Path(args.out)
+    if suite == "radiosity":
+        return _conform_radiosity(out)
     if suite in ("raytrace", "all") and args.rays < 1:
         raise InputError("<command line>", "--rays", f"must be >= 1 (got {args.rays})")
     cases = C.scene_cases(args.scenes, args.size)            # loads and validates before GPU work
@@ -203,6 +225,30 @@ def cmd_conform(args) -> int:
     print(f"\n({time.perf_counter() - t0:.0f} s) report: {out / 'report.md'}, {out / 'report.json'}, "
           f"heat maps in {out / 'heatmaps'}")
     return 0 if report.ok and hard_ok else 1
+
+
+def _conform_radiosity(out) -> int:
+    from wgpu_illum.gpu.context import Context
+    from wgpu_illum.radiosity import checks
+    t0 = time.perf_counter()
+    cases = checks.cases(Context.default(), progress=lambda m: print(m, file=sys.stderr, flush=True))
+    table = "\n".join(f"{c['name']:52s} error {c['error']:10.3g}  bound {c['bound']:10.3g}  "
+                      f"{'ok' if c['ok'] else 'FAILED'}" for c in cases)
+    return _suite_report(out, "radiosity", "Radiosity conformance", table, cases, t0)
+
+
+def _suite_report(out, stem: str, title: str, table: str, cases: list[dict], t0: float) -> int:
+    """A suite's OUT/STEM.md and OUT/STEM.json (every case with its ok) and its table; status 1
+    when a case failed."""
+    import json
+    ok = all(c["ok"] for c in cases)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{stem}.json").write_text(json.dumps(cases, indent=1))
+    (out / f"{stem}.md").write_text(f"# {title}\n\n```\n{table}\n```\n\nresult: {'conforms' if ok else 'FAILED'}\n")
+    print(table)
+    print(f"\nresult: {'conforms' if ok else 'FAILED'} ({time.perf_counter() - t0:.0f} s) report: "
+          f"{out / (stem + '.md')}, {out / (stem + '.json')}")
+    return 0 if ok else 1
 
 
 def cmd_time(args) -> int:
@@ -274,6 +320,43 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_bake(args) -> int:
+    from wgpu_illum.radiosity.run import bake
+    from wgpu_illum.scene.files import load_scene
+
+    scene = load_scene(args.scene)
+    progress = None if args.quiet else _BakeProgress()
+    report = bake(scene, args.output, bounces=args.bounces, resolution=args.resolution, rays=args.rays,
+                  time_limit=args.time_limit, progress=progress)
+    if not args.quiet:
+        progress.done()
+        print(report.summary(), file=sys.stderr)
+    print(report.scene_path)
+    return 0
+
+
+class _BakeProgress:
+    """One status line on stderr (rewritten in place on a terminal): rays cast, bounces, residual, time."""
+
+    def __init__(self):
+        self.t0 = time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self.last = ""
+
+    def __call__(self, stage, done, total, residual):
+        res = f", residual {residual:.2e}" if residual is not None else ""
+        what = "rays per texel" if stage == "rays" else "bounces"
+        self.last = f"bake: {what} {done}/{total}{res}, {time.perf_counter() - self.t0:.1f} s"
+        if self.tty:
+            print("\r" + self.last.ljust(72), end="", file=sys.stderr, flush=True)
+        elif stage == "bounce" or done == total:
+            print(self.last, file=sys.stderr)
+
+    def done(self):
+        if self.tty and self.last:
+            print(file=sys.stderr)
+
+
 def cmd_info(args) -> int:
     from wgpu_illum.gpu.context import Context
     info = Context.default().info()
@@ -306,7 +389,8 @@ def main(argv=None) -> int:
         if args.command in ("bench", "batch"):
             return args.func(args)
         return {"render": cmd_render, "info": cmd_info, "model-check": cmd_model_check, "check": cmd_check,
-                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema, "export": cmd_export}[args.command](args)
+                "time": cmd_time, "conform": cmd_conform, "schema": cmd_schema, "export": cmd_export,
+                "bake": cmd_bake}[args.command](args)
     except (InputError, NoAdapterError, GPUError, OSError) as e:
         status = next(code for kind, code in EXIT_CODES if isinstance(e, kind))
         print(f"wgpu-illum: error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)

@@ -37,6 +37,8 @@ RENDER_METHODS = ("raster", "raytrace")
 RAYTRACE_DEPTH_MAX = 16
 RAYTRACE_SAMPLES_MAX = 256
 IOR_MAX = 4.0
+BAKE_MODES = ("indirect", "all")
+MAX_BOUNCES = 64
 
 MAX_IMAGE_SIZE = 16384
 MAX_COORDINATE = 1e30
@@ -69,10 +71,13 @@ class Number:
 
 @dataclass(frozen=True)
 class Integer:
-    """An integer in [lo, hi], or one of ``choices``."""
+    """An integer in [lo, hi], or one of ``choices``; ``also``: one string allowed besides (the
+    bake's bounces = "converge"), ``also_note`` says what it means."""
     lo: int | None = None
     hi: int | None = None
     choices: tuple = ()
+    also: str | None = None
+    also_note: str = ""
 
 
 @dataclass(frozen=True)
@@ -265,6 +270,8 @@ SECTIONS: dict[str, Section] = {
         Field("gltf", Tables("gltf", max_count=MAX_GLTF_IMPORTS, what="glTF imports"),
               "glTF files pulled in as objects (and, when asked, lights and a camera) when the file is read; "
               "see docs/gltf.md", default_doc="`[]`"),
+        Field("bake", Table("bake"), "light-map baking (`wgpu-illum bake`), see below; the renderer ignores it",
+              optional=True),
     )),
     "gltf": Section("GltfImport", (
         Field("path", Path(), "a `.gltf` or `.glb` file, relative to the scene file's folder; its buffers and "
@@ -447,6 +454,8 @@ SECTIONS: dict[str, Section] = {
               "a glTF `mesh` only: draw just primitive `part[1]` of the file's mesh `part[0]`, in its own frame "
               "(what a glTF import makes, one object per primitive)", optional=True,
               allowed="whole numbers; `mesh` a .gltf or .glb file"),
+        Field("bake", Flag(), "`wgpu-illum bake` writes a light map for this object (every object takes part in "
+              "the bake as geometry either way)"),
     ), one_of=("mesh", "primitive"), cross=("`material` names a key of `materials`",
                                             "`part`: whole numbers, with a .gltf / .glb `mesh`")),
     "transform": Section("Transform", (
@@ -462,6 +471,18 @@ SECTIONS: dict[str, Section] = {
               "with their shear)", optional=True,
               allowed="last row [0, 0, 0, 1]; invertible; translate, rotate and scale left at their defaults"),
     ), cross=("`matrix`: affine, invertible, and only with the default translate / rotate / scale",)),
+    "bake": Section("BakeSettings", (
+        Field("bounces", Integer(0, MAX_BOUNCES, also="converge", also_note="until `residual`"),
+              "interreflection steps after the direct light (0: direct light only)", type_doc="integer or string"),
+        Field("resolution", Number(0, 1024, lo_open=True, split=True), "light-map texels per scene unit along the surface "
+              "(each map's side between 4 and 4096)"),
+        Field("residual", Number(0, 1), "stop when the last bounce added less than this share of the light "
+              "(the unshot energy)"),
+        Field("mode", Choice(BAKE_MODES), "`\"indirect\"`: bake the interreflected light only and keep the lights "
+              "live (highlights, Gouraud/Phong direct light); `\"all\"`: bake the direct diffuse light too (with "
+              "ray-cast shadows), and the baked scene's lights keep only their specular part"),
+        Field("rays", Integer(16, 4096), "gathering rays per texel (rounded up to a multiple of 16)"),
+    )),
     "displacement": Section("Displacement", (
         Field("path", Path(), "the height map", default_doc="required"),
         Field("scale", Number(-1e6, 1e6), "displacement per unit height, in object units"),

@@ -27,9 +27,9 @@ from typing import Literal, Union
 
 from wgpu_illum.core.enums import COLORSPACES, NORMAL_MODES
 from wgpu_illum.scene import paths, validate
-from wgpu_illum.scene.declaration import (BUMP_KINDS, CAMERA_TYPES, ENV_COMBINE_MODES, LIGHTMAP_MODES, NOT_IN_FILE,
-                                          PRIMITIVE_KINDS, RENDER_METHODS, SHADING_MODES, SPECULAR_MODELS,
-                                          TEXTURE_FILTERS,
+from wgpu_illum.scene.declaration import (BAKE_MODES, BUMP_KINDS, CAMERA_TYPES, ENV_COMBINE_MODES, LIGHTMAP_MODES,
+                                          NOT_IN_FILE, PRIMITIVE_KINDS, RENDER_METHODS, SHADING_MODES,
+                                          SPECULAR_MODELS, TEXTURE_FILTERS,
                                           TEXTURE_MODULATES, UV_MAPPINGS, UV_OMAPS, VIEWER_MODES)
 from wgpu_illum.scene.values import is_array
 
@@ -245,10 +245,24 @@ class Object:
     name: str | None = None
     displacement: Displacement | None = None   # displacement map (see Displacement)
     part: tuple[float, float] | None = None    # glTF [mesh, primitive]: only that primitive of the file
+    bake: bool = True                     # wgpu-illum bake writes this object's light map
 
     def __post_init__(self):
         if isinstance(self.primitive, str):       # the file format's shorthand: primitive = "sphere"
             self.primitive = Primitive(self.primitive)
+
+
+@dataclass
+class BakeSettings:
+    """The scene's [bake] table (wgpu-illum bake, radiosity/run.py): bounces (0..64 or "converge":
+    until the residual), light-map texels per unit, the residual that ends a bake, the mode
+    ("indirect": interreflection only, lights stay live; "all": every diffuse term baked) and
+    the gathering rays per texel."""
+    bounces: int | str = "converge"
+    resolution: float = 8.0
+    residual: float = 1e-3
+    mode: Literal[BAKE_MODES] = "indirect"
+    rays: int = 64
 
 
 @dataclass
@@ -293,6 +307,7 @@ class Scene:
     gltf: list[GltfImport] = field(default_factory=list)   # expanded (and emptied) by load_scene; make_plan expands a copy
     method: Literal[RENDER_METHODS] = "raster"
     raytrace: Raytrace = field(default_factory=Raytrace)
+    bake: BakeSettings | None = None      # [bake]: wgpu-illum bake's settings (the renderer ignores them)
     source: str | None = None             # the file it came from (for messages); None when built in code
     base_dir: Path | None = None          # relative mesh paths resolve against this
     restrict_paths: bool = False          # refuse paths that resolve outside base_dir (not a file field)

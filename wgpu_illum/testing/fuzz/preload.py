@@ -27,6 +27,7 @@ import wgpu_illum.bench.contest
 import wgpu_illum.bench.f16probe
 import wgpu_illum.bench.floor
 import wgpu_illum.bench.gltf_peer
+import wgpu_illum.bench.mitsuba
 import wgpu_illum.bench.peers
 import wgpu_illum.bench.plot
 import wgpu_illum.bench.raycast
@@ -101,6 +102,12 @@ import wgpu_illum.plan.frame
 import wgpu_illum.plan.framing
 import wgpu_illum.plan.gltf_export
 import wgpu_illum.plan.maps
+import wgpu_illum.radiosity
+import wgpu_illum.radiosity.checks
+import wgpu_illum.radiosity.gather
+import wgpu_illum.radiosity.quality
+import wgpu_illum.radiosity.run
+import wgpu_illum.radiosity.texels
 import wgpu_illum.reference
 import wgpu_illum.reference.bounds
 import wgpu_illum.reference.bump
@@ -108,6 +115,7 @@ import wgpu_illum.reference.cubemap
 import wgpu_illum.reference.displace
 import wgpu_illum.reference.image
 import wgpu_illum.reference.lighting
+import wgpu_illum.reference.radiosity
 import wgpu_illum.reference.raster
 import wgpu_illum.reference.raycast
 import wgpu_illum.reference.raytrace
