@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from wgpu_illum.core.errors import InputError
-from wgpu_illum.gpu.raycast import SceneBVH, ray_offset_gpu
+from wgpu_illum.gpu.raycast import BLAS_LEAF, SceneBVH, blas_leaf, object_bvh, ray_offset_gpu
+from wgpu_illum.mesh.bvh import LEAF_MAX
 from wgpu_illum.mesh.primitives import icosphere
 from wgpu_illum.reference import raycast as R
 
@@ -156,5 +157,36 @@ def test_many_objects_under_a_deep_top_level(ctx):
         assert ((g["object"] == r["object"]) & (g["triangle"] == r["triangle"])).all()
         dt, _ = R.hit_bounds(o, d, tris[_index(r, ids)], moved=np.ones(len(o), bool))
         assert (np.abs(g["t"] - r["t"]) <= dt).all()
+    finally:
+        bvh.destroy()
+
+
+def _leaf_counts(nodes):
+    """The triangle counts of every leaf of node records (mesh/bvh.py's layout)."""
+    counts = nodes.view(np.uint32)[:, [1, 3], 3].ravel()
+    return counts[counts > 0]
+
+
+def test_bottom_levels_hold_one_triangle_a_leaf_unless_too_large():
+    # one a leaf: lavapipe's SIMD lanes wait for the fullest leaf (docs/raycast-profile.md)
+    p, f = icosphere(2)
+    tree, rec = object_bvh(p, f, blas_leaf(len(f), 1, 128 << 20))
+    assert (_leaf_counts(tree.nodes) == 1).all() and len(tree.nodes) == len(f) - 1
+    assert sorted(rec[:, 0, 3].view(np.uint32)) == list(range(len(f)))
+    # records that would not fit one binding: LEAF_MAX a leaf, a quarter of the records
+    assert blas_leaf(2_200_000, 1, 128 << 20) == LEAF_MAX
+    assert blas_leaf(2_200_000, 1, 1 << 30) == BLAS_LEAF == 1
+
+
+def test_scene_bvh_builds_one_triangle_leaves_and_casts_the_same(ctx):
+    objs = _scene()
+    bvh = SceneBVH(ctx, objs)
+    o, d, tris, ids = _rays_at(objs, 500, 3)
+    try:
+        assert bvh.leaf_max == 1
+        g = bvh.cast(o, d, 10.0)
+        r = R.ray_closest(o, d, 10.0, tris, ids)
+        assert (g["hit"] == r["hit"]).all() and r["hit"].all()
+        assert ((g["object"] == r["object"]) & (g["triangle"] == r["triangle"])).all()
     finally:
         bvh.destroy()

@@ -19,19 +19,36 @@ from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.mesh.bvh import build_bvh, world_box
+from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, world_box
 
 FEATURES = frozenset({"RAYCAST"})
 _ENTRY = "cs_raycast.wgsl"
 
 
-def object_bvh(positions: np.ndarray, triangles: np.ndarray):
-    """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes and its
-    rc_tris records in the BVH's order."""
+# Triangles per bottom-level leaf.  One a leaf measured fastest on lavapipe (docs/raycast-profile.md:
+# 1.53x closest hit, 1.33x occlusion over 4 a leaf, incoherent rays on the 82k icosphere, CPU time,
+# interleaved): a leaf's triangle loop runs as many times as the most triangles any of the SIMD
+# lanes' leaves holds, so larger leaves make every lane wait.  It costs 64 bytes of node record a
+# triangle (16 at 4 a leaf), so scenes whose records would not fit one binding keep LEAF_MAX.
+BLAS_LEAF = 1
+NODE_BYTES = 64
+
+
+def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
+    """Triangles per bottom-level leaf: BLAS_LEAF unless its node records (about one a triangle,
+    plus the instances and the top level) would exceed the binding limit, then LEAF_MAX."""
+    return BLAS_LEAF if NODE_BYTES * (num_triangles + 2 * num_objects) <= limit else LEAF_MAX
+
+
+def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
+    """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes, ``leaf_max``
+    triangles a leaf, at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN deep (leaving the top level room),
+    and its rc_tris records in the BVH's order."""
     p = np.ascontiguousarray(positions, np.float32)
     f = np.asarray(triangles, np.int64)
     v = [np.take(p, f[:, j], axis=0) for j in range(3)]
-    tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]))
+    tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]),
+                     leaf_max, RAY_STACK_MAX - RAY_TOP_DEPTH_MIN)
     rec = np.zeros((len(f), 3, 4), np.float32)
     for j in range(3):
         rec[:, j, :3] = np.take(v[j], tree.order, axis=0)
@@ -59,8 +76,10 @@ class SceneBVH:
         objs = check_objects(objects)
         S = ctx.wgpu.BufferUsage
         self.num_objects = k = len(objs)
+        limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
+        self.leaf_max = blas_leaf(sum(len(t) for _, t, _ in objs), k, limit)
         t0 = time.perf_counter()
-        built = [object_bvh(p, t) for p, t, _ in objs]
+        built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))
@@ -78,7 +97,6 @@ class SceneBVH:
             nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased(b.nodes, node_offsets[i], int(tri_offsets[i]))
         tris = np.concatenate([r for _, r in built]) if self.num_triangles else np.zeros((1, 3, 4), np.float32)
         self.nbytes = nodes.nbytes + tris.nbytes
-        limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
         if max(nodes.nbytes, tris.nbytes) > limit:
             raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a {max(nodes.nbytes, tris.nbytes)}-byte "
                              f"buffer; the adapter binds at most {limit}")
