@@ -18,6 +18,7 @@ struct RayHit {
     triangle: u32,      // index into that object's triangles
     b1: f32,            // barycentric of vertex 1
     b2: f32,            // barycentric of vertex 2
+    steps: u32,         // the traversal's loop iterations; RAY_UNFINISHED: ended from outside
 }
 
 // Waechter and Binder (Ray Tracing Gems, ch. 6), per component:
@@ -171,7 +172,7 @@ fn rc_leaf(first: u32, count: u32, inst: RcInstance, o: vec3f, r: RayShear, best
     for (var k = first; k < first + count; k++) {
         let h = rc_triangle(k, o, r);
         if h.hit && h.t > 0.0 && h.t < (*best).t {
-            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2);
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, 0u);
             if any_hit {
                 return true;
             }
@@ -205,10 +206,12 @@ fn rc_targets(n: RcNode, top: bool) -> RcTargets {
 // bottom level on top of the stack (from `base`), whose leaves are triangles.  Push the farther
 // target, descend into the nearer, pop when none is left.  Depth: gpu/raycast.py checks that
 // the top level's depth plus the deepest bottom level's is at most RAY_STACK_MAX, and a node
-// pushes at most one entry, so the stack cannot overflow.
+// pushes at most one entry, so the stack cannot overflow.  Every finished traversal returns
+// from inside the loop; lavapipe ends loops after 65535 back edges of its 8-lane group (core/
+// constants.py RAY_UNFINISHED), and a traversal that falls out of the loop is marked so.
 // The nearest hit with t in (0, t_max), or with any_hit the first found.
 fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
-    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0);
+    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0, 0u);
     if rc_params.num_instances == 0u {
         return best;
     }
@@ -223,6 +226,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
     var shear: RayShear;
     var node = rc_params.tlas_root;
     loop {
+        best.steps++;
         if (node & RC_INSTANCE) != 0u {
             inst = rc_instance(node & ~RC_INSTANCE);
             o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
@@ -259,6 +263,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
         size--;
         node = stack[size];
     }
+    best.steps = RAY_UNFINISHED;
     return best;
 }
 

@@ -5,7 +5,8 @@ closed mesh, moving an object (only the instance records change), ray_offset bit
 import numpy as np
 import pytest
 
-from wgpu_illum.core.errors import InputError
+from wgpu_illum.core.constants import RAY_UNFINISHED
+from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.gpu.raycast import BLAS_LEAF, SceneBVH, blas_leaf, object_bvh, ray_offset_gpu
 from wgpu_illum.mesh.bvh import LEAF_MAX
 from wgpu_illum.mesh.primitives import icosphere
@@ -188,5 +189,34 @@ def test_scene_bvh_builds_one_triangle_leaves_and_casts_the_same(ctx):
         r = R.ray_closest(o, d, 10.0, tris, ids)
         assert (g["hit"] == r["hit"]).all() and r["hit"].all()
         assert ((g["object"] == r["object"]) & (g["triangle"] == r["triangle"])).all()
+    finally:
+        bvh.destroy()
+
+
+def _comb(n):
+    """n thin tilted triangles along x whose boxes a ray along x at (y, z) = (0.9, 0.4) enters
+    one after another while missing every triangle: a traversal of about 2n steps."""
+    x = np.arange(n, dtype=np.float64) * 1e-3
+    p = np.stack([np.stack([x, np.zeros(n), np.full(n, -0.5)], 1), np.stack([x + 5e-4, np.zeros(n), np.full(n, 0.5)], 1),
+                  np.stack([x, np.ones(n), np.zeros(n)], 1)], 1).reshape(-1, 3)
+    return [(p.astype(np.float32), np.arange(3 * n).reshape(n, 3), np.eye(4))]
+
+
+def test_a_traversal_past_lavapipes_loop_limit_is_reported_not_partial(ctx):
+    # lavapipe ends every loop after 65535 iterations (8 lanes together): the traversal that falls out is marked
+    bvh = SceneBVH(ctx, _comb(40_000))
+    o, d = np.array([[-1.0, 0.9, 0.4]]), np.array([[1.0, 0.0, 0.0]])
+    try:
+        with pytest.raises(GPUError, match="cut off"):
+            bvh.cast(o, d, 1e30)
+        with pytest.raises(GPUError, match="cut off"):
+            bvh.cast(o, d, 1e30, "occluded")
+        r = bvh.cast(o, d, 3.0)                       # the first 2000 boxes only: it finishes
+        assert r["hit"][0] == 0 and 1000 < r["steps"][0] < RAY_UNFINISHED
+        # a long ray among short ones (8 lanes share lavapipe's count): only the long one is cut off
+        o8, d8 = np.repeat(o, 8, 0), np.repeat(d, 8, 0)
+        t8 = np.array([3.0] * 7 + [1e30])
+        with pytest.raises(GPUError, match="1 of 8 rays"):
+            bvh.cast(o8, d8, t8)
     finally:
         bvh.destroy()

@@ -50,6 +50,12 @@ RAY_OFFSET_INT_SCALE = 256.0
 # tree over 2M triangles is 19 deep).
 RAY_STACK_MAX = 32
 RAY_TOP_DEPTH_MIN = 6
+# RayHit.steps of a traversal whose loop was ended from outside (wgsl/raycast.wgsl rc_trace).
+# Lavapipe ends loops after 65535 back edges without a word, counted over all the loops of the 8
+# invocations of a SIMD lane group together (measured: docs/raycast-profile.md), so one long
+# traversal ends its 7 neighbours' too, each with a partial answer.  Every finished traversal
+# leaves its loop by a return; falling out of the loop can only be that, so it is marked.
+RAY_UNFINISHED = 0xFFFFFFFF
 # The slab test's slack (Ize 2013, "Robust BVH ray traversal"): the exit distance times
 # 1 + 2 gamma_3, gamma_3 = 3u / (1 - 3u), u = 2^-24, so rounding never loses a box the ray touches.
 RAY_BOX_SLACK = 1.0 + 2.0 * (3.0 * 2.0 ** -24) / (1.0 - 3.0 * 2.0 ** -24)
@@ -76,7 +82,7 @@ WGSL_VALUES = (
     ("WORKGROUP_SIZE", "u32", WORKGROUP_SIZE), ("WORKGROUP_SIZE_2D", "u32", WORKGROUP_SIZE_2D),
     ("RAY_OFFSET_ORIGIN", "f32", RAY_OFFSET_ORIGIN), ("RAY_OFFSET_FLOAT_SCALE", "f32", RAY_OFFSET_FLOAT_SCALE),
     ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
-    ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
+    ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_UNFINISHED", "u32", RAY_UNFINISHED), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
     ("TEXEL_CHANNELS", "u32", TEXEL_CHANNELS), ("TEXEL_LUT", "u32", TEXEL_LUT),
     ("TEXEL_CODES16", "u32", TEXEL_CODES16), ("TEXEL_CODES_FLOAT", "u32", TEXEL_CODES_FLOAT),
     ("TEXEL_LINEAR_RGBA", "u32", TEXEL_LINEAR_RGBA),

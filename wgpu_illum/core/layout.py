@@ -107,10 +107,11 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         ("num_instances", "u32"), ("tlas_root", "u32"), ("_pad0", "u32"), ("_pad1", "u32"),
     ],
     # One ray's answer (cs_raycast.wgsl): t, hit (0/1), the object's index and the triangle's
-    # index in that object's triangle array, the barycentrics of its vertices 1 and 2.
+    # index in that object's triangle array, the barycentrics of its vertices 1 and 2, and the
+    # traversal's loop iterations (RAY_UNFINISHED: its loop was ended from outside).
     "RayRecord": [
         ("t", "f32"), ("hit", "u32"), ("object", "u32"), ("triangle", "u32"),
-        ("b1", "f32"), ("b2", "f32"), ("_pad0", "u32"), ("_pad1", "u32"),
+        ("b1", "f32"), ("b2", "f32"), ("steps", "u32"), ("_pad1", "u32"),
     ],
 }
 

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from wgpu_illum.core import layout
-from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, RAY_STACK_MAX, RAY_TOP_DEPTH_MIN, WORKGROUP_SIZE, workgroups
+from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, RAY_STACK_MAX, RAY_TOP_DEPTH_MIN, RAY_UNFINISHED, WORKGROUP_SIZE, workgroups
 from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
@@ -195,6 +195,10 @@ class SceneBVH:
             ray_buf.destroy()
             hit_buf.destroy()
         hits = np.concatenate(out)
+        unfinished = int((hits["steps"] == RAY_UNFINISHED).sum())
+        if unfinished:
+            raise GPUError(f"{unfinished} of {n} rays ({query}) were cut off before their traversal finished (lavapipe "
+                           "ends loops after 65535 iterations of 8 rays together): their answers would be partial")
         return hits if query == "closest" else hits["hit"].astype(bool)
 
     def destroy(self) -> None:
