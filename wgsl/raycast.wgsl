@@ -165,14 +165,18 @@ fn rc_instance(k: u32) -> RcInstance {
     return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
 }
 
-// The triangles [first, first + count) of a leaf against the object-space ray: *best updated;
-// true when any_hit found one.
-fn rc_leaf(first: u32, count: u32, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>,
-           any_hit: bool) -> bool {
-    for (var k = first; k < first + count; k++) {
+// The triangles of a node's entered leaf children (left's [index.x, index.x + count.x), then
+// right's) against the object-space ray, in one loop (on lavapipe a loop runs for as long as its
+// longest lane, so one loop over both leaves beats a loop each: 1.06-1.10x measured,
+// docs/raycast-profile.md): *best updated; true when any_hit found one.
+fn rc_leaves(n: RcNode, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>, any_hit: bool) -> bool {
+    let cx = select(0u, n.count.x, n.t.x >= 0.0);
+    let cy = select(0u, n.count.y, n.t.y >= 0.0);
+    for (var j = 0u; j < cx + cy; j++) {
+        let k = select(n.index.y + (j - cx), n.index.x + j, j < cx);
         let h = rc_triangle(k, o, r);
         if h.hit && h.t > 0.0 && h.t < (*best).t {
-            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, 0u);
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, (*best).steps);
             if any_hit {
                 return true;
             }
@@ -239,8 +243,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
             node = inst.info.z;
         }
         let n = rc_node(node, o, inv, best.t);
-        if !top && ((n.t.x >= 0.0 && rc_leaf(n.index.x, n.count.x, inst, o, shear, &best, any_hit)) ||
-                    (n.t.y >= 0.0 && rc_leaf(n.index.y, n.count.y, inst, o, shear, &best, any_hit))) {
+        if !top && rc_leaves(n, inst, o, shear, &best, any_hit) {
             return best;
         }
         let next = rc_targets(n, top);
