@@ -205,14 +205,16 @@ fn rc_targets(n: RcNode, top: bool) -> RcTargets {
     return RcTargets(select(id.y, id.x, go.x), 0u, u32(go.x || go.y));
 }
 
-// The scene against a ray, both levels in one loop and one stack: the top level's leaves are
-// instances (one each); entering one takes the ray into its object space and traverses its
-// bottom level on top of the stack (from `base`), whose leaves are triangles.  Push the farther
-// target, descend into the nearer, pop when none is left.  Depth: gpu/raycast.py checks that
-// the top level's depth plus the deepest bottom level's is at most RAY_STACK_MAX, and a node
-// pushes at most one entry, so the stack cannot overflow.  Every finished traversal returns
-// from inside the loop; lavapipe ends loops after 65535 back edges of its 8-lane group (core/
-// constants.py RAY_UNFINISHED), and a traversal that falls out of the loop is marked so.
+// The scene against a ray, the two levels in two nested loops over one stack: the top level's
+// leaves are instances (one each); entering one takes the ray into its object space and runs the
+// inner loop over its bottom level on top of the stack (from `base`), whose leaves are triangles.
+// Push the farther target, descend into the nearer, pop when none is left.  (Two loops: the hot
+// inner one carries no top-level work; 1.01-1.06x measured against one loop for both,
+// docs/raycast-profile.md.)  Depth: gpu/raycast.py checks that the top level's depth plus the
+// deepest bottom level's is at most RAY_STACK_MAX, and a node pushes at most one entry, so the
+// stack cannot overflow.  Every finished traversal returns from the outer loop or leaves the
+// inner one by its `finished` break; lavapipe ends loops after 65535 passes of its 8-lane group
+// (core/constants.py RAY_UNFINISHED), and a traversal that falls out otherwise is marked so.
 // The nearest hit with t in (0, t_max), or with any_hit the first found.
 fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
     var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0, 0u);
@@ -222,43 +224,55 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
     let world_inv = rc_inv_dir(dir);
     var stack: array<u32, RAY_STACK_MAX>;
     var size = 0u;
-    var base = 0u;
-    var top = true;
-    var inst: RcInstance;
-    var o = origin;
-    var inv = world_inv;
-    var shear: RayShear;
     var node = rc_params.tlas_root;
     loop {
         best.steps++;
         if (node & RC_INSTANCE) != 0u {
-            inst = rc_instance(node & ~RC_INSTANCE);
-            o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
-                      dot(inst.r2.xyz, origin) + inst.r2.w);
+            let inst = rc_instance(node & ~RC_INSTANCE);
+            let o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
+                          dot(inst.r2.xyz, origin) + inst.r2.w);
             let d = vec3f(dot(inst.r0.xyz, dir), dot(inst.r1.xyz, dir), dot(inst.r2.xyz, dir));
-            shear = ray_shear(d);
-            inv = rc_inv_dir(d);
-            base = size;
-            top = false;
-            node = inst.info.z;
-        }
-        let n = rc_node(node, o, inv, best.t);
-        if !top && rc_leaves(n, inst, o, shear, &best, any_hit) {
-            return best;
-        }
-        let next = rc_targets(n, top);
-        if next.count > 0u {
-            node = next.near;
-            if next.count == 2u {
-                stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
-                size++;
+            let shear = ray_shear(d);
+            let inv = rc_inv_dir(d);
+            let base = size;
+            var bnode = inst.info.z;
+            var finished = false;
+            loop {
+                best.steps++;
+                let n = rc_node(bnode, o, inv, best.t);
+                if rc_leaves(n, inst, o, shear, &best, any_hit) {
+                    return best;
+                }
+                let next = rc_targets(n, false);
+                if next.count > 0u {
+                    bnode = next.near;
+                    if next.count == 2u {
+                        stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
+                        size++;
+                    }
+                    continue;
+                }
+                if size == base {
+                    finished = true;
+                    break;
+                }
+                size--;
+                bnode = stack[size];
             }
-            continue;
-        }
-        if !top && size == base {               // the object is done: back to the top level
-            top = true;
-            o = origin;
-            inv = world_inv;
+            if !finished {
+                break;
+            }
+        } else {
+            let n = rc_node(node, origin, world_inv, best.t);
+            let next = rc_targets(n, true);
+            if next.count > 0u {
+                node = next.near;
+                if next.count == 2u {
+                    stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
+                    size++;
+                }
+                continue;
+            }
         }
         if size == 0u {
             return best;
