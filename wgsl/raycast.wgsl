@@ -205,6 +205,14 @@ fn rc_targets(n: RcNode, top: bool) -> RcTargets {
     return RcTargets(select(id.y, id.x, go.x), 0u, u32(go.x || go.y));
 }
 
+// The farther target of two onto the stack (rc_trace's depth bound keeps size < RAY_STACK_MAX).
+fn rc_push(stack: ptr<function, array<u32, RAY_STACK_MAX>>, size: ptr<function, u32>, next: RcTargets) {
+    if next.count == 2u {
+        (*stack)[min(*size, RAY_STACK_MAX - 1u)] = next.far;
+        *size += 1u;
+    }
+}
+
 // The scene against a ray, the two levels in two nested loops over one stack: the top level's
 // leaves are instances (one each); entering one takes the ray into its object space and runs the
 // inner loop over its bottom level on top of the stack (from `base`), whose leaves are triangles.
@@ -246,10 +254,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
                 let next = rc_targets(n, false);
                 if next.count > 0u {
                     bnode = next.near;
-                    if next.count == 2u {
-                        stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
-                        size++;
-                    }
+                    rc_push(&stack, &size, next);
                     continue;
                 }
                 if size == base {
@@ -267,10 +272,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
             let next = rc_targets(n, true);
             if next.count > 0u {
                 node = next.near;
-                if next.count == 2u {
-                    stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
-                    size++;
-                }
+                rc_push(&stack, &size, next);
                 continue;
             }
         }
