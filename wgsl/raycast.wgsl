@@ -18,6 +18,7 @@ struct RayHit {
     triangle: u32,      // index into that object's triangles
     b1: f32,            // barycentric of vertex 1
     b2: f32,            // barycentric of vertex 2
+    steps: u32,         // the traversal's loop iterations; RAY_UNFINISHED: ended from outside
 }
 
 // Waechter and Binder (Ray Tracing Gems, ch. 6), per component:
@@ -164,14 +165,18 @@ fn rc_instance(k: u32) -> RcInstance {
     return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
 }
 
-// The triangles [first, first + count) of a leaf against the object-space ray: *best updated;
-// true when any_hit found one.
-fn rc_leaf(first: u32, count: u32, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>,
-           any_hit: bool) -> bool {
-    for (var k = first; k < first + count; k++) {
+// The triangles of a node's entered leaf children (left's [index.x, index.x + count.x), then
+// right's) against the object-space ray, in one loop (on lavapipe a loop runs for as long as its
+// longest lane, so one loop over both leaves beats a loop each: 1.06-1.10x measured,
+// docs/raycast-profile.md): *best updated; true when any_hit found one.
+fn rc_leaves(n: RcNode, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>, any_hit: bool) -> bool {
+    let cx = select(0u, n.count.x, n.t.x >= 0.0);
+    let cy = select(0u, n.count.y, n.t.y >= 0.0);
+    for (var j = 0u; j < cx + cy; j++) {
+        let k = select(n.index.y + (j - cx), n.index.x + j, j < cx);
         let h = rc_triangle(k, o, r);
         if h.hit && h.t > 0.0 && h.t < (*best).t {
-            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2);
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, (*best).steps);
             if any_hit {
                 return true;
             }
@@ -200,58 +205,76 @@ fn rc_targets(n: RcNode, top: bool) -> RcTargets {
     return RcTargets(select(id.y, id.x, go.x), 0u, u32(go.x || go.y));
 }
 
-// The scene against a ray, both levels in one loop and one stack: the top level's leaves are
-// instances (one each); entering one takes the ray into its object space and traverses its
-// bottom level on top of the stack (from `base`), whose leaves are triangles.  Push the farther
-// target, descend into the nearer, pop when none is left.  Depth: gpu/raycast.py checks that
-// the top level's depth plus the deepest bottom level's is at most RAY_STACK_MAX, and a node
-// pushes at most one entry, so the stack cannot overflow.
+// The farther target of two onto the stack (rc_trace's depth bound keeps size < RAY_STACK_MAX).
+fn rc_push(stack: ptr<function, array<u32, RAY_STACK_MAX>>, size: ptr<function, u32>, next: RcTargets) {
+    if next.count == 2u {
+        (*stack)[min(*size, RAY_STACK_MAX - 1u)] = next.far;
+        *size += 1u;
+    }
+}
+
+// The scene against a ray, the two levels in two nested loops over one stack: the top level's
+// leaves are instances (one each); entering one takes the ray into its object space and runs the
+// inner loop over its bottom level on top of the stack (from `base`), whose leaves are triangles.
+// Push the farther target, descend into the nearer, pop when none is left.  (Two loops: the hot
+// inner one carries no top-level work; 1.01-1.06x measured against one loop for both,
+// docs/raycast-profile.md.)  Depth: gpu/raycast.py checks that the top level's depth plus the
+// deepest bottom level's is at most RAY_STACK_MAX, and a node pushes at most one entry, so the
+// stack cannot overflow.  Every finished traversal returns from the outer loop or leaves the
+// inner one by its `finished` break; lavapipe ends loops after 65535 passes of its 8-lane group
+// (core/constants.py RAY_UNFINISHED), and a traversal that falls out otherwise is marked so.
 // The nearest hit with t in (0, t_max), or with any_hit the first found.
 fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
-    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0);
+    var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0, 0u);
     if rc_params.num_instances == 0u {
         return best;
     }
     let world_inv = rc_inv_dir(dir);
     var stack: array<u32, RAY_STACK_MAX>;
     var size = 0u;
-    var base = 0u;
-    var top = true;
-    var inst: RcInstance;
-    var o = origin;
-    var inv = world_inv;
-    var shear: RayShear;
     var node = rc_params.tlas_root;
     loop {
+        best.steps++;
         if (node & RC_INSTANCE) != 0u {
-            inst = rc_instance(node & ~RC_INSTANCE);
-            o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
-                      dot(inst.r2.xyz, origin) + inst.r2.w);
+            let inst = rc_instance(node & ~RC_INSTANCE);
+            let o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
+                          dot(inst.r2.xyz, origin) + inst.r2.w);
             let d = vec3f(dot(inst.r0.xyz, dir), dot(inst.r1.xyz, dir), dot(inst.r2.xyz, dir));
-            shear = ray_shear(d);
-            inv = rc_inv_dir(d);
-            base = size;
-            top = false;
-            node = inst.info.z;
-        }
-        let n = rc_node(node, o, inv, best.t);
-        if !top && ((n.t.x >= 0.0 && rc_leaf(n.index.x, n.count.x, inst, o, shear, &best, any_hit)) ||
-                    (n.t.y >= 0.0 && rc_leaf(n.index.y, n.count.y, inst, o, shear, &best, any_hit))) {
-            return best;
-        }
-        let next = rc_targets(n, top);
-        if next.count > 0u {
-            node = next.near;
-            if next.count == 2u {
-                stack[min(size, RAY_STACK_MAX - 1u)] = next.far;
-                size++;
+            let shear = ray_shear(d);
+            let inv = rc_inv_dir(d);
+            let base = size;
+            var bnode = inst.info.z;
+            var finished = false;
+            loop {
+                best.steps++;
+                let n = rc_node(bnode, o, inv, best.t);
+                if rc_leaves(n, inst, o, shear, &best, any_hit) {
+                    return best;
+                }
+                let next = rc_targets(n, false);
+                if next.count > 0u {
+                    bnode = next.near;
+                    rc_push(&stack, &size, next);
+                    continue;
+                }
+                if size == base {
+                    finished = true;
+                    break;
+                }
+                size--;
+                bnode = stack[size];
             }
-            continue;
-        }
-        if !top && size == base {               // the object is done: back to the top level
-            top = true;
-            o = origin;
-            inv = world_inv;
+            if !finished {
+                break;
+            }
+        } else {
+            let n = rc_node(node, origin, world_inv, best.t);
+            let next = rc_targets(n, true);
+            if next.count > 0u {
+                node = next.near;
+                rc_push(&stack, &size, next);
+                continue;
+            }
         }
         if size == 0u {
             return best;
@@ -259,6 +282,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
         size--;
         node = stack[size];
     }
+    best.steps = RAY_UNFINISHED;
     return best;
 }
 

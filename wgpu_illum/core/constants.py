@@ -51,12 +51,19 @@ RAY_OFFSET_FLOAT_SCALE = 1.0 / 65536.0
 RAY_OFFSET_INT_SCALE = 256.0
 # The traversal stack's entries (wgsl/raycast.wgsl), for the top level's depth plus the deepest
 # bottom level's: mesh/bvh.py builds no deeper than asked (falling back to a balanced tree) and
-# gpu/raycast.py checks the sum, so the stack cannot overflow.  WGSL zero-fills it for every ray,
-# so it is kept small (on lavapipe, 24, 32 and 64 entries measured within this shared machine's
-# noise of each other).  A bottom level may take RAY_STACK_MAX - RAY_TOP_DEPTH_MIN (a balanced
-# tree over 2M triangles is 19 deep).
-RAY_STACK_MAX = 32
+# gpu/raycast.py checks the sum, so the stack cannot overflow.  WGSL zero-fills it for every ray;
+# on lavapipe its size does not show (24, 32 and 64 entries measured within this shared machine's
+# noise of each other; 32 and 40 too: docs/raycast-profile.md).  A bottom level may take
+# RAY_STACK_MAX - RAY_TOP_DEPTH_MIN = 34: the one-triangle leaves' radix tree over 1.3M triangles
+# is 30 deep (a balanced fallback, 21 deep, would cost a second build: 1.5 s instead of 1.2 s).
+RAY_STACK_MAX = 40
 RAY_TOP_DEPTH_MIN = 6
+# RayHit.steps of a traversal whose loop was ended from outside (wgsl/raycast.wgsl rc_trace).
+# Lavapipe ends loops after 65535 back edges without a word, counted over all the loops of the 8
+# invocations of a SIMD lane group together (measured: docs/raycast-profile.md), so one long
+# traversal ends its 7 neighbours' too, each with a partial answer.  Every finished traversal
+# leaves its loop by a return; falling out of the loop can only be that, so it is marked.
+RAY_UNFINISHED = 0xFFFFFFFF
 # The slab test's slack (Ize 2013, "Robust BVH ray traversal"): the exit distance times
 # 1 + 2 gamma_3, gamma_3 = 3u / (1 - 3u), u = 2^-24, so rounding never loses a box the ray touches.
 RAY_BOX_SLACK = 1.0 + 2.0 * (3.0 * 2.0 ** -24) / (1.0 - 3.0 * 2.0 ** -24)
@@ -84,7 +91,7 @@ WGSL_VALUES = (
     ("WORKGROUP_SIZE", "u32", WORKGROUP_SIZE), ("WORKGROUP_SIZE_2D", "u32", WORKGROUP_SIZE_2D),
     ("RAY_OFFSET_ORIGIN", "f32", RAY_OFFSET_ORIGIN), ("RAY_OFFSET_FLOAT_SCALE", "f32", RAY_OFFSET_FLOAT_SCALE),
     ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
-    ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
+    ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_UNFINISHED", "u32", RAY_UNFINISHED), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
     ("TEXEL_CHANNELS", "u32", TEXEL_CHANNELS), ("TEXEL_LUT", "u32", TEXEL_LUT),
     ("TEXEL_CODES16", "u32", TEXEL_CODES16), ("TEXEL_CODES_FLOAT", "u32", TEXEL_CODES_FLOAT),
     ("TEXEL_LINEAR_RGBA", "u32", TEXEL_LINEAR_RGBA),
