@@ -27,8 +27,8 @@ from wgpu_illum.core.glb import document, read_gltf_bytes
 from wgpu_illum.core.paths import FileRefused, read_regular_file
 from wgpu_illum.core.text import fmt_value, one_line, show_path
 from wgpu_illum.scene import paths
-from wgpu_illum.scene.declaration import MAX_LIGHTS, MAX_OBJECTS, SHADING_MODES
-from wgpu_illum.scene.gltf_convert import Images, Notes, convert_light, convert_material, ours
+from wgpu_illum.scene.declaration import MAX_COORDINATE, MAX_LIGHTS, MAX_OBJECTS, SHADING_MODES
+from wgpu_illum.scene.gltf_convert import Images, Notes, convert_light, convert_material, number, ours
 from wgpu_illum.scene.model import Camera, GltfImport, Material, Object, Scene, Transform
 
 #: A glTF file read for its document is at most this large (the mesh file cap).
@@ -115,25 +115,61 @@ def _bounds(doc, js, mesh_i: int, world: np.ndarray):
     return np.concatenate(corners) if corners else None
 
 
-def _camera(cd: dict, world: np.ndarray, where: str, notes: Notes):
-    """(Camera, aspect or None, infinite far?) of a glTF camera at a node."""
+def _camera(cd: dict, world: np.ndarray, where: str, notes: Notes, fail):
+    """(Camera, aspect or None, infinite far?) of a glTF camera at a node; None for a camera of
+    another type (one warning line).  Values outside the spec's ranges that leave no view to draw
+    are one error line (:func:`_camera_values`); an ``aspectRatio`` that is not a number > 0 is one
+    warning line and the output's aspect is used, as the spec says for an absent one."""
     eye = world[:3, 3]
     fwd = world[:3, :3] @ np.array([0.0, 0.0, -1.0])
     up = world[:3, :3] @ np.array([0.0, 1.0, 0.0])
     fwd /= np.linalg.norm(fwd)
     common = dict(eye=tuple(map(float, eye)), target=tuple(map(float, eye + fwd)), up=tuple(map(float, up)))
-    if cd.get("type") == "orthographic":
+    kind = cd.get("type")
+    if kind not in ("perspective", "orthographic"):
+        notes.unused(f"{where}.type", f"camera type {kind!r} not used (perspective or orthographic): the camera "
+                     "is skipped")
+        return None
+    other = "orthographic" if kind == "perspective" else "perspective"
+    if other in cd:
+        notes.unused(f"{where}.{other}", f"not used: the camera's type is {kind}")
+    if kind == "orthographic":
         o = cd.get("orthographic") or {}
         notes.unknown_keys(o, {"xmag", "ymag", "znear", "zfar"}, f"{where}.orthographic")
-        ymag, xmag = float(o.get("ymag", 1.0)), float(o.get("xmag", 1.0))
-        cam = Camera(type="orthographic", height=2 * abs(ymag), near=float(o.get("znear", 0.0)),
-                     far=float(o.get("zfar", 100.0)), **common)
-        return cam, (abs(xmag / ymag) if ymag else None), False
+        xmag, ymag, near, far = _camera_values(o, f"{where}.orthographic", fail, ortho=True)
+        cam = Camera(type="orthographic", height=2 * abs(ymag), near=near, far=far, **common)
+        return cam, abs(xmag / ymag), False
     p = cd.get("perspective") or {}
     notes.unknown_keys(p, {"yfov", "aspectRatio", "znear", "zfar"}, f"{where}.perspective")
-    cam = Camera(type="perspective", fov_y=math.degrees(float(p.get("yfov", math.radians(45)))),
-                 near=float(p.get("znear", 0.1)), far=float(p.get("zfar", 0.0)), **common)
-    return cam, p.get("aspectRatio"), "zfar" not in p
+    yfov, near, far = _camera_values(p, f"{where}.perspective", fail, ortho=False)
+    aspect = number(p, "aspectRatio")
+    if "aspectRatio" in p and not (aspect is not None and 1e-6 <= aspect <= 1e6):
+        notes.unused(f"{where}.perspective.aspectRatio", f"{p['aspectRatio']!r} not used: glTF's aspectRatio "
+                     "is a number > 0: the output's aspect is used")
+        aspect = None
+    cam = Camera(type="perspective", fov_y=math.degrees(yfov), near=near, far=far if far is not None else 0.0,
+                 **common)
+    return cam, aspect, far is None
+
+
+def _camera_values(d: dict, where: str, fail, ortho: bool):
+    """The checked numbers of a camera (the spec's required ones present, each in its range):
+    perspective (yfov in (0, pi), znear > 0, zfar > znear or absent) or orthographic (xmag, ymag
+    not 0, znear >= 0, zfar > znear)."""
+    def need(key, ok, allowed):
+        v = number(d, key)
+        if v is None or not ok(v) or abs(v) > MAX_COORDINATE:
+            fail(f"{where}.{key}", f"must be {allowed} (got {fmt_value(d.get(key))})")
+        return v
+    near = need("znear", (lambda v: v >= 0) if ortho else (lambda v: v > 0), "a number >= 0" if ortho else
+                "a number > 0")
+    far = None
+    if ortho or "zfar" in d:
+        far = need("zfar", lambda v: v > near, f"a number > znear {fmt_value(near)}")
+    if ortho:
+        return (need("xmag", lambda v: v != 0, "a number other than 0"),
+                need("ymag", lambda v: v != 0, "a number other than 0"), near, far)
+    return need("yfov", lambda v: 0 < v < math.pi, "a number in (0, pi) (radians)"), near, far
 
 
 def import_gltf(rel: str, file: Path, policy_fail, shown: str | None = None) -> Imported:
@@ -186,8 +222,9 @@ def _convert(js: dict, doc, rel: str, shown: str, fail) -> Imported:
             cd = (js.get("cameras") or [])[k] if isinstance(k, int) and 0 <= k < len(js.get("cameras") or []) else None
             if cd is None:
                 fail(f"nodes[{i}].camera", f"names no camera (got {fmt_value(k)})")
-            cam, aspect, infinite = _camera(cd, world, f"cameras[{k}]", notes)
-            out.cameras.append((cd.get("name") or str(k), k, cam, aspect, infinite))
+            got = _camera(cd, world, f"cameras[{k}]", notes, fail)
+            if got is not None:
+                out.cameras.append((cd.get("name") or str(k), k) + got)
         ext = nd.get("extensions") or {}
         for name in ext:
             if name != "KHR_lights_punctual":
@@ -285,6 +322,25 @@ def pick_camera(imp: Imported, which: str | None, fail):
     return cam, aspect
 
 
+def fit_aspect(cam: Camera, aspect, out_aspect: float) -> str | None:
+    """Widen ``cam`` so that a glTF camera's frame of aspect ``aspect`` (``aspectRatio``, or xmag /
+    ymag) fits an output of a narrower aspect whole: the spec says a viewer SHOULD NOT crop or
+    stretch when they differ.  Our camera keeps its vertical extent and takes the horizontal one
+    from the output, which shows more of the scene for a wider output (nothing cropped) but crops
+    the sides of a narrower one; there tan(fov_y / 2) (or the height) grows by aspect / out_aspect.
+    The line to report, or None when nothing changed."""
+    if not aspect or out_aspect >= aspect * (1 - 1e-9):
+        return None
+    k = aspect / out_aspect
+    if cam.type == "orthographic":
+        cam.height *= k
+        return f"xmag / ymag {aspect:.4g} is wider than the output's {out_aspect:.4g}: height {cam.height:.4g} " \
+               "so that the frame fits uncropped"
+    cam.fov_y = math.degrees(2 * math.atan(math.tan(math.radians(cam.fov_y) / 2) * k))
+    return f"aspectRatio {aspect:.4g} is wider than the output's {out_aspect:.4g}: fov_y {cam.fov_y:.4g} " \
+           "degrees so that the frame fits uncropped"
+
+
 def expand_imports(scene: Scene) -> None:
     """Add each ``scene.gltf`` import's objects, materials and (when asked) lights and camera to
     ``scene``, then empty ``scene.gltf``; warnings go to ``scene.warnings``."""
@@ -301,7 +357,10 @@ def expand_imports(scene: Scene) -> None:
         if g.lights:
             scene.lights.extend(imp.lights)
         if g.camera is not None:
-            scene.camera, _ = pick_camera(imp, g.camera, lambda m: fail(f"{where}.camera", m))
+            scene.camera, aspect = pick_camera(imp, g.camera, lambda m: fail(f"{where}.camera", m))
+            note = fit_aspect(scene.camera, aspect, scene.output.width / scene.output.height)
+            if note:
+                scene.warnings.append(f"glTF {show_path(file)}: {where}.camera: {note}")
             if scene.camera.type == "orthographic":
                 scene.viewer = "infinite"     # V is the view direction everywhere, as in a parallel projection
         scene.warnings.extend(imp.warnings)

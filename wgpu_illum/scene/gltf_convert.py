@@ -143,23 +143,15 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
             light.direction = direction
         return light
     notes.unknown_keys(ld, USED["light"] | {"range"}, where)
-    color = tuple(float(x) for x in ld.get("color", (1.0, 1.0, 1.0)))
-    intensity = float(ld.get("intensity", 1.0)) / math.pi
     kind = ld.get("type")
-    rng = ld.get("range")
-    rng = float(rng) if isinstance(rng, (int, float)) and not isinstance(rng, bool) and 0 < rng <= MAX_COORDINATE \
-        else None
-    if "range" in ld and kind != "directional" and rng is None:
-        notes.unused(f"{where}.range", f"{ld['range']!r} not used: glTF's range is a number > 0")
+    color, intensity, rng = _light_values(ld, kind, where, notes)
     if kind == "directional":
         return DirectionalLight(color=color, intensity=intensity, direction=direction)
     if kind == "point":
         return PointLight(color=color, intensity=intensity, attenuation=(0.0, 0.0, 1.0), position=position,
                           range=rng)
     if kind == "spot":
-        spot = ld.get("spot") or {}
-        notes.unknown_keys(spot, USED["spot"], f"{where}.spot")
-        inner, outer = float(spot.get("innerConeAngle", 0.0)), float(spot.get("outerConeAngle", math.pi / 4))
+        inner, outer = _cone(ld, where, notes)
         exponent, err = fit_spot_exponent(inner, outer)
         notes.info(f"{where}.spot", f"cone inner {math.degrees(inner):.4g} / outer {math.degrees(outer):.4g} "
                      f"degrees drawn as cutoff {math.degrees(outer):.4g} with exponent {exponent:.4g} (largest "
@@ -168,6 +160,71 @@ def convert_light(ld: dict, where: str, position, direction, notes: Notes):
                          direction=direction, cutoff=min(math.degrees(outer), 90.0), exponent=exponent, range=rng)
     notes.unused(f"{where}.type", f"light type {kind!r} not used")
     return None
+
+
+def number(d: dict, key: str):
+    """``d[key]`` as a float when it is a finite real number (not a bool), else None."""
+    v = d.get(key)
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+        return float(v)
+    return None
+
+
+def _light_values(ld: dict, kind, where: str, notes: Notes):
+    """(color, intensity / pi, range or None) of a light.  A color or intensity that is not of the
+    schema's shape (3 numbers, a number) is malformed (ValueError: one error line); a value of the
+    right shape outside the schema's range is one warning line saying what is drawn instead (the
+    glTF Validator's rules: color in [0, 1], intensity >= 0, range > 0 and only on point and spot
+    lights, ``spot`` only on spot lights)."""
+    color = ld.get("color", [1.0, 1.0, 1.0])
+    ok = isinstance(color, list) and len(color) == 3 and all(
+        isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in color)
+    if not ok:                                                  # not the schema's shape: malformed
+        raise ValueError(f"{where}.color: must be 3 numbers in [0, 1] (got {color!r})")
+    if not all(0.0 <= c <= 1.0 for c in color):
+        notes.unused(f"{where}.color", f"{color!r} outside [0, 1]: drawn clamped to it")
+    color = tuple(min(max(float(c), 0.0), 1.0) for c in color)
+    intensity = number(ld, "intensity") if "intensity" in ld else 1.0
+    if intensity is None:
+        raise ValueError(f"{where}.intensity: must be a number >= 0 (got {ld['intensity']!r})")
+    if intensity < 0 or intensity > MAX_COORDINATE:
+        notes.unused(f"{where}.intensity", f"{ld['intensity']!r} not used: glTF's intensity is a number >= 0: "
+                     "drawn with the default 1")
+        intensity = 1.0
+    rng = number(ld, "range")
+    rng = rng if rng is not None and 0 < rng <= MAX_COORDINATE else None
+    if "range" in ld and kind == "directional":
+        notes.unused(f"{where}.range", "not used: a directional light has no range")
+    elif "range" in ld and rng is None:
+        notes.unused(f"{where}.range", f"{ld['range']!r} not used: glTF's range is a number > 0")
+    if "spot" in ld and kind in ("point", "directional"):
+        notes.unused(f"{where}.spot", f"not used: a {kind} light has no cone")
+    return color, intensity / math.pi, rng
+
+
+def _cone(ld: dict, where: str, notes: Notes) -> tuple[float, float]:
+    """A spot light's (inner, outer) cone angles in radians: the spec's defaults (0, pi/4) where
+    absent; an outer angle outside (0, pi/2] is one warning line and drawn as pi/4 (<= 0) or pi/2,
+    an inner one outside [0, outer) one line and drawn as 0 (the spec's choice for engines with one
+    angle)."""
+    spot = ld.get("spot")
+    if not isinstance(spot, dict):
+        notes.unused(f"{where}.spot", "missing (a spot light needs it): drawn with the defaults inner 0, "
+                     "outer pi/4")
+        spot = {}
+    notes.unknown_keys(spot, USED["spot"], f"{where}.spot")
+    outer = number(spot, "outerConeAngle") if "outerConeAngle" in spot else math.pi / 4
+    if outer is None or not 0 < outer <= math.pi / 2:
+        drawn = math.pi / 2 if outer is not None and outer > math.pi / 2 else math.pi / 4
+        notes.unused(f"{where}.spot.outerConeAngle", f"{spot['outerConeAngle']!r} outside (0, pi/2]: drawn as "
+                     f"{drawn:.6g}")
+        outer = drawn
+    inner = number(spot, "innerConeAngle") if "innerConeAngle" in spot else 0.0
+    if inner is None or not 0 <= inner < outer:
+        notes.unused(f"{where}.spot.innerConeAngle", f"{spot['innerConeAngle']!r} outside [0, outerConeAngle "
+                     f"{outer:.6g}): drawn as 0")
+        inner = 0.0
+    return inner, outer
 
 
 # ------------------------------------------------------------------------------------------------
