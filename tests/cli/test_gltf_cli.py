@@ -131,3 +131,23 @@ def test_export_writes_the_emission_map_as_emissive_texture_and_reads_it_back(tm
     assert m.emission == (2.0, 1.0, 0.0) and m.emission_map.path == "e.png"
     assert m.emission_map.wrap == ["clamp", "mirror"] and m.emission_map.colorspace == "srgb"
     assert not [w for w in back.warnings if "emissive" in w]
+
+
+def test_export_keeps_a_lights_colour_in_gltfs_range(tmp_path):
+    """KHR_lights_punctual's color is in [0, 1] (the glTF Validator's rule): a brighter colour is
+    written as its hue in [0, 1] with the excess in the intensity, the same light to a viewer."""
+    scene = tmp_path / "s.toml"
+    scene.write_text('[[lights]]\ntype = "point"\nposition = [0, 3, 0]\ncolor = [2.0, 1.0, 0.5]\nintensity = 1.5\n'
+                     '[[objects]]\nprimitive = "sphere"\n')
+    out = tmp_path / "x.glb"
+    assert main(["export", str(scene), "-o", str(out)]) == 0
+    _, js, blob = glb_container(out.read_bytes())
+    (ld,) = js["extensions"]["KHR_lights_punctual"]["lights"]
+    assert ld["color"] == pytest.approx([1.0, 0.5, 0.25]) and ld["intensity"] == pytest.approx(1.5 * math.pi * 2)
+    del ld["extras"]                                 # as another tool would read it
+    from wgpu_illum.core.glb import write_glb
+    out.write_bytes(write_glb(js, blob))
+    s = load_scene(out)
+    (light,) = s.lights
+    assert tuple(c * light.intensity for c in light.color) == pytest.approx((3.0, 1.5, 0.75))
+    assert not any("color" in w for w in s.warnings)

@@ -144,7 +144,9 @@ def scene_to_dict_part(value) -> dict:
 
 
 def _light(w: _Writer, light) -> None:
-    ld = {"type": light.type, "color": [float(x) for x in light.color], "intensity": float(light.intensity) * math.pi,
+    color = [float(x) for x in light.color]
+    peak = max(color) if max(color) > 1.0 else 1.0     # glTF's color is in [0, 1]: the excess goes to intensity
+    ld = {"type": light.type, "color": [x / peak for x in color], "intensity": float(light.intensity) * math.pi * peak,
           "extras": {"wgpu_illum": scene_to_dict_part(light)}}
     m = np.eye(4)
     if light.type != "point":
