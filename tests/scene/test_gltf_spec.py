@@ -131,7 +131,7 @@ def test_orthographic_camera_projection_is_the_specs(tmp_path):
     assert (s.output.width, s.output.height) == (640, 427) and s.viewer == "infinite"
     plan = make_plan(s, AssetCache())
     assert np.allclose(plan.view, np.linalg.inv(_camera_world()), atol=1e-12)
-    spec = _spec_orthographic(1.5 * (640 / 427) / 1.5, 1.0, 0.0, 40.0)         # r = the output's half width
+    spec = _spec_orthographic(640 / 427, 1.0, 0.0, 40.0)        # r = ymag x the output aspect (~xmag)
     for p in ([0.9, -0.7, -0.0], [-1.2, 0.4, -13.0], [0.3, 0.99, -40.0]):
         a, b = _ndc(plan.projection, np.array(p)), _ndc(spec, np.array(p))
         assert a[:2] == pytest.approx(b[:2], abs=1e-12) and a[2] == pytest.approx((b[2] + 1) / 2, abs=1e-12)
