@@ -133,15 +133,21 @@ def test_export_writes_the_emission_map_as_emissive_texture_and_reads_it_back(tm
     assert not [w for w in back.warnings if "emissive" in w]
 
 
-def test_export_keeps_a_lights_colour_in_gltfs_range(tmp_path):
-    """KHR_lights_punctual's color is in [0, 1] (the glTF Validator's rule): a brighter colour is
-    written as its hue in [0, 1] with the excess in the intensity, the same light to a viewer."""
+def _exported(tmp_path, toml: str):
+    """(the .glb path, its JSON, its binary chunk) of ``wgpu-illum export`` on a TOML scene."""
     scene = tmp_path / "s.toml"
-    scene.write_text('[[lights]]\ntype = "point"\nposition = [0, 3, 0]\ncolor = [2.0, 1.0, 0.5]\nintensity = 1.5\n'
-                     '[[objects]]\nprimitive = "sphere"\n')
+    scene.write_text(toml)
     out = tmp_path / "x.glb"
     assert main(["export", str(scene), "-o", str(out)]) == 0
     _, js, blob = glb_container(out.read_bytes())
+    return out, js, blob
+
+
+def test_export_keeps_a_lights_colour_in_gltfs_range(tmp_path):
+    """KHR_lights_punctual's color is in [0, 1] (the glTF Validator's rule): a brighter colour is
+    written as its hue in [0, 1] with the excess in the intensity, the same light to a viewer."""
+    out, js, blob = _exported(tmp_path, '[[lights]]\ntype = "point"\nposition = [0, 3, 0]\ncolor = [2.0, 1.0, 0.5]\n'
+                              'intensity = 1.5\n[[objects]]\nprimitive = "sphere"\n')
     (ld,) = js["extensions"]["KHR_lights_punctual"]["lights"]
     assert ld["color"] == pytest.approx([1.0, 0.5, 0.25]) and ld["intensity"] == pytest.approx(1.5 * math.pi * 2)
     del ld["extras"]                                 # as another tool would read it
