@@ -78,3 +78,18 @@ def test_f16_probe_measures_both_precisions():
     assert res["f32_ms"] > 0 and res["f16_ms"] > 0 and res["ratio"] > 0
     assert 1e-3 < res["max_rel_diff_highlight"] < 0.5
     assert "f16 takes" in f16probe.summary(res)
+
+
+@pytest.mark.gpu
+@pytest.mark.slow
+def test_coldstart_stages_split_the_first_image():
+    """--stages times each stage of a fresh warm-cache render in its own process: every stage is
+    reported, positive, and the table states both targets (1.0 s, the PNG at most a tenth)."""
+    from wgpu_illum.bench import coldstart
+    res = coldstart.measure_stages(runs=1, log=None)
+    assert tuple(res["stages_ms"]) == coldstart.STAGES
+    assert all(v > 0 for v in res["stages_ms"].values())
+    assert res["total_ms"] == pytest.approx(sum(res["stages_ms"].values()))
+    lines = coldstart.stage_lines(res)
+    assert len([ln for ln in lines if ln.startswith("| ")]) == len(coldstart.STAGES) + 2
+    assert "target <= 1.0 s" in lines[-1] and "target <= 0.10" in lines[-1]

@@ -10,7 +10,15 @@ shader compilation, the frame, the readback and the file.  Conditions, interleav
 - ``cache off``: ``MESA_SHADER_CACHE_DISABLE=true``;
 - ``no cffi speed-up``: warm cache, ``WGPU_ILLUM_NO_CFFI_SPEEDUP=1`` (see startup.py).
 
-Command line: ``python -m wgpu_illum.bench.coldstart [--runs 5] [SCENE]``.
+``--stages`` instead splits the warm-cache first image into its stages, each run a fresh process
+that does what ``wgpu-illum render`` does, timed step by step (:data:`STAGES`): interpreter start
+(process spawn to the script's first line), imports (``wgpu_illum.cli`` and the modules
+``cmd_render`` imports), scene (loading and planning it: files read and checked), adapter and device (``Context.default()``), pipelines (the first frame
+less a second frame of the same scene: shader modules and pipelines, made on first use), frame (the
+second frame), encode (linear float to sRGB uint8, ``images.write.to_png8``) and write (the rest of
+``write_image``: the PNG's zlib, the read-back check, fsync and rename).
+
+Command line: ``python -m wgpu_illum.bench.coldstart [--runs 5] [--stages] [SCENE]``.
 """
 
 from __future__ import annotations
@@ -84,6 +92,79 @@ def measure(scene: Path | str = DEFAULT_SCENE, runs: int = 5, conditions=CONDITI
         shutil.rmtree(work, ignore_errors=True)
 
 
+STAGES = ("start", "imports", "scene", "adapter and device", "pipelines", "frame", "encode", "write")
+
+#: the child of ``--stages``: prints one ``stage <name> <seconds>`` line per stage
+_STAGED_CHILD = r"""
+import sys, time
+t = [time.time()]
+import wgpu_illum.cli
+from wgpu_illum.images.write import check_output_path, to_png8, write_image
+from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.frame import make_plan
+from wgpu_illum.gpu.renderer import Renderer
+from wgpu_illum.gpu.context import Context
+from wgpu_illum.scene.files import load_scene
+t.append(time.time())
+scene_path, out_path = sys.argv[1], sys.argv[2]
+check_output_path(out_path)
+scene = load_scene(scene_path)
+assets = AssetCache()
+make_plan(scene, assets)
+t.append(time.time())
+ctx = Context.default()
+t.append(time.time())
+r = Renderer(ctx, assets=assets)
+a = time.time(); r.render_frame(scene); first = time.time() - a
+a = time.time(); res = r.render_frame(scene); frame = time.time() - a
+t.append(t[-1] + first - frame); t.append(t[-1] + frame)
+a = time.time(); to_png8(res.color); encode = time.time() - a
+a = time.time(); write_image(out_path, res.color); full = time.time() - a
+t.append(t[-1] + encode); t.append(t[-1] + max(full - encode, 0.0))
+print("stages", t[0], *[b - a for a, b in zip(t, t[1:])])
+"""
+
+
+def measure_stages(scene: Path | str = DEFAULT_SCENE, runs: int = 5, log=print) -> dict:
+    """Median seconds per stage of :data:`STAGES` over ``runs`` fresh processes, warm Mesa cache."""
+    work = Path(tempfile.mkdtemp(prefix="wgpu-illum-cold-"))
+    try:
+        env = {k: v for k, v in os.environ.items() if k not in ("MESA_SHADER_CACHE_DISABLE", "WGPU_ILLUM_NO_CFFI_SPEEDUP")}
+        env["MESA_SHADER_CACHE_DIR"] = str(work / "warm-cache")
+        _run(Path(scene), work / "fill.png", env)              # fills the warm cache (untimed)
+        rows = []
+        for r in range(runs):
+            t0 = time.time()
+            p = subprocess.run([sys.executable, "-c", _STAGED_CHILD, str(scene), str(work / f"{r}.png")],
+                               env=env, capture_output=True, text=True, timeout=300)
+            if p.returncode != 0:
+                raise RuntimeError(f"staged render failed ({p.returncode}): {p.stderr.strip()[-400:]}")
+            f = [float(x) for x in p.stdout.split("stages", 1)[1].split()]
+            rows.append([f[0] - t0] + f[1:])
+            if log:
+                log(f"stages run {r + 1}/{runs}: " + ", ".join(f"{n} {1e3 * v:.0f}" for n, v in zip(STAGES, rows[-1])) + " ms")
+        m = np.median(np.asarray(rows), axis=0)
+        return {"scene": str(scene), "runs": runs, "stages_ms": {n: float(1e3 * v) for n, v in zip(STAGES, m)},
+                "total_ms": float(1e3 * np.median(np.sum(rows, axis=1))), "rows_s": rows}
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def stage_lines(res: dict, target_s: float = 1.0) -> list[str]:
+    """The table of :func:`measure_stages`, with the targets (total within ``target_s``, the PNG's
+    encode and write together at most a tenth of it)."""
+    st, total = res["stages_ms"], res["total_ms"]
+    png = st["encode"] + st["write"]
+    lines = [f"first image, warm shader cache, median of {res['runs']} fresh processes ({Path(res['scene']).name}):",
+             "| stage | ms |", "|---|---|"]
+    lines += [f"| {n} | {v:.0f} |" for n, v in st.items()]
+    lines.append(f"| total (median of the sums; the pipelines stage excludes one extra frame) | {total:.0f} |")
+    lines.append(f"total {total / 1e3:.2f} s, target <= {target_s} s: {'met' if total <= 1e3 * target_s else 'MISSED'}; "
+                 f"PNG encode + write {png:.0f} ms = {png / total:.2f} of it, target <= 0.10: "
+                 f"{'met' if png <= 0.1 * total else 'MISSED'}")
+    return lines
+
+
 def summary_lines(res: dict, target_s: float = 2.0) -> list[str]:
     c = res["conditions"]
     lines = []
@@ -109,7 +190,11 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m wgpu_illum.bench.coldstart", description=__doc__.splitlines()[0])
     p.add_argument("scene", nargs="?", default=str(DEFAULT_SCENE))
     p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--stages", action="store_true", help="the warm-cache first image stage by stage")
     a = p.parse_args(argv)
+    if a.stages:
+        print("\n".join(stage_lines(measure_stages(a.scene, a.runs))))
+        return 0
     res = measure(a.scene, a.runs)
     print("\n".join(summary_lines(res)))
     return 0
