@@ -15,11 +15,27 @@ from wgpu_illum.images.write import write_image
 from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
 from wgpu_illum.scene.files import load_scene
-from wgpu_illum.batch.run import render_many, run_batch
-from wgpu_illum.batch.sweep import load_sweep
-from wgpu_illum.radiosity.run import bake
 
 __version__ = "0.1.0"
+
+#: names imported on first use (module __getattr__): ``wgpu-illum render`` needs none of them, and
+#: batch/ and radiosity/ cost ~45 ms of a cold start's imports (python -X importtime)
+_LAZY = {"render_many": "wgpu_illum.batch.run", "run_batch": "wgpu_illum.batch.run",
+         "load_sweep": "wgpu_illum.batch.sweep", "bake": "wgpu_illum.radiosity.run"}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'wgpu_illum' has no attribute {name!r}")
+    import importlib
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value                              # later look-ups skip __getattr__
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 def _scene_png(scene: Scene) -> bytes:
