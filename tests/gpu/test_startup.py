@@ -92,4 +92,5 @@ def test_coldstart_stages_split_the_first_image():
     assert res["total_ms"] == pytest.approx(sum(res["stages_ms"].values()))
     lines = coldstart.stage_lines(res)
     assert len([ln for ln in lines if ln.startswith("| ")]) == len(coldstart.STAGES) + 2
+    assert res["stages_ms"]["exit"] < 10_000
     assert "target <= 1.0 s" in lines[-1] and "target <= 0.10" in lines[-1]

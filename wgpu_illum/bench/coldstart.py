@@ -16,7 +16,8 @@ that does what ``wgpu-illum render`` does, timed step by step (:data:`STAGES`): 
 ``cmd_render`` imports), scene (loading and planning it: files read and checked), adapter and device (``Context.default()``), pipelines (the first frame
 less a second frame of the same scene: shader modules and pipelines, made on first use), frame (the
 second frame), encode (linear float to sRGB uint8, ``images.write.to_png8``) and write (the rest of
-``write_image``: the PNG's zlib, the read-back check, fsync and rename).
+``write_image``: the PNG's zlib, the read-back check, fsync and rename) and exit (from there until
+the parent sees the process end: interpreter and device teardown).
 
 Command line: ``python -m wgpu_illum.bench.coldstart [--runs 5] [--stages] [SCENE]``.
 """
@@ -92,7 +93,7 @@ def measure(scene: Path | str = DEFAULT_SCENE, runs: int = 5, conditions=CONDITI
         shutil.rmtree(work, ignore_errors=True)
 
 
-STAGES = ("start", "imports", "scene", "adapter and device", "pipelines", "frame", "encode", "write")
+STAGES = ("start", "imports", "scene", "adapter and device", "pipelines", "frame", "encode", "write", "exit")
 
 #: the child of ``--stages``: prints one ``stage <name> <seconds>`` line per stage
 _STAGED_CHILD = r"""
@@ -121,7 +122,7 @@ t.append(t[-1] + first - frame); t.append(t[-1] + frame)
 a = time.time(); to_png8(res.color); encode = time.time() - a
 a = time.time(); write_image(out_path, res.color); full = time.time() - a
 t.append(t[-1] + encode); t.append(t[-1] + max(full - encode, 0.0))
-print("stages", t[0], *[b - a for a, b in zip(t, t[1:])])
+print("stages", t[0], *[b - a for a, b in zip(t, t[1:])], t[0] + sum(b - a for a, b in zip(t, t[1:])), flush=True)
 """
 
 
@@ -139,8 +140,9 @@ def measure_stages(scene: Path | str = DEFAULT_SCENE, runs: int = 5, log=print) 
                                env=env, capture_output=True, text=True, timeout=300)
             if p.returncode != 0:
                 raise RuntimeError(f"staged render failed ({p.returncode}): {p.stderr.strip()[-400:]}")
+            t1 = time.time()
             f = [float(x) for x in p.stdout.split("stages", 1)[1].split()]
-            rows.append([f[0] - t0] + f[1:])
+            rows.append([f[0] - t0] + f[1:-1] + [t1 - f[-1]])       # exit: the last stage's end to the exit seen here
             if log:
                 log(f"stages run {r + 1}/{runs}: " + ", ".join(f"{n} {1e3 * v:.0f}" for n, v in zip(STAGES, rows[-1])) + " ms")
         m = np.median(np.asarray(rows), axis=0)
@@ -158,7 +160,7 @@ def stage_lines(res: dict, target_s: float = 1.0) -> list[str]:
     lines = [f"first image, warm shader cache, median of {res['runs']} fresh processes ({Path(res['scene']).name}):",
              "| stage | ms |", "|---|---|"]
     lines += [f"| {n} | {v:.0f} |" for n, v in st.items()]
-    lines.append(f"| total (median of the sums; the pipelines stage excludes one extra frame) | {total:.0f} |")
+    lines.append(f"| total (median of the sums: process start to exit, less the one extra frame) | {total:.0f} |")
     lines.append(f"total {total / 1e3:.2f} s, target <= {target_s} s: {'met' if total <= 1e3 * target_s else 'MISSED'}; "
                  f"PNG encode + write {png:.0f} ms = {png / total:.2f} of it, target <= 0.10: "
                  f"{'met' if png <= 0.1 * total else 'MISSED'}")
