@@ -1,5 +1,6 @@
 """The sRGB transfer curves (IEC 61966-2-1), in float64: PNG output encodes with them, 8-bit
-texture input decodes with them."""
+texture input decodes with them.  PNG output takes the 8-bit code of a float32 from a table
+(:func:`linear_to_srgb8`), the same byte as the float64 curve's for every float32."""
 
 from __future__ import annotations
 
