@@ -20,16 +20,19 @@ __version__ = "0.1.0"
 
 #: names imported on first use (module __getattr__): ``wgpu-illum render`` needs none of them, and
 #: batch/ and radiosity/ cost ~45 ms of a cold start's imports (python -X importtime)
-_LAZY = {"render_many": "wgpu_illum.batch.run", "run_batch": "wgpu_illum.batch.run",
-         "load_sweep": "wgpu_illum.batch.sweep", "bake": "wgpu_illum.radiosity.run"}
+_LAZY = ("render_many", "run_batch", "load_sweep", "bake")
 
 
 def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
+    if name in ("render_many", "run_batch"):
+        from wgpu_illum.batch import run as module
+    elif name == "load_sweep":
+        from wgpu_illum.batch import sweep as module
+    elif name == "bake":
+        from wgpu_illum.radiosity import run as module
+    else:
         raise AttributeError(f"module 'wgpu_illum' has no attribute {name!r}")
-    import importlib
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(module, name)
     globals()[name] = value                              # later look-ups skip __getattr__
     return value
 
