@@ -15,11 +15,30 @@ from wgpu_illum.images.write import write_image
 from wgpu_illum.gpu.renderer import Renderer, RenderResult, render
 from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight, Primitive, Scene, SpotLight, Transform)
 from wgpu_illum.scene.files import load_scene
-from wgpu_illum.batch.run import render_many, run_batch
-from wgpu_illum.batch.sweep import load_sweep
-from wgpu_illum.radiosity.run import bake
 
 __version__ = "0.1.0"
+
+#: names imported on first use (module __getattr__): ``wgpu-illum render`` needs none of them, and
+#: batch/ and radiosity/ cost ~45 ms of a cold start's imports (python -X importtime)
+_LAZY = ("render_many", "run_batch", "load_sweep", "bake")
+
+
+def __getattr__(name: str):
+    if name in ("render_many", "run_batch"):
+        from wgpu_illum.batch import run as module
+    elif name == "load_sweep":
+        from wgpu_illum.batch import sweep as module
+    elif name == "bake":
+        from wgpu_illum.radiosity import run as module
+    else:
+        raise AttributeError(f"module 'wgpu_illum' has no attribute {name!r}")
+    value = getattr(module, name)
+    globals()[name] = value                              # later look-ups skip __getattr__
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 def _scene_png(scene: Scene) -> bytes:
