@@ -61,7 +61,7 @@ fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
     let c = (m * vec4f(light.position, 1.0)).xyz;
     let l_w = (m * vec4f(light.direction, 0.0)).xyz;
     let count = select(max(light.shadow_samples, 1u), 1u, directional);
-    let w = normalize(c - o);
+    let w = safe_normalize(c - o);   // 0 for a light centre at the ray origin: a finite basis (orthonormal_basis)
     var visible = 0u;
     for (var i = 0u; i < count; i++) {
         // a point light's one sample is its centre, even where w is undefined (the light at the point)

@@ -257,3 +257,19 @@ def test_plan_eye_to_world_inverts_the_view():
     assert np.allclose(plan.eye_to_world @ plan.view, np.eye(4), atol=1e-6)
     assert plan.shadow_lights == [0, 2]
     assert make_plan(Scene(lights=[PointLight()]), AssetCache()).shadow_lights == []
+
+
+def test_sphere_light_centred_at_the_point_is_finite():
+    """A sphere light whose centre is the ray origin itself (a light exactly on the surface): the
+    direction to the centre is 0 by safe_normalize on both sides (wgsl/shadows.wgsl), the disk's
+    basis finite, so V is a number in [0, 1] - not NaN, as plain normalising 0 gave."""
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    nrm = np.tile([0.0, 1.0, 0.0], (2, 1))
+    seen = []
+    def occ(o, d, t):
+        seen.append(d)
+        return np.zeros(o.shape[:-1], bool)
+    v = shadow_visibility(light(position=(0, 0, 0), radius=0.5, samples=4), p, nrm, IDENTITY, occ, no_offset)
+    assert np.all(np.isfinite(v)) and np.all((v >= 0) & (v <= 1)), v
+    assert all(np.isfinite(d).all() for d in seen)
+    assert np.all(np.isfinite(orthonormal_basis(np.zeros((1, 3)))[0]))
