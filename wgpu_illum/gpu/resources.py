@@ -134,23 +134,21 @@ class GpuResources:
             self.textures[key] = GpuCube(self.ctx, faces=e.faces, equirect=e.equirect, size=e.size)
         return self.textures[key]
 
-    def bump(self, obj: ObjectPlan):
-        key = ("bump",) + tuple(obj.bump.key)
+    def _level0_map(self, kind: str, m, label: str):
+        """The level-0-only texture of a bump, light or emission map (cached by kind and key)."""
+        key = (kind,) + tuple(m.key)
         if key not in self.textures:
-            self.textures[key] = GpuTexture(self.ctx, obj.bump.image, mipmaps=False, label="bump map")
+            self.textures[key] = GpuTexture(self.ctx, m.image, mipmaps=False, label=label)
         return self.textures[key]
+
+    def bump(self, obj: ObjectPlan):
+        return self._level0_map("bump", obj.bump, "bump map")
 
     def lightmap(self, obj: ObjectPlan):
-        key = ("lightmap",) + tuple(obj.lightmap.key)
-        if key not in self.textures:
-            self.textures[key] = GpuTexture(self.ctx, obj.lightmap.image, mipmaps=False, label="light map")
-        return self.textures[key]
+        return self._level0_map("lightmap", obj.lightmap, "light map")
 
     def emission_map(self, obj: ObjectPlan):
-        key = ("emission",) + tuple(obj.emission_map.key)
-        if key not in self.textures:
-            self.textures[key] = GpuTexture(self.ctx, obj.emission_map.image, mipmaps=False, label="emission map")
-        return self.textures[key]
+        return self._level0_map("emission", obj.emission_map, "emission map")
 
     # -- bind groups ---------------------------------------------------------------------------------
     def bind(self, pipeline, group: int, key, entries_fn):
