@@ -87,8 +87,10 @@ def visibility_from(light, o, c, occluded):
     radius = float(light["radius"])
     if radius == 0.0 or count == 1:
         return np.where(occluded(o, c - o, np.ones(shape)), 0.0, 1.0)
-    from wgpu_illum.reference.lighting import safe_normalize
-    w = safe_normalize(c - o)              # 0 where the centre is the origin, as the WGSL's
+    to_c = c - o                           # the WGSL's safe_normalize: 0 where the centre is the origin
+    norm = np.linalg.norm(to_c, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(norm > 0, to_c / np.where(norm > 0, norm, 1.0), 0.0)
     visible = np.zeros(shape)
     for i in range(count):
         s = light_sample_point(c, np.full(shape, radius), w, i, count)
