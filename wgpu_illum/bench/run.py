@@ -102,6 +102,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--replot", metavar="JSON", help="only redraw the plot (--plot) from a bench JSON")
     p.add_argument("--raycast", action="store_true",
                    help="only the ray-casting bench: rays/s beside Embree, BVH build times (JSON: out/bench-raycast.json)")
+    p.add_argument("--shadow-peer", action="store_true",
+                   help="only pygfx's shadow maps against our exact shadows: acne, leaks, edge error per map size, "
+                        "frame times (bench/shadow_peer.py; default size 512x512; out/bench-shadow-peer.json and .png)")
     p.add_argument("--rays", type=int, default=262_144, help="incoherent rays per set of --raycast (default 262144)")
 
 
@@ -233,6 +236,10 @@ def run_cli(args) -> int:
     try:
         if getattr(args, "raycast", False):
             return run_raycast(args)
+        if getattr(args, "shadow_peer", False):
+            from wgpu_illum.bench import shadow_peer
+            check_options(args)
+            return shadow_peer.run_cli(args)
         run(args)
     except ValueError as e:
         print(f"wgpu-illum: error: bench: {e}", file=sys.stderr)

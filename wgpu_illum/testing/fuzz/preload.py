@@ -31,6 +31,7 @@ import wgpu_illum.bench.mitsuba
 import wgpu_illum.bench.peers
 import wgpu_illum.bench.plot
 import wgpu_illum.bench.raycast
+import wgpu_illum.bench.shadow_peer
 import wgpu_illum.bench.report
 import wgpu_illum.bench.run
 import wgpu_illum.bench.timing
