@@ -102,6 +102,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--replot", metavar="JSON", help="only redraw the plot (--plot) from a bench JSON")
     p.add_argument("--raycast", action="store_true",
                    help="only the ray-casting bench: rays/s beside Embree, BVH build times (JSON: out/bench-raycast.json)")
+    p.add_argument("--gi-axes", action="store_true",
+                   help="also soft-shadow samples (a sphere light, 1..256) and ray-traced samples (1, 4, 16) as "
+                        "speed-vs-error points at 128x128 (bench/gi_axes.py; a plot beside --plot, *_gi.png)")
     p.add_argument("--shadow-peer", action="store_true",
                    help="only pygfx's shadow maps against our exact shadows: acne, leaks, edge error per map size, "
                         "frame times (bench/shadow_peer.py; default size 512x512; out/bench-shadow-peer.json and .png)")
@@ -179,6 +182,10 @@ def write_plots(result: dict, images: dict, opts, out) -> None:
         return
     if not opts.no_errors:
         print(f"plot: {plot(report.jsonable(result), opts.plot)}", file=out)
+    if result.get("gi_axes"):
+        from wgpu_illum.bench import gi_axes
+        print(f"gi axes plot: {gi_axes.plot(result['gi_axes'], Path(opts.plot).with_name(Path(opts.plot).stem + '_gi.png'))}",
+              file=out)
     if images:
         ip = str(Path(opts.plot).with_name(Path(opts.plot).stem + "_peers.png"))
         print(f"peer images: {plot_peer_images(images, ip)}", file=out)
@@ -204,6 +211,11 @@ def run(opts, log=None) -> dict:
     f16_probe, cold = f16_and_cold_start(opts, base, f16, log, ratio_lines, ratios)
     if not opts.no_errors:
         mark_pareto(records, base)
+    gi = None
+    if getattr(opts, "gi_axes", False):
+        from wgpu_illum.bench import gi_axes
+        gi = gi_axes.measure(bench.renderer(True, "gi axes"), gt, rounds=max(1, opts.frames // 3),
+                             ref_budget=opts.ref_budget, seed=opts.seed, density=opts.density, log=log)
 
     images = peer_out.pop("images", {}) if peer_out else {}
     result = {
@@ -215,8 +227,12 @@ def run(opts, log=None) -> dict:
         "cold_start": cold,
         "f16_probe": f16_probe,
     }
+    if gi is not None:
+        result["gi_axes"] = gi
     out = sys.stdout
     report.print_report(result, opts, base, gt, ratio_lines, out)
+    if gi is not None:
+        print("\n" + "\n".join(gi_axes.table_lines(gi)), file=out)
     total = time.perf_counter() - t_start
     result["meta"]["total_s"] = total
     if opts.json:
@@ -232,6 +248,10 @@ def run_cli(args) -> int:
     if getattr(args, "replot", None):
         result = json.loads(Path(args.replot).read_text())
         print(plot(result, args.plot or "out/bench.png"))
+        if result.get("gi_axes"):
+            from wgpu_illum.bench import gi_axes
+            p = Path(args.plot or "out/bench.png")
+            print(gi_axes.plot(result["gi_axes"], p.with_name(p.stem + "_gi.png")))
         return 0
     try:
         if getattr(args, "raycast", False):

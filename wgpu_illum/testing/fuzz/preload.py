@@ -26,6 +26,7 @@ import wgpu_illum.bench.configs
 import wgpu_illum.bench.contest
 import wgpu_illum.bench.f16probe
 import wgpu_illum.bench.floor
+import wgpu_illum.bench.gi_axes
 import wgpu_illum.bench.gltf_peer
 import wgpu_illum.bench.mitsuba
 import wgpu_illum.bench.peers
