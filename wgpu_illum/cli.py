@@ -205,7 +205,10 @@ def cmd_conform(args) -> int:
         report.extra["ray casting against Embree"] = raycast.format_table(casts)
         report.extra["ray_casting"] = [dict(vars(c), ok=c.ok) for c in casts]
         report.extra["raytrace"], rt_ok = raytrace_run(renderer, progress=log)
-        report.extra["raytrace_ok"] = rt_ok and all(c.ok for c in casts)
+        from wgpu_illum.conform import rt_hard            # light on a surface, terminator, critical angle
+        hard_lines, hard_ok = rt_hard.run(renderer, progress=log)
+        report.extra["raytrace hard cases"] = "\n".join(hard_lines)
+        report.extra["raytrace_ok"] = rt_ok and hard_ok and all(c.ok for c in casts)
     if args.precision or (args.precision is None and suite in ("default", "all")):
         rows = precision.run(renderer, progress=log)
         report.extra["precision vs distance"] = precision.format_table(rows)

@@ -45,6 +45,7 @@ import wgpu_illum.conform.modelcheck
 import wgpu_illum.conform.precision
 import wgpu_illum.conform.raycast
 import wgpu_illum.conform.raytrace
+import wgpu_illum.conform.rt_hard
 import wgpu_illum.conform.report
 import wgpu_illum.conform.suites
 import wgpu_illum.core
