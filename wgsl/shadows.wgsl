@@ -1,8 +1,9 @@
 // shadows.wgsl - the visibility term V_l of a light with shadows.     (any stage, with RAYCAST)
 //
 //   V_l = 1 - occluded(o, L_w, SHADOW_T_FAR)                         directional light
-//   V_l = 1 - occluded(o, c - o, 1)                                  point or spot light
-//   V_l = (1/n) sum_i (1 - occluded(o, s_i - o, 1))                  sphere light (radius r, n rays)
+//   V_l = 1 - occluded(o, e(c) - o, 1)                               point or spot light
+//   V_l = (1/n) sum_i (1 - occluded(o, e(s_i) - o, 1))               sphere light (radius r, n rays)
+//   e(s) = ray_offset(s, (o - s)/|o - s|): the ray's end moved off a surface through it, towards o
 //   s_i = c + r (d_i.x e1 + d_i.y e2),  d_i = disk_sample(i, n),  w = (c - o)/|c - o|
 //   o = ray_offset(P_w, N_w)
 //
@@ -66,7 +67,10 @@ fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
     for (var i = 0u; i < count; i++) {
         // a point light's one sample is its centre, even where w is undefined (the light at the point)
         let s = select(light_sample_point(c, light.radius, w, i, count), c, light.radius == 0.0);
-        let dir = select(s - o, l_w, directional);
+        // the far end moved off any surface through it as the origin is (ray_offset along the ray,
+        // back towards o): a light exactly on a surface is not shadowed by that surface
+        let e = ray_offset(s, safe_normalize(o - s));
+        let dir = select(e - o, l_w, directional);
         visible += select(1u, 0u, ray_occluded(o, dir, select(1.0, SHADOW_T_FAR, directional)));
     }
     return f32(visible) / f32(count);

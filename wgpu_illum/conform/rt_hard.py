@@ -5,10 +5,11 @@ already cover, each with its intended behaviour (docs/raytrace-hardcases.md says
   each shading mode.  Intended: on the ground N.L = 0 exactly (no diffuse, no specular; the f32
   sign of N.L decides, which reshade's bound admits); on the sphere the shadow ray ends on the
   plane at t = 1, so V = 1 exactly and either answer lies within rounding (the ambiguity band).
-  Checked: GPU vs twin within the bound outside the band; reported: the sphere pixels darkened
-  (a deviation from V = 1 that the twin shares: both count the plane at t = 1 - O(eps), since the
-  ray's far end is not moved off a surface as its origin is) and the ground pixels that N.L's
-  rounding lights.
+  Checked: GPU vs twin within the bound outside the band, and no sphere pixel darkened but by
+  its own facets' terminator (Phong; the predicted set below).  Before the shadow ray's far end
+  was moved off surfaces (shadows.wgsl e(s)), 47 / 165 / 37 sphere pixels (Phong / Gouraud / flat
+  at 64x48) were darkened there, in the twin too: a hit on the plane at t = 1 - O(eps).  Reported:
+  the ground pixels that N.L's rounding lights (the specular's N.L > 0 step).
 - *shadow terminator on a coarse mesh*: a low-poly sphere (8 x 5) with smooth normals under a
   light low over its horizon, in each mode.  Intended: per fragment (Phong), a point on a facet
   whose geometric normal faces away from the light while its interpolated normal faces it sends
@@ -84,14 +85,18 @@ def light_on_surface_case(renderer, shading: str, size=(64, 48)) -> dict:
     c = shadow_case(renderer, sphere_over_plane(shading, LIGHT_ON_PLANE, size))
     ids = c["res"].visibility[..., 0]
     sphere_dark = c["darkened"] & (ids == 2)
+    pred, unsure = predicted_terminator(c["res"], LIGHT_ON_PLANE)      # the facets' own terminator (Phong)
+    other = sphere_dark & ~(pred if shading == "phong" else np.zeros_like(pred)) & ~unsure
     c.update(sphere_darkened=int(sphere_dark.sum()), sphere_darkened_in_band=int((sphere_dark & c["band_mask"]).sum()),
+             sphere_terminator=int((sphere_dark & pred).sum()), sphere_darkened_otherwise=int(other.sum()),
              ground_lit=int(((ids == 1) & (c["unshadowed"].max(-1) > 0.05 * 0.2 + 1e-3)).sum()))
-    # intended V = 1 on the sphere; the GPU and the twin share the deviation (the ray's end on the
-    # plane at t = 1 - O(eps) counts as a hit), reported, not failed: see docs/raytrace-hardcases.md
+    # intended: V = 1 on the sphere but for its own facets' terminator (Phong): the plane through the
+    # light shadows nothing (the ray's far end is moved off it, shadows.wgsl e(s))
+    c["ok"] = c["ok"] and c["sphere_darkened_otherwise"] == 0
     return c
 
 
-def predicted_terminator(res) -> tuple[np.ndarray, np.ndarray]:
+def predicted_terminator(res, light_pos=LIGHT_LOW) -> tuple[np.ndarray, np.ndarray]:
     """(predicted, unsure) per pixel of the sphere: its facet's geometric normal faces away from the
     light (n_F.L < 0) - the shadow ray enters the mesh - where the pixel is lit at all; unsure
     where |n_F.L| is within rounding (1e-4 of |L|) of 0."""
@@ -109,7 +114,7 @@ def predicted_terminator(res) -> tuple[np.ndarray, np.ndarray]:
     n_f /= np.linalg.norm(n_f, axis=-1, keepdims=True)
     bary = res.barycentrics().astype(np.float64)
     p = bary[..., 0:1] * a + bary[..., 1:2] * b + bary[..., 2:3] * cc
-    to_l = np.asarray(LIGHT_LOW) - p
+    to_l = np.asarray(light_pos, np.float64) - p
     to_l /= np.linalg.norm(to_l, axis=-1, keepdims=True)
     d = np.einsum("...i,...i", n_f, to_l)
     return on & (d < 0), on & (np.abs(d) < 1e-4)
@@ -198,8 +203,9 @@ def run(renderer, progress=None) -> tuple[list[str], bool]:
         c = light_on_surface_case(renderer, shading)
         ok &= c["ok"]
         lines.append(f"  light on the plane, {shading:7}: {c['beyond']:4d} / {c['outside_band']}  {c['worst']:.4f}; "
-                     f"sphere pixels darkened {c['sphere_darkened']} ({c['sphere_darkened_in_band']} in the band; "
-                     f"intended none), ground pixels lit by N.L's rounding {c['ground_lit']}")
+                     f"sphere pixels darkened {c['sphere_darkened']}, by the facets' own terminator "
+                     f"{c['sphere_terminator']}, otherwise {c['sphere_darkened_otherwise']} (must be 0); ground "
+                     f"pixels lit by N.L's rounding {c['ground_lit']}")
         if progress:
             progress(f"raytrace hard: light on the plane, {shading}")
     for shading in SHADINGS:
@@ -231,7 +237,7 @@ def picture(renderer, path, size=(160, 120)) -> str:
     import matplotlib.pyplot as plt
     from wgpu_illum.images.color import linear_to_srgb
     show = lambda x: linear_to_srgb(np.clip(np.asarray(x)[..., :3], 0, 1))
-    fig, axes = plt.subplots(2, 4, figsize=(16, 6.4), dpi=100)
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7.4), dpi=100)
     for j, shading in enumerate(SHADINGS):
         c = terminator_case(renderer, shading, size)
         axes[0, j].imshow(show(c["res"].color))
@@ -252,7 +258,8 @@ def picture(renderer, path, size=(160, 120)) -> str:
         c = light_on_surface_case(renderer, shading, size)
         axes[1, j].imshow(show(c["res"].color))
         axes[1, j].set_title(f"light on the plane, {shading}: sphere darkened {c['sphere_darkened']} px\n"
-                             f"(intended: none), ground lit by rounding {c['ground_lit']} px", fontsize=9)
+                             f"({c['sphere_terminator']} its terminator), ground lit by rounding {c['ground_lit']} px",
+                             fontsize=9)
     s = tir_scene(size)
     g = renderer.render_frame(s, method="raytrace")
     axes[1, 2].imshow(show(g.color))

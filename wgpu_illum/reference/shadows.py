@@ -1,8 +1,9 @@
 """Float64 twin of ``wgsl/shadows.wgsl``: the visibility term V_l of a light with shadows.
 
     V_l = 1 - occluded(o, L_w, inf)                              directional light
-    V_l = 1 - occluded(o, c - o, 1)                              point or spot light (a point)
-    V_l = (1/n) sum_i (1 - occluded(o, s_i - o, 1))              sphere light of radius r, n samples
+    V_l = 1 - occluded(o, e(c) - o, 1)                           point or spot light (a point)
+    V_l = (1/n) sum_i (1 - occluded(o, e(s_i) - o, 1))           sphere light of radius r, n samples
+    e(s) = ray_offset(s, (o - s) / |o - s|)                      the far end moved off a surface through it
     s_i = c + r (d_i.x e1 + d_i.y e2),  d_i = disk_sample(i, n),  (e1, e2, w) = orthonormal_basis(w),
     w = (c - o) / |c - o|,  o = ray_offset(P_w, N_w)
 
@@ -77,6 +78,21 @@ def world_ray_ends(light, p, n, eye_to_world, ray_offset):
     return o, np.broadcast_to(to_world(eye_to_world, light["position"], 1.0), o.shape)
 
 
+def _unit_or_zero(v):
+    """The WGSL's safe_normalize on the shadow ray's ends: 0 for a zero vector."""
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(norm > 0, v / np.where(norm > 0, norm, 1.0), 0.0)
+
+
+def end_offset(s, o):
+    """Twin of the ray's far end e(s) = ray_offset(s, safe_normalize(o - s)): the light's point moved
+    off any surface through it, towards the origin, as the origin is moved off its own surface (a
+    light exactly on a surface is not shadowed by it)."""
+    s = np.broadcast_to(_f(s), np.shape(o))
+    return raycast.ray_offset(s, _unit_or_zero(_f(o) - s))
+
+
 def visibility_from(light, o, c, occluded):
     """V_l of rays from the world-space origins ``o`` to the light at ``c`` (a directional light:
     along the direction ``c``), as in :func:`shadow_visibility`."""
@@ -86,7 +102,7 @@ def visibility_from(light, o, c, occluded):
     count = int(light["shadow_samples"])
     radius = float(light["radius"])
     if radius == 0.0 or count == 1:
-        return np.where(occluded(o, c - o, np.ones(shape)), 0.0, 1.0)
+        return np.where(occluded(o, end_offset(c, o) - o, np.ones(shape)), 0.0, 1.0)
     to_c = c - o                           # the WGSL's safe_normalize: 0 where the centre is the origin
     norm = np.linalg.norm(to_c, axis=-1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -94,7 +110,7 @@ def visibility_from(light, o, c, occluded):
     visible = np.zeros(shape)
     for i in range(count):
         s = light_sample_point(c, np.full(shape, radius), w, i, count)
-        visible += np.where(occluded(o, s - o, np.ones(shape)), 0.0, 1.0)
+        visible += np.where(occluded(o, end_offset(s, o) - o, np.ones(shape)), 0.0, 1.0)
     return visible / count
 
 
