@@ -443,7 +443,7 @@ def picture(result: dict, path) -> str:
             ax = axes[i + 1][2 + j]
             ax.imshow(show)
             what = f"{name}, map {ms}" + ("" if cull_mode == "front" else f", cull {cull_mode}") + (f", bias {bias:g}" if bias else "")
-            ax.set_title(f"{what}: acne {c['acne']},\nleak {c['leak']}, edge {c['edge_px']:.2f} px"
+            ax.set_title(f"{what}:\nacne {c['acne']}, leak {c['leak']}, edge {c['edge_px']:.2f} px"
                          if c["edge_px"] is not None else what, fontsize=8)
     fig.suptitle("pygfx shadow maps vs exact ray-cast shadows (bench scene)\ndifference: red = false shadow "
                  "(acne), blue = missing shadow (leak), yellow = outline error within the band; light grey = shadowed "
