@@ -3,21 +3,12 @@
 #include "bindings_frame.wgsl"
 #include "mesh_common.wgsl"
 #include "light_loop.wgsl"
+#include "shade_vertex.wgsl"
 
 #include "bindings/shaded_colors.wgsl"
 #if RAYCAST
 #include "raycast.wgsl"
 #endif
-
-// Without a texture: I.  With one (SPLIT_TERMS): the terms apart, emission left out, so the render
-// pass can modulate the ambient and diffuse parts per fragment (render_mesh.wgsl: combine_split).
-fn shading_material() -> Material {
-    var m = object.material;
-#if SPLIT_TERMS
-    m.emission = vec3f(0.0);
-#endif
-    return m;
-}
 
 fn store_shading(k: u32, r: ReflectedLight) {
 #if SPLIT_TERMS
@@ -37,9 +28,7 @@ fn cs_shade_vertices(@builtin(global_invocation_id) gid: vec3u) {
     if i >= object.num_vertices {
         return;
     }
-    let p = eye_position(fetch_position(i));
-    let geometry = make_geometry(frame.viewer, p, eye_normal(fetch_normal(i)));
-    store_shading(i, shade(geometry, shading_material()));
+    store_shading(i, shade_vertex(fetch_position(i), fetch_normal(i)));
 }
 #endif
 

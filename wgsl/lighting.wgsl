@@ -56,13 +56,10 @@ fn radial_attenuation(attenuation: vec3f, d: f32) -> f32 {
 // a factor of f_rad for point and spot lights; 1 without a range (light_range <= 0):
 //   w(d) = clamp(1 - (d / light_range)^4, 0, 1)^2
 fn range_window(light_range: f32, d: f32) -> f32 {
-    if !(light_range > 0.0) {
-        return 1.0;
-    }
     let q = d / light_range;
     let q2 = q * q;
     let t = clamp(1.0 - q2 * q2, 0.0, 1.0);
-    return t * t;
+    return select(t * t, 1.0, !(light_range > 0.0));      // select: see view_vector
 }
 
 // x^n for the specular and spot powers, with the cases WGSL leaves undefined decided:
@@ -81,10 +78,7 @@ fn spot_attenuation(cos_alpha: f32, cos_cutoff: f32, exponent: f32) -> f32 {
     if cos_alpha < cos_cutoff {
         return 0.0;
     }
-    if exponent == 0.0 {
-        return 1.0;
-    }
-    return specular_power(cos_alpha, exponent);
+    return select(specular_power(cos_alpha, exponent), 1.0, exponent == 0.0);   // select: see view_vector
 }
 
 // I_diff = k_d I_l max(N.L, 0)
@@ -196,10 +190,11 @@ fn ambient_emission(material: Material, ambient: vec3f) -> vec3f {
 // V: towards the eye (local viewer, GL_LIGHT_MODEL_LOCAL_VIEWER = true) or the constant +z
 // (infinite viewer, OpenGL's default).
 fn view_vector(viewer: u32, p: vec3f) -> vec3f {
-    if viewer == VIEWER_INFINITE {
-        return vec3f(0.0, 0.0, 1.0);
-    }
-    return safe_normalize(-p);
+    // select, not if (here and in range_window, spot_attenuation): a branch on uniform values
+    // alone in a vertex shader makes lavapipe (Mesa 22.3) inline those values and compile the
+    // shader again on every draw that rebinds its uniform buffers (and keep every copy: 160 KiB a
+    // frame); vs_gouraud lights vertices with these functions (VERTEX_LIGHTING).  Same values.
+    return select(safe_normalize(-p), vec3f(0.0, 0.0, 1.0), viewer == VIEWER_INFINITE);
 }
 
 fn make_geometry(viewer: u32, p: vec3f, n: vec3f) -> Geometry {

@@ -75,6 +75,8 @@ fn apply_emission_map(color: vec3f, emission: vec3f, uv: vec2f) -> vec3f {
 #include "cubemap.wgsl"
 #endif
 
+// (a render pass with VERTEX_BUFFERS takes them as vertex attributes: render_mesh.wgsl MeshVertex)
+#if !VERTEX_BUFFERS
 fn fetch_position(i: u32) -> vec3f {
     return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
 }
@@ -83,6 +85,7 @@ fn fetch_position(i: u32) -> vec3f {
 fn fetch_normal(i: u32) -> vec3f {
     return vec3f(normals[3u * i], normals[3u * i + 1u], normals[3u * i + 2u]);
 }
+#endif
 #endif
 
 // Object space -> eye space.  model_view is composed on the CPU in float64, so large world

@@ -7,6 +7,42 @@
 #if RAYCAST
 #include "raycast.wgsl"
 #endif
+#if VERTEX_LIGHTING
+#include "shade_vertex.wgsl"
+#endif
+
+// One vertex of a mesh pass: its index, and with VERTEX_BUFFERS (gpu/pipelines.py: Pipelines.render)
+// its object-space position and normal as vertex attributes, which the rasteriser's vertex fetch
+// loads for a whole batch of vertices at once, instead of the shader pulling them lane by lane from
+// the storage buffers (lavapipe, bench scene: measured in docs/raster-profile.md).  The values are
+// the same floats either way.
+struct MeshVertex {
+    @builtin(vertex_index) index: u32,
+#if VERTEX_BUFFERS
+    @location(0) position: vec3f,
+#if NEEDS_NORMALS
+    @location(1) normal: vec3f,
+#endif
+#endif
+}
+
+fn vertex_position(v: MeshVertex) -> vec3f {
+#if VERTEX_BUFFERS
+    return v.position;
+#else
+    return fetch_position(v.index);
+#endif
+}
+
+#if NEEDS_NORMALS
+fn vertex_normal(v: MeshVertex) -> vec3f {
+#if VERTEX_BUFFERS
+    return v.normal;
+#else
+    return fetch_normal(v.index);
+#endif
+}
+#endif
 
 #if SHADING_PHONG
 #include "light_loop.wgsl"
@@ -98,16 +134,17 @@ fn ambient_from_varyings(v: array<vec4f, 4>) -> vec3f {
 #include "flat_varyings_copy.wgsl"
 
 @vertex
-fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
-    let p = eye_position(fetch_position(i));
+fn vs_phong(v: MeshVertex) -> PhongVarying {
+    let i = v.index;
+    let p = eye_position(vertex_position(v));
     var out: PhongVarying;
     out.clip = clip_position(p);
     out.position = p;
-    out.normal = eye_normal(fetch_normal(i));
+    out.normal = eye_normal(vertex_normal(v));
     store_flat_varyings(&out);
 #if HAS_TEXTURE
-    out.p_obj = fetch_position(i);
-    out.n_obj = fetch_normal(i);
+    out.p_obj = vertex_position(v);
+    out.n_obj = vertex_normal(v);
     out.uv = vertex_uv(i);
 #endif
 #if MESH_UV_VARYING
@@ -229,19 +266,25 @@ struct StoredVarying {
 #endif
 }
 
-// Vertex i of the mesh, shaded with entry k of the colour buffer (k = i for Gouraud, the face for flat).
-fn stored_vertex(i: u32, k: u32) -> StoredVarying {
+// Vertex ``v`` of the mesh, at index i, shaded with entry k of the colour buffer (k = i for Gouraud,
+// the face for flat), or with VERTEX_LIGHTING (Gouraud without a texture) lit here, by the same
+// shade_vertex as cs_shade_vertices: one pass, no colour buffer.
+fn stored_vertex(v: MeshVertex, i: u32, k: u32) -> StoredVarying {
     var out: StoredVarying;
-    out.clip = clip_position(eye_position(fetch_position(i)));
+    out.clip = clip_position(eye_position(vertex_position(v)));
 #if HAS_TEXTURE
     out.color = colors[3u * k];
     out.diffuse = colors[3u * k + 1u].xyz;
     out.specular = colors[3u * k + 2u].xyz;
     out.uv = vertex_uv(i);
-    out.p_obj = fetch_position(i);
-    out.n_obj = fetch_normal(i);
+    out.p_obj = vertex_position(v);
+    out.n_obj = vertex_normal(v);
+#else
+#if VERTEX_LIGHTING
+    out.color = vec4f(reflected_sum(shade_vertex(vertex_position(v), vertex_normal(v))), 1.0);
 #else
     out.color = colors[k];
+#endif
 #endif
 #if HAS_LIGHTMAP
     out.uv2 = fetch_uv2(i);
@@ -271,8 +314,8 @@ fn stored_fragment(in: StoredVarying) -> vec4f {
 
 #if SHADING_GOURAUD
 @vertex
-fn vs_gouraud(@builtin(vertex_index) i: u32) -> StoredVarying {
-    return stored_vertex(i, i);
+fn vs_gouraud(v: MeshVertex) -> StoredVarying {
+    return stored_vertex(v, v.index, v.index);
 }
 
 @fragment
@@ -285,7 +328,8 @@ fn fs_gouraud(in: StoredVarying) -> @location(0) vec4f {
 // Non-indexed draw: vertex k is corner k % 3 of face k / 3.
 @vertex
 fn vs_flat(@builtin(vertex_index) k: u32) -> StoredVarying {
-    return stored_vertex(indices[k], k / 3u);
+    let i = indices[k];
+    return stored_vertex(MeshVertex(i), i, k / 3u);
 }
 
 @fragment

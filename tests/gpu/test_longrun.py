@@ -71,6 +71,36 @@ def test_1000_frames_without_gpu_object_growth(long_run):
     assert st["mesh_buffers"] == 4 and st["targets"] == 1
 
 
+@pytest.mark.parametrize("viewer", ["local", "infinite"])
+def test_vertex_lit_gouraud_frames_without_memory_growth(ctx, viewer):
+    """A Gouraud object lit in the vertex stage (gpu/pipelines.py VERTEX_LIGHTING) with every
+    light kind, a range and a spot exponent of 0: the same frame 60 times adds no memory.  A
+    branch on uniform values alone in that vertex shader (wgsl/lighting.wgsl view_vector) made
+    lavapipe compile it again every frame, keeping each copy: 160 KiB a frame, 9 MiB here."""
+    from wgpu_illum.gpu.renderer import Renderer
+    from wgpu_illum.scene.model import (Camera, DirectionalLight, Material, Object, Output, PointLight,
+                                        Primitive, Scene, SpotLight)
+    scene = Scene(camera=Camera(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0)), viewer=viewer,
+                  lights=[PointLight(position=(2.0, 3.0, 2.0), range=6.0), DirectionalLight(direction=(0.0, -1.0, 0.0)),
+                          SpotLight(position=(2.0, 3.0, 2.0), direction=(-1.0, -1.0, -1.0), cutoff=30.0, exponent=0.0)],
+                  materials={"m": Material()}, output=Output(width=64, height=48),
+                  objects=[Object(primitive=Primitive("sphere", {"segments": 24, "rings": 12}), shading="gouraud",
+                                  material="m")])
+    r = Renderer(ctx)
+    plan = r.render_frame(scene).plan
+    assert r.pipelines.lit_in_vertex_stage(plan.objects[0], plan)
+    for _ in range(20):
+        r.render(scene)
+    import gc
+    gc.collect()
+    start = rss_bytes()
+    for _ in range(60):
+        r.render(scene)
+    gc.collect()
+    growth = rss_bytes() - start
+    assert growth <= RSS_ALLOWANCE, f"RSS grew {growth / 2**20:.2f} MiB over 60 frames"
+
+
 def test_light_parameter_changes_reuse_pipelines(ctx):
     """Every parameter of every light and of the materials changes; the set of light kinds and
     specular models stays: not one shader module or pipeline is added."""

@@ -626,11 +626,14 @@ def test_staging_buffer_goes_with_its_target(renderer):
 
 
 @pytest.mark.parametrize("shading,visibility,names", [("phong", False, ["render"]),
-                                                      ("gouraud", True, ["compute", "render", "visibility"])])
+                                                      ("flat", True, ["compute", "render", "visibility"]),
+                                                      ("gouraud", False, ["render"])])
 def test_gpu_timing_names_the_frames_passes(ctx, shading, visibility, names):
     """render_frame(gpu_timing=True): GPU milliseconds per pass that ran (no compute pass
-    without a Gouraud or flat object), from one query set that the renderer keeps: a second
-    timed frame adds no buffer; without the adapter's timestamp-query, no gpu_ms."""
+    without a flat object or a Gouraud one lit in compute: an untextured Gouraud object is lit in
+    the render pass's vertex stage, gpu/pipelines.py VERTEX_LIGHTING), from one query set that the
+    renderer keeps: a second timed frame adds no buffer; without the adapter's timestamp-query,
+    no gpu_ms."""
     from wgpu_illum.gpu.renderer import Renderer
     r = Renderer(ctx)
     scene = make_scene(48, 36, shading=shading)

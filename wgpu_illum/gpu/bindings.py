@@ -52,8 +52,8 @@ SETS: dict[str, tuple[Binding, ...]] = {
     # group 1 of every mesh pass: one object's uniforms, mesh arrays and maps (mesh_common.wgsl)
     "object": (
         _b(1, 0, "object", "uniform", "Object"),
-        _b(1, 1, "positions", "storage", "array<f32>"),
-        _b(1, 2, "normals", "storage", "array<f32>", ("NEEDS_NORMALS",)),
+        _b(1, 1, "positions", "storage", "array<f32>", ("!VERTEX_BUFFERS",)),
+        _b(1, 2, "normals", "storage", "array<f32>", ("NEEDS_NORMALS", "!VERTEX_BUFFERS")),
         _b(1, 3, "indices", "storage", "array<u32>", ("NEEDS_INDICES",)),
         _b(1, 5, "uvs", "storage", "array<f32>", ("UV_MESH",)),
         _b(1, 6, "base_texture", "texture", "texture_2d<f32>", ("HAS_TEXTURE",)),
@@ -68,9 +68,9 @@ SETS: dict[str, tuple[Binding, ...]] = {
            "the base texture's code table: colour, then alpha"),
         _b(1, 14, "emission_texture", "texture", "texture_2d<f32>", ("HAS_EMISSION_MAP",)),
     ),
-    # the Gouraud/flat intensities: read by the render pass (render_mesh.wgsl), written by the
-    # compute pass (cs_shade_mesh.wgsl)
-    "stored_colors": (_b(1, 4, "colors", "storage", "array<vec4f>", ("!SHADING_PHONG", "!VISIBILITY")),),
+    # the Gouraud/flat intensities: read by the render pass (render_mesh.wgsl; not with
+    # VERTEX_LIGHTING, which lights Gouraud vertices there), written by the compute pass (cs_shade_mesh.wgsl)
+    "stored_colors": (_b(1, 4, "colors", "storage", "array<vec4f>", ("!SHADING_PHONG", "!VISIBILITY", "!VERTEX_LIGHTING")),),
     "shaded_colors": (_b(1, 4, "colors", "storage_rw", "array<vec4f>"),),
     "background": (
         _b(0, 0, "frame", "uniform", "Frame"),

@@ -2,7 +2,9 @@
 
 Passes of one frame::
 
-    compute  cs_shade_vertices   per Gouraud object: I at each vertex -> colour buffer
+    compute  cs_shade_vertices   per Gouraud object with a texture (or in a frame that reads the
+                                 intensities back): I at each vertex -> colour buffer; other
+                                 Gouraud objects are lit in vs_gouraud (VERTEX_LIGHTING)
     compute  cs_shade_faces      per flat object: I at each face centroid -> colour buffer
     render   vs_/fs_background (with an environment background), then
              vs_/fs_phong | vs_/fs_gouraud | vs_/fs_flat, depth-tested, into rgba32float
@@ -23,7 +25,7 @@ import numpy as np
 
 from wgpu_illum.core.constants import workgroups
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.gpu.pipelines import Pipelines
+from wgpu_illum.gpu.pipelines import Pipelines, vertex_attributes
 from wgpu_illum.gpu.resources import GpuResources
 from wgpu_illum.gpu.targets import VIS_FORMAT
 from wgpu_illum.plan.frame import FramePlan
@@ -73,11 +75,13 @@ def _bind_rays(p, pipeline, feats, rays) -> None:
 
 
 def encode_compute(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, stamps=None,
-                   rays=None) -> None:
+                   rays=None, vertex_colors: bool = False) -> None:
     """1. Per-vertex (Gouraud) and per-face (flat) shading in compute, into the objects' colour
-    buffers; no pass at all without such an object.  ``rays``: the ShadowScene of a plan with
-    shadows."""
-    compute = [(o, s, m) for o, s, m in objs if o.shading in ("gouraud", "flat")]
+    buffers; no pass at all without such an object.  Gouraud objects lit in the vertex stage
+    (Pipelines.lit_in_vertex_stage) are left out unless ``vertex_colors`` (the frame reads the
+    intensities back).  ``rays``: the ShadowScene of a plan with shadows."""
+    compute = [(o, s, m) for o, s, m in objs if o.shading in ("gouraud", "flat")
+               and not pipes.lit_in_vertex_stage(o, plan, vertex_colors)]
     if not compute:
         return
     cp = encoder.begin_compute_pass(label="shade vertices/faces", timestamp_writes=_writes(stamps, "compute"))
@@ -93,9 +97,10 @@ def encode_compute(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
 
 
 def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
-                   stamps=None, rays=None) -> None:
+                   stamps=None, rays=None, vertex_colors: bool = False) -> None:
     """2. The shading render pass: the background, then every object front to back, into the
-    target's colour (resolved from its multisampled colour under MSAA) and depth."""
+    target's colour (resolved from its multisampled colour under MSAA) and depth.
+    ``vertex_colors``: as encode_compute."""
     fmt, samples = target["format"], plan.samples
     color_att = {"clear_value": tuple(float(x) for x in plan.background), "load_op": "clear", "store_op": "store"}
     if samples > 1:
@@ -117,11 +122,14 @@ def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
         rp.set_bind_group(0, res.background_group(pipeline, plan.background_env))
         rp.draw(3)
     for obj, slot, mesh in draw_order:
-        pipeline, feats = pipes.render(obj.shading, obj.specular_model, plan, fmt, samples, obj, obj.cull_back)
+        pipeline, feats = pipes.render(obj.shading, obj.specular_model, plan, fmt, samples, obj, obj.cull_back,
+                                       vertex_colors)
         rp.set_pipeline(pipeline)
         rp.set_bind_group(0, res.frame_group(pipeline, feats))
         rp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
         _bind_rays(rp, pipeline, feats, rays)
+        for k, name in enumerate(vertex_attributes(feats)):
+            rp.set_vertex_buffer(k, mesh[name])
         if obj.shading == "flat":
             rp.draw(mesh["n_indices"])
         else:
@@ -149,12 +157,13 @@ def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FrameP
 
 
 def encode_frame(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
-                 stamps: Timestamps | None = None, rays=None) -> None:
+                 stamps: Timestamps | None = None, rays=None, vertex_colors: bool = False) -> None:
     """Every pass of the frame, in order (the visibility pass where the target has its texture),
     and the timestamps' resolve.  ``rays``: the ShadowScene (gpu/shadows.py) of a plan with
-    shadows, bound to the passes compiled with RAYCAST."""
-    encode_compute(encoder, pipes, res, plan, objs, stamps, rays)
-    encode_shading(encoder, pipes, res, plan, objs, target, stamps, rays)
+    shadows, bound to the passes compiled with RAYCAST.  ``vertex_colors``: the frame reads the
+    compute pass's intensities back, so every Gouraud object is lit there."""
+    encode_compute(encoder, pipes, res, plan, objs, stamps, rays, vertex_colors)
+    encode_shading(encoder, pipes, res, plan, objs, target, stamps, rays, vertex_colors)
     if "vis" in target:
         encode_visibility(encoder, pipes, res, plan, objs, target, stamps)
     if stamps is not None:

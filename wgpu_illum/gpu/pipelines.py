@@ -36,6 +36,18 @@ UNIFORM_LIGHTS_MAX = layout.uniform_lights_max()
 # ... for an object whose triangles cover at least this many pixels each (plan.pixels_per_triangle):
 # flat varyings cost the rasteriser's per-triangle set-up, uniform loads cost per fragment
 FLAT_MIN_PIXELS_PER_TRIANGLE = 4.0
+# Phong and Gouraud render passes take the mesh's positions and normals as vertex attributes
+# (wgsl/render_mesh.wgsl: VERTEX_BUFFERS), from the same buffers the compute passes bind as storage;
+# the flat and visibility passes index the mesh per face corner and keep pulling them.  False only
+# to measure the difference (docs/raster-profile.md).
+VERTEX_BUFFERS = True
+# A Gouraud object without a texture is lit in the vertex stage of its render pass
+# (wgsl/render_mesh.wgsl: VERTEX_LIGHTING; the same shade_vertex as cs_shade_vertices): one pass
+# and no colour buffer.  A frame that asks for the vertex intensities (render_frame(vertex_colors=))
+# runs the compute pass.  False only to measure the difference.
+VERTEX_LIGHTING = True
+# the vertex attributes of VERTEX_BUFFERS: (buffer slot, mesh buffer, its location in MeshVertex)
+VERTEX_ATTRIBUTES = (("positions", 0), ("normals", 1))
 
 
 def shading_features(shading: str, specular_model: str, plan: FramePlan, specialise: bool = True) -> set:
@@ -124,6 +136,22 @@ def light_constants(plan: FramePlan, n_fixed: int) -> dict:
     return c
 
 
+def vertex_attributes(feats) -> list:
+    """The mesh buffers a render pass with ``feats`` takes as vertex buffers, in slot order
+    (positions, and normals with NEEDS_NORMALS; none without VERTEX_BUFFERS)."""
+    if "VERTEX_BUFFERS" not in feats:
+        return []
+    return [name for name, _ in VERTEX_ATTRIBUTES if name == "positions" or "NEEDS_NORMALS" in feats]
+
+
+def vertex_buffer_layouts(feats) -> list:
+    """The vertex buffer layouts of :func:`vertex_attributes`: tight float32x3 (12-byte stride)."""
+    loc = dict(VERTEX_ATTRIBUTES)
+    return [{"array_stride": 12, "step_mode": "vertex",
+             "attributes": [{"format": "float32x3", "offset": 0, "shader_location": loc[name]}]}
+            for name in vertex_attributes(feats)]
+
+
 class Pipelines:
     """A renderer's pipeline choices and the pipelines of its passes (cached in the Context).
 
@@ -192,10 +220,25 @@ class Pipelines:
         if not taken & set(FLAT_MATERIAL_LOCATIONS) and FLAT_MATERIAL_LOCATIONS.stop <= limit:
             feats.add("FLAT_MATERIAL")
 
+    def lit_in_vertex_stage(self, obj: ObjectPlan, plan: FramePlan, vertex_colors: bool = False) -> bool:
+        """Whether ``obj`` is lit in its render pass's vertex stage (VERTEX_LIGHTING): Gouraud
+        without a texture, in a frame that does not read the compute pass's intensities back, in a
+        specialised pass whose lights are fixed (LIGHT_COUNT_FIXED, or no lights) and cast no shadows.
+        Why those: a loop or branch on uniform values alone in a vertex shader (the run-time light
+        loop, a light list's, the shadow samples', the specular model chosen per material) makes
+        lavapipe inline the values and compile the shader again on every frame (see
+        wgsl/lighting.wgsl view_vector); the compute pass has no such cost."""
+        if not (VERTEX_LIGHTING and self.specialise and obj.shading == "gouraud" and obj.texture is None
+                and not vertex_colors and not plan.shadow_lights):
+            return False
+        return plan.light_indices is None and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX
+
     def render(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
-               cull: bool = False):
+               cull: bool = False, vertex_colors: bool = False):
         """The render pipeline of a pass of ``mode`` (phong, gouraud, flat or visibility) for
-        ``obj`` (its maps; None: none) into a ``fmt`` target of ``samples``, and its features."""
+        ``obj`` (its maps; None: none) into a ``fmt`` target of ``samples``, and its features.
+        vertex_colors: the frame reads the Gouraud compute pass's intensities back (no
+        VERTEX_LIGHTING)."""
         n_fixed = 0
         if mode == "visibility":
             feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
@@ -205,22 +248,31 @@ class Pipelines:
                 feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self.fix_light_count(feats, plan)
                 self.add_flat_varyings(feats, n_fixed, obj, plan)
+            elif mode == "gouraud" and obj is not None and self.lit_in_vertex_stage(obj, plan, vertex_colors):
+                # the compute pass's features (Pipelines.compute), here for the vertex stage
+                feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS",
+                                                                                          "VERTEX_LIGHTING"}
+                n_fixed = self.fix_light_count(feats, plan)
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
+            if VERTEX_BUFFERS and mode in ("phong", "gouraud"):
+                feats.add("VERTEX_BUFFERS")
             if obj is not None:
                 feats |= map_features(mode, obj)
             feats = frozenset(feats)
         module, _ = self.ctx.shader("render_mesh.wgsl", feats)
+        constants = {"constants": light_constants(plan, n_fixed)} if n_fixed else {}
 
         def create():
             return self.ctx.device.create_render_pipeline(
                 layout="auto",
-                vertex={"module": module, "entry_point": f"vs_{mode}", "buffers": []},
+                vertex={"module": module, "entry_point": f"vs_{mode}", "buffers": vertex_buffer_layouts(feats),
+                        **(constants if "VERTEX_LIGHTING" in feats else {})},
                 primitive={"topology": "triangle-list", "cull_mode": "back" if cull else "none", "front_face": "ccw"},
                 depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"},
                 multisample={"count": samples},
                 fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}],
-                          **({"constants": light_constants(plan, n_fixed)} if n_fixed else {})},
+                          **(constants if "VERTEX_LIGHTING" not in feats else {})},
             )
         return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed, fixed_kinds(plan, n_fixed)),
                                  create), feats

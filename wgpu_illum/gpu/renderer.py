@@ -192,7 +192,7 @@ class Renderer:
         stamps = self._stamps() if timing else None
         objs = self.resources.objects(plan)
         rays = self.shadow_scene if self.shadow_scene.for_plan(plan) is not None else None
-        passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays)
+        passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays, want_colors)
         # the colour readback's copy goes into the frame's own submission, into the target's
         # persistent staging buffer: one submission and one wait per frame, not two (measured on
         # lavapipe, bench scene: 1-light Phong at rgba32float 56 -> 52 ms, Gouraud at 8 bits 25 -> 23)

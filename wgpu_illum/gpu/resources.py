@@ -69,8 +69,9 @@ class GpuResources:
             S = self.ctx.wgpu.BufferUsage
             m = obj.mesh
             self.mesh_buffers[key] = {
-                "positions": self.ctx.buffer(np.ascontiguousarray(m.positions, np.float32), S.STORAGE),
-                "normals": self.ctx.buffer(np.ascontiguousarray(m.normals, np.float32), S.STORAGE),
+                # storage for the compute passes, vertex buffers for the render passes (VERTEX_BUFFERS)
+                "positions": self.ctx.buffer(np.ascontiguousarray(m.positions, np.float32), S.STORAGE | S.VERTEX),
+                "normals": self.ctx.buffer(np.ascontiguousarray(m.normals, np.float32), S.STORAGE | S.VERTEX),
                 "indices": self.ctx.buffer(np.ascontiguousarray(m.faces, np.uint32), S.STORAGE | S.INDEX),
                 "n_indices": int(m.faces.size),
                 "uvs": None if m.uvs is None else self.ctx.buffer(np.ascontiguousarray(m.uvs, np.float32), S.STORAGE),

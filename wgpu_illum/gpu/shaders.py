@@ -52,6 +52,8 @@ FEATURES = frozenset({
     "FLAT_LIGHTS", "FLAT_MATERIAL", *(f"FLAT_LIGHT_{i}" for i in range(varyings.FLAT_LIGHTS_MAX)),
     # mesh arrays, and the compute pass storing the terms apart for a texture
     "NEEDS_NORMALS", "NEEDS_INDICES", "SPLIT_TERMS",
+    # render passes: positions and normals as vertex attributes; Gouraud lit in the vertex stage
+    "VERTEX_BUFFERS", "VERTEX_LIGHTING",
     # maps: base-colour texture (its uvs, filter, k_a modulation), bump, light and environment maps
     "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR", "TEX_LUT",
     "MIP_R", "MIP_RG", "MIP_F16",
