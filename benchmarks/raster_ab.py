@@ -51,17 +51,21 @@ def switches(values: dict):
             setattr(gp, k, v)
 
 
-def ours(r: Renderer, scene, variant: dict):
+def ours(r: Renderer, scene, variant: dict, fmt: str = "rgba8unorm"):
+    """Our frame of ``scene`` with the ``variant`` switches, delivered as uint8 (rgba8unorm) or,
+    with ``fmt="rgba32float"``, float32 (the bench's 1-light-Phong-vs-floor group)."""
+    dtype = "uint8" if fmt == "rgba8unorm" else "float32"
+
     def frame():
         with switches(variant):
-            return r.render_frame(scene, color_format="rgba8unorm", dtype="uint8").color
+            return r.render_frame(scene, color_format=fmt, dtype=dtype).color
     return frame
 
 
 OFF = {"VERTEX_BUFFERS": False, "VERTEX_LIGHTING": False}
 
 
-def base_frame(base: str, scene):
+def base_frame(base: str, scene, fmt: str = "rgba8unorm"):
     """A frame function of commit ``base``'s shaders: a Renderer on a Context of its own, whose
     modules are assembled from ``git show base:wgsl/...`` (all compiled by the first frame, in here)."""
     from wgpu_illum.gpu.context import Context
@@ -76,10 +80,10 @@ def base_frame(base: str, scene):
     shaders.read_source = lambda n: src[n] if n in src else stock(n)
     try:
         with switches(OFF):
-            r.render_frame(scene, color_format="rgba8unorm", dtype="uint8")
+            ours(r, scene, OFF, fmt)()
     finally:
         shaders.read_source = stock
-    return ours(r, scene, OFF)
+    return ours(r, scene, OFF, fmt)
 
 
 def contestants(group: str, density: str, r: Renderer, base: str | None = None) -> dict:
@@ -109,13 +113,14 @@ def contestants(group: str, density: str, r: Renderer, base: str | None = None) 
             print(f"pygfx unavailable: {e}")
     elif group == "floor":
         from wgpu_illum.bench.floor import FillFloor
+        # as the bench's group: rgba32float delivered as float32, the floor on the bench scene's geometry
         scene = bench_scene("phong", density, lights=1)
         if base:
-            out[f"ours phong 1 light, {base}"] = base_frame(base, scene)
+            out[f"ours phong 1 light, {base}"] = base_frame(base, scene, "rgba32float")
         for name in ("storage pulls + compute", "vertex buffers + compute"):
-            out[f"ours phong 1 light, {name.split(' +')[0]}"] = ours(r, scene, VARIANTS[name])
-        floor = FillFloor(r.ctx, scene, "rgba8unorm")
-        out["fill floor"] = lambda: floor.frame(dtype="uint8")[0]
+            out[f"ours phong 1 light, {name.split(' +')[0]}"] = ours(r, scene, VARIANTS[name], "rgba32float")
+        floor = FillFloor(r.ctx, scene, "rgba32float")
+        out["fill floor"] = lambda: floor.frame()[0]
     return out
 
 

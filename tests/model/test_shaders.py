@@ -120,7 +120,11 @@ def test_gouraud_pass_only_when_needed(ctx):
     r.render(_scene([DirectionalLight()], shading="phong", model="phong"))
     new = {k[0] for k in set(ctx._pipelines) - n0}
     assert "cs_shade_vertices" not in new and "cs_shade_faces" not in new
+    # an untextured Gouraud object is lit in its render pass's vertex stage (VERTEX_LIGHTING) ...
     r.render(_scene([SpotLight()], shading="gouraud"))
+    assert any(k[0] == "render_gouraud" and {"HAS_SPOT", "VERTEX_LIGHTING"} <= k[1] for k in ctx._pipelines)
+    # ... and in the compute pass when the frame reads the vertex intensities back
+    r.render_frame(_scene([SpotLight()], shading="gouraud"), vertex_colors=True)
     assert any(k[0] == "cs_shade_vertices" and "HAS_SPOT" in k[1] for k in ctx._pipelines)
 
 
