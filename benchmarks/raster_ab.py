@@ -8,8 +8,9 @@ threads included), and the ratios.
 
     python benchmarks/raster_ab.py [--density 80k 1.3M] [--rounds 11] [--groups gouraud phong floor] [--base main]
 
-``--base``: also that commit's frame (its wgsl/ read with ``git show``, on a device of its own,
-both switches off), so that a change to the shared WGSL (wgsl/lighting.wgsl) is timed too.
+``--base``: also that commit's frame (its wgsl/ read with ``git show``, both switches off, on the
+same device with pipeline caches of its own), so that a change to the shared WGSL
+(wgsl/lighting.wgsl) is timed too.
 """
 
 from __future__ import annotations
@@ -65,10 +66,11 @@ def ours(r: Renderer, scene, variant: dict, fmt: str = "rgba8unorm"):
 OFF = {"VERTEX_BUFFERS": False, "VERTEX_LIGHTING": False}
 
 
-def base_frame(base: str, scene, fmt: str = "rgba8unorm"):
-    """A frame function of commit ``base``'s shaders: a Renderer on a Context of its own, whose
-    modules are assembled from ``git show base:wgsl/...`` (all compiled by the first frame, in here)."""
-    from wgpu_illum.gpu.context import Context
+def base_frame(base: str, scene, ctx, fmt: str = "rgba8unorm"):
+    """A frame function of commit ``base``'s shaders, both switches off: a Renderer on the same
+    Context, whose modules are assembled from ``git show base:wgsl/...`` into caches of their own,
+    swapped in for its frames (as benchmarks/raycast_ab.py does).  The same device: a variant on a
+    second Context timed 1.3-1.5x slower or faster depending on which device was made first."""
     root = Path(__file__).resolve().parents[1]
 
     def git(*args):
@@ -76,14 +78,23 @@ def base_frame(base: str, scene, fmt: str = "rgba8unorm"):
     src = {n: git("show", f"{base}:wgsl/{n}") for n in git("ls-tree", "--name-only", f"{base}:wgsl").split()
            if n.endswith(".wgsl")}
     stock = shaders.read_source
-    r = Renderer(Context())
+    r = Renderer(ctx)
+    caches = ({}, {})
+    frame = ours(r, scene, OFF, fmt)
+
+    def swapped():
+        saved = ctx._modules, ctx._pipelines
+        ctx._modules, ctx._pipelines = caches
+        try:
+            return frame()
+        finally:
+            ctx._modules, ctx._pipelines = saved
     shaders.read_source = lambda n: src[n] if n in src else stock(n)
     try:
-        with switches(OFF):
-            ours(r, scene, OFF, fmt)()
+        swapped()
     finally:
         shaders.read_source = stock
-    return ours(r, scene, OFF, fmt)
+    return swapped
 
 
 def contestants(group: str, density: str, r: Renderer, base: str | None = None) -> dict:
@@ -92,7 +103,7 @@ def contestants(group: str, density: str, r: Renderer, base: str | None = None) 
     if group == "gouraud":
         scene = bench_scene("gouraud", density)
         if base:
-            out[f"ours gouraud, {base}"] = base_frame(base, scene)
+            out[f"ours gouraud, {base}"] = base_frame(base, scene, r.ctx)
         for name, v in VARIANTS.items():
             out[f"ours gouraud, {name}"] = ours(r, scene, v)
         try:
@@ -103,7 +114,7 @@ def contestants(group: str, density: str, r: Renderer, base: str | None = None) 
     elif group == "phong":
         scene = bench_scene("phong", density)
         if base:
-            out[f"ours phong, {base}"] = base_frame(base, scene)
+            out[f"ours phong, {base}"] = base_frame(base, scene, r.ctx)
         for name in ("storage pulls + compute", "vertex buffers + compute"):
             out[f"ours phong, {name.split(' +')[0]}"] = ours(r, scene, VARIANTS[name])
         try:
@@ -116,7 +127,7 @@ def contestants(group: str, density: str, r: Renderer, base: str | None = None) 
         # as the bench's group: rgba32float delivered as float32, the floor on the bench scene's geometry
         scene = bench_scene("phong", density, lights=1)
         if base:
-            out[f"ours phong 1 light, {base}"] = base_frame(base, scene, "rgba32float")
+            out[f"ours phong 1 light, {base}"] = base_frame(base, scene, r.ctx, "rgba32float")
         for name in ("storage pulls + compute", "vertex buffers + compute"):
             out[f"ours phong 1 light, {name.split(' +')[0]}"] = ours(r, scene, VARIANTS[name], "rgba32float")
         floor = FillFloor(r.ctx, scene, "rgba32float")
