@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import re
 import threading
+import weakref
 
 import numpy as np
 
@@ -18,6 +19,70 @@ from wgpu_illum.gpu.shaders import ShaderSource, assemble
 
 INSTALL_HINT = ("no GPU adapter found: install a Vulkan driver, e.g. on Debian/Ubuntu "
                 "`apt-get install mesa-vulkan-drivers libvulkan1` (Mesa lavapipe, software Vulkan on the CPU)")
+
+
+# bytes per texel (per sample) of the texture formats this package makes; others by their name below
+_TEXEL_BYTES = {"depth32float": 4, "depth24plus": 4, "depth24plus-stencil8": 4, "depth16unorm": 2,
+                "depth32float-stencil8": 5, "stencil8": 1, "rgb10a2unorm": 4, "rg11b10ufloat": 4,
+                "rgb9e5ufloat": 4, "bgra8unorm": 4, "bgra8unorm-srgb": 4}
+
+
+def texel_bytes(fmt: str) -> int:
+    """Bytes of one texel of an uncompressed colour or depth format ('rgba32float' -> 16)."""
+    if fmt in _TEXEL_BYTES:
+        return _TEXEL_BYTES[fmt]
+    m = re.fullmatch(r"(rgba|rg|r)(8|16|32)(unorm|snorm|uint|sint|float)(-srgb)?", fmt)
+    if not m:
+        raise ValueError(f"texel_bytes: unknown texture format {fmt!r}")
+    return len(m.group(1)) * int(m.group(2)) // 8
+
+
+def texture_bytes(tex) -> int:
+    """What a texture holds: every mip level's texels times its layers and samples (no driver
+    padding or tiling counted)."""
+    w, h, layers = tex.size
+    per = texel_bytes(tex.format) * tex.sample_count
+    total = 0
+    for k in range(tex.mip_level_count):
+        total += max(w >> k, 1) * max(h >> k, 1) * layers * per
+    return total
+
+
+class GpuMemory:
+    """The bytes of the buffers and textures made through one :class:`Context`: ``live`` (made and
+    not yet collected), ``peak`` (the most live since :meth:`reset_peak`) and ``made`` (every byte
+    ever made).  An object counts until Python collects it (a ``destroy()``-ed object still referenced
+    still counts).  Sizes as asked of the device (buffers rounded as Context.buffer rounds them,
+    textures by :func:`texture_bytes`); the driver's own overhead is not in it.  On lavapipe this
+    memory is host memory, inside the process's RSS."""
+
+    def __init__(self):
+        self.live = 0
+        self.peak = 0
+        self.made = 0
+        self.objects = 0
+
+    def add(self, obj, nbytes: int):
+        """Count ``obj`` (a buffer or texture) of ``nbytes`` until it is collected; returns ``obj``."""
+        nbytes = int(nbytes)
+        self.live += nbytes
+        self.made += nbytes
+        self.objects += 1
+        self.peak = max(self.peak, self.live)
+        weakref.finalize(obj, self._release, nbytes)
+        return obj
+
+    def _release(self, nbytes: int):
+        self.live -= nbytes
+        self.objects -= 1
+
+    def reset_peak(self) -> int:
+        """Start a new peak at the live bytes now; returns them."""
+        self.peak = self.live
+        return self.live
+
+    def snapshot(self) -> dict:
+        return {"live_bytes": self.live, "peak_bytes": self.peak, "made_bytes": self.made, "live_objects": self.objects}
 
 
 def _import_wgpu():
@@ -71,6 +136,7 @@ class Context:
         self._modules: dict = {}
         self._pipelines: dict = {}
         self.counters = {"shader_modules": 0, "pipelines": 0, "buffers": 0, "textures": 0}
+        self.memory = GpuMemory()        # bytes of the buffers and textures made through this context
         self.lost: str | None = None     # set once the device is known to be lost
 
     @classmethod
@@ -143,7 +209,12 @@ class Context:
         else:
             buf = self.device.create_buffer(size=_roundup(max(size or 16, 16), 16), usage=usage, label=label)
         self.counters["buffers"] += 1
-        return buf
+        return self.memory.add(buf, buf.size)
+
+    def track_texture(self, tex):
+        """Count a texture made on this context's device (``counters`` and ``memory``); returns it."""
+        self.counters["textures"] += 1
+        return self.memory.add(tex, texture_bytes(tex))
 
     def run_compute(self, pipeline, bind_groups, workgroups, what: str = "a compute pass"):
         """Encode and submit one compute pass: ``bind_groups`` at groups 0, 1, ..., one dispatch of

@@ -55,7 +55,9 @@ class RenderTargets:
         if want_vis:
             t["vis"] = device.create_texture(size=(w, h, 1), format=VIS_FORMAT,
                                              usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
-        self.ctx.counters["textures"] += len([k for k in t if k != "format"])
+        for k, tex in t.items():
+            if k != "format":
+                self.ctx.track_texture(tex)       # counters and memory (bytes)
         # drop targets of other sizes (a renderer re-used at many sizes keeps only the current ones)
         for k in [k for k in self.cache if k[:3] != key[:3] or k[4] != key[4]]:
             for name, tex in self.cache.pop(k).items():

@@ -26,6 +26,7 @@ from wgpu_illum.core.constants import (TEXEL_CHANNELS, TEXEL_CODES16, TEXEL_CODE
                                        workgroups)
 from wgpu_illum.core.enums import FILTERS, WRAP_MODES
 from wgpu_illum.gpu import bindings
+from wgpu_illum.gpu.context import texture_bytes
 from wgpu_illum.images.read import Texels
 
 
@@ -76,7 +77,7 @@ class GpuTexture:
         self.fmt = word | (TEXEL_LUT if lut is not None else 0)
         self.texture = ctx.device.create_texture(size=(w, h, 1), format=fmt, mip_level_count=1,
                                                  usage=T.TEXTURE_BINDING | T.COPY_DST | T.COPY_SRC, label=label)
-        ctx.counters["textures"] += 1
+        ctx.track_texture(self.texture)
         self.lut_buffer = None if lut is None else ctx.buffer(np.ascontiguousarray(lut, np.float32).ravel(),
                                                               ctx.wgpu.BufferUsage.STORAGE)
         self._upload()
@@ -97,11 +98,12 @@ class GpuTexture:
                                                   mip_level_count=self.levels - 1,
                                                   usage=T.TEXTURE_BINDING | T.STORAGE_BINDING | T.COPY_SRC,
                                                   label=f"{label} (mip levels)")
-            ctx.counters["textures"] += 1
+            ctx.track_texture(self.mips)
             self._build_mips()
         elif mipmaps:                        # a 1x1 image: a stand-in the shaders bind but never read
             self.mips = ctx.device.create_texture(size=(1, 1, 1), format="r32float", usage=T.TEXTURE_BINDING,
                                                   label=f"{label} (no mip levels)")
+            ctx.memory.add(self.mips, texture_bytes(self.mips))
         self.mips_view = None if self.mips is None else self.mips.create_view()
 
     def _upload(self):
@@ -205,6 +207,7 @@ def sample_gpu(tex: GpuTexture, uv: np.ndarray, lod: np.ndarray | None = None, f
     stand_in = None
     if tex.mips_view is None:
         stand_in = ctx.device.create_texture(size=(1, 1, 1), format="r32float", usage=ctx.wgpu.TextureUsage.TEXTURE_BINDING)
+        ctx.memory.add(stand_in, texture_bytes(stand_in))
     bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=bindings.entries(
         "cs_sample_texture.wgsl", 0, feats, {
             "tex": tex.view, "tex_mips": tex.mips_view if stand_in is None else stand_in.create_view(),
@@ -232,7 +235,7 @@ class GpuCube:
         self.texture = ctx.device.create_texture(size=(n, n, 6), format="rgba32float",
                                                  usage=T.TEXTURE_BINDING | T.STORAGE_BINDING | T.COPY_DST | T.COPY_SRC,
                                                  label="cube map")
-        ctx.counters["textures"] += 1
+        ctx.track_texture(self.texture)
         if faces is not None:
             data = np.ascontiguousarray(faces, np.float32)
             ctx.queue.write_texture({"texture": self.texture, "mip_level": 0, "origin": (0, 0, 0)}, data.tobytes(),
@@ -246,6 +249,7 @@ class GpuCube:
         h, w = img.shape[:2]
         src = ctx.device.create_texture(size=(w, h, 1), format="rgba32float",
                                         usage=ctx.wgpu.TextureUsage.TEXTURE_BINDING | ctx.wgpu.TextureUsage.COPY_DST)
+        ctx.memory.add(src, texture_bytes(src))
         ctx.queue.write_texture({"texture": src, "mip_level": 0, "origin": (0, 0, 0)}, img.tobytes(),
                                 {"offset": 0, "bytes_per_row": 16 * w, "rows_per_image": h}, (w, h, 1))
         module, _ = ctx.shader("cs_equirect_to_cube.wgsl", ())
