@@ -14,15 +14,13 @@ from wgpu_illum.bench.floor import FillFloor
 from wgpu_illum.bench.timing import Bench, head_to_head, summarize
 
 
-def _ratio_line(what, ours_name, ours, peer_name, peer, target):
-    """A ratio's line (ours against a peer, medians, and whether the target is met) and the ratio."""
+def _ratio_line(what, ours_name, ours, peer_name, peer):
+    """A ratio's line (ours against a peer, medians) and the ratio (peer / ours: > 1 is ours faster)."""
     if ours is None or peer is None:
         return f"{what}: not measured ({ours_name if ours is None else peer_name} missing)", None
     ratio = peer / ours
-    met = ratio >= target
     return (f"{what}: {ours_name} {ours:.1f} ms vs {peer_name} {peer:.1f} ms (medians) -> "
-            f"{ratio:.2f}x {'faster' if ratio >= 1 else 'slower (' + f'{1 / ratio:.2f}x' + ')'}; "
-            f"target >= {target}x: {'met' if met else 'MISSED'}", ratio)
+            f"{ratio:.2f}x {'faster' if ratio >= 1 else 'slower (' + f'{1 / ratio:.2f}x' + ')'}", ratio)
 
 
 # The head-to-head runs in groups, one per comparison the issue names: each ratio's contestants
@@ -38,7 +36,13 @@ PEER_GROUPS = {
     "1-light Phong vs the floor": ("ours phong 1 light", "fill floor"),
     # the same specialised frame again, timed beside the all-features one (one group per ratio)
     "specialisation": ("ours phong 1 light specialised", "ours phong 1 light all-features"),
+    # the issue's targets at the big mesh (--big-density, 1.3M triangles by default), same size and lights
+    "Phong vs pygfx, big mesh": ("ours phong 8-bit, big mesh", "pygfx, big mesh"),
+    "Gouraud vs Mesa GL culled, big mesh": ("ours gouraud 8-bit, big mesh", "Mesa GL (cull), big mesh"),
 }
+# the groups whose ratios are the issue's targets: the ones --repeat times again
+HEADLINE_GROUPS = ("Phong vs pygfx", "Gouraud vs Mesa GL", "1-light Phong vs the floor", "Phong vs pygfx, big mesh",
+                   "Gouraud vs Mesa GL culled, big mesh")
 
 
 # our 8-bit contestants timed with the frame delivered as float32 (k/255), informative
@@ -55,8 +59,9 @@ class Lineup:
     peers: dict = dataclasses.field(default_factory=dict)
 
 
-def _add_ours(lineup: Lineup, bench: Bench, base: Config) -> None:
-    """Our contestants: the bench frame per mode, 8-bit and float32 deliveries, 1 light specialised or not."""
+def _add_ours(lineup: Lineup, bench: Bench, base: Config, big: dict | None = None) -> None:
+    """Our contestants: the bench frame per mode, 8-bit and float32 deliveries, 1 light specialised or
+    not; ``big``: {"phong" or "gouraud": density}, our 8-bit frame of that mode on that mesh."""
     ours = {
         "ours phong": base.replace(shading="phong"),
         "ours gouraud": base.replace(shading="gouraud"),
@@ -73,6 +78,12 @@ def _add_ours(lineup: Lineup, bench: Bench, base: Config) -> None:
         "ours phong 1 light specialised": base.replace(shading="phong", lights=1),
         "ours phong 1 light all-features": base.replace(shading="phong", lights=1, specialise=False),
     }
+    big = big or {}
+    if "phong" in big:
+        ours["ours phong 8-bit, big mesh"] = base.replace(shading="phong", format="rgba8unorm", density=big["phong"])
+    if "gouraud" in big:
+        ours["ours gouraud 8-bit, big mesh"] = base.replace(shading="gouraud", format="rgba8unorm",
+                                                            density=big["gouraud"])
     for name, cfg in ours.items():
         # 8-bit frames come back as uint8, as the peers' do, except the one timed as float32 on purpose
         dtype = "uint8" if cfg.format == "rgba8unorm" and name not in FLOAT32_DELIVERY else "float32"
@@ -91,23 +102,29 @@ def _unavailable(out: dict, key: str, e: Exception, log) -> None:
         log(f"peer {key}: failed - {type(e).__name__}: {e}")
 
 
-def _add_pygfx(lineup: Lineup, scene, out: dict, log) -> None:
-    """pygfx at our pixel count (interleaved), and at its defaults (timed apart, informative)."""
+def _add_pygfx(lineup: Lineup, scene, out: dict, log, big_scene=None) -> None:
+    """pygfx at our pixel count (interleaved), and at its defaults (timed apart, informative);
+    with ``big_scene``, at our pixel count on the big mesh too."""
     from wgpu_illum.bench import peers
-    for key, kw in (("pygfx", {"pixel_scale": 1, "ppaa": "none"}), ("pygfx (defaults)", {"pixel_scale": 2, "ppaa": "default"})):
+    runs = [("pygfx", {"pixel_scale": 1, "ppaa": "none"}, scene),
+            ("pygfx (defaults)", {"pixel_scale": 2, "ppaa": "default"}, scene)]
+    if big_scene is not None:
+        runs.append(("pygfx, big mesh", {"pixel_scale": 1, "ppaa": "none"}, big_scene))
+    for key, kw, sc in runs:
         try:
-            p = peers.PygfxPeer(scene, **kw)
+            p = peers.PygfxPeer(sc, **kw)
         except Exception as e:   # noqa: BLE001 - a broken peer must not stop the bench
             _unavailable(out, key, e, log)
             break
         lineup.peers[key] = p
-        (lineup.contestants if key == "pygfx" else lineup.side)[key] = p.frame
+        (lineup.side if key == "pygfx (defaults)" else lineup.contestants)[key] = p.frame
         lineup.meta[key] = {"settings": p.settings, "adapter": p.adapter,
                             "what": "MeshPhongMaterial, PointLight + SpotLight, offscreen, draw + readback (uint8)"}
 
 
-def _add_mesa_gl(lineup: Lineup, scene, out: dict, log) -> None:
-    """Mesa's fixed-function GL, drawing every face, and with GL_CULL_FACE where we cull."""
+def _add_mesa_gl(lineup: Lineup, scene, out: dict, log, big_scene=None) -> None:
+    """Mesa's fixed-function GL, drawing every face, and with GL_CULL_FACE where we cull (and so
+    on the big mesh, with ``big_scene``)."""
     from wgpu_illum.bench import peers
     try:
         p = peers.MesaGLPeer(scene)
@@ -121,24 +138,30 @@ def _add_mesa_gl(lineup: Lineup, scene, out: dict, log) -> None:
         lineup.contestants["Mesa GL (cull)"] = pc.frame
         lineup.meta["Mesa GL (cull)"] = dict(lineup.meta["Mesa GL"], what=lineup.meta["Mesa GL"]["what"]
                                              + ", GL_CULL_FACE on the objects we cull (the same triangles drawn)")
+        if big_scene is not None:
+            pb = peers.MesaGLPeer(big_scene, cull_faces=True)
+            lineup.peers["Mesa GL (cull), big mesh"] = pb
+            lineup.contestants["Mesa GL (cull), big mesh"] = pb.frame
+            lineup.meta["Mesa GL (cull), big mesh"] = dict(lineup.meta["Mesa GL (cull)"])
     except Exception as e:   # noqa: BLE001 - a broken peer must not stop the bench
         _unavailable(out, "Mesa GL", e, log)
 
 
-def _time_groups(lineup: Lineup, opts, log) -> dict:
-    """Wall ms per contestant: each group of :data:`PEER_GROUPS` in its own interleaved rounds, then
-    the informative ones apart, briefly."""
+def _time_groups(lineup: Lineup, opts, log, groups=None, side: bool = True, seed: int | None = None) -> dict:
+    """Wall ms per contestant: each group of :data:`PEER_GROUPS` (or of ``groups``, names of it) in its
+    own interleaved rounds, then (``side``) the informative ones apart, briefly."""
     times = {}
-    for group, names in PEER_GROUPS.items():
+    for group in groups or PEER_GROUPS:
+        names = PEER_GROUPS[group]
         members = {n: lineup.contestants[n] for n in names if n in lineup.contestants}
         if not members:
             continue
         log(f"head to head, {group}: {', '.join(members)}; {opts.rounds} interleaved rounds after {opts.warmup} warm-up")
         times.update(head_to_head(members, opts.rounds, opts.warmup, progress=log if opts.verbose else None,
-                                  seed=opts.seed))
+                                  seed=opts.seed if seed is None else seed))
         for n in members:
             lineup.meta.setdefault(n, {})["group"] = group
-    for name, fn in lineup.side.items():
+    for name, fn in (lineup.side.items() if side else ()):
         n = min(3, opts.rounds)
         log(f"{name}: {n} frames after 1 warm-up (informative, not interleaved)")
         times[name] = head_to_head({name: fn}, n, min(1, opts.warmup), settle=0)[name]
@@ -180,18 +203,29 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
     o = bench.opts
     out = {"contestants": {}, "unavailable": {}, "errors": {}, "images": {}}
     lineup = Lineup()
-    _add_ours(lineup, bench, base)
+    big_density = getattr(o, "big_density", None)
+    big = {m: big_density for m, peer in (("phong", "pygfx"), ("gouraud", "gl")) if big_density and peer in which}
+    out["big_density"] = big_density if big else None
+    _add_ours(lineup, bench, base, big)
     floor = None
     if "floor" in which:
         floor = FillFloor(bench.ctx, base.scene(), base.format)
         lineup.contestants["fill floor"] = lambda: floor.frame()
         lineup.meta["fill floor"] = {"what": f"constant colour, same geometry, depth-tested, {base.format}, + readback"}
     if "pygfx" in which:
-        _add_pygfx(lineup, bench.scene(base.replace(shading="phong")), out, log)
+        _add_pygfx(lineup, bench.scene(base.replace(shading="phong")), out, log,
+                   bench.scene(base.replace(shading="phong", density=big["phong"])) if "phong" in big else None)
     if "gl" in which:
-        _add_mesa_gl(lineup, bench.scene(base.replace(shading="gouraud")), out, log)
+        _add_mesa_gl(lineup, bench.scene(base.replace(shading="gouraud")), out, log,
+                     bench.scene(base.replace(shading="gouraud", density=big["gouraud"])) if "gouraud" in big else None)
     for name, ms in _time_groups(lineup, o, log).items():
         out["contestants"][name] = dict(lineup.meta.get(name, {}), wall_ms=summarize(ms))
+    # --repeat N: the headline groups N more times, each time a new shuffle, for the ratios' spread
+    out["repeats"] = []
+    for k in range(getattr(o, "repeat", 0)):
+        log(f"repeat {k + 1}/{o.repeat} of the head-to-head groups of the targets")
+        times = _time_groups(lineup, o, log, groups=HEADLINE_GROUPS, side=False, seed=o.seed + 1 + k)
+        out["repeats"].append(peer_ratios({"contestants": {n: {"wall_ms": summarize(ms)} for n, ms in times.items()}})[1])
     if floor is not None and "timestamp-query" in bench.ctx.features:
         g = [floor.frame(gpu_timing=True)[1] for _ in range(o.gpu_frames)]
         out["contestants"]["fill floor"]["gpu_ms"] = float(np.median(g))
@@ -203,68 +237,67 @@ def run_peers(bench: Bench, base: Config, which: set, gt: GroundTruth, log, erro
 
 
 def peer_ratios(peer_out: dict) -> tuple[list, dict]:
-    """The ratios of the head-to-head against the issue's targets: printed lines and name -> ratio."""
+    """The ratios of the head-to-head: printed lines and name -> ratio.  The headline lines come
+    first and compare equal work (the same triangles, the same pixels, the same delivered format:
+    uint8 from rgba8unorm against the peers' uint8, or rgba32float against the floor's
+    rgba32float); the rest follow, each marked informative.  The targets' verdicts are
+    bench/targets.py's."""
     c = peer_out["contestants"]
+    big = peer_out.get("big_density") or "big mesh"
 
     def med(name):
         return c[name]["wall_ms"]["median"] if name in c and c[name]["wall_ms"]["n"] else None
 
-    lines, ratios = [], {}
-    s, r = _ratio_line("Phong vs pygfx (same pixel count, both 8-bit readback into uint8)", "ours phong 8-bit",
-                       med("ours phong 8-bit"), "pygfx", med("pygfx"), 3.0)
-    lines.append(s)
-    ratios["phong_vs_pygfx"] = r
-    s, r = _ratio_line("Phong vs pygfx, ours reading back rgba32float", "ours phong", med("ours phong"), "pygfx",
-                       med("pygfx"), 3.0)
-    lines.append(s)
-    ratios["phong_vs_pygfx_f32"] = r
-    if med("ours phong 8-bit, uniform loads") is not None:
-        s, r = _ratio_line("Phong vs pygfx, ours without flat varyings (uniform loads per fragment)",
-                           "ours phong 8-bit, uniform loads", med("ours phong 8-bit, uniform loads"), "pygfx",
-                           med("pygfx"), 3.0)
-        lines.append(s + "  [informative]")
-        ratios["phong_vs_pygfx_uniform_loads"] = r
-    if med("pygfx (defaults)") is not None:
-        s, r = _ratio_line("Phong vs pygfx defaults (2x2 SSAA + DDAA)", "ours phong", med("ours phong"),
-                           "pygfx (defaults)", med("pygfx (defaults)"), 3.0)
-        lines.append(s + "  [informative: pygfx shades 4x the pixels]")
-        ratios["phong_vs_pygfx_defaults"] = r
-    s, r = _ratio_line("Gouraud vs Mesa GL fixed-function", "ours gouraud", med("ours gouraud"), "Mesa GL",
-                       med("Mesa GL"), 1.5)
-    lines.append(s + "  [ours reads back rgba32float, 4x GL's bytes]")
-    ratios["gouraud_vs_mesa_gl_f32"] = r
-    s, r = _ratio_line("Gouraud vs Mesa GL, both 8-bit readback into uint8", "ours gouraud 8-bit",
-                       med("ours gouraud 8-bit"), "Mesa GL", med("Mesa GL"), 1.5)
-    lines.append(s)
-    ratios["gouraud_vs_mesa_gl"] = r
-    if med("ours gouraud 8-bit as float32") is not None:
-        s, r = _ratio_line("Gouraud vs Mesa GL, ours 8-bit delivered as float32", "ours gouraud 8-bit as float32",
-                           med("ours gouraud 8-bit as float32"), "Mesa GL", med("Mesa GL"), 1.5)
-        lines.append(s + "  [informative: GL's frame stays uint8]")
-        ratios["gouraud_vs_mesa_gl_8bit_float32"] = r
-    if med("Mesa GL (cull)") is not None:
-        s, r = _ratio_line("Gouraud vs Mesa GL with GL_CULL_FACE (the same triangles), 8-bit", "ours gouraud 8-bit",
-                           med("ours gouraud 8-bit"), "Mesa GL (cull)", med("Mesa GL (cull)"), 1.5)
-        lines.append(s + "  [informative: GL culls nothing unless asked]")
-        ratios["gouraud_vs_mesa_gl_cull"] = r
+    head, info, ratios = [], [], {}
+
+    def ratio(key, what, ours_name, peer_name, lines, note=""):
+        s, r = _ratio_line(what, ours_name, med(ours_name), peer_name, med(peer_name))
+        lines.append(s + (f"  [informative: {note}]" if lines is info else ""))
+        ratios[key] = r
+
+    ratio("gouraud_vs_mesa_gl_cull", "Gouraud vs Mesa GL with GL_CULL_FACE (the same triangles), both rgba8 into "
+          "uint8", "ours gouraud 8-bit", "Mesa GL (cull)", head)
+    ratio("gouraud_vs_mesa_gl_cull_big", f"Gouraud vs Mesa GL with GL_CULL_FACE, {big} triangles, both rgba8 into "
+          "uint8", "ours gouraud 8-bit, big mesh", "Mesa GL (cull), big mesh", head)
+    ratio("phong_vs_pygfx", "Phong vs pygfx (the same pixels, no AA), both rgba8 into uint8", "ours phong 8-bit",
+          "pygfx", head)
+    ratio("phong_vs_pygfx_big", f"Phong vs pygfx, {big} triangles, both rgba8 into uint8",
+          "ours phong 8-bit, big mesh", "pygfx, big mesh", head)
     ours1, fl = med("ours phong 1 light"), med("fill floor")
     if ours1 is not None and fl is not None:
         q = ours1 / fl
-        lines.append(f"1-light Phong vs fill-rate floor (constant colour + readback): {ours1:.1f} ms vs {fl:.1f} ms "
-                     f"-> {q:.2f}x the floor; target <= 2x: {'met' if q <= 2 else 'MISSED'}")
+        head.append(f"1-light Phong vs the fill-rate floor (constant colour, the same geometry, format and readback): "
+                    f"{ours1:.1f} ms vs {fl:.1f} ms -> {q:.2f}x the floor")
         ratios["phong1_over_fill_floor"] = q
     else:
-        lines.append("1-light Phong vs fill-rate floor: not measured")
+        head.append("1-light Phong vs the fill-rate floor: not measured")
         ratios["phong1_over_fill_floor"] = None
+    ratio("gouraud_vs_mesa_gl", "Gouraud vs Mesa GL without face culling, both rgba8 into uint8", "ours gouraud 8-bit",
+          "Mesa GL", info, "GL draws every back face, twice our triangles")
+    ratio("gouraud_vs_mesa_gl_f32", "Gouraud vs Mesa GL without face culling, ours reading back rgba32float",
+          "ours gouraud", "Mesa GL", info, "4x GL's bytes, and GL draws the back faces")
+    if med("ours gouraud 8-bit as float32") is not None:
+        ratio("gouraud_vs_mesa_gl_8bit_float32", "Gouraud vs Mesa GL without face culling, ours 8-bit delivered as "
+              "float32", "ours gouraud 8-bit as float32", "Mesa GL", info, "GL's frame stays uint8")
+    ratio("phong_vs_pygfx_f32", "Phong vs pygfx, ours reading back rgba32float", "ours phong", "pygfx", info,
+          "4x pygfx's bytes")
+    if med("ours phong 8-bit, uniform loads") is not None:
+        ratio("phong_vs_pygfx_uniform_loads", "Phong vs pygfx, ours without flat varyings (uniform loads per "
+              "fragment)", "ours phong 8-bit, uniform loads", "pygfx", info, "a slower variant of ours")
+    if med("pygfx (defaults)") is not None:
+        ratio("phong_vs_pygfx_defaults", "Phong vs pygfx defaults (2x2 SSAA + DDAA)", "ours phong", "pygfx (defaults)",
+              info, "pygfx shades 4x the pixels")
     spec, allf = med("ours phong 1 light specialised"), med("ours phong 1 light all-features")
     if spec is not None and allf is not None:
         g = allf / spec
-        lines.append(f"specialisation gain, 1 point light, Phong: all-features {allf:.1f} ms vs specialised {spec:.1f} ms "
-                     f"-> {g:.2f}x ({100 * (1 - spec / allf):+.1f} % time saved)")
+        info.append(f"specialisation gain, 1 point light, Phong: all-features {allf:.1f} ms vs specialised {spec:.1f} ms "
+                    f"-> {g:.2f}x ({100 * (1 - spec / allf):+.1f} % time saved)  [informative]")
         ratios["specialisation_gain"] = g
     npr = med("NumPy float64 reference")
     if npr is not None and med("ours phong") is not None:
         ratios["numpy_reference_over_ours_phong"] = npr / med("ours phong")
-        lines.append(f"NumPy float64 reference (reshade, 1 run): {npr / 1e3:.2f} s per frame = "
-                     f"{npr / med('ours phong'):.0f}x our Phong frame")
+        info.append(f"NumPy float64 reference (reshade, 1 run): {npr / 1e3:.2f} s per frame = "
+                    f"{npr / med('ours phong'):.0f}x our Phong frame  [informative]")
+    lines = ["headline (equal work: the same triangles, pixels and delivered format):"] + ["  " + x for x in head]
+    lines += ["informative (unequal work or variants of ours):"] + ["  " + x for x in info]
     return lines, ratios

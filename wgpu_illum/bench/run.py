@@ -55,7 +55,7 @@ import sys
 import time
 from pathlib import Path
 
-from wgpu_illum.bench import report
+from wgpu_illum.bench import report, targets
 from wgpu_illum.bench.accuracy import GroundTruth
 from wgpu_illum.bench.configs import (AXES, DENSITIES, Config, density_segments, mark_pareto, parse_axes,
                                       product_configs, sphere_triangles, sweep_configs)
@@ -69,9 +69,12 @@ PEERS = ("pygfx", "gl", "numpy", "floor")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sweep", choices=("quick", "default", "full"), default="default",
+    p.add_argument("--sweep", choices=("quick", "default", "full", "scaling", "scaling-quick"), default="default",
                    help="quick: the bench point in each shading mode; default: densities x modes and one-axis "
-                        "variations (< 10 min with the peers); full: every axis over its range (long)")
+                        "variations (< 10 min with the peers); full: every axis over its range (long); scaling: "
+                        "cost and memory against pixels x lights (Phong) and vertices x lights (Gouraud), each point "
+                        "in a fresh process, with the peers and the fitted exponents (bench/scaling.py, ~10 min; "
+                        "out/bench-scaling.{md,json,png}); scaling-quick: the same design on tiny sizes")
     p.add_argument("--axes", nargs="+", metavar="AXIS=V1,V2",
                    help=f"instead of --sweep, the product of these axes around the base ({', '.join(AXES)}); "
                         "e.g. shading=phong,gouraud lights=1,16,256 size=512x512,2048x2048 format=rgba8unorm; "
@@ -90,8 +93,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-errors", action="store_true", help="time only")
     p.add_argument("--no-f16-probe", action="store_false", dest="f16_probe",
                    help="skip the f16-vs-f32 arithmetic probe (wgpu_illum/bench/f16probe.py)")
-    p.add_argument("--cold-runs", type=int, default=3,
-                   help="fresh `wgpu-illum render` processes per cold-start condition (default 3; 0: skip)")
+    p.add_argument("--cold-runs", type=int, default=5,
+                   help="fresh `wgpu-illum render` processes per cold-start condition, and staged ones for the "
+                        "breakdown (default 5; 0: skip)")
+    p.add_argument("--repeat", type=int, default=0, metavar="N",
+                   help="time the head-to-head groups of the targets N more times and print each target's ratio "
+                        "with its spread (median, min-max over the 1 + N runs)")
+    p.add_argument("--big-density", default="1.3M",
+                   help="the big mesh of the targets' second head-to-head (Gouraud vs Mesa GL culled, Phong vs "
+                        "pygfx), at the base size and lights (default 1.3M; none: skip)")
     p.add_argument("--peers", default="all", help=f"comma list of {', '.join(PEERS)}, or all / none (default all)")
     p.add_argument("--no-peers", action="store_const", const="none", dest="peers", help="same as --peers none")
     p.add_argument("--json", default="out/bench.json", help="JSON output (default out/bench.json)")
@@ -126,7 +136,11 @@ def check_options(opts) -> set:
     peers asked for.  ValueError with a one-line reason."""
     if opts.rounds is None:
         opts.rounds = opts.frames
-    for name in ("frames", "rounds", "gpu_frames", "warmup"):
+    if opts.big_density in ("none", ""):
+        opts.big_density = None
+    if opts.big_density is not None:
+        density_segments(opts.big_density)
+    for name in ("frames", "rounds", "gpu_frames", "warmup", "repeat", "cold_runs"):
         if getattr(opts, name) < (1 if name in ("frames", "rounds") else 0):
             raise ValueError(f"--{name.replace('_', '-')} must be >= {1 if name in ('frames', 'rounds') else 0}")
     density_segments(opts.density)
@@ -164,8 +178,13 @@ def f16_and_cold_start(opts, base: Config, f16: bool, log, ratio_lines: list, ra
         from wgpu_illum.bench import coldstart
         log(f"cold start: {opts.cold_runs} fresh `wgpu-illum render` processes per condition")
         cold = coldstart.measure(runs=opts.cold_runs, log=log)
-        ratio_lines += coldstart.summary_lines(cold)
+        log(f"cold start, stage by stage: {opts.cold_runs} fresh processes")
+        cold["stages"] = coldstart.measure_stages(runs=opts.cold_runs, log=log)
+        ratio_lines += coldstart.summary_lines(cold, target_s=1.0)
+        ratio_lines += coldstart.stage_lines(cold["stages"], target_s=1.0)
         ratios["cold_start_s"] = cold["conditions"]["warm"]["median_s"]
+        st = cold["stages"]
+        ratios["cold_start_png_fraction"] = (st["stages_ms"]["encode"] + st["stages_ms"]["write"]) / st["total_ms"]
     return f16_probe, cold
 
 
@@ -212,8 +231,13 @@ def run(opts, log=None) -> dict:
         "cold_start": cold,
         "f16_probe": f16_probe,
     }
+    result["targets"] = targets.evaluate(ratios, (peer_out or {}).get("repeats"), opts.big_density, base)
     out = sys.stdout
     report.print_report(result, opts, base, gt, ratio_lines, out)
+    print(f"\ntargets (issue 18), this run{', with ' + str(opts.repeat) + ' repeats of the head-to-head' if opts.repeat else ''}:",
+          file=out)
+    for line in targets.lines(result["targets"]):
+        print("  " + line, file=out)
     total = time.perf_counter() - t_start
     result["meta"]["total_s"] = total
     if opts.json:
@@ -233,10 +257,20 @@ def run_cli(args) -> int:
     try:
         if getattr(args, "raycast", False):
             return run_raycast(args)
+        if getattr(args, "sweep", "") in ("scaling", "scaling-quick") and not getattr(args, "axes", None):
+            return run_scaling(args)
         run(args)
     except ValueError as e:
         print(f"wgpu-illum: error: bench: {e}", file=sys.stderr)
         return 2
+    return 0
+
+
+def run_scaling(args) -> int:
+    """wgpu-illum bench --sweep scaling|scaling-quick: bench/scaling.py's points, table, JSON and plot."""
+    from wgpu_illum.bench import scaling, scaling_report
+    check_options(args)
+    scaling_report.write(scaling.run(args), args)
     return 0
 
 

@@ -33,6 +33,9 @@ import wgpu_illum.bench.plot
 import wgpu_illum.bench.raycast
 import wgpu_illum.bench.report
 import wgpu_illum.bench.run
+import wgpu_illum.bench.scaling
+import wgpu_illum.bench.scaling_report
+import wgpu_illum.bench.targets
 import wgpu_illum.bench.timing
 import wgpu_illum.cli
 import wgpu_illum.conform
