@@ -6,7 +6,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 export XDG_RUNTIME_DIR ?= /tmp
 
-.PHONY: demo test test-quick setup clean fuzz bench bake-demo
+.PHONY: demo test test-quick setup clean fuzz bench bench-scaling bake-demo
 
 demo: $(STAMP)
 	@mkdir -p out
@@ -26,7 +26,13 @@ fuzz: $(STAMP)
 bench: $(STAMP)
 	$(VENV)/bin/pip install -q -e '.[bench]'
 	@dpkg -s libosmesa6 >/dev/null 2>&1 || apt-get install -y -qq libosmesa6 >/dev/null 2>&1 || echo "no libosmesa6: the Mesa GL peer is skipped"
-	$(VENV)/bin/wgpu-illum bench
+	$(VENV)/bin/wgpu-illum bench --repeat 3
+
+# cost and memory against pixels x lights (Phong) and vertices x lights (Gouraud), with the peers (~10 min)
+bench-scaling: $(STAMP)
+	$(VENV)/bin/pip install -q -e '.[bench]'
+	@dpkg -s libosmesa6 >/dev/null 2>&1 || apt-get install -y -qq libosmesa6 >/dev/null 2>&1 || echo "no libosmesa6: the Mesa GL peer is skipped"
+	$(VENV)/bin/wgpu-illum bench --sweep scaling
 
 # the Cornell box baked by radiosity, then rendered with its light maps (README: "Baking light maps")
 bake-demo: $(STAMP)

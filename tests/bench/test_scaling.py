@@ -98,3 +98,13 @@ def test_markdown_of_a_synthetic_result():
     md = scaling_report.markdown(result)
     assert "| gouraud | bench | 1024x1024 | 1.05 | 82,048 | 41,000 | 2 | 3 | 30.0 (29.0-31.0) | 55.0 | 200 (120) | " \
            "12.5 | Mesa GL (cull) 36.0 ms, ours 30.0 -> 1.20x |" in md
+
+
+def test_a_peer_that_drew_nothing_is_not_timed():
+    """pygfx past some number of lights logs a draw error and hands back the cleared target, or no
+    array at all: such a frame is 'blank' and its peer is reported as not run."""
+    img = np.zeros((4, 5, 4), np.uint8)
+    img[..., 3] = 255
+    assert scaling._blank(img) and scaling._blank(np.asarray(())) and scaling._blank(np.asarray(3))
+    img[2, 3, 0] = 7
+    assert not scaling._blank(img)

@@ -2,6 +2,8 @@
 
     python -m wgpu_illum.bench.run                      # the bench scene with the peers (< 10 min on 2 cores)
     python -m wgpu_illum.bench.run --sweep full         # every axis over its whole range (long)
+    python -m wgpu_illum.bench.run --sweep scaling      # cost + memory vs pixels x lights, vertices x lights (scaling.py)
+    python -m wgpu_illum.bench.run --repeat 3           # the targets' head-to-head 3 more times: each ratio's spread
     python -m wgpu_illum.bench.run --axes shading=phong,gouraud lights=1,16,256 --peers none
     python -m wgpu_illum.bench.run --axes shading=phong,auto lights=32 cull=none,1e-2 auto_error=4/255 --peers none
 
@@ -37,7 +39,9 @@ llvmpipe, the float64 NumPy reference, and the fill-rate floor (a constant-colou
 geometry plus the renderer's own readback, raw wgpu, below).  They are timed in one group per
 comparison (:data:`PEER_GROUPS`), each in interleaved rounds, shuffled per round, so that the
 machine's noise and the frame-before effects hit each comparison's contestants alike.  The ratios
-against the issue's targets are printed either way.  Our 8-bit contestants hand back uint8 arrays
+come headline first (equal work: the same triangles, pixels and delivered format), then the
+informative ones; last, the issue-18 targets with PASS/MISS (targets.py), and with ``--repeat N``
+their spread over N more runs of the head-to-head groups.  Our 8-bit contestants hand back uint8 arrays
 (``render_frame(dtype="uint8")``), as the peers do.
 
 f16 shader arithmetic is not implemented by the renderer (``f16probe.py`` measures why): the bench

@@ -108,7 +108,9 @@ def _blank(img) -> bool:
     """True for a frame of one colour (a peer that failed to draw: pygfx logs its errors and hands
     back the cleared target)."""
     a = np.asarray(img)
-    return a.size == 0 or bool((a == a.reshape(-1, a.shape[-1])[0]).all())
+    if a.ndim != 3 or a.size == 0:          # pygfx hands back no image at all when its draw failed
+        return True
+    return bool((a == a.reshape(-1, a.shape[-1])[0]).all())
 
 
 def _make_peer(kind: str, scene):
@@ -298,15 +300,20 @@ def run(opts, log=None) -> dict:
     quick = opts.sweep == "scaling-quick"
     which = set() if opts.peers in ("none", "") else (set(PEER_NAME) if opts.peers == "all" else
                                                        {x.strip() for x in opts.peers.split(",")})
-    budget, max_frames = (0.5, 2) if quick else (3.0, 7)
+    budget, max_frames = (0.5, 2) if quick else (2.0, 5)
     points = design(opts.sweep)
     log(f"scaling sweep {opts.sweep}: {len(points)} points, each in a fresh process"
         f"{'; peers ' + ', '.join(sorted(which & set(PEER_NAME))) if which & set(PEER_NAME) else ', no peers'}")
     t0 = time.perf_counter()
-    records = []
+    records, failed = [], []
     for i, pt in enumerate(points):
         peer = PEER_OF[pt.cfg.shading] if PEER_OF[pt.cfg.shading] in which else None
-        rec = run_point(pt, peer, budget, max_frames)
+        try:
+            rec = run_point(pt, peer, budget, max_frames)
+        except (RuntimeError, subprocess.TimeoutExpired) as e:      # one point must not stop the sweep
+            failed.append({"name": pt.cfg.name(), "family": pt.family, "error": str(e)})
+            log(f"[{i + 1:2d}/{len(points)}] {pt.cfg.name()}: FAILED - {e}")
+            continue
         records.append(rec)
         log(progress_line(i, len(points), rec))
     result = {"meta": {"sweep": opts.sweep, "seconds": time.perf_counter() - t0, "time": time.strftime("%Y-%m-%d %H:%M:%S"),
@@ -317,7 +324,7 @@ def run(opts, log=None) -> dict:
                                   "(interpreter, wgpu and device included; base_rss_mib before the scene); "
                                   "gpu_peak_mib: the most bytes of buffers and textures the renderer held at once "
                                   "(Context.memory), which on lavapipe is host memory inside the RSS")},
-              "records": records, "fits": fits(records)}
+              "records": records, "failed": failed, "fits": fits(records)}
     return result
 
 

@@ -38,6 +38,8 @@ def markdown(result: dict) -> str:
                      f"{r['vertices']:,} | {c['lights']} | {w['n']} | {w['median']:.1f} ({w['min']:.1f}-{w['max']:.1f}) | "
                      f"{r['cpu_ms']['median']:.1f} | {r['peak_rss_mib']:.0f} ({r['base_rss_mib']:.0f}) | "
                      f"{r['gpu_peak_mib']:.1f} | {peer_text(r)} |")
+    for f in result.get("failed") or []:
+        lines.append(f"| {f['name']} | {f['family']} | FAILED: {f['error'][:120]} |")
     lines += ["", "Fitted exponents, log-log least squares of the wall time (+- one standard error from the "
                   "residuals): *joint* over all the mode's points at once, *axis* over that axis's points "
                   "(the bench point included).", "",
