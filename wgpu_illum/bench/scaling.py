@@ -244,20 +244,21 @@ def loglog_fit(columns: dict, y) -> dict | None:
     return out
 
 
-def fits(records: list) -> dict:
+def fits(records: list, key: str = "wall_ms") -> dict:
     """Per mode: the joint fit over all its points, and per axis a fit over that axis's points
-    (those of its family and the bench point)."""
+    (those of its family and the bench point), of the median ``key`` (wall_ms, or cpu_ms: the
+    process time, which a loaded machine inflates less)."""
     out = {}
     for shading in MAIN_AXES:
         recs = [r for r in records if r["config"]["shading"] == shading]
         if not recs:
             continue
-        y = [r["wall_ms"]["median"] for r in recs]
+        y = [r[key]["median"] for r in recs]
         joint = loglog_fit({a: [_axis_value(r, a) for r in recs] for a in AXES}, y)
         per = {}
         for a in AXES:
             sub = [r for r in recs if r["family"] in (a, "bench")]
-            per[a] = loglog_fit({a: [_axis_value(r, a) for r in sub]}, [r["wall_ms"]["median"] for r in sub])
+            per[a] = loglog_fit({a: [_axis_value(r, a) for r in sub]}, [r[key]["median"] for r in sub])
         out[shading] = {"joint": joint, "per_axis": per}
     return out
 
@@ -324,7 +325,7 @@ def run(opts, log=None) -> dict:
                                   "(interpreter, wgpu and device included; base_rss_mib before the scene); "
                                   "gpu_peak_mib: the most bytes of buffers and textures the renderer held at once "
                                   "(Context.memory), which on lavapipe is host memory inside the RSS")},
-              "records": records, "failed": failed, "fits": fits(records)}
+              "records": records, "failed": failed, "fits": fits(records), "fits_cpu": fits(records, "cpu_ms")}
     return result
 
 

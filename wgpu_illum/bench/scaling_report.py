@@ -40,19 +40,20 @@ def markdown(result: dict) -> str:
                      f"{r['gpu_peak_mib']:.1f} | {peer_text(r)} |")
     for f in result.get("failed") or []:
         lines.append(f"| {f['name']} | {f['family']} | FAILED: {f['error'][:120]} |")
-    lines += ["", "Fitted exponents, log-log least squares of the wall time (+- one standard error from the "
-                  "residuals): *joint* over all the mode's points at once, *axis* over that axis's points "
-                  "(the bench point included).", "",
-              "| mode | fit | " + " | ".join(AXES) + " | points | rms log residual |",
-              "|---|---|" + "---|" * len(AXES) + "---|---|"]
-    for shading, f in result["fits"].items():
-        j = f["joint"]
-        if j:
-            lines.append(f"| {shading} | joint | " + " | ".join(fmt_slope(j, a) for a in AXES)
-                         + f" | {j['n']} | {j['rms_log_residual']:.3f} |")
-        cells = [fmt_slope(f["per_axis"].get(a), a) for a in AXES]
-        ns = "/".join(str(f["per_axis"][a]["n"]) if f["per_axis"].get(a) else "-" for a in AXES)
-        lines.append(f"| {shading} | axis | " + " | ".join(cells) + f" | {ns} | - |")
+    lines += ["", "Fitted exponents, log-log least squares (+- one standard error from the residuals): *joint* "
+                  "over all the mode's points at once, *axis* over that axis's points (the bench point included); "
+                  "of the wall time, and of the process time (cpu), which a loaded machine inflates less.", "",
+              "| mode | time | fit | " + " | ".join(AXES) + " | points | rms log residual |",
+              "|---|---|---|" + "---|" * len(AXES) + "---|---|"]
+    for key, label in (("fits", "wall"), ("fits_cpu", "cpu")):
+        for shading, f in (result.get(key) or {}).items():
+            j = f["joint"]
+            if j:
+                lines.append(f"| {shading} | {label} | joint | " + " | ".join(fmt_slope(j, a) for a in AXES)
+                             + f" | {j['n']} | {j['rms_log_residual']:.3f} |")
+            cells = [fmt_slope(f["per_axis"].get(a), a) for a in AXES]
+            ns = "/".join(str(f["per_axis"][a]["n"]) if f["per_axis"].get(a) else "-" for a in AXES)
+            lines.append(f"| {shading} | {label} | axis | " + " | ".join(cells) + f" | {ns} | - |")
     lines.append("")
     return "\n".join(lines)
 
