@@ -78,7 +78,8 @@ def test_scaling_quick_writes_table_json_and_plot(tmp_path, monkeypatch, capsys)
         assert gl["ratio"] == pytest.approx(gl["wall_ms"]["median"] / gl["ours_wall_ms"]["median"])
     assert set(data["fits"]) == {"phong", "gouraud"}
     md = (tmp_path / "bench-scaling-quick.md").read_text()
-    assert md.count("\n| phong |") == 2 and "Fitted exponents" in md and "peak RSS MiB" in md
+    assert md.count("\n| phong | bench |") == 1 and "Fitted exponents" in md and "peak RSS MiB" in md
+    assert "| phong | wall | axis |" in md and "| gouraud | cpu | axis |" in md
     png = tmp_path / "bench-scaling-quick.png"
     pytest.importorskip("matplotlib")
     assert png.stat().st_size > 10_000

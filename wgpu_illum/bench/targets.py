@@ -79,7 +79,7 @@ def lines(rows: list[dict]) -> list[str]:
     out = ["| target | measured | goal | verdict |" + (" over runs: median (min-max), n | verdict on the median |" if rep else ""),
            "|---|---|---|---|" + ("---|---|" if rep else "")]
     for r in rows:
-        s = f"| {r['what']} | {_fmt(r['value'], r['unit'])} | {r['sense']} {r['goal']:g}{r['unit'].strip()} | {r['verdict']} |"
+        s = f"| {r['what']} | {_fmt(r['value'], r['unit'])} | {r['sense']} {r['goal']:g}{r['unit']} | {r['verdict']} |"
         if rep:
             sp = r["spread"]
             s += (f" {_fmt(sp['median'], r['unit'])} ({_fmt(sp['min'], r['unit'])}-{_fmt(sp['max'], r['unit'])}), "
