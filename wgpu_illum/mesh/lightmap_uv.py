@@ -62,6 +62,57 @@ def with_lightmap_uvs(mesh: "MeshData", source: str | None = None, field: str | 
                     None if mesh.uvs is None else mesh.uvs[vmap], mesh.normals_from_file, uv2)
 
 
+def packed_lightmap_uvs(mesh: "MeshData", world_positions, texels_per_unit: float, padding: int,
+                        source: str | None = None, field: str | None = None) -> tuple["MeshData", int, int]:
+    """The mesh with light-map uvs packed for a map of ``texels_per_unit`` texels per world unit
+    (xatlas on the world-space positions): every chart ``padding`` texels and a bilinear gutter
+    apart at that resolution, so a chart's border texels and the ring bilinear filtering reads
+    around it are its own.  Returns the mesh (vertices split along chart seams) and the map's
+    width and height.  Not cached: the baker calls it once per object and bake."""
+    w = np.asarray(world_positions, np.float64)
+    lo, hi = w.min(0), w.max(0)
+    ext = max(float(np.max(hi - lo)), 1e-300)
+    unit = ((w - (lo + hi) / 2) / ext).astype(np.float32)
+    faces_all = mesh.faces.astype(np.int64)
+    comp = _components(len(unit), faces_all)
+    parts = [np.flatnonzero(comp == c) for c in np.unique(comp)]
+    arrays = {"n": np.array(len(parts)), "mode": np.array(2), "texels_per_unit": np.array(texels_per_unit * ext),
+              "padding": np.array(int(padding))}
+    verts = []
+    for j, fs in enumerate(parts):
+        vs, local = np.unique(faces_all[fs], return_inverse=True)
+        verts.append(vs)
+        arrays[f"p{j}"], arrays[f"f{j}"] = unit[vs], local.reshape(-1, 3).astype(np.uint32)
+    try:
+        r = run_worker(arrays, f"{field or 'the mesh'} ({len(mesh.faces)} triangles)")
+    except UnwrapFailed as e:
+        raise InputError(source, field, f"light-map unwrapping failed ({len(mesh.faces)} triangles): {e}") from None
+    vm, fc, uvs, base = [], [], [], 0
+    for j, vs in enumerate(verts):
+        vm.append(vs[r[f"v{j}"].astype(np.int64)])
+        fc.append(r[f"f{j}"].astype(np.int64) + base)
+        uvs.append(r[f"uv{j}"])
+        base += len(r[f"v{j}"])
+    vmap, faces, uv2 = np.concatenate(vm), np.concatenate(fc).astype(np.uint32), np.concatenate(uvs).astype(np.float32)
+    _check_layout(uv2, faces)
+    w_, h_ = (int(x) for x in r["size"])
+    return (MeshData(mesh.positions[vmap], mesh.normals[vmap], faces, None if mesh.uvs is None else mesh.uvs[vmap],
+                     mesh.normals_from_file, uv2), w_, h_)
+
+
+def _components(n: int, faces: np.ndarray) -> np.ndarray:
+    """Per face, a label of its connected component (faces sharing a vertex index)."""
+    lab = np.arange(n)
+    while True:
+        m = lab[faces].min(1)
+        nxt = lab.copy()
+        np.minimum.at(nxt, faces.reshape(-1), np.repeat(m, 3))
+        nxt = nxt[nxt]
+        if (nxt == lab).all():
+            return lab[faces[:, 0]]
+        lab = nxt
+
+
 def _chartable(mesh):
     """(positions in a unit box as float32, bool per face: xatlas may chart it)."""
     # xatlas asserts (on the C stderr) on faces whose float32 normal does not normalise: chart only

@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from wgpu_illum.radiosity.gather import BakeObject, BakeResult, bake_texels
-from wgpu_illum.radiosity.texels import map_size, object_texels, world_geometry
+from wgpu_illum.radiosity.charts import split_mesh, world_triangles
+from wgpu_illum.radiosity.texels import MAX_SIDE, map_size, object_texels, world_geometry
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.images.write import write_image
-from wgpu_illum.mesh.lightmap_uv import dilate
+from wgpu_illum.mesh.lightmap_uv import dilate, packed_lightmap_uvs
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.frame import light_records
 from wgpu_illum.scene import declaration as d
@@ -34,6 +35,8 @@ from wgpu_illum.scene.model import BakeSettings, Scene, scene_to_dict
 
 #: texels of dilation written around each map's own texels
 MARGIN = 2
+#: texels between a baked object's charts (xatlas padding, besides its bilinear gutter)
+PADDING = 2
 #: bounces = "converge": at most this many, ending at the residual
 CONVERGE = d.MAX_BOUNCES
 
@@ -72,11 +75,12 @@ def bake_settings(scene: Scene, bounces=None, resolution=None, rays=None) -> tup
     return int(bounces), 0.0, resolution, b.mode, rays
 
 
-def bake_objects(scene: Scene, assets: AssetCache) -> list[BakeObject]:
+def bake_objects(scene: Scene, assets: AssetCache, keep_meshes: bool = False):
     """Every object's mesh with its light-map uvs, model matrix and diffuse material, before any
-    GPU work (a bad mesh or an unwrap that fails is an InputError here)."""
+    GPU work (a bad mesh or an unwrap that fails is an InputError here); with ``keep_meshes`` also
+    the meshes as loaded (MeshData, without uv2)."""
     src = scene.source or "<scene>"
-    out = []
+    out, raw = [], []
     for i, obj in enumerate(scene.objects):
         if getattr(obj, "displacement", None) is not None:
             raise InputError(src, f"objects[{i}].displacement", "displaced objects cannot be baked (the "
@@ -84,11 +88,12 @@ def bake_objects(scene: Scene, assets: AssetCache) -> list[BakeObject]:
         t = obj.transform
         model = cam.model_matrix(t.translate, t.rotate, t.scale)
         mesh, key = assets.mesh(scene, i, obj, bool(np.linalg.det(model[:3, :3]) < 0))
+        raw.append(mesh)
         mesh, _ = assets.lightmap_mesh(key, mesh, src, f"objects[{i}]")
         m = scene.materials[obj.material]
         out.append(BakeObject(mesh.positions, mesh.faces, mesh.uvs2, model, _rgb(m.k_d), _rgb(m.emission),
                               mesh.normals))
-    return out
+    return (out, raw) if keep_meshes else out
 
 
 def _rgb(v) -> np.ndarray:
@@ -107,9 +112,14 @@ def bake(scene: Scene, out_dir, *, bounces=None, resolution=None, rays=None, tim
         raise InputError(src, "objects", "no object to bake (every object has bake = false, or there are none)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    objs = bake_objects(scene, AssetCache())
-    texels = []
+    objs, meshes = bake_objects(scene, AssetCache(), keep_meshes=True)
+    texels, written = [], {}
     for i, o in enumerate(objs):
+        if scene.objects[i].bake and (packed := bake_layout(scene, i, objs, meshes[i], res)) is not None:
+            objs[i], written[i], (w, h) = packed[0], packed[1], packed[2]
+            texels.append(object_texels(i, objs[i].positions, objs[i].faces, objs[i].uvs2, objs[i].model, w, h,
+                                        objs[i].normals))
+            continue
         _, _, area = world_geometry(o.positions, o.faces, o.model)
         side = map_size(o.uvs2, o.faces, area, res)
         texels.append(object_texels(i, o.positions, o.faces, o.uvs2, o.model, side, side, o.normals))
@@ -121,8 +131,64 @@ def bake(scene: Scene, out_dir, *, bounces=None, resolution=None, rays=None, tim
     for i, (obj, tx, v) in enumerate(zip(scene.objects, texels, values)):
         if obj.bake:
             report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v))
-    write_baked_scene(scene, out, report.maps, mode)
+    mesh_files = {i: write_mesh_glb(out / f"mesh_{i:03d}.glb", m) for i, m in written.items() if i in report.maps}
+    write_baked_scene(scene, out, report.maps, mode, mesh_files)
     return report
+
+
+def bake_layout(scene: Scene, i: int, objs: list[BakeObject], mesh, res: float):
+    """A baked object's own light-map layout (radiosity/charts.py): its mesh cut where another
+    object's wall crosses it, then unwrapped with charts PADDING texels and a bilinear gutter
+    apart at the bake's resolution (mesh/lightmap_uv.py packed_lightmap_uvs), so no texel serves
+    two charts.  (BakeObject, the mesh with its uv2, (w, h)); None for a mirrored object or a map
+    over MAX_SIDE (the renderer's own uvs then, as before)."""
+    o = objs[i]
+    if np.linalg.det(o.model[:3, :3]) < 0:
+        return None
+    others = [world_triangles(p.positions, p.faces, p.model) for j, p in enumerate(objs) if j != i]
+    cut = split_mesh(mesh, o.model, others)
+    m = cut if cut is not None else mesh
+    p = np.asarray(m.positions, np.float64) @ o.model[:3, :3].T + o.model[:3, 3]
+    src = scene.source or "<scene>"
+    packed, w, h = packed_lightmap_uvs(m, p, res, PADDING, src, f"objects[{i}]")
+    if max(w, h) > MAX_SIDE or min(w, h) < 1:
+        return None
+    bo = BakeObject(packed.positions, packed.faces, packed.uvs2, o.model, o.rho, o.emission, packed.normals)
+    return bo, packed, (w, h)
+
+
+def write_mesh_glb(path: Path, mesh) -> Path:
+    """The baked object's mesh as a GLB (positions, normals, its uvs, the bake's uv2 as
+    TEXCOORD_1, which the renderer keeps), written atomically."""
+    from wgpu_illum.core.glb import write_glb
+    js = {"asset": {"version": "2.0"}, "buffers": [{"byteLength": 0}], "bufferViews": [], "accessors": [],
+          "meshes": [], "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}], "scene": 0}
+    blob = bytearray()
+
+    def acc(a, indices=False):
+        a = np.ascontiguousarray(a, dtype=np.uint32 if indices else np.float32)
+        blob.extend(b"\0" * (-len(blob) % 4))
+        js["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": a.nbytes,
+                                  "target": 34963 if indices else 34962})
+        blob.extend(a.tobytes())
+        a2 = a.reshape(len(a), -1)
+        rec = {"bufferView": len(js["bufferViews"]) - 1, "componentType": 5125 if indices else 5126,
+               "count": len(a2), "type": {1: "SCALAR", 2: "VEC2", 3: "VEC3"}[a2.shape[1]]}
+        if not indices:
+            rec["min"], rec["max"] = a2.min(0).tolist(), a2.max(0).tolist()
+        js["accessors"].append(rec)
+        return len(js["accessors"]) - 1
+
+    attrs = {"POSITION": acc(mesh.positions), "NORMAL": acc(mesh.normals)}
+    if mesh.uvs is not None:
+        attrs["TEXCOORD_0"] = acc(mesh.uvs)
+    attrs["TEXCOORD_1"] = acc(mesh.uvs2)
+    js["meshes"].append({"primitives": [{"attributes": attrs, "indices": acc(mesh.faces.reshape(-1), True), "mode": 4}]})
+    js["buffers"][0]["byteLength"] = len(blob)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(write_glb(js, bytes(blob)))
+    os.replace(tmp, path)
+    return path
 
 
 def light_map_image(tx, values) -> np.ndarray:
@@ -134,11 +200,17 @@ def light_map_image(tx, values) -> np.ndarray:
     return dilate(img.reshape(tx.h, tx.w, 3), covered.reshape(tx.h, tx.w), MARGIN)
 
 
-def write_baked_scene(scene: Scene, out: Path, maps: dict, mode: str) -> Path:
-    """DIR/baked.toml (see the module docstring), written atomically."""
+def write_baked_scene(scene: Scene, out: Path, maps: dict, mode: str, meshes: dict | None = None) -> Path:
+    """DIR/baked.toml (see the module docstring), written atomically; ``meshes``: object index ->
+    the GLB of its baked mesh (bake_layout), which replaces its mesh or primitive."""
     data = scene_to_dict(scene)
     data.pop("bake", None)
     _rebase(data, "scene", scene, out.resolve())
+    for i, path in (meshes or {}).items():
+        o = data["objects"][i]
+        for k in ("primitive", "part"):
+            o.pop(k, None)
+        o["mesh"], o["normals"] = path.name, "file"
     for i, path in maps.items():
         o = data["objects"][i]
         name = f"{o['material']}__baked_{i:03d}"

@@ -103,6 +103,7 @@ import wgpu_illum.plan.framing
 import wgpu_illum.plan.gltf_export
 import wgpu_illum.plan.maps
 import wgpu_illum.radiosity
+import wgpu_illum.radiosity.charts
 import wgpu_illum.radiosity.checks
 import wgpu_illum.radiosity.gather
 import wgpu_illum.radiosity.quality
