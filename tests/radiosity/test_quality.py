@@ -47,3 +47,41 @@ def test_samples_under_a_block_are_pushed_out_and_lit(ctx):
     assert (np.abs(q[rim] - p[rim]).max(1) <= 0.125 * np.sqrt(2) + 1e-9).all()   # within the texel
     assert not moved[inner].any() and not moved[outer].any()
     np.testing.assert_array_equal(d_on[outer], d_off[outer])
+
+
+def test_texels_behind_a_surface_are_filled_from_their_valid_neighbours(ctx):
+    """A one-sided rug 0.02 over the floor (facing up), lit straight from above: the floor
+    texels under it see its back in every gathering ray (gather.py BACKFACE), so they are left
+    out of the map and dilation fills them from the lit texels around (run.py light_map_image).
+    Lookups on the visible floor within a texel of the rug's edge then read the lit value D
+    exactly (every lit floor texel has the same direct light and the ring's mean of equal values
+    is that value); keeping the dark texels under the rug (the old map) gives about
+    (1 - 0.46) D there."""
+    from wgpu_illum.radiosity.run import light_map_image
+    floor = R.grid_quad([-2, 0, -2], [0, 0, 4], [4, 0, 0], 1, 1)[0]
+    rug = R.grid_quad([-1, 0.02, -1], [0, 0, 2], [2, 0, 0], 1, 1)[0]
+    objs = quad_objects(np.concatenate([floor, rug]), [[0.5] * 3] * 2, [[0.0] * 3] * 2)
+    light = _scene()[1]
+    tx = texels_of(objs, SIDE)
+    r = G.bake_texels(ctx, objs, tx, light, rays=16, bounces=1)
+    p = tx[0].position
+    under = np.maximum(np.abs(p[:, 0]), np.abs(p[:, 2])) < 1.0
+    valid = r.per_object(r.valid)[0]
+    assert not valid[under].any() and valid[~under].all()
+    d = r.per_object(r.direct)[0]
+    lit = d[~under, 0].max()
+    assert lit > 0 and np.ptp(d[~under, 0]) == 0
+    img = light_map_image(tx[0], d, valid)
+    old = light_map_image(tx[0], d)
+    # floor uv2 = (s, t): s along edge_u (z), t along edge_v (x); x just outside the rug's +x edge
+    x, z = 1.01, np.linspace(-0.6, 0.6, 7)
+    u, v = (z + 2) / 4, np.full_like(z, (x + 2) / 4)
+
+    def look(im):
+        fx, fy = u * SIDE - 0.5, v * SIDE - 0.5
+        i, j = np.floor(fx).astype(int), np.floor(fy).astype(int)
+        a, b = fx - i, fy - j
+        return ((1 - a) * (1 - b) * im[j, i, 0] + a * (1 - b) * im[j, i + 1, 0]
+                + (1 - a) * b * im[j + 1, i, 0] + a * b * im[j + 1, i + 1, 0])
+    np.testing.assert_allclose(look(img), lit, rtol=1e-6)
+    assert (look(old) < 0.6 * lit).all()

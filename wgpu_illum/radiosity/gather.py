@@ -9,7 +9,9 @@ Per texel i (radiosity/texels.py), with the renderer's units (reference/radiosit
 
 (D: the lights' and the emitters' direct light, below) where the N rays leave ray_offset(x_i, n_i) cosine-distributed (stratified on a sqrt(N) x sqrt(N)
 grid, rotated per texel), so that their mean estimates sum_j F_ij C_j, and C(hit) is the colour of
-the texel the hit lands in (0 for a miss).  The hits are cast once; the bounces are then Jacobi
+the texel the hit lands in (0 for a miss or the back of a surface;
+a texel whose rays see backs in more than BACKFACE of them is behind geometry and left out of
+the map, for dilation to fill).  The hits are cast once; the bounces are then Jacobi
 steps on those fixed ray sets (C_0 = E + rho D, C_k = E + rho (D + mean (C_{k-1} - E)(hit))), so the
 estimate's noise is the same in every bounce and the residual (reference/radiosity.py's gather)
 falls as rho^k.  Emissive surfaces are not found by the gathering rays (a small bright emitter
@@ -43,6 +45,11 @@ FAR = 3.0e38
 EMITTER_ORDER = 3
 #: (texel, emitter sub-triangle) pairs evaluated at once
 _PAIRS = 1 << 18
+#: a texel whose gathering rays hit the back of a surface in more than this share of them lies
+#: behind or inside geometry (the ceiling over a light panel, the floor inside a block): it is
+#: left out of the map, which dilation fills from the valid texels around it (Unity's "backface
+#: tolerance" of 90% front-facing hits; Bakery does the same)
+BACKFACE = 0.1
 
 
 @dataclass
@@ -73,6 +80,7 @@ class BakeResult:
     timings: dict = field(default_factory=dict)
     samples: np.ndarray | None = None   # (T, 3) the sample points used (after radiosity/quality.py's push)
     pushed: np.ndarray | None = None    # (T,) whether the sample was pushed out of geometry
+    valid: np.ndarray | None = None     # (T,) at most BACKFACE of its rays hit a back face (all, without rays)
 
     def indirect(self) -> np.ndarray:
         return self.light - self.direct
@@ -180,9 +188,9 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
         d_e = emitter_gpu(ctx, bvh, origins, x, n, objects)
         t_direct = time.perf_counter() - t0
         if bounces:
-            hits, stopped = _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress)
+            hits, back, stopped = _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress)
         else:                                                            # direct light only: no rays
-            hits, stopped = np.zeros((len(x), 0), np.int64), None
+            hits, back, stopped = np.zeros((len(x), 0), np.int64), np.zeros((len(x), 0), bool), None
     finally:
         bvh.destroy()
     t_cast = time.perf_counter() - t0 - t_direct
@@ -190,15 +198,20 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
     d = d + d_e
     if stopped is None and time_limit is not None and time.perf_counter() - t0 > time_limit and k < bounces and res > residual:
         stopped = "time limit"
+    valid = back.mean(1) <= BACKFACE if back.shape[1] else np.ones(len(x), bool)
     return BakeResult(texels, light, d, c, se, hits.shape[1], k, res, stopped,
-                      {"direct_s": t_direct, "cast_s": t_cast, "total_s": time.perf_counter() - t0}, x, moved)
+                      {"direct_s": t_direct, "cast_s": t_cast, "total_s": time.perf_counter() - t0}, x, moved, valid)
 
 
 def _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress):
+    """The texel each gathering ray lands in (T, N) (-1: a miss, or the back of a surface, which
+    holds no texel of that side: C = 0 there, as the twin's form factor is 0 from behind a
+    triangle) and whether it hit a back face (T, N)."""
     rng = np.random.default_rng(seed)
     offsets = np.cumsum([0] + [t.count for t in texels])
     passes = max(1, -(-int(rays) // PASS_RAYS))
-    cols, stopped = [], None
+    normals = [world_geometry(o.positions, o.faces, o.model, o.normals)[1] for o in objects]
+    cols, backs, stopped = [], [], None
     for p in range(passes):
         if p and time_limit is not None and time.perf_counter() - t0 > time_limit:
             stopped = "time limit"
@@ -206,11 +219,18 @@ def _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, pro
         dirs = cosine_directions(n, PASS_RAYS, rng)                      # (T, 16, 3)
         o = np.repeat(origins, PASS_RAYS, axis=0)
         rec = bvh.cast(o, dirs.reshape(-1, 3), FAR, "closest")
-        cols.append(hit_texels(texels, [ob.uvs2 for ob in objects], [ob.faces for ob in objects], offsets,
-                               rec).reshape(len(n), PASS_RAYS))
+        got = hit_texels(texels, [ob.uvs2 for ob in objects], [ob.faces for ob in objects], offsets, rec)
+        hit = rec["hit"].astype(bool)
+        hn = np.zeros((len(rec), 3))
+        for i, nrm in enumerate(normals):
+            sel = hit & (rec["object"] == i)
+            hn[sel] = nrm[rec["triangle"][sel].astype(np.int64)]
+        back = hit & (np.einsum("rc,rc->r", hn, dirs.reshape(-1, 3)) > 0)
+        cols.append(np.where(back, -1, got).reshape(len(n), PASS_RAYS))
+        backs.append(back.reshape(len(n), PASS_RAYS))
         if progress:
             progress("rays", (p + 1) * PASS_RAYS, passes * PASS_RAYS, None)
-    return np.concatenate(cols, 1), stopped
+    return np.concatenate(cols, 1), np.concatenate(backs, 1), stopped
 
 
 def _bounce(hits, rho, e, d, d_e, area, bounces, residual, t0, time_limit, progress):

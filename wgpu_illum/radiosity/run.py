@@ -128,9 +128,10 @@ def bake(scene: Scene, out_dir, *, bounces=None, resolution=None, rays=None, tim
                          residual=residual, time_limit=time_limit, seed=seed, progress=progress)
     report = BakeReport(out / "baked.toml", texels=sum(t.count for t in texels), result=result)
     values = result.per_object(result.light if mode == "all" else result.indirect())
-    for i, (obj, tx, v) in enumerate(zip(scene.objects, texels, values)):
+    valid = result.per_object(result.valid)
+    for i, (obj, tx, v, ok) in enumerate(zip(scene.objects, texels, values, valid)):
         if obj.bake:
-            report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v))
+            report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v, ok))
     mesh_files = {i: write_mesh_glb(out / f"mesh_{i:03d}.glb", m) for i, m in written.items() if i in report.maps}
     write_baked_scene(scene, out, report.maps, mode, mesh_files)
     return report
@@ -191,12 +192,14 @@ def write_mesh_glb(path: Path, mesh) -> Path:
     return path
 
 
-def light_map_image(tx, values) -> np.ndarray:
-    """The (h, w, 3) float32 map of an object's texel values, dilated MARGIN texels around them."""
+def light_map_image(tx, values, valid=None) -> np.ndarray:
+    """The (h, w, 3) float32 map of an object's texel values, dilated MARGIN texels around the
+    valid ones (gather.py BACKFACE: a texel behind geometry is filled from its valid neighbours)."""
+    keep = np.ones(tx.count, bool) if valid is None else np.asarray(valid, bool)
     img = np.zeros((tx.h * tx.w, 3), np.float32)
-    img[tx.index] = values
+    img[tx.index[keep]] = values[keep]
     covered = np.zeros(tx.h * tx.w, bool)
-    covered[tx.index] = True
+    covered[tx.index[keep]] = True
     return dilate(img.reshape(tx.h, tx.w, 3), covered.reshape(tx.h, tx.w), MARGIN)
 
 
