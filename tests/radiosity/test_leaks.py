@@ -21,31 +21,17 @@ import pytest
 
 import wgpu_illum as wi
 from wgpu_illum.images.write import read_image
-from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.radiosity import run
+from wgpu_illum.radiosity.lookup import baked_mesh, bilinear
 
 ROOT = Path(__file__).resolve().parents[2]
 WALL = (0.0155, 0.0255)                   # the wall's faces, x (assets/scenes/leaks.toml)
 TEXEL = 1 / 32
 
 
-def bilinear(img, uv):
-    """textures.wgsl sample_bilinear on level 0, clamped."""
-    h, w = img.shape[:2]
-    x = uv * np.array([w, h]) - 0.5
-    i = np.floor(x).astype(np.int64)
-    f = x - i
-    at = lambda dx, dy: img[np.clip(i[:, 1] + dy, 0, h - 1), np.clip(i[:, 0] + dx, 0, w - 1)]  # noqa: E731
-    return ((1 - f[:, :1]) * ((1 - f[:, 1:]) * at(0, 0) + f[:, 1:] * at(0, 1))
-            + f[:, :1] * ((1 - f[:, 1:]) * at(1, 0) + f[:, 1:] * at(1, 1)))
-
-
 def floor_lookup(out: Path, xz) -> np.ndarray:
     """The baked floor's light-map value (R) at floor points (x, z), through the uv2 the renderer uses."""
-    scene = wi.load_scene(out / "baked.toml")
-    assets = AssetCache()
-    mesh, key = assets.mesh(scene, 0, scene.objects[0], False)
-    mesh, _ = assets.lightmap_mesh(key, mesh)
+    mesh, _ = baked_mesh(out, 0)                                          # the floor: identity transform
     p = mesh.positions.astype(np.float64)[mesh.faces.astype(np.int64)][:, :, [0, 2]]   # the floor: y = 0
     uv = mesh.uvs2.astype(np.float64)[mesh.faces.astype(np.int64)]
     out_uv = np.full((len(xz), 2), np.nan)

@@ -119,10 +119,11 @@ def _covers(spans, lo, hi, eps) -> bool:
     return at >= hi - eps
 
 
-def split_mesh(mesh: MeshData, model, others: list[np.ndarray]) -> MeshData | None:
+def split_mesh(mesh: MeshData, model, others: list[np.ndarray]):
     """``mesh`` cut along the planes where the world triangles ``others`` (each (k, 3, 3)) stand
-    across it, the sides' vertices apart, without uvs2 (to be unwrapped again); None where nothing
-    is cut."""
+    across it, the sides' vertices apart, without uvs2 (to be unwrapped again), and the cut
+    planes in object space [(n, c): n . p = c] (their edges are walls, not seams to stitch);
+    None where nothing is cut."""
     tri = world_triangles(mesh.positions, mesh.faces, model)
     planes = cut_planes(tri, others)
     if not planes:
@@ -171,7 +172,16 @@ def split_mesh(mesh: MeshData, model, others: list[np.ndarray]) -> MeshData | No
     nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-30)
     uvs = v[:, 6:8] if mesh.uvs is not None else None
     return MeshData(pos.astype(np.float32), nrm.astype(np.float32), faces_new, None if uvs is None else uvs.astype(np.float32),
-                    mesh.normals_from_file)
+                    mesh.normals_from_file), obj_planes
+
+
+def on_planes(points, planes, scale: float) -> np.ndarray:
+    """Whether each point (k, 3) lies on one of the planes (n, c) (within EPS of ``scale``)."""
+    p = np.asarray(points, np.float64)
+    out = np.zeros(len(p), bool)
+    for n, c in planes:
+        out |= np.abs(p @ n - c) <= EPS * scale * max(1.0, float(np.linalg.norm(n)))
+    return out
 
 
 def _clip(poly, n, c) -> np.ndarray:

@@ -62,6 +62,7 @@ class BakeObject:
     rho: np.ndarray             # k_d (3,)
     emission: np.ndarray        # (3,)
     normals: np.ndarray | None = None
+    walls: list = field(default_factory=list)   # object-space planes (n, c) cut at walls (radiosity/charts.py)
 
 
 @dataclass

@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from wgpu_illum.radiosity.gather import BakeObject, BakeResult, bake_texels
-from wgpu_illum.radiosity.charts import split_mesh, world_triangles
+from wgpu_illum.radiosity.charts import on_planes, split_mesh, world_triangles
+from wgpu_illum.radiosity.seams import seam_edges, stitch
 from wgpu_illum.radiosity.texels import MAX_SIDE, map_size, object_texels, world_geometry
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core.errors import InputError
@@ -37,6 +38,8 @@ from wgpu_illum.scene.model import BakeSettings, Scene, scene_to_dict
 MARGIN = 2
 #: texels between a baked object's charts (xatlas padding, besides its bilinear gutter)
 PADDING = 2
+#: stitch each map's chart seams (radiosity/seams.py)
+STITCH = True
 #: bounces = "converge": at most this many, ending at the residual
 CONVERGE = d.MAX_BOUNCES
 
@@ -131,7 +134,8 @@ def bake(scene: Scene, out_dir, *, bounces=None, resolution=None, rays=None, tim
     valid = result.per_object(result.valid)
     for i, (obj, tx, v, ok) in enumerate(zip(scene.objects, texels, values, valid)):
         if obj.bake:
-            report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v, ok))
+            seams = seam_edges(objs[i].positions, objs[i].faces, objs[i].uvs2, _walls(objs[i])) if STITCH else None
+            report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v, ok, seams))
     mesh_files = {i: write_mesh_glb(out / f"mesh_{i:03d}.glb", m) for i, m in written.items() if i in report.maps}
     write_baked_scene(scene, out, report.maps, mode, mesh_files)
     return report
@@ -148,14 +152,24 @@ def bake_layout(scene: Scene, i: int, objs: list[BakeObject], mesh, res: float):
         return None
     others = [world_triangles(p.positions, p.faces, p.model) for j, p in enumerate(objs) if j != i]
     cut = split_mesh(mesh, o.model, others)
-    m = cut if cut is not None else mesh
+    m, planes = cut if cut is not None else (mesh, [])
     p = np.asarray(m.positions, np.float64) @ o.model[:3, :3].T + o.model[:3, 3]
     src = scene.source or "<scene>"
     packed, w, h = packed_lightmap_uvs(m, p, res, PADDING, src, f"objects[{i}]")
     if max(w, h) > MAX_SIDE or min(w, h) < 1:
         return None
-    bo = BakeObject(packed.positions, packed.faces, packed.uvs2, o.model, o.rho, o.emission, packed.normals)
+    bo = BakeObject(packed.positions, packed.faces, packed.uvs2, o.model, o.rho, o.emission, packed.normals, planes)
     return bo, packed, (w, h)
+
+
+def _walls(o: BakeObject):
+    """The test for points on the object's cut planes (bake_layout), or None."""
+    planes = o.walls
+    if not planes:
+        return None
+    p = np.asarray(o.positions, np.float64)
+    scale = float(np.linalg.norm(p.max(0) - p.min(0))) or 1.0
+    return lambda q: on_planes(q, planes, scale)
 
 
 def write_mesh_glb(path: Path, mesh) -> Path:
@@ -192,15 +206,17 @@ def write_mesh_glb(path: Path, mesh) -> Path:
     return path
 
 
-def light_map_image(tx, values, valid=None) -> np.ndarray:
+def light_map_image(tx, values, valid=None, seams=None) -> np.ndarray:
     """The (h, w, 3) float32 map of an object's texel values, dilated MARGIN texels around the
-    valid ones (gather.py BACKFACE: a texel behind geometry is filled from its valid neighbours)."""
+    valid ones (gather.py BACKFACE: a texel behind geometry is filled from its valid neighbours),
+    then stitched along ``seams`` (radiosity/seams.py) where given."""
     keep = np.ones(tx.count, bool) if valid is None else np.asarray(valid, bool)
     img = np.zeros((tx.h * tx.w, 3), np.float32)
     img[tx.index[keep]] = values[keep]
     covered = np.zeros(tx.h * tx.w, bool)
     covered[tx.index[keep]] = True
-    return dilate(img.reshape(tx.h, tx.w, 3), covered.reshape(tx.h, tx.w), MARGIN)
+    img = dilate(img.reshape(tx.h, tx.w, 3), covered.reshape(tx.h, tx.w), MARGIN)
+    return stitch(img, covered.reshape(tx.h, tx.w), seams) if seams else img
 
 
 def write_baked_scene(scene: Scene, out: Path, maps: dict, mode: str, meshes: dict | None = None) -> Path:

@@ -106,8 +106,10 @@ import wgpu_illum.radiosity
 import wgpu_illum.radiosity.charts
 import wgpu_illum.radiosity.checks
 import wgpu_illum.radiosity.gather
+import wgpu_illum.radiosity.lookup
 import wgpu_illum.radiosity.quality
 import wgpu_illum.radiosity.run
+import wgpu_illum.radiosity.seams
 import wgpu_illum.radiosity.texels
 import wgpu_illum.reference
 import wgpu_illum.reference.bounds

@@ -1,0 +1,43 @@
+"""Seams between light-map charts (radiosity/seams.py, run.py bake_layout), on
+assets/scenes/seams.toml: a sphere baked direct only under a directional light.  Per mesh edge,
+the map looked up as the renderer does (radiosity/lookup.py) a quarter texel into each of its
+two faces: the step between the two.  Inside a chart the step is the bilinear reconstruction's
+change over half a texel (the faceted sphere's light differs from face to face); with the seams
+stitched the two sides' lookups agree on the seam itself, so the step across a seam is the same
+change over the same distance, and its mean over the seams is bounded by the mean inside the
+charts.  Without stitching each side reads its own border and gutter texels and the step is
+several times larger (benchmarks/bake_seams.py: 9.3% of the map's mean against 2.3% inside;
+with the renderer's uvs 12.9%)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wgpu_illum as wi
+from wgpu_illum.images.write import read_image
+from wgpu_illum.radiosity import run
+from wgpu_illum.radiosity.lookup import baked_mesh, edge_steps
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def steps(out: Path, res: float):
+    mesh, model = baked_mesh(out, 0)
+    img = read_image(out / "lightmap_000.exr")[..., :3].astype(np.float64)
+    s, seam = edge_steps(mesh, model, img, 0.25 / res)
+    return s[seam].mean(), s[~seam].mean(), seam.sum()
+
+
+@pytest.mark.gpu
+@pytest.mark.slow
+def test_seams_step_no_more_than_edges_inside_charts(tmp_path, monkeypatch):
+    scene = wi.load_scene(ROOT / "assets" / "scenes" / "seams.toml")
+    res = float(scene.bake.resolution)
+    wi.bake(scene, tmp_path / "stitched")
+    seam, inner, n = steps(tmp_path / "stitched", res)
+    assert n >= 20 and seam <= inner, (seam, inner)
+    monkeypatch.setattr(run, "STITCH", False)
+    wi.bake(scene, tmp_path / "plain")
+    seam0, inner0, _ = steps(tmp_path / "plain", res)
+    assert seam0 > 2 * inner0, (seam0, inner0)                           # the scene does show seams
