@@ -12,7 +12,7 @@
 // Without a texture: I.  With one (SPLIT_TERMS): the terms apart, emission left out, so the render
 // pass can modulate the ambient and diffuse parts per fragment (render_mesh.wgsl: combine_split).
 fn shading_material() -> Material {
-    var m = object.material;
+    var m = lightmap_material(object.material);
 #if SPLIT_TERMS
     m.emission = vec3f(0.0);
 #endif

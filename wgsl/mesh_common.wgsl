@@ -9,6 +9,18 @@
 // uvs2 (declared in wgpu_illum/gpu/bindings.py, set "object")
 #include "bindings/object.wgsl"
 
+// The material the lights shade this object with: k_d = 0 where its light map holds the lights'
+// diffuse light (lightmap_no_diffuse: a baked map of wgpu-illum bake's mode "all"); the map's own
+// term (apply_lightmap) still reflects by object.material.k_d.
+// Twin: reference/image.py shading_material.
+fn lightmap_material(m: Material) -> Material {
+    var r = m;
+    if object.lightmap_no_diffuse != 0u {
+        r.k_d = vec3f(0.0);
+    }
+    return r;
+}
+
 #if UV_MESH
 fn fetch_uv(i: u32) -> vec2f {
     return vec2f(uvs[2u * i], uvs[2u * i + 1u]);

@@ -35,13 +35,15 @@ def test_dilation_fills_the_margin():
     assert (out[cov] == img[cov]).all()                            # charts untouched
 
 
-@pytest.mark.parametrize("mode", ["multiply", "add"])
+@pytest.mark.parametrize("mode", ["multiply", "add", "add, lights_diffuse = false"])
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_lightmap_matches_reference(renderer, mode, shading, within_reference):
+    """(lights_diffuse = false: the lights shade the object with k_d = 0, the map's term keeps k_d)"""
     tex = Texture(path=str(ROOT / "assets" / "textures" / "checker.png")) if shading == "gouraud" else None
+    lm = LightMap(path=LM, mode=mode.split(",")[0], intensity=0.8, lights_diffuse="false" not in mode)
     s = Scene(camera=Camera(eye=(0, 1.0, 3.5)), lights=[PointLight(position=(2, 3, 3))], ambient=(0.1,) * 3,
               materials={"default": Material(k_d=(0.7, 0.6, 0.5), k_s=(0.3,) * 3, n_s=20, texture=tex,
-                                             lightmap=LightMap(path=LM, mode=mode, intensity=0.8))},
+                                             lightmap=lm)},
               objects=[Object(primitive=Primitive("box"), shading=shading, transform=Transform(rotate=(20, 30, 0)))],
               output=Output(width=96, height=72))
     res = renderer.render_frame(s, visibility=True)

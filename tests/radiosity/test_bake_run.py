@@ -72,10 +72,10 @@ def test_bake_writes_maps_and_a_scene_that_renders_them(tmp_path):
     data = tomllib.loads((out / "baked.toml").read_text())
     floor = data["materials"][data["objects"][0]["material"]]
     assert floor["lightmap"] == {"path": "lightmap_000.exr", "mode": "add", "intensity": 1.0,
-                                 "colorspace": "linear", "margin": 0}
+                                 "colorspace": "linear", "margin": 0, "lights_diffuse": False}
+    assert data["objects"][0]["mesh"] == "mesh_000.glb" and "primitive" not in data["objects"][0]
     assert data["objects"][1]["material"] == "ball"                  # not baked: unchanged
-    assert data["lights"][0]["diffuse"] == [0.0, 0.0, 0.0]          # mode "all": diffuse is in the map
-    assert data["lights"][0]["specular"] == [2.0, 2.0, 2.0]
+    assert "diffuse" not in data["lights"][0] and "specular" not in data["lights"][0]   # the lights unchanged
     assert "bake" not in data
     # the texture's path, relative to the source scene, now resolves from DIR
     baked = wi.load_scene(out / "baked.toml")
@@ -83,6 +83,25 @@ def test_bake_writes_maps_and_a_scene_that_renders_them(tmp_path):
     assert tex.resolve() == (tmp_path / "tex" / "checker.png").resolve()
     img = wi.render(baked)
     assert img.shape == (32, 48, 4) and np.isfinite(img).all()
+
+
+@pytest.mark.gpu
+def test_mode_all_leaves_the_objects_not_baked_their_diffuse_light(tmp_path):
+    """Mode "all": only the baked floor takes its lights' diffuse light from its map; the box
+    (bake = false) is shaded live as in the source scene, so its pixels in the baked scene's
+    render are the source render's to the bit (before: the baked scene's lights had diffuse 0
+    for every object, and the box kept only its highlight)."""
+    import dataclasses
+    scene = wi.load_scene(write_scene(tmp_path / "src"))
+    wi.bake(scene, tmp_path / "out", bounces=0)
+    baked = wi.load_scene(tmp_path / "out" / "baked.toml")
+    r = wi.Renderer()
+    src, out = r.render(scene)[..., :3], r.render(baked)[..., :3]
+    alone = r.render(dataclasses.replace(scene, objects=[scene.objects[1]]))[..., :3]
+    box = alone.max(-1) > 0.05                                        # the box's lit pixels
+    assert box.sum() > 20
+    np.testing.assert_array_equal(out[box], src[box])
+    assert (out[~box].max(-1) > 0.05).sum() > 100                     # the floor is lit, by its map
 
 
 @pytest.mark.gpu

@@ -88,7 +88,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
         # gpu/resources.py from the uploaded textures)
         ("bump_format", "u32"), ("lightmap_format", "u32"),
         # the emission map (feature HAS_EMISSION_MAP): its wrap modes and texel format word
-        ("emission_wrap_u", "u32"), ("emission_wrap_v", "u32"), ("emission_format", "u32"), ("_pad5", "u32"),
+        # (and, for the light map, 1: the lights' diffuse term is left out, the map holds it)
+        ("emission_wrap_u", "u32"), ("emission_wrap_v", "u32"), ("emission_format", "u32"), ("lightmap_no_diffuse", "u32"),
     ],
     # One shading point of the conformance entry point cs_shade_points.  light = 0xffffffff: all
     # lights summed; otherwise only that light (and ambient/emission).

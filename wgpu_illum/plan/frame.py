@@ -542,6 +542,7 @@ def _map_records(rec: np.ndarray, material: Material, a: ObjectAssets) -> None:
     if lm is not None:
         rec["lightmap_mode"] = LIGHTMAP_MODES[lm.mode]
         rec["lightmap_intensity"] = float(lm.intensity)
+        rec["lightmap_no_diffuse"] = 0 if lm.lights_diffuse else 1
     if a.emission_map is not None:
         rec["emission_wrap_u"], rec["emission_wrap_v"] = a.emission_map.wrap
     if a.texture is not None:

@@ -7,7 +7,9 @@ DIR/lightmap_NNN.exr (atomic, images/write.py) holding L of radiosity/gather.py 
 interreflected; "indirect": interreflected only), dilated by MARGIN texels around the texels it
 owns, and DIR/baked.toml is the scene with those objects' materials copied, each with a light map
 in mode "add" (I' = I + k_d L), margin 0 (the bake dilated it), its paths rebased to DIR.  In mode
-"all" the baked scene's lights keep only their specular part (their diffuse light is in the maps).
+"all" the baked objects' maps hold the lights' diffuse light, so their light maps say
+``lights_diffuse = false`` (the lights shade them with k_d = 0: specular and ambient only); the
+lights themselves are unchanged, so objects with ``bake = false`` keep their live diffuse light.
 """
 
 from __future__ import annotations
@@ -234,14 +236,10 @@ def write_baked_scene(scene: Scene, out: Path, maps: dict, mode: str, meshes: di
         o = data["objects"][i]
         name = f"{o['material']}__baked_{i:03d}"
         m = copy.deepcopy(data["materials"][o["material"]])
-        m["lightmap"] = {"path": path.name, "mode": "add", "intensity": 1.0, "colorspace": "linear", "margin": 0}
+        m["lightmap"] = {"path": path.name, "mode": "add", "intensity": 1.0, "colorspace": "linear", "margin": 0,
+                         "lights_diffuse": mode != "all"}
         data["materials"][name] = m
         o["material"] = name
-    if mode == "all":
-        for rec, light in zip(data.get("lights", []), scene.lights):
-            base = _rgb(light.color) * float(light.intensity)
-            rec["specular"] = [float(x) for x in (base if light.specular is None else _rgb(light.specular))]
-            rec["diffuse"] = [0.0, 0.0, 0.0]
     target = out / "baked.toml"
     tmp = out / f".baked.toml.{os.getpid()}.tmp"
     tmp.write_text(toml_text(data), encoding="utf-8")

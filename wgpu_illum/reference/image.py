@@ -223,7 +223,7 @@ def reshade(plan, visibility: np.ndarray, exact: bool = False, shadow=None):
         ys, xs = np.nonzero(sel)
         px, py = xs + 0.5, ys + 0.5
         grads = barycentric_gradients(plan, obj, fid, bary, P)
-        material = obj.record["material"]
+        material = shading_material(obj)
         if obj.texture is not None:
             c, b = _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys, shadow)
             if obj.emission_map is not None:
@@ -429,7 +429,7 @@ _CHAINS: dict = {}
 def _textured(plan, obj, fid, bary, P, N, dP, dN, grads, px, py, xs, ys, shadow=None):
     """Colour and bound of a textured object's pixels (see the section comment)."""
     faces = obj.mesh.faces.astype(np.int64)
-    material = obj.record["material"].copy()
+    material = shading_material(obj).copy()
     emission = material["emission"].astype(np.float64).copy()
     material["emission"] = 0.0
     t, dt = _texel(obj, fid, bary, P, plan, xs, ys, px, py, grads)
@@ -556,6 +556,16 @@ def apply_emission_map(obj, fid, bary, grads, px, py, c, b):
     e = obj.record["material"]["emission"].astype(np.float64)
     out = c + e * (E - 1.0)
     return out, b + e * dE + 4 * EPS * (np.abs(out) + np.abs(c) + e * (np.abs(E) + 1.0))
+
+
+def shading_material(obj):
+    """Twin of lightmap_material (wgsl/mesh_common.wgsl): the object's Material record, k_d = 0
+    where its light map holds the lights' diffuse light (lightmap_no_diffuse)."""
+    m = obj.record["material"]
+    if int(obj.record["lightmap_no_diffuse"]):
+        m = m.copy()
+        m["k_d"] = 0.0
+    return m
 
 
 def apply_lightmap(obj, fid, bary, grads, px, py, xs, ys, c, b, plan):

@@ -19,7 +19,7 @@ from wgpu_illum.core.errors import InputError
 from wgpu_illum.core.pixelrays import primary_rays
 from wgpu_illum.reference import bounds as B
 from wgpu_illum.reference import lighting as ref
-from wgpu_illum.reference.image import vertex_stage
+from wgpu_illum.reference.image import shading_material, vertex_stage
 from wgpu_illum.reference.raycast import ray_closest, ray_occluded, ray_offset, world_triangles
 from wgpu_illum.reference.shadows import shadow_band, shadow_term, to_world
 
@@ -81,7 +81,7 @@ def shade_hits(plan, obj, d_eye, tri, b1, b2, primary: bool, spawn: bool, shadow
     g = ref.make_geometry(plan.frame["viewer"], p, n)
     if not primary:
         g = g._replace(view=-d)
-    local = ref.reflected_sum(ref.shade(g, obj.record["material"], plan.frame, plan.lights, shadow))
+    local = ref.reflected_sum(ref.shade(g, shading_material(obj), plan.frame, plan.lights, shadow))
     m = len(p)
     f_r, f_t = np.zeros((m, 3)), np.zeros((m, 3))
     dir_r, dir_t = np.zeros((m, 3)), np.zeros((m, 3))
@@ -199,7 +199,7 @@ def reshade_hits(plan, entry: dict, occluded=None) -> dict:
     dn = _interp_error(N, dN, f, b) / np.maximum(np.linalg.norm(n, axis=-1), 1e-300)
     d = ref.safe_normalize(rin[:, 0, :3])
     view = np.where(primary[:, None], ref.make_geometry(plan.frame["viewer"], p, n).view, -d)
-    mat = obj.record["material"]
+    mat = shading_material(obj)
     local, refl, refr = shade_hits(plan, obj, rin[:, 0, :3], tri, b1, b2, False, entry["spawn"], shadow)
     if primary.any():                                   # the primary rays' V is the viewer's
         lp, _, _ = shade_hits(plan, obj, rin[primary, 0, :3], tri[primary], b1[primary], b2[primary], True, False,

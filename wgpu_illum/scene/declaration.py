@@ -406,6 +406,9 @@ SECTIONS: dict[str, Section] = {
         Field("intensity", Number(0, 1e6), "scales the map"),
         Field("colorspace", _COLORSPACE, _AS_TEXTURES),
         Field("margin", Integer(0, 64), "dilation, in texels"),
+        Field("lights_diffuse", Flag(), "`false`: the lights' diffuse term is left out on this object, the map "
+              "holding its diffuse light (what `wgpu-illum bake` writes in mode `\"all\"`; the lights still give "
+              "their specular and ambient terms, and their diffuse light to every other object)"),
     )),
     "emission_map": Section("EmissionMap", (
         Field("path", Path(), "the map; `emission` x its texel is the emission at each fragment (glTF's "
@@ -480,7 +483,9 @@ SECTIONS: dict[str, Section] = {
               "(the unshot energy)"),
         Field("mode", Choice(BAKE_MODES), "`\"indirect\"`: bake the interreflected light only and keep the lights "
               "live (highlights, Gouraud/Phong direct light); `\"all\"`: bake the direct diffuse light too (with "
-              "ray-cast shadows), and the baked scene's lights keep only their specular part"),
+              "ray-cast shadows); the baked objects' light maps then have `lights_diffuse = false` (the lights "
+              "give them only their specular and ambient terms), objects with `bake = false` keep the lights' "
+              "diffuse light"),
         Field("rays", Integer(16, 4096), "gathering rays per texel (rounded up to a multiple of 16)"),
     )),
     "displacement": Section("Displacement", (

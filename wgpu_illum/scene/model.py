@@ -148,6 +148,7 @@ class LightMap:
     intensity: float = 1.0
     colorspace: Literal[COLORSPACES] = "auto"
     margin: int = 2
+    lights_diffuse: bool = True
 
 
 @dataclass
