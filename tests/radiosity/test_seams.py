@@ -41,3 +41,17 @@ def test_seams_step_no_more_than_edges_inside_charts(tmp_path, monkeypatch):
     wi.bake(scene, tmp_path / "plain")
     seam0, inner0, _ = steps(tmp_path / "plain", res)
     assert seam0 > 2 * inner0, (seam0, inner0)                           # the scene does show seams
+
+
+def test_hard_edges_are_not_stitched():
+    """A box's edges are chart seams, but its faces' light is rightly discontinuous across them
+    (different normals): with the vertex normals they are not seams to stitch (the Cornell box's
+    blocks showed a bright bevel along their top edges when they were); a sphere's are."""
+    from wgpu_illum.mesh.lightmap_uv import with_lightmap_uvs
+    from wgpu_illum.mesh.primitives import make_primitive
+    from wgpu_illum.radiosity.seams import seam_edges
+    box = with_lightmap_uvs(make_primitive("box"))
+    assert len(seam_edges(box.positions, box.faces, box.uvs2)) > 0
+    assert seam_edges(box.positions, box.faces, box.uvs2, normals=box.normals) == []
+    ball = with_lightmap_uvs(make_primitive("sphere", {"segments": 16, "rings": 8}))
+    assert len(seam_edges(ball.positions, ball.faces, ball.uvs2, normals=ball.normals)) > 0

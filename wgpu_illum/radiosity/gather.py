@@ -7,8 +7,8 @@ Per texel i (radiosity/texels.py), with the renderer's units (reference/radiosit
 
     L_i = D_i + (1/N) sum_r C(hit_r),   C = E + rho L,
 
-(D: the lights' and the emitters' direct light, below) where the N rays leave ray_offset(x_i, n_i) cosine-distributed (stratified on a sqrt(N) x sqrt(N)
-grid, rotated per texel), so that their mean estimates sum_j F_ij C_j, and C(hit) is the colour of
+(D: the lights' and the emitters' direct light, below) where the N rays leave ray_offset(x_i, n_i) cosine-distributed (the first N points of
+Sobol's 2D sequence, Cranley-Patterson rotated per texel: sobol_directions), so that their mean estimates sum_j F_ij C_j, and C(hit) is the colour of
 the texel the hit lands in (0 for a miss or the back of a surface;
 a texel whose rays see backs in more than BACKFACE of them is behind geometry and left out of
 the map, for dilation to fill).  The hits are cast once; the bounces are then Jacobi
@@ -39,6 +39,10 @@ from wgpu_illum.reference.radiosity import point_triangle_form_factor, subdivide
 
 #: rays per texel cast in one pass (a 4 x 4 stratification)
 PASS_RAYS = 16
+#: gathering directions: "sobol" (sobol_directions: the texel's rays over all passes one
+#: low-discrepancy net, Cranley-Patterson rotated per texel) or "jittered" (cosine_directions:
+#: each pass its own jittered 4 x 4 grid, rotated per texel; the sampler before)
+SAMPLER = "sobol"
 #: t_max of a ray to a directional light or of a gathering ray (raycast.wgsl: a large finite f32)
 FAR = 3.0e38
 #: emitters: each triangle cut into EMITTER_ORDER^2 sub-triangles, one shadow ray to each
@@ -150,6 +154,36 @@ def emitter_gpu(ctx, bvh: SceneBVH, origins, x, n, objects) -> np.ndarray:
     return out
 
 
+def sobol2(index) -> np.ndarray:
+    """The first two dimensions of Sobol's sequence at integer indices (k,) -> (k, 2) in [0, 1):
+    van der Corput (the bits reversed) and the second dimension (direction numbers v_0 = 2^31,
+    v_j = v_{j-1} xor v_{j-1} >> 1).  A (0, 2)-sequence: every aligned block of 2^m points is a
+    (0, m, 2)-net, one point in each elementary interval of area 2^-m."""
+    i = np.asarray(index, np.uint64)
+    x = np.zeros(len(i), np.uint64)
+    y = np.zeros(len(i), np.uint64)
+    v = np.uint64(1 << 31)
+    for j in range(32):
+        bit = ((i >> np.uint64(j)) & np.uint64(1)).astype(bool)
+        x[bit] ^= np.uint64(1 << (31 - j))
+        y[bit] ^= v
+        v ^= v >> np.uint64(1)
+    return np.stack([x, y], 1).astype(np.float64) / 2.0 ** 32
+
+
+def sobol_directions(n, first: int, k: int, shift) -> np.ndarray:
+    """k cosine-distributed directions (m, k, 3) about each unit normal n (m, 3): points first ..
+    first + k - 1 of sobol2, Cranley-Patterson rotated by the texel's own ``shift`` (m, 2) (so
+    neighbouring texels do not share the pattern), mapped by phi = 2 pi u1, sin(theta) = sqrt(u2)
+    (pdf cos(theta) / pi).  A texel's N rays over all passes are then one (0, m, 2)-net (N = 2^m)."""
+    u = (sobol2(np.arange(first, first + k))[None, :, :] + shift[:, None, :]) % 1.0
+    phi = 2 * np.pi * u[..., 0]
+    r = np.sqrt(u[..., 1])
+    z = np.sqrt(np.maximum(0.0, 1 - u[..., 1]))
+    t, b = frames(n)
+    return (r * np.cos(phi))[..., None] * t[:, None] + (r * np.sin(phi))[..., None] * b[:, None] + z[..., None] * n[:, None]
+
+
 def cosine_directions(n, k: int, rng) -> np.ndarray:
     """k cosine-distributed directions (m, k, 3) about each unit normal n (m, 3): a jittered
     sqrt(k) x sqrt(k) grid on the unit square, mapped by phi = 2 pi u1, sin(theta) = sqrt(u2)
@@ -212,12 +246,16 @@ def _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, pro
     offsets = np.cumsum([0] + [t.count for t in texels])
     passes = max(1, -(-int(rays) // PASS_RAYS))
     normals = [world_geometry(o.positions, o.faces, o.model, o.normals)[1] for o in objects]
+    shift = rng.random((len(n), 2))                                      # Cranley-Patterson, per texel
     cols, backs, stopped = [], [], None
     for p in range(passes):
         if p and time_limit is not None and time.perf_counter() - t0 > time_limit:
             stopped = "time limit"
             break
-        dirs = cosine_directions(n, PASS_RAYS, rng)                      # (T, 16, 3)
+        if SAMPLER == "sobol":
+            dirs = sobol_directions(n, p * PASS_RAYS, PASS_RAYS, shift)     # (T, 16, 3)
+        else:
+            dirs = cosine_directions(n, PASS_RAYS, rng)
         o = np.repeat(origins, PASS_RAYS, axis=0)
         rec = bvh.cast(o, dirs.reshape(-1, 3), FAR, "closest")
         got = hit_texels(texels, [ob.uvs2 for ob in objects], [ob.faces for ob in objects], offsets, rec)

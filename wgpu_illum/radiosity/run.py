@@ -136,7 +136,8 @@ def bake(scene: Scene, out_dir, *, bounces=None, resolution=None, rays=None, tim
     valid = result.per_object(result.valid)
     for i, (obj, tx, v, ok) in enumerate(zip(scene.objects, texels, values, valid)):
         if obj.bake:
-            seams = seam_edges(objs[i].positions, objs[i].faces, objs[i].uvs2, _walls(objs[i])) if STITCH else None
+            seams = seam_edges(objs[i].positions, objs[i].faces, objs[i].uvs2, _walls(objs[i]),
+                               objs[i].normals) if STITCH else None
             report.maps[i] = write_image(out / f"lightmap_{i:03d}.exr", light_map_image(tx, v, ok, seams))
     mesh_files = {i: write_mesh_glb(out / f"mesh_{i:03d}.glb", m) for i, m in written.items() if i in report.maps}
     write_baked_scene(scene, out, report.maps, mode, mesh_files)

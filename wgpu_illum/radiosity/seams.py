@@ -1,6 +1,7 @@
 """Seam stitching: the texels on both sides of a chart seam adjusted so that the two charts'
 bilinear lookups agree along the seam (least squares, the method of Unity's "stitch seams" and
-of Sloan's seam optimisation; Liu, Ferguson and Jacobson 2017, "Seamless").
+of Sloan's seam optimisation; Liu, Ferguson and Jacobson 2017, "Seamless"), on smooth edges
+only (across a hard edge, a box's, the light is rightly discontinuous).
 
 Across a seam the surface is continuous but its two sides read different texels of the map (each
 chart's border and its dilated gutter), so even with gutters (radiosity/run.py bake_layout) the
@@ -24,18 +25,25 @@ import numpy as np
 SAMPLES_PER_TEXEL = 3
 #: the weight keeping a texel near its baked value: solved texels, dilated texels
 COVERED, GUTTER = 0.1, 1e-3
+#: an edge is smooth (a seam to stitch) when its two sides' vertex normals agree to this cosine
+SMOOTH = 0.999
 #: conjugate-gradient steps (the system is well conditioned: each unknown has weight >= GUTTER)
 CG_STEPS = 200
 
 
-def seam_edges(positions, faces, uvs2, walls=None) -> list[tuple[np.ndarray, np.ndarray]]:
+def seam_edges(positions, faces, uvs2, walls=None, normals=None) -> list[tuple[np.ndarray, np.ndarray]]:
     """The seams of a mesh: per edge whose two faces share its end positions but not their uv2,
     the pair ((2, 2) uv2 of its ends on side a, the same on side b), ends in the same order.
     ``walls``: a function of points (k, 3) -> bool (k,), true on a cut where a wall stands
-    (radiosity/charts.py); an edge with both ends there is not a seam."""
+    (radiosity/charts.py); an edge with both ends there is not a seam.  With ``normals`` (the
+    vertex normals) only smooth edges are seams: a hard edge (a box's; its two sides' vertex
+    normals differ by more than SMOOTH) has light that is rightly discontinuous across it."""
     p = np.asarray(positions, np.float64)
     uv = np.asarray(uvs2, np.float64)
     f = np.asarray(faces, np.int64)
+    if normals is not None:
+        nrm = np.asarray(normals, np.float64)
+        nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
     _, pid = np.unique(np.round(p, 9), axis=0, return_inverse=True)
     pid = pid.reshape(-1)
     edges: dict = {}
@@ -51,6 +59,8 @@ def seam_edges(positions, faces, uvs2, walls=None) -> list[tuple[np.ndarray, np.
             continue
         (a0, a1), (b0, b1) = ends
         if walls is not None and walls(p[[a0, a1]]).all():
+            continue
+        if normals is not None and (np.einsum("kc,kc->k", nrm[[a0, a1]], nrm[[b0, b1]]) < SMOOTH).any():
             continue
         ua, ub = uv[[a0, a1]], uv[[b0, b1]]
         if np.abs(ua - ub).max() > 1e-7:
