@@ -1,11 +1,15 @@
 """``wgpu-illum bake`` and ``wgpu_illum.bake``: a scene in, light maps and a scene that uses them out.
 
-Every object takes part as geometry and gets texels (its light-map uvs are the renderer's own:
-plan/assets.py's lightmap_mesh, xatlas cached by the mesh's content, so the render of the baked
-scene reads the maps on the very uvs they were baked on).  Each object with ``bake = true`` gets
+Every object takes part as geometry and gets texels.  A baked object's light-map uvs are its own
+(bake_layout: the mesh cut where another object's wall crosses it, radiosity/charts.py, and
+unwrapped with its charts packed at the bake's resolution with gutters), written with the mesh as
+DIR/mesh_NNN.glb (uv2 as TEXCOORD_1, which the renderer keeps), so the render of the baked scene
+reads the maps on the very uvs they were baked on; the others (and mirrored or very large baked
+meshes) use the renderer's own: plan/assets.py's lightmap_mesh, xatlas cached by content.  Each object with ``bake = true`` gets
 DIR/lightmap_NNN.exr (atomic, images/write.py) holding L of radiosity/gather.py (mode "all": direct +
 interreflected; "indirect": interreflected only), dilated by MARGIN texels around the texels it
-owns, and DIR/baked.toml is the scene with those objects' materials copied, each with a light map
+owns (texels behind geometry left out for it to fill, gather.py BACKFACE) and its smooth seams
+stitched (radiosity/seams.py), and DIR/baked.toml is the scene with those objects' materials copied, each with a light map
 in mode "add" (I' = I + k_d L), margin 0 (the bake dilated it), its paths rebased to DIR.  In mode
 "all" the baked objects' maps hold the lights' diffuse light, so their light maps say
 ``lights_diffuse = false`` (the lights shade them with k_d = 0: specular and ambient only); the
@@ -30,7 +34,7 @@ from wgpu_illum.radiosity.texels import MAX_SIDE, map_size, object_texels, world
 from wgpu_illum.core import camera as cam
 from wgpu_illum.core.errors import InputError
 from wgpu_illum.images.write import write_image
-from wgpu_illum.mesh.lightmap_uv import dilate, packed_lightmap_uvs
+from wgpu_illum.mesh.lightmap_uv import SMALL_FACES, dilate, packed_lightmap_uvs
 from wgpu_illum.plan.assets import AssetCache
 from wgpu_illum.plan.frame import light_records
 from wgpu_illum.scene import declaration as d
@@ -148,10 +152,11 @@ def bake_layout(scene: Scene, i: int, objs: list[BakeObject], mesh, res: float):
     """A baked object's own light-map layout (radiosity/charts.py): its mesh cut where another
     object's wall crosses it, then unwrapped with charts PADDING texels and a bilinear gutter
     apart at the bake's resolution (mesh/lightmap_uv.py packed_lightmap_uvs), so no texel serves
-    two charts.  (BakeObject, the mesh with its uv2, (w, h)); None for a mirrored object or a map
-    over MAX_SIDE (the renderer's own uvs then, as before)."""
+    two charts.  (BakeObject, the mesh with its uv2, (w, h)); None for a mirrored object, a mesh
+    over SMALL_FACES triangles (one xatlas call, uncached: the renderer's chunked, cached unwrap
+    serves those) or a map over MAX_SIDE (the renderer's own uvs then, as before)."""
     o = objs[i]
-    if np.linalg.det(o.model[:3, :3]) < 0:
+    if np.linalg.det(o.model[:3, :3]) < 0 or len(mesh.faces) > SMALL_FACES:
         return None
     others = [world_triangles(p.positions, p.faces, p.model) for j, p in enumerate(objs) if j != i]
     cut = split_mesh(mesh, o.model, others)
