@@ -85,3 +85,22 @@ def test_texels_behind_a_surface_are_filled_from_their_valid_neighbours(ctx):
                 + (1 - a) * b * im[j + 1, i, 0] + a * b * im[j + 1, i + 1, 0])
     np.testing.assert_allclose(look(img), lit, rtol=1e-6)
     assert (look(old) < 0.6 * lit).all()
+
+
+def test_direct_light_at_the_interpolated_normal(ctx):
+    """A smooth sphere's texels take the lights' diffuse term at their interpolated vertex normal
+    (texels.py ``shading``), as the renderer's Phong shading does, not at their triangle's normal
+    (which baked a faceted map: every face one shade).  A directional light of intensity 4:
+    D = 4 max(n_s . l, 0), to float32 rounding of cs_shade_points."""
+    from wgpu_illum.mesh.lightmap_uv import with_lightmap_uvs
+    from wgpu_illum.mesh.primitives import make_primitive
+    from wgpu_illum.radiosity.texels import object_texels
+    m = with_lightmap_uvs(make_primitive("sphere", {"segments": 16, "rings": 8}))
+    obj = G.BakeObject(m.positions, m.faces, m.uvs2, np.eye(4), np.full(3, 0.5), np.zeros(3), m.normals)
+    tx = [object_texels(0, m.positions, m.faces, m.uvs2, np.eye(4), 32, 32, m.normals)]
+    light = _scene()[1]
+    r = G.bake_texels(ctx, [obj], tx, light, bounces=0, push=False)
+    ns, ng = tx[0].shading, tx[0].normal
+    lit = ns[:, 1] > 0.05
+    np.testing.assert_allclose(r.direct[lit, 0], 4 * ns[lit, 1], rtol=1e-5)
+    assert np.abs(4 * ng[lit, 1] - 4 * ns[lit, 1]).max() > 0.05        # the faceted map was this far off

@@ -2,12 +2,13 @@
 assets/scenes/seams.toml: a sphere baked direct only under a directional light.  Per mesh edge,
 the map looked up as the renderer does (radiosity/lookup.py) a quarter texel into each of its
 two faces: the step between the two.  Inside a chart the step is the bilinear reconstruction's
-change over half a texel (the faceted sphere's light differs from face to face); with the seams
+change over half a texel (the light at the interpolated normals, plus the rounding of texel
+positions to the map's grid); with the seams
 stitched the two sides' lookups agree on the seam itself, so the step across a seam is the same
 change over the same distance, and its mean over the seams is bounded by the mean inside the
 charts.  Without stitching each side reads its own border and gutter texels and the step is
-several times larger (benchmarks/bake_seams.py: 9.3% of the map's mean against 2.3% inside;
-with the renderer's uvs 12.9%)."""
+larger, so the same bound fails (benchmarks/bake_seams.py: 1.41% of the map's mean against 0.97%
+inside; stitched 0.87% against 1.05%; with the renderer's uvs 5.6%)."""
 
 from pathlib import Path
 
@@ -40,7 +41,7 @@ def test_seams_step_no_more_than_edges_inside_charts(tmp_path, monkeypatch):
     monkeypatch.setattr(run, "STITCH", False)
     wi.bake(scene, tmp_path / "plain")
     seam0, inner0, _ = steps(tmp_path / "plain", res)
-    assert seam0 > 2 * inner0, (seam0, inner0)                           # the scene does show seams
+    assert seam0 > inner0, (seam0, inner0)                               # the same bound fails unstitched
 
 
 def test_hard_edges_are_not_stitched():

@@ -7,7 +7,8 @@ Per texel i (radiosity/texels.py), with the renderer's units (reference/radiosit
 
     L_i = D_i + (1/N) sum_r C(hit_r),   C = E + rho L,
 
-(D: the lights' and the emitters' direct light, below) where the N rays leave ray_offset(x_i, n_i) cosine-distributed (the first N points of
+(D: the lights' and the emitters' direct light, below, at the texel's interpolated vertex normal
+as Phong shading has it; the rays and their offsets use the geometric normal) where the N rays leave ray_offset(x_i, n_i) cosine-distributed (the first N points of
 Sobol's 2D sequence, Cranley-Patterson rotated per texel: sobol_directions), so that their mean estimates sum_j F_ij C_j, and C(hit) is the colour of
 the texel the hit lands in (0 for a miss or the back of a surface;
 a texel whose rays see backs in more than BACKFACE of them is behind geometry and left out of
@@ -210,6 +211,7 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
     try:
         x = np.concatenate([t.position for t in texels])
         n = np.concatenate([t.normal for t in texels])
+        n_s = np.concatenate([t.normal if t.shading is None else t.shading for t in texels])   # shading normals
         rho = np.concatenate([np.broadcast_to(o.rho, (t.count, 3)) for o, t in zip(objects, texels)])
         e = np.concatenate([np.broadcast_to(o.emission, (t.count, 3)) for o, t in zip(objects, texels)])
         area = np.concatenate([t.area for t in texels])
@@ -219,8 +221,8 @@ def bake_texels(ctx, objects: list[BakeObject], texels: list[ObjectTexels], ligh
             x, moved = push_out(bvh, objects, x, n, origins, area)
             if moved.any():
                 origins[moved] = ray_offset_gpu(ctx, x[moved], n[moved]).astype(np.float64)
-        d = direct_gpu(ctx, bvh, origins, x, n, lights) if len(np.atleast_1d(lights)) else np.zeros((len(x), 3))
-        d_e = emitter_gpu(ctx, bvh, origins, x, n, objects)
+        d = direct_gpu(ctx, bvh, origins, x, n_s, lights) if len(np.atleast_1d(lights)) else np.zeros((len(x), 3))
+        d_e = emitter_gpu(ctx, bvh, origins, x, n_s, objects)
         t_direct = time.perf_counter() - t0
         if bounces:
             hits, back, stopped = _cast(ctx, bvh, objects, texels, origins, n, rays, seed, t0, time_limit, progress)

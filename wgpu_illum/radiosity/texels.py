@@ -1,5 +1,6 @@
 """The texels a bake solves for: each covered texel of an object's light map as a point on its
-surface (world position, geometric normal, triangle, world area), and the way back from a ray hit
+surface (world position, geometric normal, the interpolated vertex normal the direct light is
+shaded with, as the renderer's Phong shading does, triangle, world area), and the way back from a ray hit
 (object, triangle, barycentrics) to the texel holding it.
 
 A texel belongs to the triangle whose uv2 footprint holds its centre; a texel whose centre lies in
@@ -38,6 +39,7 @@ class ObjectTexels:
     normal: np.ndarray          # (k, 3) the triangle's unit world normal
     area: np.ndarray            # (k,) the texel's world area (its uv area times the triangle's scale)
     lookup: np.ndarray          # (h * w,) texel -> position in this list, -1 where none
+    shading: np.ndarray | None = None   # (k, 3) the interpolated vertex normal (unit), where the mesh has them
 
     @property
     def count(self) -> int:
@@ -87,7 +89,14 @@ def object_texels(obj: int, positions, faces, uvs2, model, w: int, h: int, norma
     texel_area = area[tk] / np.maximum(uv_area[tk], 1e-300)
     lookup = np.full(h * w, -1, np.int64)
     lookup[got] = np.arange(len(got))
-    return ObjectTexels(obj, w, h, got, tk, b, pos, nrm[tk], texel_area, lookup)
+    shading = None
+    if normals is not None:
+        vn = np.asarray(normals, np.float64) @ np.linalg.inv(np.asarray(model, np.float64)[:3, :3])   # M^-T n, rows
+        s = np.einsum("kj,kjc->kc", b, vn[np.asarray(faces, np.int64)[tk]])
+        ln = np.linalg.norm(s, axis=1)
+        ok = (ln > 0) & (np.einsum("kc,kc->k", s, nrm[tk]) > 0)
+        shading = np.where(ok[:, None], s / np.where(ln > 0, ln, 1.0)[:, None], nrm[tk])
+    return ObjectTexels(obj, w, h, got, tk, b, pos, nrm[tk], texel_area, lookup, shading)
 
 
 def _claim(k, tri2, w, h, best, owner, bary) -> None:
