@@ -68,3 +68,24 @@ def test_no_light_leaks_through_a_thin_wall(tmp_path, monkeypatch):
     wi.bake(scene, tmp_path / "one", bounces=0)
     dark1, lit1 = leak(tmp_path / "one")
     assert dark1 > 0.01 * lit1, (dark1, lit1)                            # the scene does expose the leak
+
+
+def test_only_walls_that_cross_a_surface_cut_it():
+    """radiosity/charts.py: a wall standing across the whole floor cuts it (two planes, its two
+    faces); a block standing on part of it, or a wall ending short of its edge, cuts nothing (a
+    partial contact: the floor's chart stays whole, its rim is quality.py's push)."""
+    from wgpu_illum.mesh.data import MeshData
+    from wgpu_illum.radiosity.charts import split_mesh
+    from wgpu_illum.reference import radiosity as R
+    pos = np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]], np.float32)
+    floor = MeshData(pos, np.tile(np.float32([0, 1, 0]), (4, 1)), np.array([[0, 2, 1], [0, 3, 2]], np.uint32))
+    wall = R.box_outside([0.02, 0, -1], [0.03, 1, 1], 1)[0]
+    short = R.box_outside([0.02, 0, -1], [0.03, 1, 0.5], 1)[0]
+    block = R.box_outside([-0.5, 0, -0.5], [-0.2, 1, -0.2], 1)[0]
+    cut = split_mesh(floor, np.eye(4), [wall, block])
+    assert cut is not None and len(cut[1]) == 2
+    mesh = cut[0]
+    x = mesh.positions[mesh.faces].mean(1)[:, 0]
+    assert (x < 0.02).any() and (x > 0.03).any() and ((x > 0.02) & (x < 0.03)).any()   # three strips
+    assert split_mesh(floor, np.eye(4), [block]) is None
+    assert split_mesh(floor, np.eye(4), [short]) is None

@@ -11,10 +11,12 @@ this module does it in the bake, for every baked object:
 - a *contact* is an edge of another object's triangle that lies in the plane of one of this
   object's triangles (both ends within ``EPS`` of the object's size) while that triangle is not
   parallel to it (a side face of the wall standing on the floor);
-- a triangle is *cut* along the other triangle's plane when its vertices lie on both sides of it
-  (by more than EPS) and the contact edges in that plane cover the whole chord the plane makes
-  across the triangle: a wall that crosses the surface.  A block standing on a floor touches it
-  along part of a chord only and cuts nothing (its rim is radiosity/quality.py's push);
+- the surface is *cut* along the other triangle's plane when, for every one of its triangles in
+  the contacts' plane whose vertices lie on both sides of it (by more than EPS), the contact
+  edges cover the whole chord the plane makes across the triangle: a wall that crosses the
+  surface from edge to edge.  A block standing on a floor, or a wall ending short of its edge,
+  touches part of the surface's chord only and cuts nothing (a block's rim is
+  radiosity/quality.py's push; past a wall's end the floor is open, no place for a cut);
 - the cut pieces are re-triangulated (the triangle clipped by the plane, each side fanned) and
   the vertices of different sides are not shared, so xatlas charts the sides apart with its
   padding between them.
@@ -58,7 +60,10 @@ def cut_planes(tri: np.ndarray, others: list[np.ndarray]) -> list[tuple[np.ndarr
     na, aa = _normals(tri)
     ca = np.einsum("mc,mc->m", na, tri[:, 0])
     planes: dict = {}
+    lo, hi = tri.reshape(-1, 3).min(0) - eps, tri.reshape(-1, 3).max(0) + eps
     for ob in others:
+        if len(ob):                                   # only triangles that reach this object's box
+            ob = ob[((ob.max(1) >= lo) & (ob.min(1) <= hi)).all(1)]
         if not len(ob):
             continue
         nb, ab = _normals(ob)
@@ -76,7 +81,8 @@ def cut_planes(tri: np.ndarray, others: list[np.ndarray]) -> list[tuple[np.ndarr
     out = []
     for n, c, edges in planes.values():
         d = tri @ n - c                                                  # (m, 3) signed distances
-        straddle = np.flatnonzero((d.max(1) > eps) & (d.min(1) < -eps))
+        surface = np.any([on for _, _, on in edges], axis=0)             # the triangles in the contacts' plane
+        straddle = np.flatnonzero((d.max(1) > eps) & (d.min(1) < -eps) & surface)
         cut = set()
         for t in straddle:
             a, b = _chord(tri[t], d[t])
@@ -95,7 +101,7 @@ def cut_planes(tri: np.ndarray, others: list[np.ndarray]) -> list[tuple[np.ndarr
                 spans.append(s)
             if _covers(spans, 0.0, length, eps):
                 cut.add(int(t))
-        if cut:
+        if cut and len(cut) == len(straddle):       # the wall crosses the whole surface, or no cut
             out.append((n, c, cut))
     return out
 
