@@ -109,10 +109,13 @@ import wgpu_illum.plan.framing
 import wgpu_illum.plan.gltf_export
 import wgpu_illum.plan.maps
 import wgpu_illum.radiosity
+import wgpu_illum.radiosity.charts
 import wgpu_illum.radiosity.checks
 import wgpu_illum.radiosity.gather
+import wgpu_illum.radiosity.lookup
 import wgpu_illum.radiosity.quality
 import wgpu_illum.radiosity.run
+import wgpu_illum.radiosity.seams
 import wgpu_illum.radiosity.texels
 import wgpu_illum.reference
 import wgpu_illum.reference.bounds
