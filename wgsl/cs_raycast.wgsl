@@ -17,7 +17,7 @@ fn cs_raycast(@builtin(global_invocation_id) gid: vec3u) {
     let a = rays[2u * i];
     let d = rays[2u * i + 1u].xyz;
     if OCCLUDED {
-        let o = rc_trace(a.xyz, d, a.w, true);        // ray_occluded, with its steps
+        let o = rc_trace(a.xyz, d, a.w, true, RC_SKIP_NONE);      // ray_occluded, with its steps
         hits[i] = RayRecord(0.0, u32(o.hit), 0u, 0u, 0.0, 0.0, o.steps, 0u);
         return;
     }

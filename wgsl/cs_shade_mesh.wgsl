@@ -56,6 +56,9 @@ fn cs_shade_faces(@builtin(global_invocation_id) gid: vec3u) {
     let b = eye_position(fetch_position(indices[3u * f + 1u]));
     let c = eye_position(fetch_position(indices[3u * f + 2u]));
     let centroid = (a + b + c) / 3.0;
+#if RAYCAST
+    set_shadow_face(cross(b - a, c - a), RC_WOUND_OUT);      // outward where RC_WOUND_OUT holds
+#endif
     let geometry = make_geometry(frame.viewer, centroid, cross(b - a, c - a));
     store_shading(f, shade(geometry, shading_material()));
 }

@@ -152,8 +152,8 @@ fn rc_node(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode {
     return RcNode(select(t, vec2f(-1.0), none), index, count);
 }
 
-// Instance k (a record of rc_nodes): its world -> object rows and (tri_offset, tri_count,
-// node_offset, object).
+// Instance k (a record of rc_nodes): its world -> object rows and (flags, tri_count,
+// node_offset, object); flags: RC_CONVEX, RC_PLANAR (mesh/occlusion.py decides them on the CPU).
 struct RcInstance {
     r0: vec4f,
     r1: vec4f,
@@ -163,6 +163,61 @@ struct RcInstance {
 
 fn rc_instance(k: u32) -> RcInstance {
     return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
+}
+
+// Where a ray comes from: the object it leaves (its counter of cut-off traversals in rc_unfinished;
+// 0xffffffff: none, SceneBVH.cast's rays, the array's last counter) and which of that object's
+// instance flags let this ray skip its bottom level, because the ray cannot hit it
+// (mesh/occlusion.py derives why each is exact; the caller decides per ray: shadows.wgsl):
+// RC_CONVEX (core/constants.py): a closed convex mesh, skippable for a ray that leaves its surface outwards;
+// RC_PLANAR: a flat one, skippable for a ray that leaves it on the side its origin lies.
+struct RcSkip {
+    object: u32,
+    mask: u32,
+}
+
+const RC_SKIP_NONE = RcSkip(0xffffffffu, 0u);
+
+// The segment o + t d, t in [0, t_max], against a world-space ball: the squared distance of its
+// nearest point from the centre c.
+fn rc_ball_distance2(c: vec3f, o: vec3f, d: vec3f, t_max: f32) -> f32 {
+    let oc = c - o;
+    let t = clamp(dot(oc, d) / dot(d, d), 0.0, t_max);
+    let q = oc - t * d;
+    return dot(q, q);
+}
+
+// Whether the traversal passes over the top-level target `node` (an instance, tagged RC_INSTANCE)
+// without entering its bottom level, because the answer is known (gpu/raycast.py writes the balls,
+// mesh/occlusion.py derives them):
+//   skip names it (the ray leaves that object where it cannot hit it);
+//   the segment misses the object's circumscribed ball (world centre c, radius R: every triangle
+//     lies inside it), by more than the rounding slack s = 2^-16 (|c - o| + R);
+//   any_hit, and the object is certified closed and convex (inscribed radius r > 0, the ball
+//     inside it): the segment passes within r - s of c and one of its ends lies outside the
+//     circumscribed ball, so it goes from outside the convex body into it and must cross its
+//     surface at some t in (0, t_max), which the watertight traversal finds: *best becomes that
+//     hit, with t = -1 so that every box rejects what is left on the stack.
+fn rc_passed(node: u32, skip: RcSkip, o: vec3f, d: vec3f, t_max: f32, any_hit: bool, best: ptr<function, RayHit>) -> bool {
+    let slot = node & ~RC_INSTANCE;
+    let info = bitcast<vec4u>(rc_nodes[4u * slot + 3u]);
+    if (info.w == skip.object && (info.x & skip.mask) != 0u) || (*best).t < 0.0 {
+        return true;
+    }
+    let ball = rc_nodes[4u * (rc_params.balls + slot)];
+    let r_out = rc_nodes[4u * (rc_params.balls + slot) + 1u].x;
+    let s = exp2(-16.0) * (length(ball.xyz - o) + r_out);
+    let dist2 = rc_ball_distance2(ball.xyz, o, d, t_max);
+    if dist2 > (r_out + s) * (r_out + s) {
+        return true;
+    }
+    let end = ball.xyz - (o + t_max * d);
+    let outside = max(dot(ball.xyz - o, ball.xyz - o), dot(end, end)) > (r_out + s) * (r_out + s);
+    if any_hit && ball.w > s && dist2 < (ball.w - s) * (ball.w - s) && outside {
+        *best = RayHit(-1.0, true, info.w, 0u, 0.0, 0.0, (*best).steps);
+        return true;
+    }
+    return false;
 }
 
 // The triangles of a node's entered leaf children (left's [index.x, index.x + count.x), then
@@ -223,8 +278,9 @@ fn rc_push(stack: ptr<function, array<u32, RAY_STACK_MAX>>, size: ptr<function, 
 // stack cannot overflow.  Every finished traversal returns from the outer loop or leaves the
 // inner one by its `finished` break; lavapipe ends loops after 65535 passes of its 8-lane group
 // (core/constants.py RAY_UNFINISHED), and a traversal that falls out otherwise is marked so.
-// The nearest hit with t in (0, t_max), or with any_hit the first found.
-fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
+// The nearest hit with t in (0, t_max), or with any_hit the first found; the instance `skip` names
+// (RC_SKIP_NONE: none) is passed over.
+fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) -> RayHit {
     var best = RayHit(t_max, false, 0u, 0u, 0.0, 0.0, 0u);
     if rc_params.num_instances == 0u {
         return best;
@@ -235,7 +291,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
     var node = rc_params.tlas_root;
     loop {
         best.steps++;
-        if (node & RC_INSTANCE) != 0u {
+        if (node & RC_INSTANCE) != 0u && !rc_passed(node, skip, origin, dir, t_max, any_hit, &best) {
             let inst = rc_instance(node & ~RC_INSTANCE);
             let o = vec3f(dot(inst.r0.xyz, origin) + inst.r0.w, dot(inst.r1.xyz, origin) + inst.r1.w,
                           dot(inst.r2.xyz, origin) + inst.r2.w);
@@ -267,7 +323,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
             if !finished {
                 break;
             }
-        } else {
+        } else if (node & RC_INSTANCE) == 0u {
             let n = rc_node(node, origin, world_inv, best.t);
             let next = rc_targets(n, true);
             if next.count > 0u {
@@ -283,16 +339,17 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
         node = stack[size];
     }
     best.steps = RAY_UNFINISHED;
+    atomicAdd(&rc_unfinished[min(skip.object, arrayLength(&rc_unfinished) - 1u)], 1u);
     return best;
 }
 
 // The nearest hit with t in (0, t_max) over the objects' triangles (hit = false: none).
 // Twin: ray_closest.
 fn ray_closest(origin: vec3f, dir: vec3f, t_max: f32) -> RayHit {
-    return rc_trace(origin, dir, t_max, false);
+    return rc_trace(origin, dir, t_max, false, RC_SKIP_NONE);
 }
 
 // Whether any triangle is hit with t in (0, t_max).  Twin: ray_occluded.
 fn ray_occluded(origin: vec3f, dir: vec3f, t_max: f32) -> bool {
-    return rc_trace(origin, dir, t_max, true).hit;
+    return rc_trace(origin, dir, t_max, true, RC_SKIP_NONE).hit;
 }

@@ -123,10 +123,22 @@ fn vs_phong(@builtin(vertex_index) i: u32) -> PhongVarying {
     return out;
 }
 
-// Phong shading: the model per fragment, with the interpolated normal renormalised.
+// Phong shading: the model per fragment, with the interpolated normal renormalised.  With
+// EARLY_DEPTH_TEST (shadows: the storage write of raycast.wgsl's cut-off counter would make the
+// depth test late, so every hidden fragment would cast its rays) the test runs first: the same
+// image, as the stage neither discards nor writes depth.
 @fragment
+#if EARLY_DEPTH_TEST
+@early_depth_test(force)
+#endif
 fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     load_flat_varyings(in);
+#if RAYCAST
+    // the fragment's triangle's plane: the position's derivatives within a 2x2 quad come from
+    // one triangle (helper invocations interpolate its plane too); oriented by the vertex normals
+    let g = cross(dpdx(in.position), dpdy(in.position));
+    set_shadow_face(select(g, -g, dot(g, in.normal) < 0.0), RC_CONVEX);
+#endif
 #if HAS_BUMP
 #if BUMP_NORMAL_MAP
     let rgb = sample_bilinear(bump_texture, object.bump_format, 0, in.bump_uv, vec2u(WRAP_REPEAT, WRAP_REPEAT)).rgb;

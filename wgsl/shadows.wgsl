@@ -11,7 +11,8 @@
 // the camera or a light rebuilds nothing.  light_loop.wgsl's add_light multiplies the light's
 // diffuse and specular terms by it, and casts only where they are > 0 (so spotlights cast only
 // inside their cone, and nothing is cast for a surface facing away from the light).
-// Needs the module-scope binding `frame` (bindings_frame.wgsl).
+// Needs the module-scope bindings `frame` (bindings_frame.wgsl) and `object` (its object_id: the
+// counter of cut-off traversals, raycast.wgsl rc_unfinished, that gpu/shadows.py reads after the frame).
 // lavapipe (llvmpipe's loop limiter) ends every loop of an invocation once 65535 iterations have
 // run in all its loops together, silently: the sample loop and the traversal inside it must stay
 // under that per fragment or vertex (measured: a 100000-trip loop stops at 65535; a 300 x 300 nest
@@ -50,13 +51,40 @@ fn light_sample_point(center: vec3f, radius: f32, w: vec3f, i: u32, n: u32) -> v
     return center + radius * (d.x * e[0] + d.y * e[1]);
 }
 
+// The face the shadow rays leave, for skipping its own object's bottom level (raycast.wgsl RcSkip,
+// mesh/occlusion.py: exact for an object certified RC_PLANAR, or convex with the flag that says
+// this normal's sign is outward), set by the entry point before shade(): its geometric normal in
+// eye space and that flag: RC_CONVEX where it was turned to the side of the vertex normals
+// (render_mesh.wgsl fs_phong), RC_WOUND_OUT where it is the winding's (cs_shade_mesh.wgsl
+// cs_shade_faces).  0: unknown (Gouraud's vertices, the ray tracer's hits), nothing is skipped.
+var<private> shadow_face: vec3f = vec3f(0.0);
+var<private> shadow_face_flag: u32 = 0u;
+
+fn set_shadow_face(g: vec3f, outward_flag: u32) {
+    shadow_face = g;
+    shadow_face_flag = outward_flag;
+}
+
+// The skip of one shadow ray o + t dir from the surface point p (world space, n: shadow_face there):
+// shadow_face_flag where it leaves outwards from an origin outside the face's plane (n.dir > 0, n.(o - p) > 0),
+// RC_PLANAR where dir and o lie on one side of it; the counter slot is this pass's object.
+fn shadow_skip(n: vec3f, o: vec3f, p: vec3f, dir: vec3f) -> RcSkip {
+    let a = dot(n, dir);
+    let b = dot(n, o - p);
+    let outwards = a > 0.0 && b > 0.0;
+    let one_side = outwards || (a < 0.0 && b < 0.0);
+    return RcSkip(object.object_id, select(0u, shadow_face_flag, outwards) | select(0u, RC_PLANAR, one_side));
+}
+
 // V_l at the eye-space point p with the unit normal n (see the top of this file).  One loop and
 // one ray_occluded call for every case (a point light is the sphere light of one sample at its
 // centre, disk_sample(0, 1) = 0; a directional light one ray along L_w): lavapipe runs every side of
 // a branch under a lane mask and inlines each call, so three call sites cost three traversals.
 fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
     let m = frame.eye_to_world;
-    let o = ray_offset((m * vec4f(p, 1.0)).xyz, (m * vec4f(n, 0.0)).xyz);
+    let p_w = (m * vec4f(p, 1.0)).xyz;
+    let o = ray_offset(p_w, (m * vec4f(n, 0.0)).xyz);
+    let face = (m * vec4f(shadow_face, 0.0)).xyz;
     let directional = light.kind == LIGHT_DIRECTIONAL;
     let c = (m * vec4f(light.position, 1.0)).xyz;
     let l_w = (m * vec4f(light.direction, 0.0)).xyz;
@@ -67,7 +95,8 @@ fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
         // a point light's one sample is its centre, even where w is undefined (the light at the point)
         let s = select(light_sample_point(c, light.radius, w, i, count), c, light.radius == 0.0);
         let dir = select(s - o, l_w, directional);
-        visible += select(1u, 0u, ray_occluded(o, dir, select(1.0, SHADOW_T_FAR, directional)));
+        let h = rc_trace(o, dir, select(1.0, SHADOW_T_FAR, directional), true, shadow_skip(face, o, p_w, dir));
+        visible += select(1u, 0u, h.hit);        // (ray_occluded, with the skip)
     }
     return f32(visible) / f32(count);
 }

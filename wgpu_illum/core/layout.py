@@ -106,11 +106,14 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
     ],
     # Ray casting (wgsl/raycast.wgsl, gpu/raycast.py): the scene's counts.  rc_nodes holds, in
     # records of four vec4f, the instances [0, num_instances) (one per object: the rows of its
-    # world -> object matrix, then (tri_offset, tri_count, node_offset, object) as u32 bits; the
+    # world -> object matrix, then (flags, tri_count, node_offset, object) as u32 bits, flags the
+    # RC_CONVEX / RC_PLANAR of mesh/occlusion.py; the
     # ray is moved, not the triangles, so moving an object rewrites only these records and the
     # top level), the top level's nodes from tlas_root, then every object's bottom level.
     "RcParams": [
-        ("num_instances", "u32"), ("tlas_root", "u32"), ("_pad0", "u32"), ("_pad1", "u32"),
+        # balls: the first of the instances' ball records (one per instance slot, after the top
+        # level: (world centre, inscribed radius), (circumscribed radius, 0, 0, 0); gpu/raycast.py)
+        ("num_instances", "u32"), ("tlas_root", "u32"), ("balls", "u32"), ("_pad1", "u32"),
     ],
     # One ray's answer (cs_raycast.wgsl): t, hit (0/1), the object's index and the triangle's
     # index in that object's triangle array, the barycentrics of its vertices 1 and 2, and the

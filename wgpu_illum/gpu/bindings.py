@@ -113,14 +113,16 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 4, "map_lut", "storage", "array<f32>", ("TEX_LUT",)),
     ),
     # group 2 of any pass that casts rays (wgsl/raycast.wgsl, feature RAYCAST): the scene's
-    # instances, BVH nodes and triangles (gpu/raycast.py SceneBVH); two storage buffers, so a
-    # mesh pass stays within WebGPU's eight per stage
+    # instances, BVH nodes and triangles (gpu/raycast.py SceneBVH) and the counters of cut-off
+    # traversals; three storage buffers, so a mesh pass stays within WebGPU's eight per stage
     "raycast": (
         _b(2, 0, "rc_params", "uniform", "RcParams", ("RAYCAST",)),
         _b(2, 1, "rc_nodes", "storage", "array<vec4f>", ("RAYCAST",),
            "instances, top level, bottom levels: 4 per record (core/layout.py RcParams)"),
         _b(2, 2, "rc_tris", "storage", "array<vec4f>", ("RAYCAST",),
            "object space, 3 per triangle; v0.w: the triangle's index in its object (bitcast)"),
+        _b(2, 3, "rc_unfinished", "storage_rw", "array<atomic<u32>>", ("RAYCAST",),
+           "traversals cut off by lavapipe's loop limit: one counter per object the rays left from, then SceneBVH.cast's"),
     ),
     # the rays of cs_raycast.wgsl (SceneBVH.cast)
     "raycast_rays": (

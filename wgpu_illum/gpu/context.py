@@ -59,8 +59,11 @@ class Context:
         # texture-format16bit-norm: 16-bit images stay 16-bit codes on the GPU (r16unorm...;
         # gpu/textures.py), else their codes are held as float32; texture-adapter-specific-format-
         # features: r16float and rg16float storage (the f16 mip levels of large grey textures)
-        features = [f for f in ("timestamp-query", "texture-format16bit-norm", "texture-adapter-specific-format-features")
-                    if f in adapter.features]
+        # shader-early-depth-test: the shadowed Phong pass's fragment stage writes a storage buffer
+        # (the cut-off counter of wgsl/raycast.wgsl), which makes lavapipe test depth after it runs
+        # (every hidden fragment shaded, its shadow rays cast); @early_depth_test(force) keeps it early
+        features = [f for f in ("timestamp-query", "texture-format16bit-norm", "texture-adapter-specific-format-features",
+                                "shader-early-depth-test") if f in adapter.features]
         # every inter-stage variable the adapter has (WebGPU's default is 16): the Phong pass hands
         # its lights to the fragment stage as flat varyings where they fit (gpu/pipelines.py: FLAT_LIGHTS)
         limits = {k: v for k, v in adapter.limits.items() if k == "max-inter-stage-shader-variables"}

@@ -205,6 +205,8 @@ class Pipelines:
                 feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self.fix_light_count(feats, plan)
                 self.add_flat_varyings(feats, n_fixed, obj, plan)
+                if "RAYCAST" in feats and "shader-early-depth-test" in self.ctx.features:
+                    feats.add("EARLY_DEPTH_TEST")     # exact: fs_phong neither discards nor writes depth
             elif mode == "flat":
                 feats.add("NEEDS_INDICES")
             if obj is not None:

@@ -20,6 +20,7 @@ from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, world_box
+from wgpu_illum.mesh.occlusion import occlusion
 
 FEATURES = frozenset({"RAYCAST"})
 _ENTRY = "cs_raycast.wgsl"
@@ -69,9 +70,16 @@ def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
 class SceneBVH:
     """The scene's two-level BVH for ray casting on the GPU (group 2 of a pass with feature
     RAYCAST): each object's bottom level is built once, here; the top level over the objects'
-    world boxes is rebuilt by :meth:`update_transforms`."""
+    world boxes is rebuilt by :meth:`update_transforms`.
 
-    def __init__(self, ctx: Context, objects):
+    ``normals``: each object's vertex normals (or None), as its shading interpolates them: with
+    them mesh/occlusion.py may certify an object convex, so that a shadow ray leaving it outwards
+    skips its own bottom level (flat objects are certified from their positions alone).
+    ``rc_unfinished`` counts, per object the rays left from (and last for :meth:`cast`), the
+    traversals lavapipe's loop limit cut off: :meth:`reset_unfinished` before a frame,
+    :meth:`unfinished` after it."""
+
+    def __init__(self, ctx: Context, objects, normals=None):
         self.ctx = ctx
         objs = check_objects(objects)
         S = ctx.wgpu.BufferUsage
@@ -81,12 +89,19 @@ class SceneBVH:
         t0 = time.perf_counter()
         built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
+        normals = list(normals) if normals is not None else [None] * k
+        if len(normals) != k:
+            raise InputError(SOURCE, "normals", f"must be {k} arrays (or None), one per object")
+        t0 = time.perf_counter()
+        self.occlusion = [occlusion(p, t, n) for (p, t, _), n in zip(objs, normals)]
+        self.occlusion_s = time.perf_counter() - t0      # the self-occlusion certificates (mesh/occlusion.py)
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))
         self.blas_depth = max([b.depth for b, _ in built], default=0)
         self._boxes = [(b.lo.astype(np.float64), b.hi.astype(np.float64)) for b, _ in built]
         self.tlas_records = max(1, k - 1)
-        self._head = k + self.tlas_records                # instance and top-level records
+        self._balls = k + self.tlas_records               # the instances' ball records (wgsl/raycast.wgsl rc_passed)
+        self._head = self._balls + k                      # instance, top-level and ball records
         tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         node_offsets = [self._head]
         for b, _ in built:
@@ -106,6 +121,9 @@ class SceneBVH:
         self._tri_bytes = tris.nbytes
         self._params = ctx.buffer(size=layout.dtype("RcParams").itemsize, usage=S.UNIFORM | S.COPY_DST,
                                   label="rc_params")
+        self._unfinished_bytes = 4 * (k + 1)
+        self._unfinished = ctx.buffer(np.zeros(k + 1, np.uint32), S.STORAGE | S.COPY_SRC | S.COPY_DST,
+                                      label="rc_unfinished")
         self.update_transforms([m for _, _, m in objs])
 
     def update_transforms(self, models) -> None:
@@ -119,6 +137,7 @@ class SceneBVH:
                 raise InputError(SOURCE, f"models[{i}]", "must be a finite, invertible (4, 4) matrix")
         t0 = time.perf_counter()
         self.depth = self.blas_depth
+        self.flags = [c.flags(m) for c, m in zip(self.occlusion, models)]
         head = np.zeros((self._head, 4, 4), np.float32)
         k = self.num_objects
         if k:
@@ -135,11 +154,16 @@ class SceneBVH:
                 inv = np.linalg.inv(models[i])
                 head[slot, :3] = inv[:3]
                 node_base, tri_base, count = self._blas[i]
-                head[slot, 3] = np.array([tri_base, count, node_base, i], np.uint32).view(np.float32)
-            head[k:] = _rebased(tlas.nodes, k, 0)
+                head[slot, 3] = np.array([self.flags[i], count, node_base, i], np.uint32).view(np.float32)
+            head[k:self._balls] = _rebased(tlas.nodes, k, 0)
+            for slot, i in enumerate(tlas.order):
+                c, r_in, r_out = self.occlusion[i].world_balls(models[i])
+                head[self._balls + slot, 0] = [*c, r_in]
+                head[self._balls + slot, 1, 0] = r_out
         params = layout.zeros("RcParams")
         params["num_instances"] = k
         params["tlas_root"] = k
+        params["balls"] = self._balls
         self.ctx.queue.write_buffer(self._nodes, 0, head.tobytes())
         self.ctx.queue.write_buffer(self._params, 0, params.tobytes())
         self.tlas_s = time.perf_counter() - t0
@@ -147,7 +171,8 @@ class SceneBVH:
     def resources(self) -> dict:
         """Binding name -> buffer resource, for bindings.entries of a set that includes "raycast"."""
         return {"rc_params": self._params, "rc_nodes": {"buffer": self._nodes, "size": self._node_bytes},
-                "rc_tris": {"buffer": self._tris, "size": self._tri_bytes}}
+                "rc_tris": {"buffer": self._tris, "size": self._tri_bytes},
+                "rc_unfinished": {"buffer": self._unfinished, "size": self._unfinished_bytes}}
 
     def entries(self, features=FEATURES) -> list[dict]:
         """The group-2 bind-group entries for a pipeline assembled with ``features``."""
@@ -201,8 +226,17 @@ class SceneBVH:
                            "ends loops after 65535 iterations of 8 rays together): their answers would be partial")
         return hits if query == "closest" else hits["hit"].astype(bool)
 
+    def reset_unfinished(self) -> None:
+        """Zero the cut-off counters (queued: before the next submission's passes)."""
+        self.ctx.queue.write_buffer(self._unfinished, 0, np.zeros(self.num_objects + 1, np.uint32).tobytes())
+
+    def unfinished(self) -> np.ndarray:
+        """The cut-off counters since :meth:`reset_unfinished`: (num_objects + 1,) uint32, one per
+        object the rays left from (its shading pass's shadow rays), the last :meth:`cast`'s."""
+        return np.frombuffer(self.ctx.read_buffer(self._unfinished, self._unfinished_bytes), np.uint32).copy()
+
     def destroy(self) -> None:
-        for b in (self._tris, self._nodes, self._params):
+        for b in (self._tris, self._nodes, self._params, self._unfinished):
             b.destroy()
 
 

@@ -183,6 +183,7 @@ def trace_frame(renderer, plan, record: list | None = None):
     # the renderer's SceneBVH (gpu/shadows.py ShadowScene): built once per set of meshes, a moved
     # object rewrites the instances only, the camera and the lights change nothing
     bvh = renderer.shadow_scene.scene_for(plan)
+    bvh.reset_unfinished()
     waves = Waves(plan)
     counts = []
     for depth in range(plan.max_depth + 1):
@@ -215,6 +216,8 @@ def trace_frame(renderer, plan, record: list | None = None):
         if not kids:
             break
         waves.next_wave(tuple(np.concatenate(k) for k in zip(*kids)))
+    # the shading passes' shadow rays (cs_rt_shade's light loop) cut off by lavapipe's loop limit
+    renderer.shadow_scene.check_unfinished(plan, "ray tracer's shading pass, cs_rt_shade")
     h, w = plan.height, plan.width
     rgba = np.empty((h * w, 4), np.float32)
     rgba[:, :3] = waves.sum

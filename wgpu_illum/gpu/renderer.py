@@ -192,6 +192,8 @@ class Renderer:
         stamps = self._stamps() if timing else None
         objs = self.resources.objects(plan)
         rays = self.shadow_scene if self.shadow_scene.for_plan(plan) is not None else None
+        if rays is not None:
+            rays.bvh.reset_unfinished()
         passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays)
         # the colour readback's copy goes into the frame's own submission, into the target's
         # persistent staging buffer: one submission and one wait per frame, not two (measured on
@@ -200,6 +202,8 @@ class Renderer:
         copy_to_stage(encoder, target["color"], stage, fmt, w, h)
         ctx.checked("submitting the frame", lambda: ctx.queue.submit([encoder.finish()]))
         res = RenderResult(color=ctx.checked("reading back the frame", lambda: read_stage(ctx, stage, fmt, w, h, dtype)))
+        if rays is not None:
+            rays.check_unfinished(plan)
         if stamps is not None:
             res.timings["gpu_ms"] = stamps.read(ctx)
         if want_depth:

@@ -56,8 +56,9 @@ FEATURES = frozenset({
     "HAS_TEXTURE", "UV_MESH", "UV_INTERMEDIATE", "TEX_NEAREST", "TEX_BILINEAR", "TEX_TRILINEAR", "TEX_LUT",
     "MIP_R", "MIP_RG", "MIP_F16",
     "TEX_MODULATE_KA", "HAS_BUMP", "BUMP_NORMAL_MAP", "HAS_LIGHTMAP", "HAS_ENV",
-    # ray casting against the scene (wgsl/raycast.wgsl, group 2)
-    "RAYCAST",
+    # ray casting against the scene (wgsl/raycast.wgsl, group 2); the Phong fragment stage's depth
+    # test forced before it runs (it writes the cut-off counter, which would otherwise make it late)
+    "RAYCAST", "EARLY_DEPTH_TEST",
     # the emission map (on the mesh uvs), and the Phong pass's mesh-uv varying (bump or emission map)
     "HAS_EMISSION_MAP", "MESH_UV_VARYING",
 })

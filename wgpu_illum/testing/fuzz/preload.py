@@ -84,6 +84,7 @@ import wgpu_illum.images.read
 import wgpu_illum.images.write
 import wgpu_illum.mesh
 import wgpu_illum.mesh.bvh
+import wgpu_illum.mesh.occlusion
 import wgpu_illum.mesh.data
 import wgpu_illum.mesh.gltf
 import wgpu_illum.mesh.lightmap_uv
