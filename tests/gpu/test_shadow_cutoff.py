@@ -1,0 +1,58 @@
+"""Shadow rays whose traversal lavapipe's loop limit cuts off are reported, not drawn (issue 14):
+the shading passes count them per object (wgsl/raycast.wgsl rc_unfinished) and the renderer
+raises a GPUError naming the object, its pass and the count (gpu/shadows.py check_unfinished).
+
+The pathological comb of tests/raycast (thin tilted triangles along x whose boxes a ray along x at
+(y, z) = (0.9, 0.4) enters one after another, missing every one: some 2n traversal steps) lies
+between a small lit square and its point light."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from wgpu_illum.core.errors import GPUError
+from wgpu_illum.scene import model as wi
+
+
+def _comb_file(path, n):
+    x = np.arange(n, dtype=np.float64) * 1e-3
+    p = np.stack([np.stack([x, np.zeros(n), np.full(n, -0.5)], 1), np.stack([x + 5e-4, np.zeros(n), np.full(n, 0.5)], 1),
+                  np.stack([x, np.ones(n), np.zeros(n)], 1)], 1).reshape(-1, 3)
+    trimesh.Trimesh(p, np.arange(3 * n).reshape(n, 3), process=False).export(path)
+    return path
+
+
+def _scene(comb, shading, shadows=True, method="raster"):
+    """A 0.1-wide square at x = -1 facing +x, centred on the comb's pathological line, lit along
+    that line by a point light beyond the comb's far end; the camera sees the square from the side
+    of the light, off the comb."""
+    return wi.Scene(
+        method=method,
+        camera=wi.Camera(eye=(-0.6, 0.9, 0.6), target=(-1.0, 0.9, 0.4), fov_y=30.0, near=0.01, far=100.0),
+        output=wi.Output(width=16, height=16),
+        lights=[wi.PointLight(position=(60.0, 0.9, 0.4), shadows=shadows)],
+        objects=[wi.Object(primitive=wi.Primitive("plane", {"size": (0.1, 0.1), "divisions": (2, 2)}), shading=shading,
+                           name="square", transform=wi.Transform(translate=(-1.0, 0.9, 0.4), rotate=(0.0, 0.0, -90.0))),
+                 wi.Object(mesh=str(comb), name="comb", shading="flat")])
+
+
+@pytest.mark.parametrize("shading, method, named", [("phong", "raster", "Phong render pass"),
+                                                    ("gouraud", "raster", "Gouraud compute pass"),
+                                                    ("phong", "raytrace", "ray tracer's shading pass")])
+def test_cut_off_shadow_rays_are_reported_with_their_pass(renderer, tmp_path, shading, method, named):
+    comb = _comb_file(tmp_path / "comb.obj", 40_000)
+    with pytest.raises(GPUError, match=r"cut off.* from object 0 \('square', " + named):
+        renderer.render(_scene(comb, shading, method=method))
+    # the counters start from zero each frame: the same scene without shadows draws
+    img = renderer.render(_scene(comb, shading, shadows=False))
+    assert np.isfinite(img).all()
+
+
+def test_short_shadow_rays_past_the_comb_are_not_reported(renderer, tmp_path):
+    # the same comb, 2000 teeth: the rays finish, nothing is raised, and the square is lit
+    comb = _comb_file(tmp_path / "short.obj", 2_000)
+    res = renderer.render_frame(_scene(comb, "phong"), visibility=True)
+    square = res.visibility[..., 0] == 1
+    assert square.any() and (res.color[..., :3][square].max(-1) > 0.05).any()
