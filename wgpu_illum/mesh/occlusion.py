@@ -67,7 +67,7 @@ def _weld(positions: np.ndarray, triangles: np.ndarray) -> _Welded:
     """Positions made unique (exactly equal f32 points merged, by their bits: one lexsort) and the
     faces that are not degenerate after it (a face with two equal corners is never hit: det = 0 in
     triangle_hit)."""
-    p32 = np.ascontiguousarray(positions, np.float32)
+    p32 = np.ascontiguousarray(positions, np.float32) + np.float32(0.0)     # -0 -> +0: one point, one key
     bits = p32.view(np.uint32)
     order = np.lexsort((bits[:, 2], bits[:, 1], bits[:, 0]))
     sb = bits[order]
@@ -231,3 +231,32 @@ def transform_keeps_sign(model: np.ndarray, cos_min: float) -> bool:
     s = np.linalg.svd(np.asarray(model, np.float64)[:3, :3], compute_uv=False)
     kappa2 = (s[0] / s[-1]) ** 2
     return cos_min > (kappa2 - 1.0) / (kappa2 + 1.0)
+
+
+def skips_own(flags: int, face_flag: int, n, o, p, d) -> np.ndarray:
+    """Twin of wgsl/shadows.wgsl shadow_skip with raycast.wgsl rc_passed's test of it: whether rays
+    o + t d leaving the surface point p (face normal n, its sign outward where ``face_flag`` is
+    among ``flags``) skip their own object, an object with instance ``flags``.  (..., 3) arrays."""
+    a = np.einsum("...i,...i->...", n, d)
+    b = np.einsum("...i,...i->...", n, np.asarray(o) - np.asarray(p))
+    outwards = (a > 0) & (b > 0)
+    one_side = outwards | ((a < 0) & (b < 0))
+    return (outwards & bool(flags & face_flag)) | (one_side & bool(flags & RC_PLANAR))
+
+
+def ball_answer(c, r_in: float, r_out: float, o, d, t_max) -> np.ndarray:
+    """Twin of rc_passed's ball tests for the segments o + t d, t in [0, t_max], against an
+    instance's world balls: -1 passed over (it misses the circumscribed ball), +1 a certain hit
+    (any-hit only: through the inscribed ball with an end outside the circumscribed one), 0 the
+    bottom level is traversed."""
+    c, o, d = (np.asarray(v, np.float64) for v in (c, o, d))
+    t_max = np.asarray(t_max, np.float64)
+    oc = c - o
+    t = np.clip(np.einsum("...i,...i->...", oc, d) / np.einsum("...i,...i->...", d, d), 0.0, t_max)
+    q = oc - t[..., None] * d
+    dist2 = np.einsum("...i,...i->...", q, q)
+    s = 2.0 ** -16 * (np.linalg.norm(oc, axis=-1) + r_out)
+    end = c - (o + t_max[..., None] * d)
+    outside = np.maximum(np.einsum("...i,...i->...", oc, oc), np.einsum("...i,...i->...", end, end)) > (r_out + s) ** 2
+    hit = (r_in > s) & (dist2 < (r_in - s) ** 2) & outside
+    return np.where(dist2 > (r_out + s) ** 2, -1, np.where(hit, 1, 0))
