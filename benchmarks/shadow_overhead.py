@@ -2,16 +2,24 @@
 its lights against the same frame without, render + readback, medians of interleaved rounds in
 one process after a warm-up frame of each (pipelines compiled, the BVH built).
 
-    python benchmarks/shadow_overhead.py [--size 512] [--rounds 7]
+    python benchmarks/shadow_overhead.py [--size 512] [--rounds 7] [--shape sphere|torus]
+
+--shape torus puts a tilted torus of the same triangle count (400 x 100 segments at 80k) in the
+sphere's place: a mesh that is not convex, so its shadow rays traverse its bottom level (only the
+flat ground and the balls of wgsl/raycast.wgsl rc_passed help), with self-shadowing through the hole.
+Wall-clock and process CPU time (lavapipe's threads included) are both reported.
 """
 
 import argparse
 import dataclasses
+import math
+import os
 import statistics
 import time
 
 from wgpu_illum import Renderer
-from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.bench.configs import bench_scene, density_segments
+from wgpu_illum.scene.model import Primitive, Transform
 
 
 def main(argv=None) -> int:
@@ -19,22 +27,33 @@ def main(argv=None) -> int:
     ap.add_argument("--size", type=int, default=512, help="square frame side (the bench's own is 1024)")
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--density", default="80k")
+    ap.add_argument("--shape", choices=("sphere", "torus"), default="sphere")
     args = ap.parse_args(argv)
     r = Renderer()
     off = bench_scene("phong", args.density, (args.size, args.size), lights=2)
+    if args.shape == "torus":
+        seg, rings = density_segments(args.density)
+        m = max(3, int(round(math.sqrt(seg * rings * 4))))         # 2 M N = the sphere's 2 seg rings triangles
+        n = max(3, seg * rings // m)
+        torus = dataclasses.replace(off.objects[0], primitive=Primitive("torus", {
+            "major_radius": 0.7, "minor_radius": 0.3, "major_segments": m, "minor_segments": n}),
+            transform=Transform(rotate=(60.0, 0.0, 20.0)))
+        off = dataclasses.replace(off, objects=[torus, *off.objects[1:]])
     on = dataclasses.replace(off, lights=[dataclasses.replace(light, shadows=True) for light in off.lights])
     for scene in (off, on):
         r.render(scene)
-    times = {"off": [], "on": []}
+    times = {"off": [], "on": [], "off_cpu": [], "on_cpu": []}
     for _ in range(args.rounds):
         for name, scene in (("off", off), ("on", on)):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             r.render(scene)
             times[name].append(time.perf_counter() - t)
+            times[name + "_cpu"].append(time.process_time() - c)
     med = {k: statistics.median(v) for k, v in times.items()}
-    print(f"{args.size}x{args.size} Phong, bench scene ({args.density}), median of {args.rounds}: "
+    print(f"{args.size}x{args.size} Phong, bench scene ({args.density}, {args.shape}), median of {args.rounds}: "
           f"unshadowed {med['off'] * 1e3:.1f} ms, shadows from both lights {med['on'] * 1e3:.1f} ms, "
-          f"ratio {med['on'] / med['off']:.1f} (target 2.5); BVH builds {r.shadow_scene.builds}")
+          f"ratio {med['on'] / med['off']:.2f} (target 2.5), CPU-time ratio {med['on_cpu'] / med['off_cpu']:.2f}; "
+          f"BVH builds {r.shadow_scene.builds}; load average {os.getloadavg()[0]:.1f}")
     return 0
 
 
