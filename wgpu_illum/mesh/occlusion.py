@@ -61,6 +61,7 @@ class _Welded:
     f: np.ndarray         # (m, 3) int64: the faces that are not degenerate, on p
     keep: np.ndarray      # (faces,) bool: which of the given faces those are
     used: np.ndarray      # (k, 3) the positions the faces use
+    n: np.ndarray         # (m, 3) the faces' (b - a) x (c - a)
 
 
 def _weld(positions: np.ndarray, triangles: np.ndarray) -> _Welded:
@@ -81,7 +82,8 @@ def _weld(positions: np.ndarray, triangles: np.ndarray) -> _Welded:
     f = f[keep]
     hit = np.zeros(len(uniq), bool)
     hit[f.reshape(-1)] = True
-    return _Welded(uniq, f, keep, uniq[hit])
+    a = uniq[f[:, 0]]
+    return _Welded(uniq, f, keep, uniq[hit], np.cross(uniq[f[:, 1]] - a, uniq[f[:, 2]] - a))
 
 
 def is_planar(w: _Welded) -> bool:
@@ -90,14 +92,13 @@ def is_planar(w: _Welded) -> bool:
     p, f, used = w.p, w.f, w.used
     if len(f) == 0:
         return False
-    a, b, c = p[f[:, 0]], p[f[:, 1]], p[f[:, 2]]
-    n = np.cross(b - a, c - a)
-    k = int(np.argmax((n * n).sum(1)))
+    n = w.n
+    k = int(np.argmax(np.einsum("ij,ij->i", n, n)))
     nn = np.linalg.norm(n[k])
     if nn == 0.0:
         return False
     extent = float(np.max(used.max(0) - used.min(0)))
-    return bool(np.abs((used - a[k]) @ (n[k] / nn)).max() <= PLANE_TOL * extent)
+    return bool(np.abs((used - p[f[k, 0]]) @ (n[k] / nn)).max() <= PLANE_TOL * extent)
 
 
 def balls(w: _Welded) -> tuple[np.ndarray, float]:
@@ -119,28 +120,13 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
     p, f, keep, used = w.p, w.f, w.keep, w.used
     if len(f) < 4:
         return 0, 0.0, 0.0
-    nv = len(p)
     a, b, c = p[f[:, 0]], p[f[:, 1]], p[f[:, 2]]
-    # closed and consistently oriented: each directed edge once, and its reverse once
-    e0 = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
-    e1 = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
-    key = e0 * nv + e1
-    order = np.argsort(key)
-    ks = key[order]
-    if len(ks) > 1 and (ks[1:] == ks[:-1]).any():
-        return 0, 0.0, 0.0
-    rev = e1 * nv + e0
-    pos = np.searchsorted(ks, rev)
-    pos = np.minimum(pos, len(ks) - 1)
-    if not (ks[pos] == rev).all():
-        return 0, 0.0, 0.0
-    n = np.cross(b - a, c - a)
-    area2 = np.linalg.norm(n, axis=1)
+    n = w.n
+    area2 = np.sqrt(np.einsum("ij,ij->i", n, n))
     if (area2 == 0.0).any():
         return 0, 0.0, 0.0
     winding = 1 if np.einsum("ij,ij->", a, n) >= 0.0 else -1    # six times the signed volume's sign
-    n = winding * n
-    u = n / area2[:, None]
+    u = n * (winding / area2)[:, None]
     extent = float(np.max(used.max(0) - used.min(0)))
     tol = PLANE_TOL * extent
     centre = used.mean(0)
@@ -148,9 +134,20 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
     if not (inner > tol).all():                                    # c strictly inside every face
         return 0, 0.0, 0.0
     r_in = float(inner.min()) - tol
+    # closed and consistently oriented: each undirected edge twice, once each way
+    e0 = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
+    e1 = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
+    ukey = np.minimum(e0, e1) * len(p) + np.maximum(e0, e1)
+    order = np.argsort(ukey)
+    ks = ukey[order]
+    first, second = order[0::2], order[1::2]
+    if len(ks) % 2 or (ks[0::2] != ks[1::2]).any() or (ks[1:-1:2] == ks[2::2]).any() or (e0[first] == e0[second]).any():
+        return 0, 0.0, 0.0
+    partner = np.empty(len(ks), np.int64)
+    partner[first], partner[second] = second, first
     # the faces' solid angles from c (Van Oosterom and Strackee 1983) add up to 4 pi once
     ra, rb, rc = a - centre, b - centre, c - centre
-    la, lb, lc = (np.linalg.norm(v, axis=1) for v in (ra, rb, rc))
+    la, lb, lc = (np.sqrt(np.einsum("ij,ij->i", v, v)) for v in (ra, rb, rc))
     num = winding * np.einsum("ij,ij->i", ra, np.cross(rb, rc))
     den = (la * lb * lc + np.einsum("ij,ij->i", ra, rb) * lc + np.einsum("ij,ij->i", ra, rc) * lb
            + np.einsum("ij,ij->i", rb, rc) * la)
@@ -158,10 +155,11 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
         return 0, 0.0, 0.0
     # every edge convex: across edge e0 -> e1 of face i, the neighbour's far vertex is not above i's plane
     third = np.concatenate([f[:, 2], f[:, 0], f[:, 1]])            # the vertex opposite each directed edge
-    face = np.tile(np.arange(len(f)), 3)
-    far = third[order[pos]]                                        # the reverse edge's face's opposite vertex
-    if (np.einsum("ij,ij->i", u[face], p[far] - p[e0]) > tol).any():
-        return 0, 0.0, 0.0
+    m = len(f)
+    for k in range(3):                                             # the edges e_k of every face
+        sl = slice(k * m, (k + 1) * m)
+        if (np.einsum("ij,ij->i", u, p[third[partner[sl]]] - p[e0[sl]]) > tol).any():
+            return 0, 0.0, 0.0
     # the vertex normals against their faces' outward normals
     if normals is None:
         return winding, 0.0, r_in
@@ -170,7 +168,7 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
     cos = np.inf
     for j in range(3):
         v = nrm[tri[:, j]]
-        lv = np.linalg.norm(v, axis=1)
+        lv = np.sqrt(np.einsum("ij,ij->i", v, v))
         if (lv == 0.0).any():
             return winding, 0.0, r_in
         cos = min(cos, float((np.einsum("ij,ij->i", v, u) / lv).min()))
