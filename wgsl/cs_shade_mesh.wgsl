@@ -38,6 +38,9 @@ fn cs_shade_vertices(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let p = eye_position(fetch_position(i));
+#if RAYCAST
+    set_shadow_face(eye_normal(fetch_normal(i)), RC_VERTEX_OUT);   // a supporting plane where RC_VERTEX_OUT holds
+#endif
     let geometry = make_geometry(frame.viewer, p, eye_normal(fetch_normal(i)));
     store_shading(i, shade(geometry, shading_material()));
 }

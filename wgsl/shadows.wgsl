@@ -56,7 +56,8 @@ fn light_sample_point(center: vec3f, radius: f32, w: vec3f, i: u32, n: u32) -> v
 // this normal's sign is outward), set by the entry point before shade(): its geometric normal in
 // eye space and that flag: RC_CONVEX where it was turned to the side of the vertex normals
 // (render_mesh.wgsl fs_phong), RC_WOUND_OUT where it is the winding's (cs_shade_mesh.wgsl
-// cs_shade_faces).  0: unknown (Gouraud's vertices, the ray tracer's hits), nothing is skipped.
+// cs_shade_faces); at a vertex (cs_shade_vertices) its normal, RC_VERTEX_OUT where that is an
+// outward supporting plane.  0: unknown (the ray tracer's hits), nothing is skipped.
 var<private> shadow_face: vec3f = vec3f(0.0);
 var<private> shadow_face_flag: u32 = 0u;
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wgpu_illum.core.constants import RC_CONVEX, RC_PLANAR, RC_WOUND_OUT
+from wgpu_illum.core.constants import RC_CONVEX, RC_PLANAR, RC_VERTEX_OUT, RC_WOUND_OUT
 from wgpu_illum.mesh.occlusion import ball_answer, occlusion, skips_own
 from wgpu_illum.mesh.primitives import icosphere, make_primitive
 from wgpu_illum.reference.raycast import ray_occluded, ray_offset
@@ -34,7 +34,8 @@ def _flags(mesh, model=EYE, normals=True):
 
 def test_certificates_of_the_primitives():
     sphere = make_primitive("sphere", {"segments": 16, "rings": 8})
-    assert _flags(sphere) == RC_CONVEX | RC_WOUND_OUT
+    assert _flags(sphere) == RC_CONVEX | RC_WOUND_OUT | RC_VERTEX_OUT
+    # a box's and a cylinder's vertex normals are their faces': a neighbour on the plane, no RC_VERTEX_OUT
     assert _flags(make_primitive("box")) == RC_CONVEX | RC_WOUND_OUT
     assert _flags(make_primitive("cylinder")) == RC_CONVEX | RC_WOUND_OUT
     assert _flags(make_primitive("plane", {"divisions": (5, 3)})) == RC_PLANAR
@@ -42,16 +43,21 @@ def test_certificates_of_the_primitives():
     # without normals the winding still certifies the flat pass's sign, not the Phong pass's
     assert _flags(sphere, normals=False) == RC_WOUND_OUT
     # a mirroring model turns the winding (the plan reverses a mirrored mesh's faces), not the normals
-    assert _flags(sphere, np.diag([-1.0, 1.0, 1.0, 1.0])) == RC_CONVEX
+    assert _flags(sphere, np.diag([-1.0, 1.0, 1.0, 1.0])) == RC_CONVEX | RC_VERTEX_OUT
     # a strongly non-uniform scale may turn an interpolated normal's sign: RC_CONVEX dropped
-    assert _flags(sphere, _model((1000.0, 1.0, 1.0))) == RC_WOUND_OUT
-    assert _flags(sphere, _model((2.0, 1.0, 1.0))) == RC_CONVEX | RC_WOUND_OUT
+    # (a supporting plane stays one under any map)
+    assert _flags(sphere, _model((1000.0, 1.0, 1.0))) == RC_WOUND_OUT | RC_VERTEX_OUT
+    assert _flags(sphere, _model((2.0, 1.0, 1.0))) == RC_CONVEX | RC_WOUND_OUT | RC_VERTEX_OUT
+    assert _flags(make_primitive("sphere", {"segments": 400, "rings": 100})) == RC_CONVEX | RC_WOUND_OUT | RC_VERTEX_OUT
 
 
 def test_what_is_not_certified_convex():
     p, f = icosphere(2)
     normals = p / np.linalg.norm(p, axis=1, keepdims=True)
-    assert occlusion(p, f, normals).flags(EYE) == RC_CONVEX | RC_WOUND_OUT
+    assert occlusion(p, f, normals).flags(EYE) == RC_CONVEX | RC_WOUND_OUT | RC_VERTEX_OUT
+    tilted = normals.copy()
+    tilted[0] = normals[0] + 0.5 * np.cross(normals[0], (0.0, 0.0, 1.0)) / np.linalg.norm(np.cross(normals[0], (0.0, 0.0, 1.0)))
+    assert occlusion(p, f, tilted).flags(EYE) == RC_CONVEX | RC_WOUND_OUT     # one normal no supporting plane
     dent = p.copy()
     dent[0] *= 0.9                                    # one vertex pushed in: a concave edge
     assert occlusion(dent, f, normals).flags(EYE) == 0
@@ -115,6 +121,32 @@ def test_skipping_the_own_object_agrees_with_full_traversal(kind, params, face_f
         assert (hit & ~skip).sum() > 50
 
 
+def test_skipping_from_a_vertex_agrees_with_full_traversal():
+    # Gouraud's rays: from each vertex along random and near-tangent directions
+    rng = np.random.default_rng(5)
+    mesh = make_primitive("sphere", {"segments": 16, "rings": 8})
+    model = _model((1.0, 2.0, 1.5))
+    flags = occlusion(mesh.positions, mesh.faces, mesh.normals).flags(model)
+    assert flags & RC_VERTEX_OUT
+    world = np.asarray(mesh.positions, np.float64) @ model[:3, :3].T + model[:3, 3]
+    normal = np.asarray(mesh.normals, np.float64) @ np.linalg.inv(model[:3, :3])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    k = rng.integers(0, len(world), 2000)
+    p, n = world[k], normal[k]
+    o = ray_offset(p, n)
+    d = rng.normal(size=(len(k), 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    half = len(k) // 2
+    d[half:] -= np.einsum("ij,ij->i", d[half:], n[half:])[:, None] * n[half:]
+    d[half:] += rng.uniform(-0.05, 0.05, (len(k) - half, 1)) * n[half:]
+    tris = world[np.asarray(mesh.faces, np.int64)]
+    skip = skips_own(flags, RC_VERTEX_OUT, n, o, p, d)
+    hit = ray_occluded(o, d, np.full(len(o), 10.0), tris)
+    band = np.abs(np.einsum("ij,ij->i", n, d)) < 1e-4
+    assert not (skip & hit & ~band).any()
+    assert skip.sum() > 400 and (hit & ~skip).sum() > 50
+
+
 @pytest.mark.parametrize("kind", ["sphere", "torus"])
 def test_the_balls_agree_with_full_traversal(kind):
     rng = np.random.default_rng(11)
@@ -160,7 +192,7 @@ def test_the_shortcuts_leave_the_shadowed_image_as_full_traversal_draws_it(ctx, 
         scene = _shadow_scene(shading)
         fast = r.render(scene)
         bvh = r.shadow_scene.bvh
-        assert bvh.flags == [RC_PLANAR, RC_CONVEX | RC_WOUND_OUT]
+        assert bvh.flags == [RC_PLANAR, RC_CONVEX | RC_WOUND_OUT | RC_VERTEX_OUT]
         # no certificate, balls that hold everything: every ray traverses every bottom level it enters
         bvh.occlusion = [Occlusion(False, 0, 0.0, o.centre, 0.0, 1e30) for o in bvh.occlusion]
         bvh.update_transforms(r.shadow_scene.models)

@@ -67,10 +67,12 @@ RAY_UNFINISHED = 0xFFFFFFFF
 # An instance's flags (the record's first info word, wgsl/raycast.wgsl RcSkip): what mesh/occlusion.py
 # proved of the object's triangles, so that a ray leaving its surface may skip its bottom level.
 # RC_CONVEX: closed and convex, with vertex normals that tell outside from inside; RC_PLANAR: flat;
-# RC_WOUND_OUT: closed and convex, its triangles wound outward in world space.
+# RC_WOUND_OUT: closed and convex, its triangles wound outward in world space; RC_VERTEX_OUT:
+# closed and convex, every vertex normal an outward supporting normal at its vertex.
 RC_CONVEX = 1
 RC_PLANAR = 2
 RC_WOUND_OUT = 4
+RC_VERTEX_OUT = 8
 # The slab test's slack (Ize 2013, "Robust BVH ray traversal"): the exit distance times
 # 1 + 2 gamma_3, gamma_3 = 3u / (1 - 3u), u = 2^-24, so rounding never loses a box the ray touches.
 RAY_BOX_SLACK = 1.0 + 2.0 * (3.0 * 2.0 ** -24) / (1.0 - 3.0 * 2.0 ** -24)
@@ -100,6 +102,7 @@ WGSL_VALUES = (
     ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
     ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_UNFINISHED", "u32", RAY_UNFINISHED), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
     ("RC_CONVEX", "u32", RC_CONVEX), ("RC_PLANAR", "u32", RC_PLANAR), ("RC_WOUND_OUT", "u32", RC_WOUND_OUT),
+    ("RC_VERTEX_OUT", "u32", RC_VERTEX_OUT),
     ("TEXEL_CHANNELS", "u32", TEXEL_CHANNELS), ("TEXEL_LUT", "u32", TEXEL_LUT),
     ("TEXEL_CODES16", "u32", TEXEL_CODES16), ("TEXEL_CODES_FLOAT", "u32", TEXEL_CODES_FLOAT),
     ("TEXEL_LINEAR_RGBA", "u32", TEXEL_LINEAR_RGBA),

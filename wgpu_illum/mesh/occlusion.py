@@ -25,7 +25,10 @@ Why the skips are exact (for the f32 triangles the GPU traverses, in exact arith
   could turn that sign ((kappa^2 - 1) / (kappa^2 + 1) >= cos_min, the bound on how far a linear
   map can turn two unit vectors' cosine).  Flat shading's per-face rays take it from the face's
   winding instead ((b - a) x (c - a), as the flat pass shades): RC_WOUND_OUT, set where the
-  certified winding is outward in world space.
+  certified winding is outward in world space.  Gouraud's per-vertex rays use the vertex normal
+  itself: RC_VERTEX_OUT where every welded neighbour of every vertex lies strictly below the plane
+  through it normal to its normal (the edges from a vertex span the convex body's tangent cone
+  there, so the body lies in that half-space; the test's sign is the same under any model).
 
 Where the skip and a full traversal can differ: only in the ambiguity band of a full traversal
 itself.  (1) grazing rays, |n.d| within the rounding of n (a shader estimates n_F from the
@@ -48,7 +51,7 @@ import numpy as np
 
 from dataclasses import dataclass
 
-from wgpu_illum.core.constants import RC_CONVEX, RC_PLANAR, RC_WOUND_OUT
+from wgpu_illum.core.constants import RC_CONVEX, RC_PLANAR, RC_VERTEX_OUT, RC_WOUND_OUT
 from wgpu_illum.mesh.bvh import WORLD_BOX_PAD
 
 PLANE_TOL = 2.0 ** -20      # of the object's extent: a vertex this close to a plane counts as on it
@@ -62,6 +65,7 @@ class _Welded:
     keep: np.ndarray      # (faces,) bool: which of the given faces those are
     used: np.ndarray      # (k, 3) the positions the faces use
     n: np.ndarray         # (m, 3) the faces' (b - a) x (c - a)
+    inv: np.ndarray       # (vertices,) each given vertex's index in p
 
 
 def _weld(positions: np.ndarray, triangles: np.ndarray) -> _Welded:
@@ -83,7 +87,7 @@ def _weld(positions: np.ndarray, triangles: np.ndarray) -> _Welded:
     hit = np.zeros(len(uniq), bool)
     hit[f.reshape(-1)] = True
     a = uniq[f[:, 0]]
-    return _Welded(uniq, f, keep, uniq[hit], np.cross(uniq[f[:, 1]] - a, uniq[f[:, 2]] - a))
+    return _Welded(uniq, f, keep, uniq[hit], np.cross(uniq[f[:, 1]] - a, uniq[f[:, 2]] - a), inv)
 
 
 def is_planar(w: _Welded) -> bool:
@@ -111,20 +115,22 @@ def balls(w: _Welded) -> tuple[np.ndarray, float]:
     return c, float(np.sqrt(((used - c) ** 2).sum(1).max()))
 
 
-def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | None) -> tuple[int, float, float]:
+def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | None) -> tuple[int, float, float, bool]:
     """(winding, cos_min, r) when the mesh is certified closed and convex (see the module's
     docstring), winding +1 where its triangles (a, b, c) have the outward normal (b - a) x (c - a),
     -1 where the inward; cos_min the least cosine between a vertex normal and the outward normal of
     a face it belongs to (0.0 without normals or below COS_MIN); r the radius of the ball about the
-    vertex centroid inside every face's plane (so inside the body).  (0, 0.0, 0.0): not certified."""
+    vertex centroid inside every face's plane (so inside the body); whether every vertex normal is
+    an outward supporting normal at its vertex (:func:`_vertex_normals_support`).  (0, 0.0, 0.0,
+    False): not certified."""
     p, f, keep, used = w.p, w.f, w.keep, w.used
     if len(f) < 4:
-        return 0, 0.0, 0.0
+        return 0, 0.0, 0.0, False
     a, b, c = p[f[:, 0]], p[f[:, 1]], p[f[:, 2]]
     n = w.n
     area2 = np.sqrt(np.einsum("ij,ij->i", n, n))
     if (area2 == 0.0).any():
-        return 0, 0.0, 0.0
+        return 0, 0.0, 0.0, False
     winding = 1 if np.einsum("ij,ij->", a, n) >= 0.0 else -1    # six times the signed volume's sign
     u = n * (winding / area2)[:, None]
     extent = float(np.max(used.max(0) - used.min(0)))
@@ -132,7 +138,7 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
     centre = used.mean(0)
     inner = np.einsum("ij,ij->i", u, a - centre)
     if not (inner > tol).all():                                    # c strictly inside every face
-        return 0, 0.0, 0.0
+        return 0, 0.0, 0.0, False
     r_in = float(inner.min()) - tol
     # closed and consistently oriented: each undirected edge twice, once each way
     e0 = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
@@ -142,7 +148,7 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
     ks = ukey[order]
     first, second = order[0::2], order[1::2]
     if len(ks) % 2 or (ks[0::2] != ks[1::2]).any() or (ks[1:-1:2] == ks[2::2]).any() or (e0[first] == e0[second]).any():
-        return 0, 0.0, 0.0
+        return 0, 0.0, 0.0, False
     partner = np.empty(len(ks), np.int64)
     partner[first], partner[second] = second, first
     # the faces' solid angles from c (Van Oosterom and Strackee 1983) add up to 4 pi once
@@ -152,17 +158,17 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
     den = (la * lb * lc + np.einsum("ij,ij->i", ra, rb) * lc + np.einsum("ij,ij->i", ra, rc) * lb
            + np.einsum("ij,ij->i", rb, rc) * la)
     if abs(2.0 * np.arctan2(num, den).sum() / (4.0 * np.pi) - 1.0) > 0.25:
-        return 0, 0.0, 0.0
+        return 0, 0.0, 0.0, False
     # every edge convex: across edge e0 -> e1 of face i, the neighbour's far vertex is not above i's plane
     third = np.concatenate([f[:, 2], f[:, 0], f[:, 1]])            # the vertex opposite each directed edge
     m = len(f)
     for k in range(3):                                             # the edges e_k of every face
         sl = slice(k * m, (k + 1) * m)
         if (np.einsum("ij,ij->i", u, p[third[partner[sl]]] - p[e0[sl]]) > tol).any():
-            return 0, 0.0, 0.0
+            return 0, 0.0, 0.0, False
     # the vertex normals against their faces' outward normals
     if normals is None:
-        return winding, 0.0, r_in
+        return winding, 0.0, r_in, False
     nrm = np.asarray(normals, np.float64)
     tri = np.asarray(triangles, np.int64)[keep]
     cos = np.inf
@@ -170,9 +176,31 @@ def convex_certificate(w: _Welded, triangles: np.ndarray, normals: np.ndarray | 
         v = nrm[tri[:, j]]
         lv = np.sqrt(np.einsum("ij,ij->i", v, v))
         if (lv == 0.0).any():
-            return winding, 0.0, r_in
+            return winding, 0.0, r_in, False
         cos = min(cos, float((np.einsum("ij,ij->i", v, u) / lv).min()))
-    return winding, (cos if cos >= COS_MIN else 0.0), r_in
+    return winding, (cos if cos >= COS_MIN else 0.0), r_in, _vertex_normals_support(w, nrm, tri, e0, e1, 1e-12 * extent)
+
+
+def _vertex_normals_support(w: _Welded, nrm: np.ndarray, tri: np.ndarray, e0: np.ndarray, e1: np.ndarray,
+                            tol: float) -> bool:
+    """Whether every used vertex's normal n has every welded neighbour w of its vertex v strictly
+    below its plane: n.(w - v) < -tol |n| (computed in float64 on the f32 positions, so tol is
+    float64's rounding: a neighbour within PLANE_TOL of the plane, as near a fine UV sphere's pole,
+    still counts; the body itself is convex only within PLANE_TOL, the band of the docstring).  On a convex body the edges from v span its tangent cone
+    there, so n is then an outward supporting normal (the body lies in n.(x - v) <= 0); the sign of
+    n.(w - v) is the same under any invertible model (normal matrix times n, model times w - v)."""
+    order = np.argsort(e0, kind="stable")                      # the directed edges by their start
+    starts = np.searchsorted(e0[order], np.arange(len(w.p) + 1))
+    given = np.unique(tri)                                     # the given vertices the faces use
+    vi = w.inv[given]
+    count = starts[vi + 1] - starts[vi]
+    rows = np.repeat(given, count)
+    first = np.repeat(starts[vi] - np.concatenate([[0], np.cumsum(count)[:-1]]), count)
+    edges = order[first + np.arange(len(rows))]
+    vec = w.p[e1[edges]] - w.p[e0[edges]]
+    n = nrm[rows]
+    bound = -tol * np.sqrt(np.einsum("ij,ij->i", n, n))      # tol: float64's rounding, not PLANE_TOL's
+    return bool(len(rows) and (np.einsum("ij,ij->i", n, vec) < bound).all())
 
 
 @dataclass(frozen=True)
@@ -184,6 +212,7 @@ class Occlusion:
     centre: np.ndarray    # (3,) the vertex centroid
     r_in: float           # > 0 (convex): a ball of this radius about centre lies inside the body
     r_out: float          # every vertex lies within this distance of centre
+    vertex_out: bool = False   # convex, every vertex normal an outward supporting normal
 
     def flags(self, model: np.ndarray) -> int:
         """The instance flags under the object -> world ``model``: RC_PLANAR (any invertible map
@@ -195,6 +224,8 @@ class Occlusion:
             f |= RC_CONVEX
         if self.winding * np.linalg.det(np.asarray(model, np.float64)[:3, :3]) > 0.0:
             f |= RC_WOUND_OUT
+        if self.winding and self.vertex_out:
+            f |= RC_VERTEX_OUT
         return f
 
     def world_balls(self, model: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -215,9 +246,9 @@ def occlusion(positions, triangles, normals=None) -> Occlusion:
     normals' cosine."""
     w = _weld(positions, triangles)
     planar = is_planar(w)
-    winding, cos, r_in = (0, 0.0, 0.0) if planar else convex_certificate(w, triangles, normals)
+    winding, cos, r_in, vertex_out = (0, 0.0, 0.0, False) if planar else convex_certificate(w, triangles, normals)
     c, r_out = balls(w)
-    return Occlusion(planar, winding, cos, c, max(r_in, 0.0) if winding else 0.0, r_out)
+    return Occlusion(planar, winding, cos, c, max(r_in, 0.0) if winding else 0.0, r_out, vertex_out)
 
 
 
