@@ -37,8 +37,8 @@ NODE_BYTES = 64
 
 def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
     """Triangles per bottom-level leaf: BLAS_LEAF unless its node records (about one a triangle,
-    plus the instances and the top level) would exceed the binding limit, then LEAF_MAX."""
-    return BLAS_LEAF if NODE_BYTES * (num_triangles + 2 * num_objects) <= limit else LEAF_MAX
+    plus the instances, the top level and the balls) would exceed the binding limit, then LEAF_MAX."""
+    return BLAS_LEAF if NODE_BYTES * (num_triangles + 3 * num_objects) <= limit else LEAF_MAX
 
 
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
