@@ -40,6 +40,10 @@ def test_certificates_of_the_primitives():
     assert _flags(make_primitive("cylinder")) == RC_CONVEX | RC_WOUND_OUT
     assert _flags(make_primitive("plane", {"divisions": (5, 3)})) == RC_PLANAR
     assert _flags(make_primitive("torus")) == 0
+    # uncertified (SceneBVH.cast's callers, meshes over CERTIFY_MAX): no flag, a ball that still holds every vertex
+    plain = occlusion(sphere.positions, sphere.faces, sphere.normals, certify=False)
+    assert plain.flags(EYE) == 0 and plain.r_in == 0.0
+    assert np.linalg.norm(sphere.positions - plain.centre, axis=1).max() <= plain.r_out
     # without normals the winding still certifies the flat pass's sign, not the Phong pass's
     assert _flags(sphere, normals=False) == RC_WOUND_OUT
     # a mirroring model turns the winding (the plan reverses a mirrored mesh's faces), not the normals

@@ -72,9 +72,10 @@ class SceneBVH:
     RAYCAST): each object's bottom level is built once, here; the top level over the objects'
     world boxes is rebuilt by :meth:`update_transforms`.
 
-    ``normals``: each object's vertex normals (or None), as its shading interpolates them: with
-    them mesh/occlusion.py may certify an object convex, so that a shadow ray leaving it outwards
-    skips its own bottom level (flat objects are certified from their positions alone).
+    ``normals``: each object's vertex normals (or None), as its shading interpolates them; given
+    (the shadow scenes of gpu/shadows.py), mesh/occlusion.py certifies what it can of each object
+    (flat, convex: a shadow ray leaving it outwards skips its own bottom level; up to CERTIFY_MAX
+    triangles); without it (SceneBVH.cast's callers) no certificate, only the balls.
     ``rc_unfinished`` counts, per object the rays left from (and last for :meth:`cast`), the
     traversals lavapipe's loop limit cut off: :meth:`reset_unfinished` before a frame,
     :meth:`unfinished` after it."""
@@ -89,11 +90,12 @@ class SceneBVH:
         t0 = time.perf_counter()
         built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
+        certify = normals is not None
         normals = list(normals) if normals is not None else [None] * k
         if len(normals) != k:
             raise InputError(SOURCE, "normals", f"must be {k} arrays (or None), one per object")
         t0 = time.perf_counter()
-        self.occlusion = [occlusion(p, t, n) for (p, t, _), n in zip(objs, normals)]
+        self.occlusion = [occlusion(p, t, n, certify=certify) for (p, t, _), n in zip(objs, normals)]
         self.occlusion_s = time.perf_counter() - t0      # the self-occlusion certificates (mesh/occlusion.py)
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))

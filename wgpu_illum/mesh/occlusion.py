@@ -56,6 +56,10 @@ from wgpu_illum.mesh.bvh import WORLD_BOX_PAD
 
 PLANE_TOL = 2.0 ** -20      # of the object's extent: a vertex this close to a plane counts as on it
 COS_MIN = 1e-3              # the least cosine between a vertex normal and its faces' outward normals
+# Larger meshes get no certificate (only their balls): it costs some 1.5-2x the bottom level's
+# build (80k triangles: 0.3 s against 0.2 s on the shared machine) and grows faster than it
+# (1.3M: 10 s against 1.7 s), so the shadowed frame's first build stays within the issue's targets.
+CERTIFY_MAX = 1 << 18
 
 
 @dataclass
@@ -241,9 +245,15 @@ class Occlusion:
         return c, max(r_in - pad, 0.0), r_out + pad
 
 
-def occlusion(positions, triangles, normals=None) -> Occlusion:
+def occlusion(positions, triangles, normals=None, certify: bool = True) -> Occlusion:
     """The certificates of one object (object space): planar, and convex with its winding and
-    normals' cosine."""
+    normals' cosine.  ``certify=False``, or a mesh over CERTIFY_MAX triangles: none (every flag
+    off), only the balls about the positions' mean (O(n), no weld)."""
+    if not certify or len(triangles) > CERTIFY_MAX:
+        p = np.asarray(positions, np.float32).astype(np.float64)
+        c = p.mean(0) if len(p) else np.zeros(3)
+        r = float(np.sqrt(((p - c) ** 2).sum(1).max())) if len(p) else 0.0
+        return Occlusion(False, 0, 0.0, c, 0.0, r)
     w = _weld(positions, triangles)
     planar = is_planar(w)
     winding, cos, r_in, vertex_out = (0, 0.0, 0.0, False) if planar else convex_certificate(w, triangles, normals)
