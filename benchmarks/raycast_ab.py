@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import time
+import types
 
 import numpy as np
 
@@ -67,38 +68,54 @@ def loop_limit(ctx) -> list:
     return out
 
 
+def _base_module(base: str):
+    """The base commit's gpu/raycast.py as a module of its own (its node layout and build), run
+    against this tree's other modules."""
+    src = subprocess.run(["git", "show", f"{base}:wgpu_illum/gpu/raycast.py"], check=True, capture_output=True, text=True).stdout
+    mod = types.ModuleType(f"raycast_{base}")
+    mod.__file__ = f"{base}:wgpu_illum/gpu/raycast.py"
+    exec(compile(src, mod.__file__, "exec"), mod.__dict__)
+    return mod
+
+
 def _variants(ctx, objects, base: str, base_leaf: int):
-    """{name: (SceneBVH, its pipelines)} for the base commit's shaders and leaves, and this tree's."""
+    """{name: (SceneBVH, its pipelines)} for the base commit's shaders, node layout and leaves,
+    and this tree's."""
     base_src = {n: subprocess.run(["git", "show", f"{base}:wgsl/{n}"], check=True, capture_output=True, text=True).stdout
                 for n in _SOURCES}
-    stock, this_leaf = shaders.read_source, grc.BLAS_LEAF
+    base_mod = _base_module(base)
+    base_mod.BLAS_LEAF = base_leaf
+    stock = shaders.read_source
     out = {}
     try:
-        for name, leaf, src in ((base, base_leaf, base_src), ("this", this_leaf, {})):
-            grc.BLAS_LEAF = leaf
+        for name, mod, src in ((base, base_mod, base_src), ("this", grc, {})):
             shaders.read_source = lambda n, src=src: src.get(n) or stock(n)
             ctx._modules.clear()
             ctx._pipelines.clear()
-            bvh = grc.SceneBVH(ctx, objects)
+            bvh = mod.SceneBVH(ctx, objects)
             for q in ("closest", "occluded"):
                 bvh.cast(np.zeros((1, 3)), np.ones((1, 3)), 1.0, q)
             out[name] = (bvh, dict(ctx._pipelines))
     finally:
-        shaders.read_source, grc.BLAS_LEAF = stock, this_leaf
+        shaders.read_source = stock
     return out
 
 
-def compare(ctx, base: str, base_leaf: int, rounds: int) -> None:
+def compare(ctx, base: str, base_leaf: int, rounds: int, scenes=None, only=None) -> None:
     po, pd = primary_rays(256, 256)
     io, idir = incoherent_rays(65536)
     p, f = icosphere(6)
     for label, objects in (("bench", bench_objects()), ("ico82k", [(p.astype(np.float32), f, np.eye(4))])):
+        if scenes and label not in scenes:
+            continue
         var = _variants(ctx, objects, base, base_leaf)
         so, sd = shadow_rays(var["this"][0], objects, po, pd)
         embree = _embree(objects)
         sets = {"primary closest": (po, pd, RAY_T_FAR, "closest"), "shadow occluded": (so, sd, 1.0, "occluded"),
                 "incoherent closest": (io, idir, RAY_T_FAR, "closest"), "incoherent occluded": (io, idir, RAY_T_FAR, "occluded")}
         for name, (o, d, t, q) in sets.items():
+            if only and not any(w in name for w in only):
+                continue
             o32, d32 = o.astype(np.float32), d.astype(np.float32)
             dist = np.full(len(o), t, np.float32)
             wall, cpu, got = {k: [] for k in (*var, "embree")}, {k: [] for k in (*var, "embree")}, {}
@@ -113,12 +130,18 @@ def compare(ctx, base: str, base_leaf: int, rounds: int) -> None:
                     wall[k].append(time.perf_counter() - t0)
                     cpu[k].append(time.process_time() - c0)
             a, b = got[base], got["this"]
-            same = bool((a["hit"] == b["hit"]).all() if q == "closest" else (a == b).all())
+            same = bool(all((a[f] == b[f]).all() for f in ("hit", "t", "object", "triangle", "b1", "b2"))
+                        if q == "closest" else (a == b).all())
             rate = {k: len(o) / np.median(v) / 1e6 for k, v in wall.items()}
+            steps = (f" steps {a['steps'].mean():.1f} -> {b['steps'].mean():.1f}" if q == "closest" else "")
+            if not same and q == "closest":
+                diff = (a["triangle"] != b["triangle"]) | (a["object"] != b["object"]) | (a["t"] != b["t"]) | (a["hit"] != b["hit"])
+                steps += (f" [{int(diff.sum())} differ: {int((a['t'] != b['t'])[diff].sum())} in t, "
+                          f"{int((a['hit'] != b['hit']).sum())} in hit]")
             print(f"{label:7} {name:20} n={len(o):6d} Mrays/s: {base} {rate[base]:.3f} this {rate['this']:.3f} "
                   f"Embree {rate['embree']:.3f} | this/{base} wall {rate['this'] / rate[base]:.2f} "
                   f"cpu {np.median(cpu[base]) / np.median(cpu['this']):.2f} | this/Embree {rate['this'] / rate['embree']:.3f} "
-                  f"| same hits {same}", flush=True)
+                  f"| same hits {same}{steps}", flush=True)
         for bvh, _ in var.values():
             bvh.destroy()
 
@@ -128,6 +151,8 @@ def main() -> None:
     ap.add_argument("--base", default="main")
     ap.add_argument("--base-leaf", type=int, default=4, help="the base commit's triangles a bottom-level leaf")
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--scenes", nargs="*", help="bench, ico82k (default both)")
+    ap.add_argument("--sets", nargs="*", help="ray sets whose name contains one of these words (default all)")
     ap.add_argument("--limit", action="store_true", help="only probe lavapipe's loop limit")
     args = ap.parse_args()
     ctx = Context.default()
@@ -135,7 +160,7 @@ def main() -> None:
         for what, asked, ran in loop_limit(ctx):
             print(f"{what}: asked outer {asked[0]:7d}, inner {asked[1]:6d} a pass -> ran outer {ran[0]:7d}, inner {ran[1]:7d} in all")
         return
-    compare(ctx, args.base, args.base_leaf, args.rounds)
+    compare(ctx, args.base, args.base_leaf, args.rounds, args.scenes, args.sets)
 
 
 if __name__ == "__main__":

@@ -165,15 +165,58 @@ fn rc_instance(k: u32) -> RcInstance {
     return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
 }
 
-// The triangles of a node's entered leaf children (left's [index.x, index.x + count.x), then
-// right's) against the object-space ray, in one loop (on lavapipe a loop runs for as long as its
-// longest lane, so one loop over both leaves beats a loop each: 1.06-1.10x measured,
-// docs/raycast-profile.md): *best updated; true when any_hit found one.
-fn rc_leaves(n: RcNode, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>, any_hit: bool) -> bool {
-    let cx = select(0u, n.count.x, n.t.x >= 0.0);
-    let cy = select(0u, n.count.y, n.t.y >= 0.0);
-    for (var j = 0u; j < cx + cy; j++) {
-        let k = select(n.index.y + (j - cx), n.index.x + j, j < cx);
+// A bottom level's node: a compact 4-wide record, one record of rc_nodes (mesh/bvh.py
+// compact_wide; Ylitie, Karras and Laine 2017 reduced to 4 children): (p, exponents),
+// (qlo.x, qhi.x, qlo.y, qhi.y), (qlo.z, qhi.z, counts, 0), children, the q and counts one byte a
+// child.  Child c's box is p + q s, s = 2^(e - 127) per axis: q s is exact and the sum rounds
+// once, as mesh/bvh.py checks on the CPU, so the decoded box contains the child's box.  The four
+// slab tests are rc_box's operations as vec4 operations (each child's t as rc_box would give on
+// the decoded box).  Why compact and wide: on lavapipe the storage loads dominate a traversal
+// step (two extra vec4 loads a node cost 15%), and this record holds four children in the 64
+// bytes a binary record spends on two (1.3-1.7x over the binary records, docs/raycast-profile.md).
+struct RcNode4 {
+    t: vec4f,
+    index: vec4u,
+    count: vec4u,
+}
+
+fn rc_bytes(w: u32) -> vec4f {
+    return vec4f((vec4u(w) >> vec4u(0u, 8u, 16u, 24u)) & vec4u(0xFFu));
+}
+
+fn rc_node4(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {
+    let a = 4u * node;
+    let h = rc_nodes[a];
+    let qa = bitcast<vec4u>(rc_nodes[a + 1u]);
+    let qb = bitcast<vec4u>(rc_nodes[a + 2u]);
+    let index = bitcast<vec4u>(rc_nodes[a + 3u]);
+    let eb = bitcast<u32>(h.w);
+    let s = bitcast<vec3f>((vec3u(eb, eb >> 8u, eb >> 16u) & vec3u(0xFFu)) << vec3u(23u));
+    let count = (vec4u(qb.z) >> vec4u(0u, 8u, 16u, 24u)) & vec4u(0xFFu);
+    let x0 = (h.x + rc_bytes(qa.x) * s.x - o.x) * inv.x;
+    let x1 = (h.x + rc_bytes(qa.y) * s.x - o.x) * inv.x;
+    let y0 = (h.y + rc_bytes(qa.z) * s.y - o.y) * inv.y;
+    let y1 = (h.y + rc_bytes(qa.w) * s.y - o.y) * inv.y;
+    let z0 = (h.z + rc_bytes(qb.x) * s.z - o.z) * inv.z;
+    let z1 = (h.z + rc_bytes(qb.y) * s.z - o.z) * inv.z;
+    let t_near = max(max(min(x0, x1), min(y0, y1)), max(min(z0, z1), vec4f(0.0)));
+    let t_far = min(min(max(x0, x1), max(y0, y1)), min(max(z0, z1), vec4f(t_max))) * RAY_BOX_SLACK;
+    let none = (index == vec4u(0u)) & (count == vec4u(0u));
+    return RcNode4(select(vec4f(-1.0), t_near, (t_near <= t_far) & !none), index, count);
+}
+
+// The triangles of a wide node's entered leaf children (child 0's [index, index + count), then
+// child 1's, ...) against the object-space ray, in one loop (on lavapipe a loop runs for as long
+// as its longest lane, so one loop over all leaves beats a loop each: 1.06-1.10x measured for
+// two, docs/raycast-profile.md): *best updated; true when any_hit found one.
+fn rc_leaves(n: RcNode4, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>, any_hit: bool) -> bool {
+    let c = select(vec4u(0u), n.count, n.t >= vec4f(0.0));
+    let e1 = c.x;
+    let e2 = e1 + c.y;
+    let e3 = e2 + c.z;
+    for (var j = 0u; j < e3 + c.w; j++) {
+        let k = select(select(select(n.index.w + (j - e3), n.index.z + (j - e2), j < e3), n.index.y + (j - e1), j < e2),
+                       n.index.x + j, j < e1);
         let h = rc_triangle(k, o, r);
         if h.hit && h.t > 0.0 && h.t < (*best).t {
             *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, (*best).steps);
@@ -183,6 +226,21 @@ fn rc_leaves(n: RcNode, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<funct
         }
     }
     return false;
+}
+
+// A wide node's inner children that the ray still enters once its leaves are tested (t_near
+// within the nearest hit so far, with rc_box's slack: a child's children lie in its box, so
+// their t_near is no smaller and none of them would be entered; the cut changes no answer),
+// nearest first: (t_near bits, record) pairs, sorted by a five-exchange network; a missed or
+// leaf child gets key RC_NO_KEY.  t_near >= 0, so its bits order as the floats do.
+const RC_NO_KEY: u32 = 0xFFFFFFFFu;
+
+fn rc_exchange(a: ptr<function, vec2u>, b: ptr<function, vec2u>) {
+    let x = *a;
+    let y = *b;
+    let swap = y.x < x.x;
+    *a = select(x, y, swap);
+    *b = select(y, x, swap);
 }
 
 // Where the traversal goes after a node: its entered children that are inner nodes or, in the
@@ -218,9 +276,10 @@ fn rc_push(stack: ptr<function, array<u32, RAY_STACK_MAX>>, size: ptr<function, 
 // inner loop over its bottom level on top of the stack (from `base`), whose leaves are triangles.
 // Push the farther target, descend into the nearer, pop when none is left.  (Two loops: the hot
 // inner one carries no top-level work; 1.01-1.06x measured against one loop for both,
-// docs/raycast-profile.md.)  Depth: gpu/raycast.py checks that the top level's depth plus the
-// deepest bottom level's is at most RAY_STACK_MAX, and a node pushes at most one entry, so the
-// stack cannot overflow.  Every finished traversal returns from the outer loop or leaves the
+// docs/raycast-profile.md.)  Depth: a top-level node pushes at most one entry, a bottom-level
+// (4-wide) node all but one of its entered inner children; gpu/raycast.py checks that the top
+// level's depth plus the bottom levels' most pushes along a path (mesh/bvh.py compact_wide) is
+// at most RAY_STACK_MAX, so the stack cannot overflow.  Every finished traversal returns from the outer loop or leaves the
 // inner one by its `finished` break; lavapipe ends loops after 65535 passes of its 8-lane group
 // (core/constants.py RAY_UNFINISHED), and a traversal that falls out otherwise is marked so.
 // The nearest hit with t in (0, t_max), or with any_hit the first found.
@@ -247,14 +306,33 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
             var finished = false;
             loop {
                 best.steps++;
-                let n = rc_node(bnode, o, inv, best.t);
+                let n = rc_node4(bnode, o, inv, best.t);
                 if rc_leaves(n, inst, o, shear, &best, any_hit) {
                     return best;
                 }
-                let next = rc_targets(n, false);
-                if next.count > 0u {
-                    bnode = next.near;
-                    rc_push(&stack, &size, next);
+                let go = (n.t >= vec4f(0.0)) & (n.t <= vec4f(best.t * RAY_BOX_SLACK)) & (n.count == vec4u(0u));
+                let key = select(vec4u(RC_NO_KEY), bitcast<vec4u>(n.t) & vec4u(0x7FFFFFFFu), go);
+                var c0 = vec2u(key.x, n.index.x);
+                var c1 = vec2u(key.y, n.index.y);
+                var c2 = vec2u(key.z, n.index.z);
+                var c3 = vec2u(key.w, n.index.w);
+                rc_exchange(&c0, &c1);
+                rc_exchange(&c2, &c3);
+                rc_exchange(&c0, &c2);
+                rc_exchange(&c1, &c3);
+                rc_exchange(&c1, &c2);
+                if c0.x != RC_NO_KEY {
+                    if c1.x != RC_NO_KEY {
+                        // the others onto the stack, farthest first; a missed one's slot is
+                        // written over by the next (rc_trace's bound: size + pushes <= RAY_STACK_MAX)
+                        stack[min(size, RAY_STACK_MAX - 1u)] = c3.y;
+                        size += u32(c3.x != RC_NO_KEY);
+                        stack[min(size, RAY_STACK_MAX - 1u)] = c2.y;
+                        size += u32(c2.x != RC_NO_KEY);
+                        stack[min(size, RAY_STACK_MAX - 1u)] = c1.y;
+                        size += 1u;
+                    }
+                    bnode = c0.y;
                     continue;
                 }
                 if size == base {

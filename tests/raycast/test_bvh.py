@@ -5,7 +5,7 @@ would be too deep, and the padded world boxes of the top level."""
 import numpy as np
 import pytest
 
-from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, morton_keys, world_box
+from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, compact_wide, morton_keys, world_box
 from wgpu_illum.mesh.primitives import icosphere
 
 
@@ -45,6 +45,13 @@ def _boxes(kind, m, rng):
     if kind == "same":
         z = np.zeros((m, 3), np.float32)
         return z, z + 1
+    if kind == "far":                                              # 1e5 from the origin, tiny and flat boxes
+        c = 1e5 + rng.uniform(0, 1e-2, (m, 3))
+        c[:, 2] = 1e5
+        return c.astype(np.float32), (c + [1e-3, 0, 0]).astype(np.float32)
+    if kind == "ulps":                                             # corners 1e-17 beside -1 (cos(pi / 2))
+        c = rng.choice([-1.0, 6.123234e-17, -1e-30, 1e-20, 0.5], (m, 3))
+        return c.astype(np.float32), np.maximum(c, rng.choice([6.123234e-17, 1e-38, 1.0], (m, 3))).astype(np.float32)
     c = np.zeros((m, 3))                                           # spread over many octaves
     c[:, 0] = 1e3 * 2.0 ** -np.arange(m)
     return c.astype(np.float32), c.astype(np.float32)
@@ -93,3 +100,57 @@ def test_world_box_holds_the_transformed_box():
     assert (pts >= wlo).all() and (pts <= whi).all()
     exact = np.array([6.0, 2.0, 1.15])                            # the transformed box's extents
     assert ((whi - wlo) - exact).max() <= 2 * 2.0 ** -16 * (1e5 + 10)   # padded by 2^-16 of 1e5, not more
+
+
+def _decoded(rec, k):
+    """Compact record k's four child boxes as the GPU decodes them (wgsl/raycast.wgsl rc_node4):
+    p + q s in f32, q s exact (s a power of 2), one rounding."""
+    bits = rec.view(np.uint32)[k]
+    e = (bits[0, 3] >> np.array([0, 8, 16], np.uint32)) & 0xFF
+    s = np.exp2(e.astype(np.float64) - 127)
+    q = lambda w: ((w >> np.array([0, 8, 16, 24], np.uint32)) & 0xFF).astype(np.float64)
+    qs = [(q(bits[1, 0]), q(bits[1, 1])), (q(bits[1, 2]), q(bits[1, 3])), (q(bits[2, 0]), q(bits[2, 1]))]
+    p = rec[k, 0, :3]
+    lo = np.stack([(p[a] + np.float32(qs[a][0] * s[a]).astype(np.float32)).astype(np.float32) for a in range(3)], 1)
+    hi = np.stack([(p[a] + np.float32(qs[a][1] * s[a]).astype(np.float32)).astype(np.float32) for a in range(3)], 1)
+    return lo, hi, bits[3], q(bits[2, 2]).astype(int)
+
+
+def _walk_compact(rec, order, lo, hi):
+    """Every primitive once, each inside every decoded box above it; the stack's most entries
+    (each node pushes all but one of its inner children)."""
+    seen = np.zeros(len(lo), int)
+    most = 0
+    todo = [(0, [], 0)]
+    while todo:
+        k, boxes, stack = todo.pop()
+        blo, bhi, child, count = _decoded(rec, k)
+        inner = [c for c in range(4) if count[c] == 0 and child[c] > 0]
+        below = stack + max(len(inner) - 1, 0)
+        most = max(most, below)
+        for c in range(4):
+            here = boxes + [(blo[c], bhi[c])]
+            if count[c]:
+                idx = order[child[c]:child[c] + count[c]]
+                seen[idx] += 1
+                for b0, b1 in here:
+                    assert (lo[idx] >= b0).all() and (hi[idx] <= b1).all()
+            elif child[c]:
+                assert child[c] > k                                # breadth first: children later
+                todo.append((int(child[c]), here, below))
+    assert (seen == 1).all()
+    return most
+
+
+@pytest.mark.parametrize("kind, m, leaf", [("icosphere", 3, 1), ("random", 1, 1), ("random", 2, 1), ("random", 5, 1),
+                                           ("random", 1000, 1), ("random", 1000, 4), ("same", 333, 1),
+                                           ("octaves", 200, 1), ("far", 500, 1), ("ulps", 300, 1)])
+def test_compact_wide_nodes_hold_every_primitive_in_outward_rounded_boxes(kind, m, leaf):
+    # the 4-wide compact records the GPU traverses (gpu/raycast.py): a decoded box never cuts off
+    # what is below it, and the stack need compact_wide reports is the walk's (at most 3 a wide
+    # level, two binary levels)
+    lo, hi = _boxes(kind, m, np.random.default_rng(m))
+    tree = build_bvh(lo, hi, leaf_max=leaf)
+    rec, need = compact_wide(tree)
+    assert len(rec) <= len(tree.nodes)
+    assert _walk_compact(rec, tree.order, lo, hi) == need <= 3 * -(-tree.depth // 2)

@@ -54,9 +54,11 @@ RAY_OFFSET_INT_SCALE = 256.0
 # gpu/raycast.py checks the sum, so the stack cannot overflow.  WGSL zero-fills it for every ray;
 # on lavapipe its size does not show (24, 32 and 64 entries measured within this shared machine's
 # noise of each other; 32 and 40 too: docs/raycast-profile.md).  A bottom level may take
-# RAY_STACK_MAX - RAY_TOP_DEPTH_MIN = 34: the one-triangle leaves' radix tree over 1.3M triangles
-# is 30 deep (a balanced fallback, 21 deep, would cost a second build: 1.5 s instead of 1.2 s).
-RAY_STACK_MAX = 40
+# RAY_STACK_MAX - RAY_TOP_DEPTH_MIN = 58 entries: its 4-wide nodes push up to 3 each and cover two
+# levels of the binary tree, so gpu/raycast.py builds that at most 38 deep (3 x 19 = 57 entries);
+# the one-triangle leaves' radix tree over 1.3M triangles is 30 deep (a balanced fallback, 21
+# deep, would cost a second build: 1.5 s instead of 1.2 s).
+RAY_STACK_MAX = 64
 RAY_TOP_DEPTH_MIN = 6
 # RayHit.steps of a traversal whose loop was ended from outside (wgsl/raycast.wgsl rc_trace).
 # Lavapipe ends loops after 65535 back edges without a word, counted over all the loops of the 8

@@ -19,9 +19,10 @@ from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, world_box
+from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, compact_wide, world_box
 
 FEATURES = frozenset({"RAYCAST"})
+RC_INSTANCE = 0x80000000          # wgsl/raycast.wgsl: a traversal target that is instance (bits 0-30)
 _ENTRY = "cs_raycast.wgsl"
 
 
@@ -34,6 +35,10 @@ BLAS_LEAF = 1
 NODE_BYTES = 64
 
 
+# The binary bottom level's depth bound: 3 ceil(depth / 2) stack entries at most in its 4-wide form.
+BLAS_BINARY_DEPTH = 2 * ((RAY_STACK_MAX - RAY_TOP_DEPTH_MIN) // 3)
+
+
 def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
     """Triangles per bottom-level leaf: BLAS_LEAF unless its node records (about one a triangle,
     plus the instances and the top level) would exceed the binding limit, then LEAF_MAX."""
@@ -42,13 +47,15 @@ def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
 
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
     """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes, ``leaf_max``
-    triangles a leaf, at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN deep (leaving the top level room),
-    and its rc_tris records in the BVH's order."""
+    triangles a leaf, and its rc_tris records in the BVH's order.  The binary tree is at most
+    BLAS_BINARY_DEPTH deep, so that its 4-wide form (compact_wide; a wide node pushes at most 3
+    entries and covers two binary levels) needs at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN
+    entries of the traversal stack, leaving the top level room."""
     p = np.ascontiguousarray(positions, np.float32)
     f = np.asarray(triangles, np.int64)
     v = [np.take(p, f[:, j], axis=0) for j in range(3)]
     tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]),
-                     leaf_max, RAY_STACK_MAX - RAY_TOP_DEPTH_MIN)
+                     leaf_max, BLAS_BINARY_DEPTH)
     rec = np.zeros((len(f), 3, 4), np.float32)
     for j in range(3):
         rec[:, j, :3] = np.take(v[j], tree.order, axis=0)
@@ -57,12 +64,22 @@ def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLA
 
 
 def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
-    """A tree's records with inner children moved by node_base and leaves by tri_base."""
+    """A tree's binary records with inner children moved by node_base and leaves by tri_base."""
     out = nodes.copy()
     bits = out.view(np.uint32)
     for side in (0, 1):
         child, count = bits[:, 2 * side, 3], bits[:, 2 * side + 1, 3]
         child += np.where(count > 0, tri_base, np.where(child > 0, node_base, 0)).astype(np.uint32)
+    return out
+
+
+def _rebased_compact(compact: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
+    """Compact 4-wide records (mesh/bvh.py compact_wide) moved likewise."""
+    out = compact.copy()
+    bits = out.view(np.uint32)
+    child = bits[:, 3]
+    count = (bits[:, 2, 2:3] >> np.array([0, 8, 16, 24], np.uint32)) & np.uint32(0xFF)
+    child += np.where(count > 0, tri_base, np.where(child > 0, node_base, 0)).astype(np.uint32)
     return out
 
 
@@ -80,21 +97,22 @@ class SceneBVH:
         self.leaf_max = blas_leaf(sum(len(t) for _, t, _ in objs), k, limit)
         t0 = time.perf_counter()
         built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
+        wide = [compact_wide(b) for b, _ in built]
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))
-        self.blas_depth = max([b.depth for b, _ in built], default=0)
+        self.blas_depth = max([need for _, need in wide], default=0)   # the bottom levels' stack need
         self._boxes = [(b.lo.astype(np.float64), b.hi.astype(np.float64)) for b, _ in built]
         self.tlas_records = max(1, k - 1)
         self._head = k + self.tlas_records                # instance and top-level records
         tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         node_offsets = [self._head]
-        for b, _ in built:
-            node_offsets.append(node_offsets[-1] + len(b.nodes))
+        for w, _ in wide:
+            node_offsets.append(node_offsets[-1] + len(w))
         self._blas = [(node_offsets[i], int(tri_offsets[i]), counts[i]) for i in range(k)]
         nodes = np.zeros((node_offsets[-1], 4, 4), np.float32)
-        for i, (b, _) in enumerate(built):
-            nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased(b.nodes, node_offsets[i], int(tri_offsets[i]))
+        for i, (w, _) in enumerate(wide):
+            nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
         tris = np.concatenate([r for _, r in built]) if self.num_triangles else np.zeros((1, 3, 4), np.float32)
         self.nbytes = nodes.nbytes + tris.nbytes
         if max(nodes.nbytes, tris.nbytes) > limit:
@@ -139,7 +157,9 @@ class SceneBVH:
             head[k:] = _rebased(tlas.nodes, k, 0)
         params = layout.zeros("RcParams")
         params["num_instances"] = k
-        params["tlas_root"] = k
+        # one object: the traversal starts at its instance (RC_INSTANCE-tagged, wgsl/raycast.wgsl),
+        # not at a top-level record whose one child it is (a node record's loads saved a ray)
+        params["tlas_root"] = RC_INSTANCE if k == 1 else k
         self.ctx.queue.write_buffer(self._nodes, 0, head.tobytes())
         self.ctx.queue.write_buffer(self._params, 0, params.tobytes())
         self.tlas_s = time.perf_counter() - t0

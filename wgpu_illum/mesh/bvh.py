@@ -34,6 +34,7 @@ class BVH:
     depth: int            # inner nodes on the longest root-to-leaf path: the traversal stack's need
     lo: np.ndarray        # (3,) float32: the root's box
     hi: np.ndarray
+    level_starts: np.ndarray = None   # the first record of each level (records are in level order), then len(nodes)
 
 
 def _clz64(x: np.ndarray) -> np.ndarray:
@@ -138,7 +139,7 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX, max_dept
         if m:
             nodes[0, 0, :3], nodes[0, 1, :3] = box
             nodes[0, 1, 3] = np.array([m], np.uint32).view(np.float32)[0]
-        return BVH(nodes, np.arange(m, dtype=np.int64), 1, *box)
+        return BVH(nodes, np.arange(m, dtype=np.int64), 1, *box, np.array([0, 1]))
     keys, index_bits = morton_keys(lo + hi)                  # twice the centres: the same order
     keys = np.sort(keys)
     order = (keys & np.uint64((1 << index_bits) - 1)).astype(np.int64)
@@ -156,7 +157,7 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX, max_dept
     else:
         raise ValueError(f"a balanced BVH over {m} primitives is {depth} deep, over the {max_depth} allowed")
     return BVH(_records(gamma, first, last, levels, starts, counts, leaf_lo, leaf_hi), order, depth,
-               _colmin(leaf_lo), _colmax(leaf_hi))
+               _colmin(leaf_lo), _colmax(leaf_hi), np.concatenate([[0], np.cumsum(np.bincount(levels))]))
 
 
 def _group_reduce(op, a: np.ndarray, size: int) -> np.ndarray:
@@ -232,3 +233,111 @@ def world_box(model: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
     wlo, whi = w.min(0), w.max(0)
     pad = WORLD_BOX_PAD * (np.abs(w).max() + (whi - wlo).max()) + 1e-30
     return wlo - pad, whi + pad
+
+
+# A compact 4-wide node record (compact_wide; Ylitie, Karras and Laine 2017, "Efficient
+# incoherent ray traversal on GPUs through compressed wide BVHs", reduced to 4 children): four
+# vec4 words, one binary record's 64 bytes,
+#     [0] = (p.x, p.y, p.z, e)   p the node's box corner, e = the biased exponents of the scales
+#                                s_a = 2^(e_a - 127) in bytes 0, 1, 2
+#     [1] = (qlo.x, qhi.x, qlo.y, qhi.y)   [2] = (qlo.z, qhi.z, count, 0)   [3] = child
+# q* and count one byte a child (child c in byte c); a child's box is [p + qlo s, p + qhi s]:
+# each decoded f32 (one rounding of p + q s, the product q s being exact) contains the child's
+# box.  child and count as in the binary record (count > 0: a leaf of primitives [child, child +
+# count); count = 0, child > 0: an inner node's record; child = count = 0: no child).
+_BYTE_SHIFTS = np.array([0, 8, 16, 24], np.uint32)
+
+
+def compact_wide(tree: BVH) -> tuple[np.ndarray, int]:
+    """The binary tree collapsed into 4-wide nodes, stored compactly: the nodes of even levels
+    are kept, each taking its children, an inner child's place taken by that child's two
+    children (so a wide node covers two binary levels and has 2 to 4 children, their boxes
+    the binary records' own, then rounded outward to bytes).  Kept nodes keep the level order
+    (children after parents).  Returns the (k, 4, 4) float32 records and the traversal stack's
+    need: the most entries a path pushes when each node pushes all but one of its inner children
+    (the nearest is descended into)."""
+    nodes, starts = tree.nodes, tree.level_starts
+    n = len(nodes)
+    bits = nodes.view(np.uint32)
+    level = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    kept = np.nonzero(level % 2 == 0)[0]
+    new = np.cumsum(level % 2 == 0) - 1                                 # binary record -> kept rank
+    k = len(kept)
+    a = nodes[kept]                                                     # (k, 4, 4)
+    slot = np.zeros((k, 4, 2, 4), np.float32)                           # child c: (lo, child), (hi, count)
+    for side in (0, 1):
+        c, cnt = bits[kept, 2 * side, 3].astype(np.int64), bits[kept, 2 * side + 1, 3]
+        own = (cnt == 0) & (c > 0)
+        grand = nodes[np.where(own, c, 0)].reshape(k, 2, 2, 4)
+        slot[:, 2 * side:2 * side + 2] = np.where(own[:, None, None, None], grand, 0)
+        leaf = ~own
+        slot[leaf, 2 * side] = a[leaf, 2 * side:2 * side + 2]
+    sbits = slot.view(np.uint32)
+    child, count = sbits[:, :, 0, 3].astype(np.int64), sbits[:, :, 1, 3].astype(np.int64)
+    used = (child > 0) | (count > 0)
+    kid = (count == 0) & (child > 0)
+    child = np.where(kid, np.take(new, np.where(kid, child, 0)), child)
+    # the stack's need, bottom-up one kept level at a time
+    need = np.zeros(k, np.int64)
+    bounds = np.append(np.take(new, starts[:-1:2]), k)                  # kept levels 0, 2, 4, ...
+    for lv in range(len(bounds) - 2, -1, -1):
+        sl = slice(bounds[lv], bounds[lv + 1])
+        kk = kid[sl]
+        b = np.where(kk, np.take(need, np.where(kk, child[sl], 0)), 0)
+        below = np.maximum(np.maximum(b[:, 0], b[:, 1]), np.maximum(b[:, 2], b[:, 3]))
+        need[sl] = np.maximum(kk.sum(1) - 1, 0) + below
+    return _quantised(np.ascontiguousarray(slot[:, :, 0, :3].transpose(1, 2, 0)),
+                      np.ascontiguousarray(slot[:, :, 1, :3].transpose(1, 2, 0)), used, child, count), int(need[0])
+
+
+def _quantised(lo: np.ndarray, hi: np.ndarray, used, child, count) -> np.ndarray:
+    """The compact records of children boxes lo, hi (4 children, 3 axes, k nodes) float32 (see
+    compact_wide; the nodes on the last axis, so NumPy's inner loops run over them)."""
+    k = lo.shape[2]
+    big = np.float32(np.finfo(np.float32).max)
+    u = used.T[:, None, :]                                              # (4, 1, k)
+    p = np.where(u, lo, big).min(0)                                     # (3, k): the exact corner
+    p[:, ~used.any(1)] = 0
+    top = np.where(u, hi, -big).max(0)
+    extent = np.maximum(top.astype(np.float64) - p, 0.0)
+    e = np.ceil(np.log2(np.maximum(extent, 2.0 ** -140) / 254.0))
+    e = np.clip(e + (extent / np.exp2(e) > 254.0), -126, 127)         # 254 s covers the extent, a step spare
+    s = np.exp2(e).astype(np.float32)
+    inv_s = 1.0 / s.astype(np.float64)                                  # exact: powers of 2
+    p64 = p.astype(np.float64)
+    q_lo = np.clip(np.floor((lo - p64) * inv_s), 0, 255).astype(np.float32)
+    q_hi = np.clip(np.ceil((hi - p64) * inv_s), 0, 255).astype(np.float32)
+    q_lo *= u                                                           # no child: 0
+    q_hi *= u
+    # the GPU's decode: f32(p + q s), q s exact (8 bits times a power of 2), one rounding; lo - p
+    # above may have rounded in float64 (a corner 1e-17 beside -1), so q steps outward, where the
+    # decoded box misses the child's, until it holds it (q_lo = 0 decodes to p, the smallest lo;
+    # 254 s covers the extent)
+    for q, box, step in ((q_lo, lo, -1), (q_hi, hi, 1)):
+        dec = p + q * s
+        miss = (dec > box) if step < 0 else (dec < box)
+        miss &= u
+        bad = np.nonzero(miss)
+        for _ in range(256):
+            if not len(bad[0]):
+                break
+            q[bad] += step
+            dec = p[bad[1:]] + q[bad] * s[bad[1:]]
+            still = (dec > box[bad]) if step < 0 else (dec < box[bad])
+            bad = tuple(x[still] for x in bad)
+        if len(bad[0]) or q.min() < 0 or q.max() > 255:
+            raise ValueError("compact BVH node: a decoded box does not contain its child")
+    if (count > 255).any():
+        raise ValueError("compact BVH node: a leaf of more than 255 primitives")
+    out = np.zeros((k, 4, 4), "<u4")
+    out[:, 0, :3] = p.T.view(np.uint32)
+    ebits = (e + 127).astype(np.uint32)
+    out[:, 0, 3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16)
+    b = out.view(np.uint8).reshape(k, 4, 4, 4)                          # record, row, word, byte (little-endian)
+    for axis in range(3):
+        row, word = 1 + axis // 2, 2 * (axis % 2)
+        b[:, row, word] = q_lo[:, axis].T
+        b[:, row, word + 1] = q_hi[:, axis].T
+    b[:, 2, 2] = count
+    out[:, 3] = child
+    return out.view(np.float32)
