@@ -24,8 +24,24 @@ def test_a_small_run_has_every_table(ctx):
         assert [(r["rays"], r["query"]) for r in rows] == [("primary", "closest"), ("shadow", "occluded"),
                                                            ("incoherent", "closest"), ("incoherent", "occluded")]
         assert all(r["ours_mrays"] > 0 and r["ratio_embree"] > 0 for r in rows)
+        assert all(r["agree_embree"] > 0.99 for r in rows)            # the same work (the peers' own answers)
     assert [r["triangles"] for r in res["builds"]] == [320, 1280]
     assert "ours/Embree" in B.format_rates("x", rows) and "Embree s" in B.format_builds(res["builds"])
+
+
+def test_agreement_counts_the_same_triangle_or_both_missing():
+    from wgpu_illum.core import layout
+    ours = layout.zeros("RayRecord", 4)
+    ours["hit"] = [1, 1, 0, 1]
+    ours["object"] = [0, 1, 0, 1]
+    ours["triangle"] = [5, 7, 0, 7]
+    # ray 0 the same, ray 1 another object's triangle 7, ray 2 both miss, ray 3 the peer misses
+    assert B.agreement(ours, (np.array([0, 0, -1, -1]), np.array([5, 7, -1, -1])), "closest") == 0.5
+    assert B.agreement(np.array([True, False]), np.array([True, True]), "occluded") == 0.5
+    # Embree's ids over the concatenated triangles: objects of 3 and 2 triangles
+    objs = [(None, np.zeros((3, 3)), None), (None, np.zeros((2, 3)), None)]
+    obj, tri = B._embree_answer(objs, np.array([0, 2, 3, 4, -1]), "closest")
+    assert obj.tolist() == [0, 0, 1, 1, -1] and tri.tolist() == [0, 2, 0, 1, -1]
 
 
 @pytest.mark.gpu

@@ -9,8 +9,9 @@ icosphere:
     occlusion with t_max = 1 (the direction is the unnormalised vector to the light);
   * incoherent: from a sphere of radius 3 at the centre with N(0, 0.3) jitter (the rays of
     shared/notes/gi-references.md), closest hit and occlusion.
-Each figure is the median of ``rounds`` interleaved runs (ours, Embree's, Mitsuba's) after a warm-up;
-the machine may be shared, so the ratios (same rays, same run) are the figures to compare.
+Each figure is the median of ``rounds`` interleaved runs (ours, Embree's, Mitsuba's) after a warm-up
+(Mitsuba's JIT compiles there), whose answers are compared with ours (the agreement columns); the
+machine may be shared, so the ratios (same rays, same run) are the figures to compare.
 """
 
 from __future__ import annotations
@@ -95,16 +96,26 @@ def _embree(objects):
 _LIBLLVM = "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1"
 
 
-def _mitsuba(objects):
-    """Mitsuba 3's LLVM variant over the objects' world-space triangles, or None without it."""
+def mitsuba_missing() -> str | None:
+    """Why Mitsuba 3's LLVM variant cannot run here (None: it can)."""
     import os
     if os.path.exists(_LIBLLVM):
         os.environ.setdefault("DRJIT_LIBLLVM_PATH", _LIBLLVM)
     try:
         import mitsuba as mi
         mi.set_variant("llvm_ad_rgb")
-    except (ImportError, AttributeError, ValueError, RuntimeError):
+    except (ImportError, AttributeError, ValueError, RuntimeError) as e:
+        return f"{type(e).__name__}: {e}".splitlines()[0]
+    return None
+
+
+def _mitsuba(objects):
+    """Mitsuba 3's LLVM variant over the objects' world-space triangles, or None without it:
+    cast(o, d, t_max, query, detail=False) -> t along d's unit vector (inf: no hit), or the
+    occlusion flags; with detail, closest also gives (t, object, triangle) (-1: no hit)."""
+    if mitsuba_missing() is not None:
         return None
+    import mitsuba as mi
     shapes = {}
     for i, (p, f, m) in enumerate(objects):
         w = (np.asarray(p, np.float64) @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
@@ -115,16 +126,45 @@ def _mitsuba(objects):
         params.update()
         shapes[f"o{i}"] = mesh
     scene = mi.load_dict({"type": "scene", **shapes})
+    ids = np.array([int(sh.id()[1:]) for sh in scene.shapes()])        # shape_index -> our object
 
-    def cast(o, d, t_max, query):
+    def cast(o, d, t_max, query, detail=False):
         length = np.linalg.norm(d, axis=1)
         u = d / length[:, None]
         ray = mi.Ray3f(mi.Point3f(*[mi.Float(o[:, k]) for k in range(3)]), mi.Vector3f(*[mi.Float(u[:, k]) for k in range(3)]),
                        mi.Float((np.minimum(t_max, 1e30) * length).astype(np.float32)), mi.Float(0.0), mi.Color0f())
         if query == "closest":
-            return np.array(scene.ray_intersect_preliminary(ray).t)
+            pi = scene.ray_intersect_preliminary(ray)
+            t = np.array(pi.t)
+            if not detail:
+                return t
+            hit = np.isfinite(t)
+            obj = np.where(hit, ids[np.where(hit, np.array(pi.shape_index), 0)], -1)
+            return t, obj, np.where(hit, np.array(pi.prim_index).astype(np.int64), -1)
         return np.array(scene.ray_test(ray))
     return cast
+
+
+def agreement(ours, peer, query: str) -> float:
+    """The fraction of rays a peer answers as we do: occlusion, the same flag; closest hit, both
+    missing or both hitting the same (object, triangle).  ``ours``: SceneBVH.cast's answer;
+    ``peer``: occlusion flags, or (object, triangle) arrays with -1 for a miss."""
+    if query != "closest":
+        return float((np.asarray(ours, bool) == np.asarray(peer, bool)).mean())
+    obj, tri = peer
+    hit = ours["hit"] == 1
+    same = np.where(hit, (ours["object"] == obj) & (ours["triangle"] == tri), obj < 0)
+    return float(same.mean())
+
+
+def _embree_answer(objects, hits, query: str):
+    """Embree's run() output as agreement() takes it: its primitive ids over the concatenated
+    triangles back to (object, triangle)."""
+    if query != "closest":
+        return hits >= 0
+    first = np.cumsum([0] + [len(f) for _, f, _ in objects])
+    obj = np.where(hits >= 0, np.searchsorted(first, hits, side="right") - 1, -1)
+    return obj, np.where(hits >= 0, hits - first[np.maximum(obj, 0)], -1)
 
 
 def _median_rate(fn, n: int, rounds: int) -> float:
@@ -151,12 +191,17 @@ def ray_rates(ctx, objects, rays: dict, rounds: int, embree, mitsuba=None) -> li
             if mitsuba is not None:
                 peers["mitsuba"] = lambda: mitsuba(o32, d32, t_max, query)
             rates = {k: [] for k in peers}
-            for fn in peers.values():
-                fn()                                        # warm-up (Mitsuba: its JIT)
+            warm = {k: fn() for k, fn in peers.items()}     # warm-up (Mitsuba: its JIT); answers compared
+            row_agree = {}
+            if "embree" in warm:
+                row_agree["agree_embree"] = agreement(warm["ours"], _embree_answer(objects, warm["embree"], query), query)
+            if "mitsuba" in warm:
+                m = mitsuba(o32, d32, t_max, query, detail=True) if query == "closest" else warm["mitsuba"]
+                row_agree["agree_mitsuba"] = agreement(warm["ours"], m[1:] if query == "closest" else m, query)
             for _ in range(rounds):
                 for k, fn in peers.items():
                     rates[k].append(_median_rate(fn, len(o), 1))
-            row = {"rays": name, "query": query, "n": len(o)}
+            row = {"rays": name, "query": query, "n": len(o), **row_agree}
             for k, v in rates.items():
                 row[f"{k}_mrays"] = float(np.median(v))
             for k in ("embree", "mitsuba"):
@@ -201,6 +246,9 @@ def run(ctx, size=(512, 512), rays: int = 262_144, rounds: int = 5, levels=BUILD
     except ImportError:
         have_embree = False
         log("embreex not installed: our figures only (pip install -e '.[bench]')")
+    why = mitsuba_missing()
+    if why is not None:
+        log(f"Mitsuba 3 (llvm_ad_rgb) skipped: {why} (pip install -e '.[bench]'; it needs libLLVM, {_LIBLLVM})")
     result = {"size": list(size), "rays": rays, "rounds": rounds, "adapter": ctx.adapter.summary, "rates": {}}
     po, pd = primary_rays(*size)
     io, idir = incoherent_rays(rays)
@@ -220,12 +268,15 @@ def run(ctx, size=(512, 512), rays: int = 262_144, rounds: int = 5, levels=BUILD
 
 
 def format_rates(label: str, rows: list[dict]) -> str:
-    out = [f"{label}: Mrays/s (median of interleaved rounds)",
-           f"  {'rays':12} {'query':9} {'count':>8} {'ours':>8} {'Embree':>8} {'Mitsuba':>8} {'ours/Embree':>12} {'ours/Mitsuba':>13}"]
+    out = [f"{label}: Mrays/s (median of interleaved rounds); agree: the fraction of rays answered as ours "
+           "(closest: the same triangle or both missing)",
+           f"  {'rays':12} {'query':9} {'count':>8} {'ours':>8} {'Embree':>8} {'Mitsuba':>8} {'ours/Embree':>12} {'ours/Mitsuba':>13}"
+           f" {'agree E':>8} {'agree M':>8}"]
     fig = lambda r, k, w, f: f"{r[k]:{w}{f}}" if k in r else f"{'-':>{w}}"
     for r in rows:
         out.append(f"  {r['rays']:12} {r['query']:9} {r['n']:8d} {r['ours_mrays']:8.3f} {fig(r, 'embree_mrays', 8, '.3f')} "
-                   f"{fig(r, 'mitsuba_mrays', 8, '.3f')} {fig(r, 'ratio_embree', 12, '.3f')} {fig(r, 'ratio_mitsuba', 13, '.3f')}")
+                   f"{fig(r, 'mitsuba_mrays', 8, '.3f')} {fig(r, 'ratio_embree', 12, '.3f')} {fig(r, 'ratio_mitsuba', 13, '.3f')}"
+                   f" {fig(r, 'agree_embree', 8, '.5f')} {fig(r, 'agree_mitsuba', 8, '.5f')}")
     return "\n".join(out)
 
 
