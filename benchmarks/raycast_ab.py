@@ -1,10 +1,13 @@
 """Ray casting against another commit's on the same rays, interleaved in one process
 (docs/raycast-profile.md): that commit's wgsl/raycast.wgsl and cs_raycast.wgsl (read with
-``git show``) and its bottom-level leaf size beside this tree's, with Embree through embreex, on
-the bench's ray sets; wall-clock Mrays/s and the CPU-time ratio (lavapipe's threads included),
-which the shared machine's other processes disturb less.  Also lavapipe's loop limit, probed.
+``git show``), its gpu/raycast.py (node layout) and its bottom-level leaf size beside this
+tree's, with Embree through embreex and Mitsuba 3's LLVM variant (where it loads), on the
+bench's ray sets: wall-clock Mrays/s, the CPU-time ratio (lavapipe's threads included), which
+the shared machine's other processes disturb less, whether the two trees' hits are identical,
+and the peers' agreement with this tree (bench/raycast.py agreement).  Also lavapipe's loop
+limit, probed.
 
-    python benchmarks/raycast_ab.py [--base main] [--base-leaf 4] [--rounds 5] [--limit]
+    python benchmarks/raycast_ab.py [--base main] [--base-leaf 1] [--rounds 5] [--scenes ...] [--sets ...] [--limit]
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 
 import wgpu_illum.gpu.raycast as grc
 import wgpu_illum.gpu.shaders as shaders
-from wgpu_illum.bench.raycast import _embree, bench_objects, incoherent_rays, primary_rays, shadow_rays
+from wgpu_illum.bench.raycast import _embree, _embree_answer, _mitsuba, agreement, bench_objects, incoherent_rays, primary_rays, shadow_rays
 from wgpu_illum.core.constants import RAY_T_FAR
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.mesh.primitives import icosphere
@@ -111,6 +114,7 @@ def compare(ctx, base: str, base_leaf: int, rounds: int, scenes=None, only=None)
         var = _variants(ctx, objects, base, base_leaf)
         so, sd = shadow_rays(var["this"][0], objects, po, pd)
         embree = _embree(objects)
+        mitsuba = _mitsuba(objects)
         sets = {"primary closest": (po, pd, RAY_T_FAR, "closest"), "shadow occluded": (so, sd, 1.0, "occluded"),
                 "incoherent closest": (io, idir, RAY_T_FAR, "closest"), "incoherent occluded": (io, idir, RAY_T_FAR, "occluded")}
         for name, (o, d, t, q) in sets.items():
@@ -118,12 +122,17 @@ def compare(ctx, base: str, base_leaf: int, rounds: int, scenes=None, only=None)
                 continue
             o32, d32 = o.astype(np.float32), d.astype(np.float32)
             dist = np.full(len(o), t, np.float32)
-            wall, cpu, got = {k: [] for k in (*var, "embree")}, {k: [] for k in (*var, "embree")}, {}
+            names = (*var, "embree") + (("mitsuba",) if mitsuba is not None else ())
+            wall, cpu, got = {k: [] for k in names}, {k: [] for k in names}, {}
+            if mitsuba is not None:
+                peer_m = mitsuba(o32, d32, t, q, detail=True)           # its JIT's warm-up, and its answers
             for _ in range(rounds):
                 for k in wall:
                     t0, c0 = time.perf_counter(), time.process_time()
                     if k == "embree":
-                        embree.run(o32, d32, dists=dist, query="INTERSECT" if q == "closest" else "OCCLUDED")
+                        got[k] = embree.run(o32, d32, dists=dist, query="INTERSECT" if q == "closest" else "OCCLUDED")
+                    elif k == "mitsuba":
+                        mitsuba(o32, d32, t, q)
                     else:
                         ctx._pipelines = dict(var[k][1])
                         got[k] = var[k][0].cast(o32, d32, t, q)
@@ -138,10 +147,14 @@ def compare(ctx, base: str, base_leaf: int, rounds: int, scenes=None, only=None)
                 diff = (a["triangle"] != b["triangle"]) | (a["object"] != b["object"]) | (a["t"] != b["t"]) | (a["hit"] != b["hit"])
                 steps += (f" [{int(diff.sum())} differ: {int((a['t'] != b['t'])[diff].sum())} in t, "
                           f"{int((a['hit'] != b['hit']).sum())} in hit]")
+            agree = f" agree E {agreement(b, _embree_answer(objects, got['embree'], q), q):.5f}"
+            if mitsuba is not None:
+                agree += f" M {agreement(b, peer_m[1:] if q == 'closest' else peer_m, q):.5f}"
+                agree += f" | Mitsuba {rate['mitsuba']:.3f} this/Mitsuba {rate['this'] / rate['mitsuba']:.3f}"
             print(f"{label:7} {name:20} n={len(o):6d} Mrays/s: {base} {rate[base]:.3f} this {rate['this']:.3f} "
                   f"Embree {rate['embree']:.3f} | this/{base} wall {rate['this'] / rate[base]:.2f} "
                   f"cpu {np.median(cpu[base]) / np.median(cpu['this']):.2f} | this/Embree {rate['this'] / rate['embree']:.3f} "
-                  f"| same hits {same}{steps}", flush=True)
+                  f"| same hits {same}{steps} |{agree}", flush=True)
         for bvh, _ in var.values():
             bvh.destroy()
 

@@ -263,15 +263,16 @@ def compact_wide(tree: BVH) -> tuple[np.ndarray, int]:
     kept = np.nonzero(level % 2 == 0)[0]
     new = np.cumsum(level % 2 == 0) - 1                                 # binary record -> kept rank
     k = len(kept)
-    a = nodes[kept]                                                     # (k, 4, 4)
-    slot = np.zeros((k, 4, 2, 4), np.float32)                           # child c: (lo, child), (hi, count)
+    a = nodes[kept].reshape(k, 2, 2, 4)                                 # side, (lo, child) (hi, count)
+    abits = a.view(np.uint32)
+    slot = np.empty((k, 4, 2, 4), np.float32)                           # child c: (lo, child), (hi, count)
     for side in (0, 1):
-        c, cnt = bits[kept, 2 * side, 3].astype(np.int64), bits[kept, 2 * side + 1, 3]
+        c, cnt = abits[:, side, 0, 3].astype(np.int64), abits[:, side, 1, 3]
         own = (cnt == 0) & (c > 0)
-        grand = nodes[np.where(own, c, 0)].reshape(k, 2, 2, 4)
-        slot[:, 2 * side:2 * side + 2] = np.where(own[:, None, None, None], grand, 0)
-        leaf = ~own
-        slot[leaf, 2 * side] = a[leaf, 2 * side:2 * side + 2]
+        slot[:, 2 * side:2 * side + 2] = nodes[np.where(own, c, 0)].reshape(k, 2, 2, 4)
+        leaf = np.nonzero(~own)[0]
+        slot[leaf, 2 * side] = a[leaf, side]
+        slot[leaf, 2 * side + 1] = 0
     sbits = slot.view(np.uint32)
     child, count = sbits[:, :, 0, 3].astype(np.int64), sbits[:, :, 1, 3].astype(np.int64)
     used = (child > 0) | (count > 0)
@@ -303,15 +304,17 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, child, count) -> np.ndarray
     e = np.ceil(np.log2(np.maximum(extent, 2.0 ** -140) / 254.0))
     e = np.clip(e + (extent / np.exp2(e) > 254.0), -126, 127)         # 254 s covers the extent, a step spare
     s = np.exp2(e).astype(np.float32)
-    inv_s = 1.0 / s.astype(np.float64)                                  # exact: powers of 2
-    p64 = p.astype(np.float64)
-    q_lo = np.clip(np.floor((lo - p64) * inv_s), 0, 255).astype(np.float32)
-    q_hi = np.clip(np.ceil((hi - p64) * inv_s), 0, 255).astype(np.float32)
-    q_lo *= u                                                           # no child: 0
-    q_hi *= u
+    inv_s = (1.0 / s.astype(np.float64)).astype(np.float32)             # exact: powers of 2
+    with np.errstate(over="ignore", invalid="ignore"):
+        q_lo = np.floor((lo - p) * inv_s)
+        q_hi = np.ceil((hi - p) * inv_s)
+    q_lo[~np.broadcast_to(u, q_lo.shape)] = 0                           # no child: 0 (and no NaN)
+    q_hi[~np.broadcast_to(u, q_hi.shape)] = 0
+    np.clip(q_lo, 0, 255, out=q_lo)
+    np.clip(q_hi, 0, 255, out=q_hi)
     # the GPU's decode: f32(p + q s), q s exact (8 bits times a power of 2), one rounding; lo - p
-    # above may have rounded in float64 (a corner 1e-17 beside -1), so q steps outward, where the
-    # decoded box misses the child's, until it holds it (q_lo = 0 decodes to p, the smallest lo;
+    # above rounded in f32 (a corner 1e-17 beside -1 loses it whole), so q steps outward, where
+    # the decoded box misses the child's, until it holds it (q_lo = 0 decodes to p, the smallest lo;
     # 254 s covers the extent)
     for q, box, step in ((q_lo, lo, -1), (q_hi, hi, 1)):
         dec = p + q * s
