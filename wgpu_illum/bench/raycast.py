@@ -220,19 +220,22 @@ def build_times(ctx, levels=BUILD_LEVELS, rounds: int = 3, embree: bool = True) 
     for level in levels:
         p, f = icosphere(level)
         objs = [(p.astype(np.float32), f, np.eye(4))]
-        total, blas, eb = [], [], []
+        total, blas, up, cpu, eb = [], [], [], [], []
         for _ in range(rounds):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             bvh = SceneBVH(ctx, objs)
             total.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
             blas.append(bvh.build_s)
+            up.append(bvh.upload_s)
             bvh.destroy()
             if embree:
                 t0 = time.perf_counter()
                 scene = _embree(objs)
                 scene.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32))   # commits the BVH
                 eb.append(time.perf_counter() - t0)
-        row = {"triangles": len(f), "build_s": float(np.median(blas)), "scene_bvh_s": float(np.median(total))}
+        row = {"triangles": len(f), "build_s": float(np.median(blas)), "upload_s": float(np.median(up)),
+               "scene_bvh_s": float(np.median(total)), "scene_bvh_cpu_s": float(np.median(cpu))}
         if eb:
             row["embree_s"] = float(np.median(eb))
         rows.append(row)
@@ -281,9 +284,11 @@ def format_rates(label: str, rows: list[dict]) -> str:
 
 
 def format_builds(rows: list[dict]) -> str:
-    out = ["BVH build (icosphere, median): bottom level on the CPU, SceneBVH total (with upload), Embree",
-           f"  {'triangles':>10} {'build s':>9} {'SceneBVH s':>11} {'Embree s':>9}"]
+    out = ["BVH build (icosphere, median, wall s): the bottom level on the CPU (binary tree, then compact 4-wide), the "
+           "buffers' upload, SceneBVH in all and its CPU time (lavapipe's threads included), Embree's scene build",
+           f"  {'triangles':>10} {'build s':>9} {'upload s':>9} {'SceneBVH s':>11} {'(CPU s)':>8} {'Embree s':>9}"]
     for r in rows:
         e = f"{r['embree_s']:9.3f}" if "embree_s" in r else f"{'-':>9}"
-        out.append(f"  {r['triangles']:10d} {r['build_s']:9.3f} {r['scene_bvh_s']:11.3f} {e}")
+        out.append(f"  {r['triangles']:10d} {r['build_s']:9.3f} {r['upload_s']:9.3f} {r['scene_bvh_s']:11.3f} "
+                   f"{r['scene_bvh_cpu_s']:8.3f} {e}")
     return "\n".join(out)

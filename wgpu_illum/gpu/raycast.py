@@ -118,9 +118,11 @@ class SceneBVH:
         if max(nodes.nbytes, tris.nbytes) > limit:
             raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a {max(nodes.nbytes, tris.nbytes)}-byte "
                              f"buffer; the adapter binds at most {limit}")
+        t1 = time.perf_counter()
         self._nodes = ctx.buffer(nodes, S.STORAGE, label="rc_nodes")
         self._node_bytes = nodes.nbytes
         self._tris = ctx.buffer(tris, S.STORAGE, label="rc_tris")
+        self.upload_s = time.perf_counter() - t1         # the two large buffers' creation and upload
         self._tri_bytes = tris.nbytes
         self._params = ctx.buffer(size=layout.dtype("RcParams").itemsize, usage=S.UNIFORM | S.COPY_DST,
                                   label="rc_params")

@@ -305,30 +305,39 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, child, count) -> np.ndarray
     e = np.clip(e + (extent / np.exp2(e) > 254.0), -126, 127)         # 254 s covers the extent, a step spare
     s = np.exp2(e).astype(np.float32)
     inv_s = (1.0 / s.astype(np.float64)).astype(np.float32)             # exact: powers of 2
-    with np.errstate(over="ignore", invalid="ignore"):
-        q_lo = np.floor((lo - p) * inv_s)
-        q_hi = np.ceil((hi - p) * inv_s)
-    q_lo[~np.broadcast_to(u, q_lo.shape)] = 0                           # no child: 0 (and no NaN)
-    q_hi[~np.broadcast_to(u, q_hi.shape)] = 0
-    np.clip(q_lo, 0, 255, out=q_lo)
-    np.clip(q_hi, 0, 255, out=q_hi)
+    free = ~np.broadcast_to(u, lo.shape)
+    qs = []
+    for box, rnd in ((lo, np.floor), (hi, np.ceil)):
+        q = np.subtract(box, p)
+        with np.errstate(over="ignore", invalid="ignore"):
+            q *= inv_s
+        rnd(q, out=q)
+        q[free] = 0                                                     # no child: 0 (and no NaN)
+        np.clip(q, 0, 255, out=q)
+        qs.append(q)
+    q_lo, q_hi = qs
     # the GPU's decode: f32(p + q s), q s exact (8 bits times a power of 2), one rounding; lo - p
     # above rounded in f32 (a corner 1e-17 beside -1 loses it whole), so q steps outward, where
-    # the decoded box misses the child's, until it holds it (q_lo = 0 decodes to p, the smallest lo;
-    # 254 s covers the extent)
+    # the decoded box misses the child's, until it holds it (q_lo = 0 decodes to p, the smallest
+    # lo; 254 s covers the extent)
+    pf, sf = p.reshape(-1), s.reshape(-1)                               # flat index i of (4, 3, k): p's i % (3 k)
+    dec = np.empty_like(lo)
+    miss = np.empty(lo.shape, bool)
     for q, box, step in ((q_lo, lo, -1), (q_hi, hi, 1)):
-        dec = p + q * s
-        miss = (dec > box) if step < 0 else (dec < box)
-        miss &= u
-        bad = np.nonzero(miss)
+        np.multiply(q, s, out=dec)
+        dec += p
+        (np.greater if step < 0 else np.less)(dec, box, out=miss)
+        miss[free] = False
+        bad = np.flatnonzero(miss)
+        qf, bf = q.reshape(-1), box.reshape(-1)
         for _ in range(256):
-            if not len(bad[0]):
+            if not len(bad):
                 break
-            q[bad] += step
-            dec = p[bad[1:]] + q[bad] * s[bad[1:]]
-            still = (dec > box[bad]) if step < 0 else (dec < box[bad])
-            bad = tuple(x[still] for x in bad)
-        if len(bad[0]) or q.min() < 0 or q.max() > 255:
+            qf[bad] += step
+            j = bad % (3 * k)
+            d = pf[j] + qf[bad] * sf[j]
+            bad = bad[(d > bf[bad]) if step < 0 else (d < bf[bad])]
+        if len(bad) or q.min() < 0 or q.max() > 255:
             raise ValueError("compact BVH node: a decoded box does not contain its child")
     if (count > 255).any():
         raise ValueError("compact BVH node: a leaf of more than 255 primitives")
