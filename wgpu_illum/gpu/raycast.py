@@ -113,7 +113,8 @@ class SceneBVH:
         nodes = np.zeros((node_offsets[-1], 4, 4), np.float32)
         for i, (w, _) in enumerate(wide):
             nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
-        tris = np.concatenate([r for _, r in built]) if self.num_triangles else np.zeros((1, 3, 4), np.float32)
+        tris = (np.zeros((1, 3, 4), np.float32) if not self.num_triangles else built[0][1] if k == 1
+                else np.concatenate([r for _, r in built]))
         self.nbytes = nodes.nbytes + tris.nbytes
         if max(nodes.nbytes, tris.nbytes) > limit:
             raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a {max(nodes.nbytes, tris.nbytes)}-byte "
