@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import subprocess
+import sys
 import time
 import types
 
@@ -72,12 +73,22 @@ def loop_limit(ctx) -> list:
 
 
 def _base_module(base: str):
-    """The base commit's gpu/raycast.py as a module of its own (its node layout and build), run
-    against this tree's other modules."""
-    src = subprocess.run(["git", "show", f"{base}:wgpu_illum/gpu/raycast.py"], check=True, capture_output=True, text=True).stdout
+    """The base commit's gpu/raycast.py as a module of its own (its node layout and build), with
+    the base's mesh/bvh.py under it, run against this tree's other modules."""
+    def source(path):
+        return subprocess.run(["git", "show", f"{base}:{path}"], check=True, capture_output=True, text=True).stdout
+
+    bvh = types.ModuleType(f"bvh_{base}")
+    sys.modules[bvh.__name__] = bvh                  # (dataclasses look their module up)
+    exec(compile(source("wgpu_illum/mesh/bvh.py"), f"{base}:wgpu_illum/mesh/bvh.py", "exec"), bvh.__dict__)
     mod = types.ModuleType(f"raycast_{base}")
     mod.__file__ = f"{base}:wgpu_illum/gpu/raycast.py"
-    exec(compile(src, mod.__file__, "exec"), mod.__dict__)
+    stock = sys.modules["wgpu_illum.mesh.bvh"]
+    sys.modules["wgpu_illum.mesh.bvh"] = bvh
+    try:
+        exec(compile(source("wgpu_illum/gpu/raycast.py"), mod.__file__, "exec"), mod.__dict__)
+    finally:
+        sys.modules["wgpu_illum.mesh.bvh"] = stock
     return mod
 
 

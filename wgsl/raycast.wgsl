@@ -165,15 +165,17 @@ fn rc_instance(k: u32) -> RcInstance {
     return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
 }
 
-// A bottom level's node: a compact 4-wide record, one record of rc_nodes (mesh/bvh.py
-// compact_wide; Ylitie, Karras and Laine 2017 reduced to 4 children): (p, exponents),
-// (qlo.x, qhi.x, qlo.y, qhi.y), (qlo.z, qhi.z, counts, 0), children, the q and counts one byte a
-// child.  Child c's box is p + q s, s = 2^(e - 127) per axis: q s is exact and the sum rounds
-// once, as mesh/bvh.py checks on the CPU, so the decoded box contains the child's box.  The four
-// slab tests are rc_box's operations as vec4 operations (each child's t as rc_box would give on
-// the decoded box).  Why compact and wide: on lavapipe the storage loads dominate a traversal
-// step (two extra vec4 loads a node cost 15%), and this record holds four children in the 64
-// bytes a binary record spends on two (1.3-1.7x over the binary records, docs/raycast-profile.md).
+// A bottom level's node: a compact 4-wide record of three vec4 at vec4 address `a` of rc_nodes
+// (mesh/bvh.py compact_wide; Ylitie, Karras and Laine 2017 reduced to 4 children):
+// (p, exponents and kinds), (qlo.x, qhi.x, qlo.y, qhi.y), (qlo.z, qhi.z, child base, leaf base),
+// the q one byte a child.  Child c's box is p + q s, s = 2^(e - 127) per axis: q s is exact and
+// the sum rounds once, as mesh/bvh.py checks on the CPU, so the decoded box contains the child's
+// box.  Kinds, 2 bits a child: 0 none, 1 inner (the r-th inner child's record at child base +
+// 3 r), 2 leaf (the r-th leaf is triangle leaf base + r).  The four slab tests are rc_box's
+// operations as vec4 operations (each child's t as rc_box would give on the decoded box).  Why
+// compact and wide: on lavapipe the storage loads dominate a traversal step (two extra vec4
+// loads a node cost 15%), and this record holds four children in 48 bytes where a binary record
+// spends 64 on two (1.5-1.9x over the binary records, docs/raycast-profile.md).
 struct RcNode4 {
     t: vec4f,
     index: vec4u,
@@ -184,15 +186,18 @@ fn rc_bytes(w: u32) -> vec4f {
     return vec4f((vec4u(w) >> vec4u(0u, 8u, 16u, 24u)) & vec4u(0xFFu));
 }
 
-fn rc_node4(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {
-    let a = 4u * node;
+fn rc_node4(a: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {   // a: a vec4 address
     let h = rc_nodes[a];
     let qa = bitcast<vec4u>(rc_nodes[a + 1u]);
     let qb = bitcast<vec4u>(rc_nodes[a + 2u]);
-    let index = bitcast<vec4u>(rc_nodes[a + 3u]);
     let eb = bitcast<u32>(h.w);
     let s = bitcast<vec3f>((vec3u(eb, eb >> 8u, eb >> 16u) & vec3u(0xFFu)) << vec3u(23u));
-    let count = (vec4u(qb.z) >> vec4u(0u, 8u, 16u, 24u)) & vec4u(0xFFu);
+    let kind = (vec4u(eb >> 24u) >> vec4u(0u, 2u, 4u, 6u)) & vec4u(3u);
+    let inner = vec4u(kind == vec4u(1u));
+    let count = vec4u(kind == vec4u(2u));
+    let r_inner = vec4u(0u, inner.x, inner.x + inner.y, inner.x + inner.y + inner.z);
+    let r_leaf = vec4u(0u, count.x, count.x + count.y, count.x + count.y + count.z);
+    let index = select(qb.w + r_leaf, qb.z + 3u * r_inner, inner == vec4u(1u));
     let x0 = (h.x + rc_bytes(qa.x) * s.x - o.x) * inv.x;
     let x1 = (h.x + rc_bytes(qa.y) * s.x - o.x) * inv.x;
     let y0 = (h.y + rc_bytes(qa.z) * s.y - o.y) * inv.y;
@@ -201,7 +206,7 @@ fn rc_node4(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {
     let z1 = (h.z + rc_bytes(qb.y) * s.z - o.z) * inv.z;
     let t_near = max(max(min(x0, x1), min(y0, y1)), max(min(z0, z1), vec4f(0.0)));
     let t_far = min(min(max(x0, x1), max(y0, y1)), min(max(z0, z1), vec4f(t_max))) * RAY_BOX_SLACK;
-    let none = (index == vec4u(0u)) & (count == vec4u(0u));
+    let none = kind == vec4u(0u);
     return RcNode4(select(vec4f(-1.0), t_near, (t_near <= t_far) & !none), index, count);
 }
 
@@ -302,7 +307,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool) -> RayHit {
             let shear = ray_shear(d);
             let inv = rc_inv_dir(d);
             let base = size;
-            var bnode = inst.info.z;
+            var bnode = 4u * inst.info.z;           // the vec4 address of its root's record
             var finished = false;
             loop {
                 best.steps++;

@@ -104,46 +104,50 @@ def test_world_box_holds_the_transformed_box():
 
 def _decoded(rec, k):
     """Compact record k's four child boxes as the GPU decodes them (wgsl/raycast.wgsl rc_node4):
-    p + q s in f32, q s exact (s a power of 2), one rounding."""
+    p + q s in f32, q s exact (s a power of 2), one rounding; each child's kind (0 none, 1 inner,
+    2 leaf) and index (inner: child base + its rank among the inner children; leaf: leaf base +
+    its rank among the leaves)."""
     bits = rec.view(np.uint32)[k]
     e = (bits[0, 3] >> np.array([0, 8, 16], np.uint32)) & 0xFF
+    kind = ((bits[0, 3] >> 24) >> np.array([0, 2, 4, 6], np.uint32)) & 3
     s = np.exp2(e.astype(np.float64) - 127)
     q = lambda w: ((w >> np.array([0, 8, 16, 24], np.uint32)) & 0xFF).astype(np.float64)
     qs = [(q(bits[1, 0]), q(bits[1, 1])), (q(bits[1, 2]), q(bits[1, 3])), (q(bits[2, 0]), q(bits[2, 1]))]
     p = rec[k, 0, :3]
     lo = np.stack([(p[a] + np.float32(qs[a][0] * s[a]).astype(np.float32)).astype(np.float32) for a in range(3)], 1)
     hi = np.stack([(p[a] + np.float32(qs[a][1] * s[a]).astype(np.float32)).astype(np.float32) for a in range(3)], 1)
-    return lo, hi, bits[3], q(bits[2, 2]).astype(int)
+    inner, leaf = kind == 1, kind == 2
+    index = np.where(inner, bits[2, 2] + np.cumsum(inner) - inner, bits[2, 3] + np.cumsum(leaf) - leaf)
+    return lo, hi, kind, index
 
 
-def _walk_compact(rec, order, lo, hi):
-    """Every primitive once, each inside every decoded box above it; the stack's most entries
-    (each node pushes all but one of its inner children)."""
+def _walk_compact(rec, prims, lo, hi):
+    """Every primitive once (leaf j is primitive prims[j]), each inside every decoded box above
+    it; the stack's most entries (each node pushes all but one of its inner children)."""
     seen = np.zeros(len(lo), int)
     most = 0
     todo = [(0, [], 0)]
     while todo:
         k, boxes, stack = todo.pop()
-        blo, bhi, child, count = _decoded(rec, k)
-        inner = [c for c in range(4) if count[c] == 0 and child[c] > 0]
-        below = stack + max(len(inner) - 1, 0)
+        blo, bhi, kind, index = _decoded(rec, k)
+        below = stack + max(int((kind == 1).sum()) - 1, 0)
         most = max(most, below)
         for c in range(4):
             here = boxes + [(blo[c], bhi[c])]
-            if count[c]:
-                idx = order[child[c]:child[c] + count[c]]
+            if kind[c] == 2:
+                idx = prims[index[c]]
                 seen[idx] += 1
                 for b0, b1 in here:
                     assert (lo[idx] >= b0).all() and (hi[idx] <= b1).all()
-            elif child[c]:
-                assert child[c] > k                                # breadth first: children later
-                todo.append((int(child[c]), here, below))
+            elif kind[c] == 1:
+                assert k < index[c] < len(rec)                     # breadth first: children later
+                todo.append((int(index[c]), here, below))
     assert (seen == 1).all()
     return most
 
 
 @pytest.mark.parametrize("kind, m, leaf", [("icosphere", 3, 1), ("random", 1, 1), ("random", 2, 1), ("random", 5, 1),
-                                           ("random", 1000, 1), ("random", 1000, 4), ("same", 333, 1),
+                                           ("random", 1000, 1), ("same", 333, 1),
                                            ("octaves", 200, 1), ("far", 500, 1), ("ulps", 300, 1)])
 def test_compact_wide_nodes_hold_every_primitive_in_outward_rounded_boxes(kind, m, leaf):
     # the 4-wide compact records the GPU traverses (gpu/raycast.py): a decoded box never cuts off
@@ -151,6 +155,13 @@ def test_compact_wide_nodes_hold_every_primitive_in_outward_rounded_boxes(kind, 
     # level, two binary levels)
     lo, hi = _boxes(kind, m, np.random.default_rng(m))
     tree = build_bvh(lo, hi, leaf_max=leaf)
-    rec, need = compact_wide(tree)
-    assert len(rec) <= len(tree.nodes)
-    assert _walk_compact(rec, tree.order, lo, hi) == need <= 3 * -(-tree.depth // 2)
+    rec, need, leaf_order = compact_wide(tree)
+    assert len(rec) <= len(tree.nodes) and rec.shape[1:] == (3, 4)
+    assert sorted(leaf_order) == list(range(len(lo)))
+    assert _walk_compact(rec, tree.order[leaf_order], lo, hi) == need <= 3 * -(-tree.depth // 2)
+
+
+def test_compact_wide_nodes_take_one_primitive_a_leaf():
+    lo, hi = _boxes("random", 100, np.random.default_rng(3))
+    with pytest.raises(ValueError, match="one primitive a leaf"):
+        compact_wide(build_bvh(lo, hi, leaf_max=4))

@@ -108,7 +108,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
     # records of four vec4f, the instances [0, num_instances) (one per object: the rows of its
     # world -> object matrix, then (tri_offset, tri_count, node_offset, object) as u32 bits; the
     # ray is moved, not the triangles, so moving an object rewrites only these records and the
-    # top level), the top level's nodes from tlas_root, then every object's bottom level.
+    # top level), the top level's nodes from tlas_root, then every object's bottom level (compact
+    # 4-wide records of three vec4f from a record boundary, mesh/bvh.py compact_wide).
     "RcParams": [
         ("num_instances", "u32"), ("tlas_root", "u32"), ("_pad0", "u32"), ("_pad1", "u32"),
     ],

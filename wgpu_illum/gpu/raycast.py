@@ -19,7 +19,7 @@ from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, compact_wide, world_box
+from wgpu_illum.mesh.bvh import build_bvh, compact_wide, world_box
 
 FEATURES = frozenset({"RAYCAST"})
 RC_INSTANCE = 0x80000000          # wgsl/raycast.wgsl: a traversal target that is instance (bits 0-30)
@@ -29,10 +29,10 @@ _ENTRY = "cs_raycast.wgsl"
 # Triangles per bottom-level leaf.  One a leaf measured fastest on lavapipe (docs/raycast-profile.md:
 # 1.53x closest hit, 1.33x occlusion over 4 a leaf, incoherent rays on the 82k icosphere, CPU time,
 # interleaved): a leaf's triangle loop runs as many times as the most triangles any of the SIMD
-# lanes' leaves holds, so larger leaves make every lane wait.  It costs 64 bytes of node record a
-# triangle (16 at 4 a leaf), so scenes whose records would not fit one binding keep LEAF_MAX.
+# lanes' leaves holds, so larger leaves make every lane wait.  The compact 4-wide records
+# (mesh/bvh.py compact_wide) take one a leaf and cost about 24 bytes a triangle, half of its own
+# 48-byte record.
 BLAS_LEAF = 1
-NODE_BYTES = 64
 
 
 # The binary bottom level's depth bound: 3 ceil(depth / 2) stack entries at most in its 4-wide form.
@@ -40,9 +40,11 @@ BLAS_BINARY_DEPTH = 2 * ((RAY_STACK_MAX - RAY_TOP_DEPTH_MIN) // 3)
 
 
 def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
-    """Triangles per bottom-level leaf: BLAS_LEAF unless its node records (about one a triangle,
-    plus the instances and the top level) would exceed the binding limit, then LEAF_MAX."""
-    return BLAS_LEAF if NODE_BYTES * (num_triangles + 2 * num_objects) <= limit else LEAF_MAX
+    """Triangles per bottom-level leaf: BLAS_LEAF (compact_wide takes one a leaf).  Its node
+    records (about half a 48-byte record a triangle) are smaller than the triangles' own 48
+    bytes, so the triangle buffer reaches the binding limit first, and SceneBVH refuses such a
+    scene with a message; the arguments are kept for callers."""
+    return BLAS_LEAF
 
 
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
@@ -74,13 +76,14 @@ def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
 
 
 def _rebased_compact(compact: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
-    """Compact 4-wide records (mesh/bvh.py compact_wide) moved likewise."""
+    """Compact 4-wide records (mesh/bvh.py compact_wide) placed at record node_base (64-byte
+    units) of rc_nodes, their triangles at tri_base: the child base becomes the vec4 address of
+    the first inner child's record (3 vec4 a record), the leaf base a triangle index."""
     out = compact.copy()
     bits = out.view(np.uint32)
-    child = bits[:, 3]
-    count = (bits[:, 2, 2:3] >> np.array([0, 8, 16, 24], np.uint32)) & np.uint32(0xFF)
-    child += np.where(count > 0, tri_base, np.where(child > 0, node_base, 0)).astype(np.uint32)
-    return out
+    bits[:, 2, 2] = 4 * node_base + 3 * bits[:, 2, 2].astype(np.int64)
+    bits[:, 2, 3] += np.uint32(tri_base)
+    return out.reshape(-1, 4)
 
 
 class SceneBVH:
@@ -98,21 +101,23 @@ class SceneBVH:
         t0 = time.perf_counter()
         built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
         wide = [compact_wide(b) for b, _ in built]
+        built = [(b, rec[leaf_order]) for (b, rec), (_, _, leaf_order) in zip(built, wide)]   # each node's leaves consecutive
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))
-        self.blas_depth = max([need for _, need in wide], default=0)   # the bottom levels' stack need
+        self.blas_depth = max([need for _, need, _ in wide], default=0)   # the bottom levels' stack need
         self._boxes = [(b.lo.astype(np.float64), b.hi.astype(np.float64)) for b, _ in built]
         self.tlas_records = max(1, k - 1)
         self._head = k + self.tlas_records                # instance and top-level records
         tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         node_offsets = [self._head]
-        for w, _ in wide:
-            node_offsets.append(node_offsets[-1] + len(w))
+        for w, _, _ in wide:
+            node_offsets.append(node_offsets[-1] + -(-3 * len(w) // 4))   # 3 vec4 a record
         self._blas = [(node_offsets[i], int(tri_offsets[i]), counts[i]) for i in range(k)]
         nodes = np.zeros((node_offsets[-1], 4, 4), np.float32)
-        for i, (w, _) in enumerate(wide):
-            nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
+        flat = nodes.reshape(-1, 4)
+        for i, (w, _, _) in enumerate(wide):
+            flat[4 * node_offsets[i]:4 * node_offsets[i] + 3 * len(w)] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
         tris = (np.zeros((1, 3, 4), np.float32) if not self.num_triangles else built[0][1] if k == 1
                 else np.concatenate([r for _, r in built]))
         self.nbytes = nodes.nbytes + tris.nbytes

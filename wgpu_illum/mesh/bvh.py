@@ -236,48 +236,54 @@ def world_box(model: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
 
 
 # A compact 4-wide node record (compact_wide; Ylitie, Karras and Laine 2017, "Efficient
-# incoherent ray traversal on GPUs through compressed wide BVHs", reduced to 4 children): four
-# vec4 words, one binary record's 64 bytes,
-#     [0] = (p.x, p.y, p.z, e)   p the node's box corner, e = the biased exponents of the scales
-#                                s_a = 2^(e_a - 127) in bytes 0, 1, 2
-#     [1] = (qlo.x, qhi.x, qlo.y, qhi.y)   [2] = (qlo.z, qhi.z, count, 0)   [3] = child
-# q* and count one byte a child (child c in byte c); a child's box is [p + qlo s, p + qhi s]:
-# each decoded f32 (one rounding of p + q s, the product q s being exact) contains the child's
-# box.  child and count as in the binary record (count > 0: a leaf of primitives [child, child +
-# count); count = 0, child > 0: an inner node's record; child = count = 0: no child).
-_BYTE_SHIFTS = np.array([0, 8, 16, 24], np.uint32)
-
-
-def compact_wide(tree: BVH) -> tuple[np.ndarray, int]:
+# incoherent ray traversal on GPUs through compressed wide BVHs", reduced to 4 children): three
+# vec4 words, 48 bytes,
+#     [0] = (p.x, p.y, p.z, e)   p the node's box corner; e: the biased exponents of the scales
+#                                s_a = 2^(e_a - 127) in bytes 0, 1, 2, each child's kind in
+#                                byte 3 (2 bits a child: 0 none, 1 inner node, 2 leaf)
+#     [1] = (qlo.x, qhi.x, qlo.y, qhi.y)   [2] = (qlo.z, qhi.z, child base, leaf base)
+# q* one byte a child (child c in byte c); a child's box is [p + qlo s, p + qhi s]: each decoded
+# f32 (one rounding of p + q s, the product q s being exact) contains the child's box.  The
+# r-th inner child (in slot order) is record child base + r, the r-th leaf primitive leaf base + r
+# (compact_wide numbers both so).
+def compact_wide(tree: BVH) -> tuple[np.ndarray, int, np.ndarray]:
     """The binary tree collapsed into 4-wide nodes, stored compactly: the nodes of even levels
     are kept, each taking its children, an inner child's place taken by that child's two
     children (so a wide node covers two binary levels and has 2 to 4 children, their boxes
-    the binary records' own, then rounded outward to bytes).  Kept nodes keep the level order
-    (children after parents).  Returns the (k, 4, 4) float32 records and the traversal stack's
-    need: the most entries a path pushes when each node pushes all but one of its inner children
-    (the nearest is descended into)."""
+    the binary records' own, then rounded outward to bytes), numbered breadth first (children
+    after parents, each node's inner children consecutive).  The tree must have one primitive a
+    leaf; they are renumbered so that each node's leaves are consecutive.  Returns the (k, 3, 4)
+    float32 records, the traversal stack's need (the most entries a path pushes when each node
+    pushes all but one of its inner children, the nearest being descended into) and the new
+    primitive order: slot j holds the leaf at tree.order[leaf_order[j]]."""
     nodes, starts = tree.nodes, tree.level_starts
     n = len(nodes)
     bits = nodes.view(np.uint32)
+    ref = bits[:, :, 3].astype(np.int64)                                # (n, 4): child, count, child, count
     level = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
     kept = np.nonzero(level % 2 == 0)[0]
     new = np.cumsum(level % 2 == 0) - 1                                 # binary record -> kept rank
     k = len(kept)
-    a = nodes[kept].reshape(k, 2, 2, 4)                                 # side, (lo, child) (hi, count)
-    abits = a.view(np.uint32)
-    slot = np.empty((k, 4, 2, 4), np.float32)                           # child c: (lo, child), (hi, count)
+    # each kept node's four slots: (binary record, side) whose box and (child, count) it takes
+    src_rec = np.empty((k, 4), np.int64)
+    src_side = np.empty((k, 4), np.int64)
+    empty = np.zeros((k, 4), bool)
     for side in (0, 1):
-        c, cnt = abits[:, side, 0, 3].astype(np.int64), abits[:, side, 1, 3]
+        c, cnt = ref[kept, 2 * side], ref[kept, 2 * side + 1]
         own = (cnt == 0) & (c > 0)
-        slot[:, 2 * side:2 * side + 2] = nodes[np.where(own, c, 0)].reshape(k, 2, 2, 4)
-        leaf = np.nonzero(~own)[0]
-        slot[leaf, 2 * side] = a[leaf, side]
-        slot[leaf, 2 * side + 1] = 0
-    sbits = slot.view(np.uint32)
-    child, count = sbits[:, :, 0, 3].astype(np.int64), sbits[:, :, 1, 3].astype(np.int64)
+        for t in (0, 1):
+            src_rec[:, 2 * side + t] = np.where(own, c, kept)
+            src_side[:, 2 * side + t] = np.where(own, t, side)
+        empty[:, 2 * side + 1] = ~own
+    child = ref[src_rec, 2 * src_side]
+    count = ref[src_rec, 2 * src_side + 1]
+    child[empty] = 0
+    count[empty] = 0
     used = (child > 0) | (count > 0)
     kid = (count == 0) & (child > 0)
     child = np.where(kid, np.take(new, np.where(kid, child, 0)), child)
+    if (count > 1).any():
+        raise ValueError("compact BVH nodes take one primitive a leaf")
     # the stack's need, bottom-up one kept level at a time
     need = np.zeros(k, np.int64)
     bounds = np.append(np.take(new, starts[:-1:2]), k)                  # kept levels 0, 2, 4, ...
@@ -287,11 +293,34 @@ def compact_wide(tree: BVH) -> tuple[np.ndarray, int]:
         b = np.where(kk, np.take(need, np.where(kk, child[sl], 0)), 0)
         below = np.maximum(np.maximum(b[:, 0], b[:, 1]), np.maximum(b[:, 2], b[:, 3]))
         need[sl] = np.maximum(kk.sum(1) - 1, 0) + below
-    return _quantised(np.ascontiguousarray(slot[:, :, 0, :3].transpose(1, 2, 0)),
-                      np.ascontiguousarray(slot[:, :, 1, :3].transpose(1, 2, 0)), used, child, count), int(need[0])
+    # breadth first: each node's inner children consecutive (one base index for them), and the
+    # primitives renumbered so that each node's leaves are consecutive too (one base for them)
+    orders, f = [], np.zeros(1, np.int64)
+    while len(f):
+        orders.append(f)
+        f = child[f][kid[f]]                                            # node by node, slot by slot
+    order = np.concatenate(orders)
+    pos = np.empty(k, np.int64)
+    pos[order] = np.arange(k)
+    child, count, used, kid = child[order], count[order], used[order], kid[order]
+    src_rec, src_side, empty = src_rec[order], src_side[order], empty[order]
+    leaf = count > 0
+    has = kid.any(1)
+    first = np.argmax(kid, axis=1)
+    child_base = np.where(has, np.take(pos, np.where(has, child[np.arange(k), first], 0)), 0)
+    tri_base = np.concatenate([[0], np.cumsum(leaf.sum(1))[:-1]])
+    leaf_order = child[leaf]                                            # new primitive slot -> leaf start
+    kind = np.where(kid, 1, np.where(leaf, 2, 0))
+    # the children's boxes, gathered in that order, nodes last (NumPy's inner loops over them)
+    rows = nodes.reshape(-1, 4)
+    at = (4 * src_rec + 2 * src_side).T.ravel()                         # slot-major: (4 k,) row of each lo
+    lo = np.ascontiguousarray(np.take(rows, at, axis=0)[:, :3].reshape(4, k, 3).transpose(0, 2, 1))
+    hi = np.ascontiguousarray(np.take(rows, at + 1, axis=0)[:, :3].reshape(4, k, 3).transpose(0, 2, 1))
+    rec = _quantised(lo, hi, used, kind, child_base, tri_base)
+    return rec, int(need[0]), leaf_order
 
 
-def _quantised(lo: np.ndarray, hi: np.ndarray, used, child, count) -> np.ndarray:
+def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base) -> np.ndarray:
     """The compact records of children boxes lo, hi (4 children, 3 axes, k nodes) float32 (see
     compact_wide; the nodes on the last axis, so NumPy's inner loops run over them)."""
     k = lo.shape[2]
@@ -339,17 +368,16 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, child, count) -> np.ndarray
             bad = bad[(d > bf[bad]) if step < 0 else (d < bf[bad])]
         if len(bad) or q.min() < 0 or q.max() > 255:
             raise ValueError("compact BVH node: a decoded box does not contain its child")
-    if (count > 255).any():
-        raise ValueError("compact BVH node: a leaf of more than 255 primitives")
-    out = np.zeros((k, 4, 4), "<u4")
+    out = np.zeros((k, 3, 4), "<u4")
     out[:, 0, :3] = p.T.view(np.uint32)
     ebits = (e + 127).astype(np.uint32)
-    out[:, 0, 3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16)
-    b = out.view(np.uint8).reshape(k, 4, 4, 4)                          # record, row, word, byte (little-endian)
+    meta = (kind.astype(np.uint32) << np.array([0, 2, 4, 6], np.uint32)).sum(1, dtype=np.uint32)
+    out[:, 0, 3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16) | (meta << 24)
+    b = out.view(np.uint8).reshape(k, 3, 4, 4)                          # record, row, word, byte (little-endian)
     for axis in range(3):
         row, word = 1 + axis // 2, 2 * (axis % 2)
         b[:, row, word] = q_lo[:, axis].T
         b[:, row, word + 1] = q_hi[:, axis].T
-    b[:, 2, 2] = count
-    out[:, 3] = child
+    out[:, 2, 2] = child_base
+    out[:, 2, 3] = tri_base
     return out.view(np.float32)
