@@ -175,7 +175,7 @@ fn rc_instance(k: u32) -> RcInstance {
 // operations as vec4 operations (each child's t as rc_box would give on the decoded box).  Why
 // compact and wide: on lavapipe the storage loads dominate a traversal step (two extra vec4
 // loads a node cost 15%), and this record holds four children in 48 bytes where a binary record
-// spends 64 on two (1.5-1.9x over the binary records, docs/raycast-profile.md).
+// spends 64 on two (1.46-2.01x over the binary records, docs/raycast-profile.md).
 struct RcNode4 {
     t: vec4f,
     index: vec4u,
