@@ -170,7 +170,7 @@ def _leaf_counts(nodes):
 def test_bottom_levels_hold_one_triangle_a_leaf_unless_too_large():
     # one a leaf: lavapipe's SIMD lanes wait for the fullest leaf (docs/raycast-profile.md)
     p, f = icosphere(2)
-    tree, rec = object_bvh(p, f, blas_leaf(len(f), 1, 128 << 20))
+    tree, rec, _, _ = object_bvh(p, f, blas_leaf(len(f), 1, 128 << 20))
     assert (_leaf_counts(tree.nodes) == 1).all() and len(tree.nodes) == len(f) - 1
     assert sorted(rec[:, 0, 3].view(np.uint32)) == list(range(len(f)))
     # one a leaf at any size: the compact nodes' records (half a 48-byte record a triangle) stay

@@ -48,8 +48,9 @@ def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
 
 
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
-    """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes, ``leaf_max``
-    triangles a leaf, and its rc_tris records in the BVH's order.  The binary tree is at most
+    """One object's bottom level: its binary BVH (mesh/bvh.py) over the f32 triangles' boxes,
+    ``leaf_max`` (1) triangles a leaf, its compact 4-wide records and their stack need
+    (compact_wide), and its rc_tris records in their order: (tree, rec, compact, need).  The binary tree is at most
     BLAS_BINARY_DEPTH deep, so that its 4-wide form (compact_wide; a wide node pushes at most 3
     entries and covers two binary levels) needs at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN
     entries of the traversal stack, leaving the top level room."""
@@ -58,11 +59,13 @@ def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLA
     v = [np.take(p, f[:, j], axis=0) for j in range(3)]
     tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]),
                      leaf_max, BLAS_BINARY_DEPTH)
+    compact, need, leaf_order = compact_wide(tree)
+    order = np.take(tree.order, leaf_order)                             # each node's leaves consecutive
     rec = np.zeros((len(f), 3, 4), np.float32)
     for j in range(3):
-        rec[:, j, :3] = np.take(v[j], tree.order, axis=0)
-    rec[:, 0, 3] = tree.order.astype(np.uint32).view(np.float32)
-    return tree, rec
+        rec[:, j, :3] = np.take(v[j], order, axis=0)
+    rec[:, 0, 3] = order.astype(np.uint32).view(np.float32)
+    return tree, rec, compact, need
 
 
 def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
@@ -99,24 +102,24 @@ class SceneBVH:
         limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
         self.leaf_max = blas_leaf(sum(len(t) for _, t, _ in objs), k, limit)
         t0 = time.perf_counter()
-        built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
-        wide = [compact_wide(b) for b, _ in built]
-        built = [(b, rec[leaf_order]) for (b, rec), (_, _, leaf_order) in zip(built, wide)]   # each node's leaves consecutive
+        blas = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
+        built = [(b, rec) for b, rec, _, _ in blas]
+        wide = [(w, need) for _, _, w, need in blas]
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))
-        self.blas_depth = max([need for _, need, _ in wide], default=0)   # the bottom levels' stack need
+        self.blas_depth = max([need for _, need in wide], default=0)   # the bottom levels' stack need
         self._boxes = [(b.lo.astype(np.float64), b.hi.astype(np.float64)) for b, _ in built]
         self.tlas_records = max(1, k - 1)
         self._head = k + self.tlas_records                # instance and top-level records
         tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         node_offsets = [self._head]
-        for w, _, _ in wide:
+        for w, _ in wide:
             node_offsets.append(node_offsets[-1] + -(-3 * len(w) // 4))   # 3 vec4 a record
         self._blas = [(node_offsets[i], int(tri_offsets[i]), counts[i]) for i in range(k)]
         nodes = np.zeros((node_offsets[-1], 4, 4), np.float32)
         flat = nodes.reshape(-1, 4)
-        for i, (w, _, _) in enumerate(wide):
+        for i, (w, _) in enumerate(wide):
             flat[4 * node_offsets[i]:4 * node_offsets[i] + 3 * len(w)] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
         tris = (np.zeros((1, 3, 4), np.float32) if not self.num_triangles else built[0][1] if k == 1
                 else np.concatenate([r for _, r in built]))

@@ -199,18 +199,19 @@ def _records(gamma, first, last, levels, starts, counts, leaf_lo, leaf_hi) -> np
     for child, leaf in ((g, g == f), (g + 1, g + 1 == l)):
         inner_new = np.take(inv, np.minimum(child, n - 1))
         kids.append((np.where(leaf, child, inner_new), leaf))
-    box_lo = np.zeros((n, 3), np.float32)
-    box_hi = np.zeros((n, 3), np.float32)
+    # every box in one array: the inner nodes' [0, n) (filled bottom-up), then the leaves'
+    all_lo = np.concatenate([np.zeros((n, 3), np.float32), leaf_lo])
+    all_hi = np.concatenate([np.zeros((n, 3), np.float32), leaf_hi])
+    at = [np.where(leaf, n + np.minimum(c, len(leaf_lo) - 1), np.minimum(c, n - 1)) for c, leaf in kids]
     kid_lo = [np.zeros((n, 3), np.float32) for _ in kids]
     kid_hi = [np.zeros((n, 3), np.float32) for _ in kids]
     for lv in range(len(bounds) - 2, -1, -1):
         sl = slice(bounds[lv], bounds[lv + 1])
-        for k, (c, leaf) in enumerate(kids):
-            cs, lf = c[sl], leaf[sl, None]
-            kid_lo[k][sl] = np.where(lf, np.take(leaf_lo, np.minimum(cs, len(leaf_lo) - 1), axis=0), np.take(box_lo, cs, axis=0, mode="clip"))
-            kid_hi[k][sl] = np.where(lf, np.take(leaf_hi, np.minimum(cs, len(leaf_hi) - 1), axis=0), np.take(box_hi, cs, axis=0, mode="clip"))
-        box_lo[sl] = np.minimum(kid_lo[0][sl], kid_lo[1][sl])
-        box_hi[sl] = np.maximum(kid_hi[0][sl], kid_hi[1][sl])
+        for k in range(2):
+            np.take(all_lo, at[k][sl], axis=0, out=kid_lo[k][sl])
+            np.take(all_hi, at[k][sl], axis=0, out=kid_hi[k][sl])
+        np.minimum(kid_lo[0][sl], kid_lo[1][sl], out=all_lo[sl])
+        np.maximum(kid_hi[0][sl], kid_hi[1][sl], out=all_hi[sl])
     nodes = np.zeros((n, 4, 4), np.float32)
     for k, (c, leaf) in enumerate(kids):
         nodes[:, 2 * k, :3], nodes[:, 2 * k + 1, :3] = kid_lo[k], kid_hi[k]
