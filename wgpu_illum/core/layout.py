@@ -110,7 +110,8 @@ STRUCTS: dict[str, list[tuple[str, str]]] = {
     # world -> object matrix, then (flags, tri_count, node_offset, object) as u32 bits, flags the
     # RC_CONVEX / RC_PLANAR of mesh/occlusion.py; the
     # ray is moved, not the triangles, so moving an object rewrites only these records and the
-    # top level), the top level's nodes from tlas_root, then every object's bottom level.
+    # top level), the top level's nodes from tlas_root, then every object's bottom level (compact
+    # 4-wide records of three vec4f from a record boundary, mesh/bvh.py compact_wide).
     "RcParams": [
         # balls: the first of the instances' ball records (one per instance slot, after the top
         # level: (world centre, inscribed radius), (circumscribed radius, 0, 0, 0); gpu/raycast.py)

@@ -19,52 +19,75 @@ from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, world_box
+from wgpu_illum.mesh.bvh import build_bvh, compact_wide, world_box
 from wgpu_illum.mesh.occlusion import occlusion
 
 FEATURES = frozenset({"RAYCAST"})
+RC_INSTANCE = 0x80000000          # wgsl/raycast.wgsl: a traversal target that is instance (bits 0-30)
 _ENTRY = "cs_raycast.wgsl"
 
 
 # Triangles per bottom-level leaf.  One a leaf measured fastest on lavapipe (docs/raycast-profile.md:
 # 1.53x closest hit, 1.33x occlusion over 4 a leaf, incoherent rays on the 82k icosphere, CPU time,
 # interleaved): a leaf's triangle loop runs as many times as the most triangles any of the SIMD
-# lanes' leaves holds, so larger leaves make every lane wait.  It costs 64 bytes of node record a
-# triangle (16 at 4 a leaf), so scenes whose records would not fit one binding keep LEAF_MAX.
+# lanes' leaves holds, so larger leaves make every lane wait.  The compact 4-wide records
+# (mesh/bvh.py compact_wide) take one a leaf and cost about 24 bytes a triangle, half of its own
+# 48-byte record.
 BLAS_LEAF = 1
-NODE_BYTES = 64
+
+
+# The binary bottom level's depth bound: 3 ceil(depth / 2) stack entries at most in its 4-wide form.
+BLAS_BINARY_DEPTH = 2 * ((RAY_STACK_MAX - RAY_TOP_DEPTH_MIN) // 3)
 
 
 def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
-    """Triangles per bottom-level leaf: BLAS_LEAF unless its node records (about one a triangle,
-    plus the instances, the top level and the balls) would exceed the binding limit, then LEAF_MAX."""
-    return BLAS_LEAF if NODE_BYTES * (num_triangles + 3 * num_objects) <= limit else LEAF_MAX
+    """Triangles per bottom-level leaf: BLAS_LEAF (compact_wide takes one a leaf).  Its node
+    records (about half a 48-byte record a triangle) are smaller than the triangles' own 48
+    bytes, so the triangle buffer reaches the binding limit first, and SceneBVH refuses such a
+    scene with a message; the arguments are kept for callers."""
+    return BLAS_LEAF
 
 
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
-    """One object's bottom level: its BVH (mesh/bvh.py) over the f32 triangles' boxes, ``leaf_max``
-    triangles a leaf, at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN deep (leaving the top level room),
-    and its rc_tris records in the BVH's order."""
+    """One object's bottom level: its binary BVH (mesh/bvh.py) over the f32 triangles' boxes,
+    ``leaf_max`` (1) triangles a leaf, its compact 4-wide records and their stack need
+    (compact_wide), and its rc_tris records in their order: (tree, rec, compact, need).  The binary tree is at most
+    BLAS_BINARY_DEPTH deep, so that its 4-wide form (compact_wide; a wide node pushes at most 3
+    entries and covers two binary levels) needs at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN
+    entries of the traversal stack, leaving the top level room."""
     p = np.ascontiguousarray(positions, np.float32)
     f = np.asarray(triangles, np.int64)
     v = [np.take(p, f[:, j], axis=0) for j in range(3)]
     tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]),
-                     leaf_max, RAY_STACK_MAX - RAY_TOP_DEPTH_MIN)
+                     leaf_max, BLAS_BINARY_DEPTH)
+    compact, need, leaf_order = compact_wide(tree)
+    order = np.take(tree.order, leaf_order)                             # each node's leaves consecutive
     rec = np.zeros((len(f), 3, 4), np.float32)
     for j in range(3):
-        rec[:, j, :3] = np.take(v[j], tree.order, axis=0)
-    rec[:, 0, 3] = tree.order.astype(np.uint32).view(np.float32)
-    return tree, rec
+        rec[:, j, :3] = np.take(v[j], order, axis=0)
+    rec[:, 0, 3] = order.astype(np.uint32).view(np.float32)
+    return tree, rec, compact, need
 
 
 def _rebased(nodes: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
-    """A tree's records with inner children moved by node_base and leaves by tri_base."""
+    """A tree's binary records with inner children moved by node_base and leaves by tri_base."""
     out = nodes.copy()
     bits = out.view(np.uint32)
     for side in (0, 1):
         child, count = bits[:, 2 * side, 3], bits[:, 2 * side + 1, 3]
         child += np.where(count > 0, tri_base, np.where(child > 0, node_base, 0)).astype(np.uint32)
     return out
+
+
+def _rebased_compact(compact: np.ndarray, node_base: int, tri_base: int) -> np.ndarray:
+    """Compact 4-wide records (mesh/bvh.py compact_wide) placed at record node_base (64-byte
+    units) of rc_nodes, their triangles at tri_base: the child base becomes the vec4 address of
+    the first inner child's record (3 vec4 a record), the leaf base a triangle index."""
+    out = compact.copy()
+    bits = out.view(np.uint32)
+    bits[:, 2, 2] = 4 * node_base + 3 * bits[:, 2, 2].astype(np.int64)
+    bits[:, 2, 3] += np.uint32(tri_base)
+    return out.reshape(-1, 4)
 
 
 class SceneBVH:
@@ -88,7 +111,9 @@ class SceneBVH:
         limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
         self.leaf_max = blas_leaf(sum(len(t) for _, t, _ in objs), k, limit)
         t0 = time.perf_counter()
-        built = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
+        blas = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
+        built = [(b, rec) for b, rec, _, _ in blas]
+        wide = [(w, need) for _, _, w, need in blas]
         self.build_s = time.perf_counter() - t0          # the bottom levels' build on the CPU
         certify = normals is not None
         normals = list(normals) if normals is not None else [None] * k
@@ -99,27 +124,31 @@ class SceneBVH:
         self.occlusion_s = time.perf_counter() - t0      # the self-occlusion certificates (mesh/occlusion.py)
         counts = [len(t) for _, t, _ in objs]
         self.num_triangles = int(sum(counts))
-        self.blas_depth = max([b.depth for b, _ in built], default=0)
+        self.blas_depth = max([need for _, need in wide], default=0)   # the bottom levels' stack need
         self._boxes = [(b.lo.astype(np.float64), b.hi.astype(np.float64)) for b, _ in built]
         self.tlas_records = max(1, k - 1)
         self._balls = k + self.tlas_records               # the instances' ball records (wgsl/raycast.wgsl rc_passed)
         self._head = self._balls + k                      # instance, top-level and ball records
         tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         node_offsets = [self._head]
-        for b, _ in built:
-            node_offsets.append(node_offsets[-1] + len(b.nodes))
+        for w, _ in wide:
+            node_offsets.append(node_offsets[-1] + -(-3 * len(w) // 4))   # 3 vec4 a record
         self._blas = [(node_offsets[i], int(tri_offsets[i]), counts[i]) for i in range(k)]
         nodes = np.zeros((node_offsets[-1], 4, 4), np.float32)
-        for i, (b, _) in enumerate(built):
-            nodes[node_offsets[i]:node_offsets[i + 1]] = _rebased(b.nodes, node_offsets[i], int(tri_offsets[i]))
-        tris = np.concatenate([r for _, r in built]) if self.num_triangles else np.zeros((1, 3, 4), np.float32)
+        flat = nodes.reshape(-1, 4)
+        for i, (w, _) in enumerate(wide):
+            flat[4 * node_offsets[i]:4 * node_offsets[i] + 3 * len(w)] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
+        tris = (np.zeros((1, 3, 4), np.float32) if not self.num_triangles else built[0][1] if k == 1
+                else np.concatenate([r for _, r in built]))
         self.nbytes = nodes.nbytes + tris.nbytes
         if max(nodes.nbytes, tris.nbytes) > limit:
             raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a {max(nodes.nbytes, tris.nbytes)}-byte "
                              f"buffer; the adapter binds at most {limit}")
+        t1 = time.perf_counter()
         self._nodes = ctx.buffer(nodes, S.STORAGE, label="rc_nodes")
         self._node_bytes = nodes.nbytes
         self._tris = ctx.buffer(tris, S.STORAGE, label="rc_tris")
+        self.upload_s = time.perf_counter() - t1         # the two large buffers' creation and upload
         self._tri_bytes = tris.nbytes
         self._params = ctx.buffer(size=layout.dtype("RcParams").itemsize, usage=S.UNIFORM | S.COPY_DST,
                                   label="rc_params")
@@ -164,7 +193,9 @@ class SceneBVH:
                 head[self._balls + slot, 1, 0] = r_out
         params = layout.zeros("RcParams")
         params["num_instances"] = k
-        params["tlas_root"] = k
+        # one object: the traversal starts at its instance (RC_INSTANCE-tagged, wgsl/raycast.wgsl),
+        # not at a top-level record whose one child it is (a node record's loads saved a ray)
+        params["tlas_root"] = RC_INSTANCE if k == 1 else k
         params["balls"] = self._balls
         self.ctx.queue.write_buffer(self._nodes, 0, head.tobytes())
         self.ctx.queue.write_buffer(self._params, 0, params.tobytes())

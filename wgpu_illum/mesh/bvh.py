@@ -34,6 +34,7 @@ class BVH:
     depth: int            # inner nodes on the longest root-to-leaf path: the traversal stack's need
     lo: np.ndarray        # (3,) float32: the root's box
     hi: np.ndarray
+    level_starts: np.ndarray = None   # the first record of each level (records are in level order), then len(nodes)
 
 
 def _clz64(x: np.ndarray) -> np.ndarray:
@@ -138,7 +139,7 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX, max_dept
         if m:
             nodes[0, 0, :3], nodes[0, 1, :3] = box
             nodes[0, 1, 3] = np.array([m], np.uint32).view(np.float32)[0]
-        return BVH(nodes, np.arange(m, dtype=np.int64), 1, *box)
+        return BVH(nodes, np.arange(m, dtype=np.int64), 1, *box, np.array([0, 1]))
     keys, index_bits = morton_keys(lo + hi)                  # twice the centres: the same order
     keys = np.sort(keys)
     order = (keys & np.uint64((1 << index_bits) - 1)).astype(np.int64)
@@ -156,7 +157,7 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX, max_dept
     else:
         raise ValueError(f"a balanced BVH over {m} primitives is {depth} deep, over the {max_depth} allowed")
     return BVH(_records(gamma, first, last, levels, starts, counts, leaf_lo, leaf_hi), order, depth,
-               _colmin(leaf_lo), _colmax(leaf_hi))
+               _colmin(leaf_lo), _colmax(leaf_hi), np.concatenate([[0], np.cumsum(np.bincount(levels))]))
 
 
 def _group_reduce(op, a: np.ndarray, size: int) -> np.ndarray:
@@ -198,18 +199,19 @@ def _records(gamma, first, last, levels, starts, counts, leaf_lo, leaf_hi) -> np
     for child, leaf in ((g, g == f), (g + 1, g + 1 == l)):
         inner_new = np.take(inv, np.minimum(child, n - 1))
         kids.append((np.where(leaf, child, inner_new), leaf))
-    box_lo = np.zeros((n, 3), np.float32)
-    box_hi = np.zeros((n, 3), np.float32)
+    # every box in one array: the inner nodes' [0, n) (filled bottom-up), then the leaves'
+    all_lo = np.concatenate([np.zeros((n, 3), np.float32), leaf_lo])
+    all_hi = np.concatenate([np.zeros((n, 3), np.float32), leaf_hi])
+    at = [np.where(leaf, n + np.minimum(c, len(leaf_lo) - 1), np.minimum(c, n - 1)) for c, leaf in kids]
     kid_lo = [np.zeros((n, 3), np.float32) for _ in kids]
     kid_hi = [np.zeros((n, 3), np.float32) for _ in kids]
     for lv in range(len(bounds) - 2, -1, -1):
         sl = slice(bounds[lv], bounds[lv + 1])
-        for k, (c, leaf) in enumerate(kids):
-            cs, lf = c[sl], leaf[sl, None]
-            kid_lo[k][sl] = np.where(lf, np.take(leaf_lo, np.minimum(cs, len(leaf_lo) - 1), axis=0), np.take(box_lo, cs, axis=0, mode="clip"))
-            kid_hi[k][sl] = np.where(lf, np.take(leaf_hi, np.minimum(cs, len(leaf_hi) - 1), axis=0), np.take(box_hi, cs, axis=0, mode="clip"))
-        box_lo[sl] = np.minimum(kid_lo[0][sl], kid_lo[1][sl])
-        box_hi[sl] = np.maximum(kid_hi[0][sl], kid_hi[1][sl])
+        for k in range(2):
+            np.take(all_lo, at[k][sl], axis=0, out=kid_lo[k][sl])
+            np.take(all_hi, at[k][sl], axis=0, out=kid_hi[k][sl])
+        np.minimum(kid_lo[0][sl], kid_lo[1][sl], out=all_lo[sl])
+        np.maximum(kid_hi[0][sl], kid_hi[1][sl], out=all_hi[sl])
     nodes = np.zeros((n, 4, 4), np.float32)
     for k, (c, leaf) in enumerate(kids):
         nodes[:, 2 * k, :3], nodes[:, 2 * k + 1, :3] = kid_lo[k], kid_hi[k]
@@ -232,3 +234,151 @@ def world_box(model: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
     wlo, whi = w.min(0), w.max(0)
     pad = WORLD_BOX_PAD * (np.abs(w).max() + (whi - wlo).max()) + 1e-30
     return wlo - pad, whi + pad
+
+
+# A compact 4-wide node record (compact_wide; Ylitie, Karras and Laine 2017, "Efficient
+# incoherent ray traversal on GPUs through compressed wide BVHs", reduced to 4 children): three
+# vec4 words, 48 bytes,
+#     [0] = (p.x, p.y, p.z, e)   p the node's box corner; e: the biased exponents of the scales
+#                                s_a = 2^(e_a - 127) in bytes 0, 1, 2, each child's kind in
+#                                byte 3 (2 bits a child: 0 none, 1 inner node, 2 leaf)
+#     [1] = (qlo.x, qhi.x, qlo.y, qhi.y)   [2] = (qlo.z, qhi.z, child base, leaf base)
+# q* one byte a child (child c in byte c); a child's box is [p + qlo s, p + qhi s]: each decoded
+# f32 (one rounding of p + q s, the product q s being exact) contains the child's box.  The
+# r-th inner child (in slot order) is record child base + r, the r-th leaf primitive leaf base + r
+# (compact_wide numbers both so).
+def compact_wide(tree: BVH) -> tuple[np.ndarray, int, np.ndarray]:
+    """The binary tree collapsed into 4-wide nodes, stored compactly: the nodes of even levels
+    are kept, each taking its children, an inner child's place taken by that child's two
+    children (so a wide node covers two binary levels and has 2 to 4 children, their boxes
+    the binary records' own, then rounded outward to bytes), numbered breadth first (children
+    after parents, each node's inner children consecutive).  The tree must have one primitive a
+    leaf; they are renumbered so that each node's leaves are consecutive.  Returns the (k, 3, 4)
+    float32 records, the traversal stack's need (the most entries a path pushes when each node
+    pushes all but one of its inner children, the nearest being descended into) and the new
+    primitive order: slot j holds the leaf at tree.order[leaf_order[j]]."""
+    nodes, starts = tree.nodes, tree.level_starts
+    n = len(nodes)
+    bits = nodes.view(np.uint32)
+    ref = bits[:, :, 3].astype(np.int64)                                # (n, 4): child, count, child, count
+    level = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    kept = np.nonzero(level % 2 == 0)[0]
+    new = np.cumsum(level % 2 == 0) - 1                                 # binary record -> kept rank
+    k = len(kept)
+    # each kept node's four slots: (binary record, side) whose box and (child, count) it takes
+    src_rec = np.empty((k, 4), np.int64)
+    src_side = np.empty((k, 4), np.int64)
+    empty = np.zeros((k, 4), bool)
+    for side in (0, 1):
+        c, cnt = ref[kept, 2 * side], ref[kept, 2 * side + 1]
+        own = (cnt == 0) & (c > 0)
+        for t in (0, 1):
+            src_rec[:, 2 * side + t] = np.where(own, c, kept)
+            src_side[:, 2 * side + t] = np.where(own, t, side)
+        empty[:, 2 * side + 1] = ~own
+    child = ref[src_rec, 2 * src_side]
+    count = ref[src_rec, 2 * src_side + 1]
+    child[empty] = 0
+    count[empty] = 0
+    used = (child > 0) | (count > 0)
+    kid = (count == 0) & (child > 0)
+    child = np.where(kid, np.take(new, np.where(kid, child, 0)), child)
+    if (count > 1).any():
+        raise ValueError("compact BVH nodes take one primitive a leaf")
+    # the stack's need, bottom-up one kept level at a time
+    need = np.zeros(k, np.int64)
+    bounds = np.append(np.take(new, starts[:-1:2]), k)                  # kept levels 0, 2, 4, ...
+    for lv in range(len(bounds) - 2, -1, -1):
+        sl = slice(bounds[lv], bounds[lv + 1])
+        kk = kid[sl]
+        b = np.where(kk, np.take(need, np.where(kk, child[sl], 0)), 0)
+        below = np.maximum(np.maximum(b[:, 0], b[:, 1]), np.maximum(b[:, 2], b[:, 3]))
+        need[sl] = np.maximum(kk.sum(1) - 1, 0) + below
+    # breadth first: each node's inner children consecutive (one base index for them), and the
+    # primitives renumbered so that each node's leaves are consecutive too (one base for them)
+    orders, f = [], np.zeros(1, np.int64)
+    while len(f):
+        orders.append(f)
+        f = child[f][kid[f]]                                            # node by node, slot by slot
+    order = np.concatenate(orders)
+    pos = np.empty(k, np.int64)
+    pos[order] = np.arange(k)
+    child, count, used, kid = child[order], count[order], used[order], kid[order]
+    src_rec, src_side, empty = src_rec[order], src_side[order], empty[order]
+    leaf = count > 0
+    has = kid.any(1)
+    first = np.argmax(kid, axis=1)
+    child_base = np.where(has, np.take(pos, np.where(has, child[np.arange(k), first], 0)), 0)
+    tri_base = np.concatenate([[0], np.cumsum(leaf.sum(1))[:-1]])
+    leaf_order = child[leaf]                                            # new primitive slot -> leaf start
+    kind = np.where(kid, 1, np.where(leaf, 2, 0))
+    # the children's boxes, gathered in that order, nodes last (NumPy's inner loops over them)
+    rows = nodes.reshape(-1, 4)
+    at = (4 * src_rec + 2 * src_side).T.ravel()                         # slot-major: (4 k,) row of each lo
+    lo = np.ascontiguousarray(np.take(rows, at, axis=0)[:, :3].reshape(4, k, 3).transpose(0, 2, 1))
+    hi = np.ascontiguousarray(np.take(rows, at + 1, axis=0)[:, :3].reshape(4, k, 3).transpose(0, 2, 1))
+    rec = _quantised(lo, hi, used, kind, child_base, tri_base)
+    return rec, int(need[0]), leaf_order
+
+
+def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base) -> np.ndarray:
+    """The compact records of children boxes lo, hi (4 children, 3 axes, k nodes) float32 (see
+    compact_wide; the nodes on the last axis, so NumPy's inner loops run over them)."""
+    k = lo.shape[2]
+    big = np.float32(np.finfo(np.float32).max)
+    u = used.T[:, None, :]                                              # (4, 1, k)
+    p = np.where(u, lo, big).min(0)                                     # (3, k): the exact corner
+    p[:, ~used.any(1)] = 0
+    top = np.where(u, hi, -big).max(0)
+    extent = np.maximum(top.astype(np.float64) - p, 0.0)
+    e = np.ceil(np.log2(np.maximum(extent, 2.0 ** -140) / 254.0))
+    e = np.clip(e + (extent / np.exp2(e) > 254.0), -126, 127)         # 254 s covers the extent, a step spare
+    s = np.exp2(e).astype(np.float32)
+    inv_s = (1.0 / s.astype(np.float64)).astype(np.float32)             # exact: powers of 2
+    free = ~np.broadcast_to(u, lo.shape)
+    qs = []
+    for box, rnd in ((lo, np.floor), (hi, np.ceil)):
+        q = np.subtract(box, p)
+        with np.errstate(over="ignore", invalid="ignore"):
+            q *= inv_s
+        rnd(q, out=q)
+        q[free] = 0                                                     # no child: 0 (and no NaN)
+        np.clip(q, 0, 255, out=q)
+        qs.append(q)
+    q_lo, q_hi = qs
+    # the GPU's decode: f32(p + q s), q s exact (8 bits times a power of 2), one rounding; lo - p
+    # above rounded in f32 (a corner 1e-17 beside -1 loses it whole), so q steps outward, where
+    # the decoded box misses the child's, until it holds it (q_lo = 0 decodes to p, the smallest
+    # lo; 254 s covers the extent)
+    pf, sf = p.reshape(-1), s.reshape(-1)                               # flat index i of (4, 3, k): p's i % (3 k)
+    dec = np.empty_like(lo)
+    miss = np.empty(lo.shape, bool)
+    for q, box, step in ((q_lo, lo, -1), (q_hi, hi, 1)):
+        np.multiply(q, s, out=dec)
+        dec += p
+        (np.greater if step < 0 else np.less)(dec, box, out=miss)
+        miss[free] = False
+        bad = np.flatnonzero(miss)
+        qf, bf = q.reshape(-1), box.reshape(-1)
+        for _ in range(256):
+            if not len(bad):
+                break
+            qf[bad] += step
+            j = bad % (3 * k)
+            d = pf[j] + qf[bad] * sf[j]
+            bad = bad[(d > bf[bad]) if step < 0 else (d < bf[bad])]
+        if len(bad) or q.min() < 0 or q.max() > 255:
+            raise ValueError("compact BVH node: a decoded box does not contain its child")
+    out = np.zeros((k, 3, 4), "<u4")
+    out[:, 0, :3] = p.T.view(np.uint32)
+    ebits = (e + 127).astype(np.uint32)
+    meta = (kind.astype(np.uint32) << np.array([0, 2, 4, 6], np.uint32)).sum(1, dtype=np.uint32)
+    out[:, 0, 3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16) | (meta << 24)
+    b = out.view(np.uint8).reshape(k, 3, 4, 4)                          # record, row, word, byte (little-endian)
+    for axis in range(3):
+        row, word = 1 + axis // 2, 2 * (axis % 2)
+        b[:, row, word] = q_lo[:, axis].T
+        b[:, row, word + 1] = q_hi[:, axis].T
+    out[:, 2, 2] = child_base
+    out[:, 2, 3] = tri_base
+    return out.view(np.float32)
