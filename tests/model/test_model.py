@@ -272,6 +272,8 @@ def test_reference_is_a_twin_of_the_wgsl(wgsl_file):
             assert py_args[:2] == wgsl_args and py_args[2:] == ["lut"]
         elif name == "shadow_visibility":
             assert py_args == wgsl_args + ["eye_to_world", "occluded", "ray_offset"]
+        elif name == "shadow_skip":   # the object binding's id and set_shadow_face's private flag
+            assert py_args == wgsl_args + ["object_id", "face_flag"]
         elif name == "get_directional_light":
             assert py_args[0] == wgsl_args[0]
         else:

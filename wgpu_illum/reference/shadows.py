@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from wgpu_illum.core import enums
-from wgpu_illum.core.constants import SHADOW_T_FAR
+from wgpu_illum.core.constants import RC_PLANAR, SHADOW_T_FAR
 from wgpu_illum.core.geometry import disk_sample  # noqa: F401  (the pattern's one definition; the WGSL's twin)
 from wgpu_illum.reference import raycast
 
@@ -91,6 +91,30 @@ def end_offset(s, o):
     light exactly on a surface is not shadowed by it)."""
     s = np.broadcast_to(_f(s), np.shape(o))
     return raycast.ray_offset(s, _unit_or_zero(_f(o) - s))
+
+
+def set_shadow_face(g, outward_flag):
+    """Twin of ``set_shadow_face``: the face state the WGSL keeps in two private variables (the
+    geometric normal of the face the shadow rays leave, and the flag that says its sign is the
+    outward one), returned as a pair for :func:`shadow_skip`."""
+    return np.asarray(g, np.float64), int(outward_flag)
+
+
+def shadow_skip(n, o, p, dir, object_id, face_flag):
+    """Twin of ``shadow_skip``: which of the object's instance flags let the ray o + t dir from the
+    surface point p (n: its face's geometric normal) pass over its own bottom level, as
+    (object, mask); the WGSL reads ``object_id`` from its object binding and ``face_flag`` from
+    set_shadow_face's state.  face_flag where the ray leaves outwards from an origin outside the
+    face's plane (n.dir > 0 and n.(o - p) > 0), RC_PLANAR where dir and o lie on one side of it.
+    The skip is exact (mesh/occlusion.py; tests/raycast/test_occlusion.py checks it against full
+    traversal), so this twin's visibility (:func:`shadow_visibility`) traverses everything and
+    needs no mask: this function keeps the WGSL's rule term by term for reading beside it."""
+    a = np.einsum("...i,...i->...", _f(n), _f(dir))
+    b = np.einsum("...i,...i->...", _f(n), _f(o) - _f(p))
+    outwards = (a > 0.0) & (b > 0.0)
+    one_side = outwards | ((a < 0.0) & (b < 0.0))
+    mask = np.where(outwards, face_flag, 0) | np.where(one_side, RC_PLANAR, 0)
+    return object_id, mask
 
 
 def visibility_from(light, o, c, occluded):
