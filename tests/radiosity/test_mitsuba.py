@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import wgpu_illum as wi
-from wgpu_illum.bench.mitsuba import compare, interior, mitsuba_scene
+from wgpu_illum.bench.mitsuba import compare, import_mitsuba, interior, mitsuba_scene, reference
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -39,3 +39,60 @@ def test_direct_light_matches_mitsuba(tmp_path):
     err = compare(ours[8.0], ref, same)
     assert err <= 3 * (noise + disc), (err, noise, disc)
     assert err < 0.2                                      # and the bound is not vacuous
+
+
+def _cornell_bench():
+    import importlib.util
+    import sys
+    path = ROOT / "benchmarks" / "mitsuba_cornell.py"
+    spec = importlib.util.spec_from_file_location("mitsuba_cornell", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["mitsuba_cornell"] = mod            # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.gpu
+@pytest.mark.slow
+def test_cornell_bench_end_to_end_errors_shrink_with_bounces(tmp_path):
+    """benchmarks/mitsuba_cornell.py at a tiny size (32^2, 2 texels per unit, 16-32 rays, <= 1024
+    spp): it writes its table, plot and side-by-side image, and the errors behave as the
+    physics says.  Against the converged path tracer our bake with b bounces misses the light of
+    the paths with more than b + 1 reflections, which falls geometrically in b (about rho^(b+1) of
+    the interreflected light, rho ~ 0.7 on most of the box): the error falls strictly from 0 to 1
+    to 2 bounces to converged.  Against Mitsuba at max_depth = b + 2 the same light paths are on
+    both sides, so what is left is the same discretisation and noise as in the converged
+    comparison: within 2x of it for every b (a max_depth of b + 1 or b + 3 makes the 0-bounce
+    error the missing or the extra bounce, 5-10x that)."""
+    pytest.importorskip("mitsuba", reason="Mitsuba 3 is not installed (pip install mitsuba, the bench extra): "
+                        "no outside reference")
+    import io
+    import json
+    mc = _cornell_bench()
+    cfg = mc.Config(size=32, display=48, pilot_spp=16, max_spp=1024, base=(2.0, 32), bounces=(0, 1, 2, "converge"),
+                    grid_res=(2.0,), grid_rays=(16,), ref_res=4.0, ref_rays=64, sweep_spp=(1, 4, 16, 64),
+                    display_spp=16, cache=tmp_path / "cache", plot=tmp_path / "gi",
+                    docs=tmp_path / "docs", prefer_llvm=False, log=io.StringIO())
+    out = mc.run(cfg)
+    for name in ("speed_error.png", "results.json", "results.md"):
+        assert (tmp_path / "gi" / name).stat().st_size > 0
+    assert (tmp_path / "docs" / "cornell-compare.png").stat().st_size > 0
+    assert len(json.loads((tmp_path / "gi" / "results.json").read_text())["rows"]) == 5
+    rows = {r["bounces"]: r for r in out["rows"] if r["kind"] == "bounces"}
+    conv = [rows[b]["err_mi_conv"] for b in (0, 1, 2, "converge")]
+    assert conv[0] > conv[1] > conv[2] > conv[3], conv
+    for b in (0, 1, 2):
+        assert rows[b]["mi_depth"] == b + 2
+        assert rows[b]["err_mi"] <= 2 * rows["converge"]["err_mi"], (b, rows[b]["err_mi"], rows["converge"]["err_mi"])
+    # our own converged bake as the reference: the same fall with bounces
+    ours = [rows[b]["err_ours"] for b in (0, 1, 2, "converge")]
+    assert ours[0] > ours[1] > ours[2] > ours[3], ours
+    # Mitsuba's spp sweep: noise ~ 1 / sqrt(spp), so 64x the samples is about 1/8 the error
+    sweep = {s["spp"]: s["err_mi"] for s in out["sweep"]}
+    assert sweep[64] < 0.35 * sweep[1], sweep
+    # the references are cached by scene hash, depth and spp: asked again, the same image from the cache
+    scene = wi.load_scene(ROOT / "assets/scenes/cornell.toml").with_overrides(width=32, height=32)
+    mi, variant, _ = import_mitsuba(prefer_llvm=False)
+    d = out["mitsuba_refs"][2]
+    again = reference(mi, scene, tmp_path, variant, 2, d["spp"], cfg.runs, cfg.cache)
+    assert again.cached and again.spp == d["spp"] and again.wall_s == d["wall_s"]

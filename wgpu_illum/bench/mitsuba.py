@@ -7,6 +7,7 @@ benchmarks/mitsuba_cornell.py and tests/radiosity/test_mitsuba.py use it."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -69,3 +70,122 @@ def interior(vis) -> np.ndarray:
     same[[0, -1], :] = False
     same[:, [0, -1]] = False
     return same
+
+
+# ---- the variant, converged references and their noise (benchmarks/mitsuba_cornell.py) ----------------
+
+#: Debian 12's libLLVM, which Mitsuba's LLVM variant needs (Mesa's lavapipe installs it)
+LIBLLVM = "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1"
+
+_PROBE = ("import mitsuba as mi; mi.set_variant('llvm_ad_rgb'); d = mi.cornell_box(); "
+          "d['sensor']['film'].update(width=8, height=8); d['integrator']['max_depth'] = 4; "
+          "import numpy as np; print(float(np.asarray(mi.render(mi.load_dict(d), spp=4)).mean()))")
+
+
+def import_mitsuba(prefer_llvm: bool = True):
+    """(mi, variant, note): Mitsuba with ``llvm_ad_rgb`` where a probe render in a child process
+    works (DRJIT_LIBLLVM_PATH set to LIBLLVM if unset and present: an LLVM that cannot compile a
+    render kernel aborts the process, hence the child), else ``scalar_rgb``; ``note`` says why.
+    Raises ImportError without Mitsuba."""
+    import os
+    import subprocess
+    import sys
+    if os.path.exists(LIBLLVM):
+        os.environ.setdefault("DRJIT_LIBLLVM_PATH", LIBLLVM)
+    import mitsuba as mi
+    note = "scalar_rgb (asked for)"
+    if prefer_llvm:
+        try:
+            p = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=300)
+            ok, why = p.returncode == 0, (p.stderr.strip().splitlines() or [f"exit {p.returncode}"])[0][:160]
+        except subprocess.TimeoutExpired:
+            ok, why = False, "the probe render took over 300 s"
+        if ok:
+            mi.set_variant("llvm_ad_rgb")
+            return mi, "llvm_ad_rgb", f"llvm_ad_rgb ({os.environ.get('DRJIT_LIBLLVM_PATH', 'libLLVM')})"
+        note = (f"scalar_rgb: the llvm_ad_rgb probe render failed with DRJIT_LIBLLVM_PATH="
+                f"{os.environ.get('DRJIT_LIBLLVM_PATH', '(unset)')} ({why})")
+    mi.set_variant("scalar_rgb")
+    return mi, "scalar_rgb", note
+
+
+def scene_key(d: dict, variant: str) -> str:
+    """A hash of a Mitsuba scene dict (mitsuba_scene's): its values, the PLY files by content,
+    transforms by their matrices, and the variant."""
+    import hashlib
+    import json
+
+    def plain(x):
+        if isinstance(x, dict):
+            return {k: (hashlib.sha256(Path(v).read_bytes()).hexdigest() if k == "filename" else plain(v))
+                    for k, v in sorted(x.items())}
+        if isinstance(x, (list, tuple)):
+            return [plain(v) for v in x]
+        if hasattr(x, "matrix"):
+            return np.asarray(x.matrix, np.float64).round(12).tolist()
+        return x
+    return hashlib.sha256(json.dumps([variant, plain(d)], sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass
+class Reference:
+    """Mitsuba's image as the mean of ``runs`` independent renders (seeds seed0 ..), with the
+    per-pixel standard error of that mean (the runs' sample std / sqrt(runs)) and the time."""
+    mean: np.ndarray
+    sem: np.ndarray
+    spp: int                    # in all (spp / runs per run)
+    runs: int
+    wall_s: float
+    cpu_s: float
+    cached: bool = False
+
+
+def render_runs(mi, d: dict, spp: int, runs: int, seed0: int = 0) -> Reference:
+    """``runs`` renders of ``spp // runs`` samples each, seeds seed0 .. seed0 + runs - 1."""
+    import time
+    sc = mi.load_dict(d)
+    per = max(1, spp // runs)
+    t, c = time.perf_counter(), time.process_time()
+    ims = np.stack([np.asarray(mi.render(sc, seed=seed0 + k, spp=per), np.float64)[..., :3] for k in range(runs)])
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    sem = ims.std(0, ddof=1) / np.sqrt(runs) if runs > 1 else np.zeros_like(ims[0])
+    return Reference(ims.mean(0), sem, per * runs, runs, wall, cpu)
+
+
+def reference(mi, scene, folder: Path, variant: str, max_depth: int, spp: int, runs: int = 4,
+              cache: Path | None = None, seed0: int = 0) -> Reference:
+    """Mitsuba's path tracer at ``max_depth``, ``spp`` in ``runs`` runs; cached in ``cache`` as
+    mitsuba-<scene key>-d<max_depth>-s<spp>-r<runs>-<seed0>.npz (written atomically)."""
+    import os
+    d = mitsuba_scene(mi, scene, folder, spp, max_depth)
+    path = None
+    if cache is not None:
+        path = Path(cache) / f"mitsuba-{scene_key(d, variant)}-d{max_depth}-s{spp}-r{runs}-{seed0}.npz"
+        if path.exists():
+            z = np.load(path)
+            return Reference(z["mean"], z["sem"], int(z["spp"]), runs, float(z["wall_s"]), float(z["cpu_s"]), True)
+    ref = render_runs(mi, d, spp, runs, seed0)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + f".tmp{os.getpid()}.npz")
+        np.savez(tmp, mean=ref.mean, sem=ref.sem, spp=ref.spp, wall_s=ref.wall_s, cpu_s=ref.cpu_s)
+        os.replace(tmp, path)
+    return ref
+
+
+def noise_floor(ref: Reference, same: np.ndarray) -> float:
+    """The reference's own noise as a relative RMS over ``same``: sqrt(mean sem^2) / rms(mean).
+    An image's measured error against it is sqrt(error^2 + floor^2) in expectation."""
+    return float(np.sqrt((ref.sem[same] ** 2).mean()) / np.sqrt((ref.mean[same] ** 2).mean()))
+
+
+def denoised(err: float, floor: float) -> float:
+    """The error with the reference's noise taken out: sqrt(max(err^2 - floor^2, 0))."""
+    return float(np.sqrt(max(err * err - floor * floor, 0.0)))
+
+
+def spp_for(floor: float, spp: int, target: float, runs: int) -> int:
+    """The samples per pixel at which a floor measured at ``spp`` falls to ``target`` (noise
+    ~ 1 / sqrt(spp)), rounded up to a multiple of ``runs``."""
+    need = int(np.ceil(spp * (floor / target) ** 2))
+    return max(runs, -(-need // runs) * runs)
