@@ -3,7 +3,7 @@ time against error (against our converged high-resolution bake and against Mitsu
 path tracer) beside Mitsuba at equal time and at equal error, the time to 1 % RMS, and the README's
 side-by-side image.
 
-    python benchmarks/mitsuba_cornell.py --plot out/gi        # about 5-8 minutes here, cold cache
+    python benchmarks/mitsuba_cornell.py --plot out/gi   # ~7 min here with the Mitsuba cache, ~11 without (load 6)
 
 writes out/gi/speed_error.png, out/gi/results.json, out/gi/results.md and, in docs/ (--docs; --no-docs
 for none), cornell-compare.png (the README's image), cornell-speed-error.png and cornell-mitsuba.md,
@@ -375,7 +375,7 @@ def _readme_image(cfg, mi, variant, scene, tmp, rows, refs, r) -> dict:
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp_png = dst.with_name(dst.stem + f".tmp{os.getpid()}.png")
-    fig.savefig(tmp_png)
+    fig.savefig(tmp_png, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
     os.replace(tmp_png, dst)
     _say(cfg, f"wrote {dst} (Mitsuba {ref.spp} spp at {cfg.display}^2: "
@@ -398,7 +398,7 @@ def plot(out, path: Path, target: float) -> None:
     colour = {res: cmap(i / max(1, len(res_all) - 1)) for i, res in enumerate(res_all)}
     marks = dict(zip(rays_all, "os^Dvp*<>"))
     bnc = [r_ for r_ in rows if r_["kind"] == "bounces"]
-    fig, axes = plt.subplots(1, 3, figsize=(17, 5.6))
+    fig, axes = plt.subplots(1, 3, figsize=(17, 6.2))
     for ax, key, bkey, name in ((axes[0], "err_ours", "err_ours", "against our converged bake"),
                                 (axes[1], "err_mi", "err_mi_conv", "against Mitsuba converged (max_depth 64)")):
         for res in res_all:
@@ -448,7 +448,8 @@ def plot(out, path: Path, target: float) -> None:
     handles += [Line2D([], [], marker=marks[k], color="grey", ls="", label=f"{k} rays") for k in rays_all]
     handles += [Line2D([], [], marker="x", color="tab:red", ls=":", label="bounces (at %g tpu, %d rays)" %
                        (bnc[0]["resolution"], bnc[0]["rays"]) if bnc else "bounces")]
-    axes[0].legend(handles=handles + axes[0].get_legend_handles_labels()[0], fontsize=7, loc="upper right")
+    fig.legend(handles=handles + axes[0].get_legend_handles_labels()[0], fontsize=7.5, loc="lower center",
+               ncol=min(8, len(handles) + 1), frameon=False)
     ax.legend(fontsize=7, loc="lower left")
     ax = axes[2]
     if bnc:
@@ -469,7 +470,7 @@ def plot(out, path: Path, target: float) -> None:
     la = out["load_average_start"][0], os.getloadavg()[0]
     fig.suptitle(f"Radiosity bake of the Cornell box against Mitsuba {m['version']} ({m['variant']}), {out['size']}^2, "
                  f"same machine and run, load average {la[0]:.1f} -> {la[1]:.1f} (2 cores)", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     tmp = path.with_name(path.stem + f".tmp{os.getpid()}.png")
     fig.savefig(tmp, dpi=90)
     plt.close(fig)

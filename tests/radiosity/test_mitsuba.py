@@ -3,7 +3,9 @@
 path tracer at max_depth 2, pixel by pixel over the pixels inside one object.  The bound: three
 times Mitsuba's own noise (two renders with different seeds: rms(m1 - m2) / sqrt(2) per render,
 / sqrt(2) again for their mean) plus our texel discretisation (first order in the texel size, so
-about |ours_8 - ours_4| at 8 texels per unit).  Skips where Mitsuba cannot be installed."""
+about |ours_8 - ours_4| at 8 texels per unit).  And benchmarks/mitsuba_cornell.py end to end at a tiny
+size: errors against Mitsuba per bounce count as the physics says.  Skip where Mitsuba cannot be
+installed."""
 
 from pathlib import Path
 
