@@ -3,7 +3,7 @@ time against error (against our converged high-resolution bake and against Mitsu
 path tracer) beside Mitsuba at equal time and at equal error, the time to 1 % RMS, and the README's
 side-by-side image.
 
-    python benchmarks/mitsuba_cornell.py --plot out/gi   # ~7 min here with the Mitsuba cache, ~11 without (load 6)
+    python benchmarks/mitsuba_cornell.py --plot out/gi   # 4 min here with the Mitsuba cache (load 4.5), 15 cold (load 8-11)
 
 writes out/gi/speed_error.png, out/gi/results.json, out/gi/results.md and, in docs/ (--docs; --no-docs
 for none), cornell-compare.png (the README's image), cornell-speed-error.png and cornell-mitsuba.md,
@@ -256,6 +256,11 @@ def run(cfg: Config) -> dict:
                 if row["bounces"] == "converge":
                     row["mi_equal_time_err"], row["mi_equal_time_extrapolated"] = equal_time(sweep, row["bake_s"])
                     row["mi_equal_err_s"], row["mi_equal_err_extrapolated"] = equal_error(sweep, max(row["err_mi"], 1e-6))
+        obj = np.asarray(vis)[..., 0].astype(np.int64) - 1          # the visibility buffer: object id + 1
+        names = [o.name or f"object {i}" for i, o in enumerate(scene.objects)]
+        for k, row in enumerate(rows):          # where the difference to Mitsuba is, object by object
+            if "mi_depth" in row:
+                row["per_object"] = per_object(imgs[k], refs[row["mi_depth"]]["ref"].mean, same, obj, names)
         out.update(reference_bake=ref_row, rows=rows, sweep=sweep, size=cfg.size, interior=float(same.mean()),
                    mitsuba_refs={d_: {k: v for k, v in x.items() if k != "ref"} for d_, x in refs.items()})
         out["to_target"] = _to_target(rows, cfg.target)
@@ -281,6 +286,31 @@ def run(cfg: Config) -> dict:
     out["load_average_end"] = os.getloadavg()
     _say(cfg, f"all in {out['total_s']:.0f} s (load average {os.getloadavg()[0]:.1f})")
     return out
+
+
+def per_object(img, ref, same, obj, names) -> dict:
+    """Per object (over ``same``): the mean relative difference (ours - ref) / ref of the luminance
+    and the object's share of the squared difference."""
+    d2 = ((img - ref) ** 2).sum(-1)
+    total = float(d2[same].sum()) or 1.0
+    out = {}
+    for i in np.unique(obj[same]):
+        m = same & (obj == i)
+        out[names[i]] = {"pixels": int(m.sum()), "mean_rel_diff": float((img[m] - ref[m]).mean() / ref[m].mean()),
+                         "share": float(d2[m].sum()) / total}
+    return out
+
+
+def _object_lines(out) -> list[str]:
+    lines = []
+    for r_ in out["rows"]:
+        if r_["kind"] == "bounces" and r_["bounces"] in (0, "converge") and "per_object" in r_:
+            parts = ", ".join(f"{n} {100 * v['mean_rel_diff']:+.1f} % ({100 * v['share']:.0f} %)"
+                              for n, v in sorted(r_["per_object"].items(), key=lambda kv: -kv[1]["share"]))
+            lines.append(f"by object, {r_['resolution']:g} texels per unit, {r_['rays']} rays, bounces {r_['bounces']} "
+                         f"against Mitsuba max_depth {r_['mi_depth']}: mean difference (share of the squared "
+                         f"difference): {parts}")
+    return lines
 
 
 def _to_target(rows, target) -> dict:
@@ -336,6 +366,8 @@ def markdown(out) -> str:
     if out["sweep"]:
         lines += ["", "Mitsuba path, max_depth 64: " + ", ".join(
             f"{s['spp']} spp {s['wall_s']:.2f} s {100 * s['err_mi']:.1f} %" for s in out["sweep"])]
+    if _object_lines(out):
+        lines += [""] + _object_lines(out)
     lines += ["", "Mitsuba references: " + ", ".join(
         f"max_depth {d}: {x['spp']} spp (floor {100 * x['floor']:.3f} %)" for d, x in sorted(out["mitsuba_refs"].items()))]
     return "\n".join(lines)

@@ -86,6 +86,8 @@ def test_cornell_bench_end_to_end_errors_shrink_with_bounces(tmp_path):
     for b in (0, 1, 2):
         assert rows[b]["mi_depth"] == b + 2
         assert rows[b]["err_mi"] <= 2 * rows["converge"]["err_mi"], (b, rows[b]["err_mi"], rows["converge"]["err_mi"])
+    shares = rows["converge"]["per_object"]
+    assert sum(v["share"] for v in shares.values()) == pytest.approx(1.0) and "short block" in shares
     # our own converged bake as the reference: the same fall with bounces
     ours = [rows[b]["err_ours"] for b in (0, 1, 2, "converge")]
     assert ours[0] > ours[1] > ours[2] > ours[3], ours
