@@ -34,6 +34,7 @@ from wgpu_illum.gpu.resources import GpuResources
 from wgpu_illum.gpu.shadows import ShadowScene
 from wgpu_illum.gpu.targets import COLOR_DTYPES, COLOR_FORMATS, RenderTargets, target_bytes
 from wgpu_illum.plan.assets import AssetCache
+from wgpu_illum.plan.cache import PlanCache
 from wgpu_illum.plan.frame import FramePlan, make_plan
 from wgpu_illum.scene.declaration import RENDER_METHODS
 from wgpu_illum.scene.model import Scene
@@ -73,7 +74,9 @@ class Renderer:
     measure the difference).  light_cull: the default ``render_frame(light_cull=)``.
     cull_backfaces: drop back faces where that is exact.  flat_varyings: hand the lights and the
     material of Phong passes from the vertex to the fragment stage as flat varyings (None: on a
-    CPU adapter); the image is the same either way.
+    CPU adapter); the image is the same either way.  plan_cache: reuse the frame plan of a scene
+    rendered again with the same value, or its checked and loaded half where only the camera
+    changed (plan/cache.py; scenes that name files are planned afresh); False: make_plan every frame.
 
     What it owns: ``pipelines`` (gpu/pipelines.py), ``resources`` (gpu/resources.py), ``targets``
     (gpu/targets.py), the displaced meshes, ``shadow_scene`` (gpu/shadows.py: the SceneBVH shadow
@@ -81,7 +84,8 @@ class Renderer:
     """
 
     def __init__(self, context: Context | None = None, assets: AssetCache | None = None, specialise: bool = True,
-                 light_cull: float | None = None, cull_backfaces: bool = True, flat_varyings: bool | None = None):
+                 light_cull: float | None = None, cull_backfaces: bool = True, flat_varyings: bool | None = None,
+                 plan_cache: bool = True):
         self.ctx = context or Context.default()
         # specialised Phong passes: read the lights (at most FLAT_LIGHTS_MAX) and the material in
         # the vertex stage and pass them on as flat varyings (the same image, bit for bit).
@@ -95,6 +99,7 @@ class Renderer:
         # (plan.backface_cullable: exact); False draws every face of every object
         self.cull_backfaces = cull_backfaces
         self.assets = assets if assets is not None else AssetCache()
+        self.plans = PlanCache() if plan_cache else None
         self.resources = GpuResources(self.ctx)
         self.targets = RenderTargets(self.ctx)
         self._displaced: dict = {}
@@ -142,8 +147,9 @@ class Renderer:
                 raise InputError("<api>", "method", f"must be one of {', '.join(RENDER_METHODS)} (got {method!r})")
             w, h = size if size is not None else (None, None)
             scene = scene.with_overrides(width=w, height=h, shading=shading, samples=samples, method=method)
-        plan = make_plan(scene, self.assets, self.ctx.limits.get("max-texture-dimension-2d", 8192),
-                         light_cull if light_cull is not None else self.light_cull, self.cull_backfaces)
+        plan = (self.plans.plan if self.plans is not None else make_plan)(
+            scene, self.assets, self.ctx.limits.get("max-texture-dimension-2d", 8192),
+            light_cull if light_cull is not None else self.light_cull, self.cull_backfaces)
         for obj in plan.objects:
             if obj.displace is not None:
                 apply_displacement(self.ctx, obj, self._displaced)

@@ -438,7 +438,17 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
               cull_backfaces: bool = True) -> FramePlan:
     """Validate ``scene``, load its files (:func:`load_assets`) and turn it into GPU records.
     Raises InputError before any GPU work.
-    cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only."""
+    cull_backfaces: let objects for which :func:`backface_cullable` holds draw front faces only.
+    The two halves, :func:`prepare_scene` and :func:`assemble_plan`, are what plan/cache.py's
+    PlanCache reuses apart."""
+    scene, loaded, background = prepare_scene(scene, assets, max_texture)
+    return assemble_plan(scene, loaded, background, assets, light_cull, cull_backfaces)
+
+
+def prepare_scene(scene: Scene, assets: AssetCache, max_texture: int = 16384):
+    """make_plan's first half: the scene validated (after its [[gltf]] imports), its raster
+    reflectances and output size checked, its files loaded (:func:`load_assets`).  Returns
+    (scene as planned, the objects' ObjectAssets, the background EnvPlan)."""
     if getattr(scene, "gltf", None):      # [[gltf]] imports of a scene built in code (load_scene expands its own)
         from wgpu_illum.scene.gltf import expand_imports
         scene = copy.deepcopy(scene)
@@ -452,6 +462,15 @@ def make_plan(scene: Scene, assets: AssetCache, max_texture: int = 16384, light_
             raise InputError(src, f"output.{name}", f"must be <= {max_texture}, the device's maximum "
                              f"texture size (got {getattr(out, name)})")
     loaded, background = load_assets(scene, assets, max_texture)
+    return scene, loaded, background
+
+
+def assemble_plan(scene: Scene, loaded: list, background, assets: AssetCache, light_cull: float | None = None,
+                  cull_backfaces: bool = True) -> FramePlan:
+    """make_plan's second half: from a scene :func:`prepare_scene` checked and loaded, the camera
+    (framed where camera.frame), the Frame record, the lights and each object's records."""
+    src = scene.source or "<scene>"
+    out = scene.output
     if getattr(scene.camera, "frame", False):
         scene = copy.copy(scene)
         scene.camera = framed_camera(scene.camera, out.width / out.height, [(a.mesh, a.model) for a in loaded])

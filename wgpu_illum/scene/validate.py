@@ -405,3 +405,14 @@ def validate_scene(scene) -> None:
     source = getattr(scene, "source", None) or "<scene>"
     v = _Validator(source, scene if _is_a(scene, "Scene") else None)
     v.section(scene, "scene", "")
+
+
+def validate_scene_field(scene, name: str) -> None:
+    """Field ``name`` of the scene section (e.g. "camera") checked exactly as validate_scene checks
+    it, with the same messages; plan/cache.py's PlanCache checks a changed camera this way when
+    every other field equals that of a scene validated before (the camera's checks read the camera
+    only: its fields and camera_view, camera_projection)."""
+    source = getattr(scene, "source", None) or "<scene>"
+    v = _Validator(source, scene if _is_a(scene, "Scene") else None)
+    spec = next(f for f in d.SECTIONS["scene"].fields if f.name == name)
+    v.check(spec.spec, getattr(scene, name), join("", name))

@@ -98,6 +98,7 @@ import wgpu_illum.mesh.unwrap_worker
 import wgpu_illum.plan
 import wgpu_illum.plan.assets
 import wgpu_illum.plan.auto
+import wgpu_illum.plan.cache
 import wgpu_illum.plan.frame
 import wgpu_illum.plan.framing
 import wgpu_illum.plan.gltf_export
