@@ -162,7 +162,7 @@ def reference(mi, scene, folder: Path, variant: str, max_depth: int, spp: int, r
     if cache is not None:
         path = Path(cache) / f"mitsuba-{scene_key(d, variant)}-d{max_depth}-s{spp}-r{runs}-{seed0}.npz"
         if path.exists():
-            z = np.load(path)
+            z = np.load(path, allow_pickle=False)
             return Reference(z["mean"], z["sem"], int(z["spp"]), runs, float(z["wall_s"]), float(z["cpu_s"]), True)
     ref = render_runs(mi, d, spp, runs, seed0)
     if path is not None:
