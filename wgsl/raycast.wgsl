@@ -324,12 +324,20 @@ fn rc_targets(n: RcNode, top: bool) -> RcTargets {
 }
 
 // The farther target of two onto the stack (rc_trace's depth bound keeps size < RAY_STACK_MAX).
-fn rc_push(stack: ptr<function, array<u32, RAY_STACK_MAX>>, size: ptr<function, u32>, next: RcTargets) {
+fn rc_push(stack: ptr<private, array<u32, RAY_STACK_MAX>>, size: ptr<function, u32>, next: RcTargets) {
     if next.count == 2u {
         (*stack)[min(*size, RAY_STACK_MAX - 1u)] = next.far;
         *size += 1u;
     }
 }
+
+// rc_trace's stack, one per invocation: a WGSL function variable is zeroed each time its
+// declaration runs (naga: an OpConstantNull initialiser), which on lavapipe is RAY_STACK_MAX
+// stores per lane on every call, masked lanes included, so a fragment with two lights' shadow
+// rays zeroed it twice; a private array is zeroed once per invocation.  Exact: rc_trace reads
+// only entries below `size`, each written by this call before (CPU time of the shadowed bench
+// frame 110 -> 79 ms, docs/raycast-profile.md "Shadow overhead").
+var<private> rc_stack: array<u32, RAY_STACK_MAX>;
 
 // The scene against a ray, the two levels in two nested loops over one stack: the top level's
 // leaves are instances (one each); entering one takes the ray into its object space and runs the
@@ -350,7 +358,6 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
         return best;
     }
     let world_inv = rc_inv_dir(dir);
-    var stack: array<u32, RAY_STACK_MAX>;
     var size = 0u;
     var node = rc_params.tlas_root;
     loop {
@@ -386,11 +393,11 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
                     if c1.x != RC_NO_KEY {
                         // the others onto the stack, farthest first; a missed one's slot is
                         // written over by the next (rc_trace's bound: size + pushes <= RAY_STACK_MAX)
-                        stack[min(size, RAY_STACK_MAX - 1u)] = c3.y;
+                        rc_stack[min(size, RAY_STACK_MAX - 1u)] = c3.y;
                         size += u32(c3.x != RC_NO_KEY);
-                        stack[min(size, RAY_STACK_MAX - 1u)] = c2.y;
+                        rc_stack[min(size, RAY_STACK_MAX - 1u)] = c2.y;
                         size += u32(c2.x != RC_NO_KEY);
-                        stack[min(size, RAY_STACK_MAX - 1u)] = c1.y;
+                        rc_stack[min(size, RAY_STACK_MAX - 1u)] = c1.y;
                         size += 1u;
                     }
                     bnode = c0.y;
@@ -401,7 +408,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
                     break;
                 }
                 size--;
-                bnode = stack[size];
+                bnode = rc_stack[size];
             }
             if !finished {
                 break;
@@ -411,7 +418,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
             let next = rc_targets(n, true);
             if next.count > 0u {
                 node = next.near;
-                rc_push(&stack, &size, next);
+                rc_push(&rc_stack, &size, next);
                 continue;
             }
         }
@@ -419,7 +426,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
             return best;
         }
         size--;
-        node = stack[size];
+        node = rc_stack[size];
     }
     best.steps = RAY_UNFINISHED;
     atomicAdd(&rc_unfinished[min(skip.object, arrayLength(&rc_unfinished) - 1u)], 1u);
