@@ -155,6 +155,10 @@ class SceneBVH:
         self._unfinished_bytes = 4 * (k + 1)
         self._unfinished = ctx.buffer(np.zeros(k + 1, np.uint32), S.STORAGE | S.COPY_SRC | S.COPY_DST,
                                       label="rc_unfinished")
+        # the counters' readback buffer: a frame copies them in its own submission (stage_unfinished)
+        self._unfinished_stage = ctx.buffer(size=self._unfinished_bytes, usage=S.MAP_READ | S.COPY_DST,
+                                            label="rc_unfinished readback")
+        self._staged = False
         self.update_transforms([m for _, _, m in objs])
 
     def update_transforms(self, models) -> None:
@@ -262,14 +266,31 @@ class SceneBVH:
     def reset_unfinished(self) -> None:
         """Zero the cut-off counters (queued: before the next submission's passes)."""
         self.ctx.queue.write_buffer(self._unfinished, 0, np.zeros(self.num_objects + 1, np.uint32).tobytes())
+        self._staged = False
+
+    def stage_unfinished(self, encoder) -> None:
+        """Record the counters' copy into their readback buffer at the end of ``encoder`` (a
+        frame's own submission), for :meth:`unfinished` after it: no second submission and wait
+        (queue.read_buffer's: 1.2 ms wall a frame measured, docs/raycast-profile.md)."""
+        encoder.copy_buffer_to_buffer(self._unfinished, 0, self._unfinished_stage, 0, self._unfinished_bytes)
+        self._staged = True
 
     def unfinished(self) -> np.ndarray:
         """The cut-off counters since :meth:`reset_unfinished`: (num_objects + 1,) uint32, one per
-        object the rays left from (its shading pass's shadow rays), the last :meth:`cast`'s."""
-        return np.frombuffer(self.ctx.read_buffer(self._unfinished, self._unfinished_bytes), np.uint32).copy()
+        object the rays left from (its shading pass's shadow rays), the last :meth:`cast`'s; from
+        the readback buffer after a submission that :meth:`stage_unfinished` recorded into."""
+        if not self._staged:
+            return np.frombuffer(self.ctx.read_buffer(self._unfinished, self._unfinished_bytes), np.uint32).copy()
+        self._staged = False
+        stage = self._unfinished_stage
+        stage.map_sync(self.ctx.wgpu.MapMode.READ, 0, self._unfinished_bytes)
+        try:
+            return np.frombuffer(stage.read_mapped(0, self._unfinished_bytes, copy=False), np.uint32).copy()
+        finally:
+            stage.unmap()
 
     def destroy(self) -> None:
-        for b in (self._tris, self._nodes, self._params, self._unfinished):
+        for b in (self._tris, self._nodes, self._params, self._unfinished, self._unfinished_stage):
             b.destroy()
 
 

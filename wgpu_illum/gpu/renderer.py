@@ -200,6 +200,8 @@ class Renderer:
         # lavapipe, bench scene: 1-light Phong at rgba32float 56 -> 52 ms, Gouraud at 8 bits 25 -> 23)
         stage = self.targets.color_stage(target, w, h)
         copy_to_stage(encoder, target["color"], stage, fmt, w, h)
+        if rays is not None:
+            rays.bvh.stage_unfinished(encoder)     # the cut-off counters, read by check_unfinished below
         ctx.checked("submitting the frame", lambda: ctx.queue.submit([encoder.finish()]))
         res = RenderResult(color=ctx.checked("reading back the frame", lambda: read_stage(ctx, stage, fmt, w, h, dtype)))
         if rays is not None:
