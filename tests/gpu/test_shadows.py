@@ -142,6 +142,19 @@ def test_shadows_off_is_the_image_of_before(renderer, pipelines_asked):
         assert np.array_equal(base, renderer.render(scene(shading, named.lights)))
 
 
+def test_shadowed_phong_passes_read_the_storage_lights(renderer, pipelines_asked):
+    """A shadowed Phong render pass reads its lights from the storage array, not the uniform one
+    (LIGHTS_UNIFORM): from a uniform array lavapipe inlines light values into the shadowed
+    fragment shader and compiles it again for each new camera or light position (gpu/pipelines.py
+    Pipelines.render); the unshadowed passes keep the uniform array."""
+    renderer.render(scene("phong"))
+    shadowed = pipelines_asked.take("render_phong")
+    renderer.render(scene("phong", [dataclasses.replace(l, shadows=False) for l in scene().lights]))
+    plain = pipelines_asked.take("render_phong")
+    assert shadowed and all("RAYCAST" in k[1] and "LIGHTS_UNIFORM" not in k[1] for k in shadowed)
+    assert plain and all("RAYCAST" not in k[1] and "LIGHTS_UNIFORM" in k[1] for k in plain)
+
+
 def test_bvh_is_built_once_per_scene(ctx):
     """Moving the camera or a light rebuilds nothing; moving an object rewrites its transform only,
     and its shadow moves with it (the image still matches the twin)."""

@@ -247,6 +247,13 @@ class Pipelines:
             if mode == "phong":
                 feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self.fix_light_count(feats, plan)
+                if "RAYCAST" in feats:
+                    # the storage light array with shadows: from the uniform one lavapipe (Mesa
+                    # 22.3) inlines light values into the large shadowed fragment shader and
+                    # compiles it again for every new camera or light position (~600 ms CPU a
+                    # frame against ~80, bench scene 256x256); storage lights: no recompiles and
+                    # 70-72 ms steady (docs/raycast-profile.md "Shadow overhead").  Same image.
+                    feats.discard("LIGHTS_UNIFORM")
                 self.add_flat_varyings(feats, n_fixed, obj, plan)
                 if "RAYCAST" in feats and "shader-early-depth-test" in self.ctx.features:
                     feats.add("EARLY_DEPTH_TEST")     # exact: fs_phong neither discards nor writes depth
