@@ -142,15 +142,16 @@ def test_shadows_off_is_the_image_of_before(renderer, pipelines_asked):
         assert np.array_equal(base, renderer.render(scene(shading, named.lights)))
 
 
-def test_shadowed_phong_passes_read_the_storage_lights(renderer, pipelines_asked):
-    """A shadowed Phong render pass reads its lights from the storage array, not the uniform one
-    (LIGHTS_UNIFORM): from a uniform array lavapipe inlines light values into the shadowed
-    fragment shader and compiles it again for each new camera or light position (gpu/pipelines.py
-    Pipelines.render); the unshadowed passes keep the uniform array."""
-    renderer.render(scene("phong"))
-    shadowed = pipelines_asked.take("render_phong")
-    renderer.render(scene("phong", [dataclasses.replace(l, shadows=False) for l in scene().lights]))
-    plain = pipelines_asked.take("render_phong")
+@pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
+def test_shadowed_passes_read_the_storage_lights(renderer, pipelines_asked, shading):
+    """A shadowed pass (the Phong render pass, the Gouraud and flat compute passes) reads its
+    lights from the storage array, not the uniform one (LIGHTS_UNIFORM): from a uniform array
+    lavapipe inlines light values into the shadowed shader and compiles it again for each new
+    camera or light position (gpu/pipelines.py fix_light_count); unshadowed passes keep it."""
+    renderer.render(scene(shading))
+    shadowed = [k for k in pipelines_asked.take() if "HAS_LIGHTS" in k[1]]
+    renderer.render(scene(shading, [dataclasses.replace(l, shadows=False) for l in scene().lights]))
+    plain = [k for k in pipelines_asked.take() if "HAS_LIGHTS" in k[1]]
     assert shadowed and all("RAYCAST" in k[1] and "LIGHTS_UNIFORM" not in k[1] for k in shadowed)
     assert plain and all("RAYCAST" not in k[1] and "LIGHTS_UNIFORM" in k[1] for k in plain)
 

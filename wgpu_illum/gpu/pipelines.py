@@ -29,6 +29,14 @@ from wgpu_illum.plan.frame import FramePlan, ObjectPlan, pixels_per_triangle
 # array.  False only to measure the difference.
 LIGHTS_UNIFORM = True
 UNIFORM_LIGHTS_MAX = layout.uniform_lights_max()
+# ... but not the shadowed Phong render pass and Gouraud/flat compute passes (RAYCAST): from the
+# uniform array lavapipe (Mesa 22.3) inlines light values into the large shadowed shader and
+# compiles it again for every new camera or light position (bench scene 256x256, CPU a frame:
+# Phong ~600 ms against ~80 repeated, Gouraud ~900 against ~48, flat ~770 against ~75); from the
+# storage array no recompiles, steady frames as fast or faster (docs/raycast-profile.md "Shadow
+# overhead").  Same image.  (The ray tracer's cs_rt_shade keeps the uniform array: not measured.)
+# True only to measure the difference.
+SHADOWED_UNIFORM_LIGHTS = False
 # A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the
 # frame's ambient in the vertex stage and hand them to the fragment stage as flat varyings
 # (wgsl/render_mesh.wgsl: FLAT_LIGHTS, FLAT_MATERIAL), at the locations of wgpu_illum/gpu/varyings.py.
@@ -171,7 +179,7 @@ class Pipelines:
         feats.add("NEEDS_NORMALS" if obj.shading == "gouraud" else "NEEDS_INDICES")
         if obj.texture is not None:
             feats.add("SPLIT_TERMS")
-        n_fixed = self.fix_light_count(feats, plan)
+        n_fixed = self.fix_light_count(feats, plan, uniform_lights=SHADOWED_UNIFORM_LIGHTS or "RAYCAST" not in feats)
         feats = frozenset(feats)
         entry = "cs_shade_vertices" if obj.shading == "gouraud" else "cs_shade_faces"
         module, _ = self.ctx.shader("cs_shade_mesh.wgsl", feats)
@@ -182,15 +190,15 @@ class Pipelines:
                 layout="auto", compute={"module": module, "entry_point": entry, **constants})
         return self.ctx.pipeline((entry, feats, n_fixed, fixed_kinds(plan, n_fixed)), create), feats
 
-    def fix_light_count(self, feats: set, plan: FramePlan) -> int:
+    def fix_light_count(self, feats: set, plan: FramePlan, uniform_lights: bool = True) -> int:
         """Specialise a pass to the frame's lights where that is allowed: LIGHTS_UNIFORM (the
-        uniform light array) for at most UNIFORM_LIGHTS_MAX lights; LIGHT_COUNT_FIXED for at most
+        uniform light array) for at most UNIFORM_LIGHTS_MAX lights where ``uniform_lights``; LIGHT_COUNT_FIXED for at most
         FIXED_LIGHT_COUNT_MAX lights and no per-object light lists, returning the count, the value
         of the pipeline's LIGHT_COUNT override; 0 where the pass keeps the run-time loop.  The
         same rule for the Phong render pass and the Gouraud/flat compute passes."""
         if "HAS_LIGHTS" not in feats or not self.specialise:
             return 0
-        if LIGHTS_UNIFORM and gpu_light_count(plan) <= UNIFORM_LIGHTS_MAX:
+        if LIGHTS_UNIFORM and uniform_lights and gpu_light_count(plan) <= UNIFORM_LIGHTS_MAX:
             feats.add("LIGHTS_UNIFORM")
         if "LIGHT_LIST" not in feats and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX:
             feats.add("LIGHT_COUNT_FIXED")
@@ -246,14 +254,7 @@ class Pipelines:
             feats = {f"SHADING_{mode.upper()}"}
             if mode == "phong":
                 feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
-                n_fixed = self.fix_light_count(feats, plan)
-                if "RAYCAST" in feats:
-                    # the storage light array with shadows: from the uniform one lavapipe (Mesa
-                    # 22.3) inlines light values into the large shadowed fragment shader and
-                    # compiles it again for every new camera or light position (~600 ms CPU a
-                    # frame against ~80, bench scene 256x256); storage lights: no recompiles and
-                    # 70-72 ms steady (docs/raycast-profile.md "Shadow overhead").  Same image.
-                    feats.discard("LIGHTS_UNIFORM")
+                n_fixed = self.fix_light_count(feats, plan, uniform_lights=SHADOWED_UNIFORM_LIGHTS or "RAYCAST" not in feats)
                 self.add_flat_varyings(feats, n_fixed, obj, plan)
                 if "RAYCAST" in feats and "shader-early-depth-test" in self.ctx.features:
                     feats.add("EARLY_DEPTH_TEST")     # exact: fs_phong neither discards nor writes depth
