@@ -47,6 +47,7 @@ import numpy as np
 from wgpu_illum.bench.accuracy import clamp01, error_between, error_vs_gt, error_vs_reference
 from wgpu_illum.bench.configs import Config, bench_scene
 from wgpu_illum.bench.timing import summarize
+from wgpu_illum.core.paths import save_figure
 
 SOFT_SAMPLES = (1, 4, 16, 64, 128, 256)
 RT_SAMPLES = (1, 4, 16)
@@ -251,8 +252,6 @@ def plot(gi: dict, path) -> str:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import os
-    from pathlib import Path
     fig, ax = plt.subplots(figsize=(8.5, 6.0), dpi=100)
     styles = {"soft": ("tab:green", "o", "sphere light, shadow_samples (vs converged float64 visibility)"),
               "raytrace": ("tab:purple", "s", "ray traced, [raytrace] samples (vs ground truth)"),
@@ -276,9 +275,4 @@ def plot(gi: dict, path) -> str:
     ax.set_title(f"bench scene {gi['size'][0]}x{gi['size'][1]}: soft-shadow samples and ray-traced samples, "
                  f"speed against error", fontsize=10)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(path).with_name(f".{Path(path).name}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return str(path)
+    return save_figure(fig, path)

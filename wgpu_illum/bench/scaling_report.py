@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 from wgpu_illum.bench.scaling import AXES, MAIN_AXES, fmt_slope, peer_text
+from wgpu_illum.core.paths import save_figure
 
 COLORS = {"phong": "tab:blue", "gouraud": "tab:green"}
 PEER_COLOR = {"pygfx": "tab:red", "Mesa GL (cull)": "black"}
@@ -125,12 +126,7 @@ def plot(result: dict, path: str) -> str:
     fig.suptitle(f"wgpu-illum scaling sweep `{m['sweep']}`: {len(result['records'])} points, each in a fresh process, "
                  "rgba8unorm into uint8", fontsize=11)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    tmp = str(path) + ".tmp.png"
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return str(path)
+    return save_figure(fig, path)
 
 
 def paths(opts) -> dict:

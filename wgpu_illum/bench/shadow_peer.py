@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.core.paths import save_figure
 
 MAP_SIZES = (512, 1024, 2048, 4096)
 # pygfx's settings beside its defaults (cull_mode "front", bias 0), at its default 1024 map: front faces
@@ -449,12 +450,7 @@ def picture(result: dict, path) -> str:
                  "(acne), blue = missing shadow (leak), yellow = outline error within the band; light grey = shadowed "
                  "in ours, mid grey = not judged", fontsize=9)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(path).with_name(f".{Path(path).name}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return str(path)
+    return save_figure(fig, path)
 
 
 def jsonable(result: dict) -> dict:

@@ -39,6 +39,7 @@ import numpy as np
 from wgpu_illum.reference.image import reshade
 from wgpu_illum.reference.shadows import scene_shadow, shadow_ray_delta, shifted_shadows
 from wgpu_illum.scene.model import Camera, Material, Object, Output, PointLight, Primitive, Scene, Transform
+from wgpu_illum.core.paths import save_figure
 
 SHADINGS = ("phong", "gouraud", "flat")
 SPHERE_C, SPHERE_R = (0.0, 0.8, 0.0), 0.6
@@ -230,8 +231,6 @@ def picture(renderer, path, size=(160, 120)) -> str:
     """The hard cases side by side for docs/raytrace-hardcases.md: the terminator in the three modes
     (shadows, and the self-shadowed pixels against the prediction), the light on the plane, the
     critical angle (with the sin(theta) = 1/ior curve)."""
-    import os
-    from pathlib import Path
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -272,12 +271,7 @@ def picture(renderer, path, size=(160, 120)) -> str:
         ax.set_xticks([])
         ax.set_yticks([])
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(path).with_name(f".{Path(path).name}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return str(path)
+    return save_figure(fig, path)
 
 
 if __name__ == "__main__":      # python -m wgpu_illum.conform.rt_hard OUT.png: the picture

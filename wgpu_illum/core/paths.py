@@ -85,3 +85,20 @@ def read_regular_file(path: Path, limit: int) -> bytes:
         raise FileRefused(" ".join(str(e.strerror or e).split())) from None
     finally:
         os.close(fd)
+
+
+def save_figure(fig, path) -> str:
+    """Write a matplotlib figure to ``path`` atomically (a temporary file beside it, then
+    ``os.replace``: a reader never sees half a picture, an old one stays until the new one is whole)
+    and close it; the path as a string.  The one copy of what the bench's and the conformance
+    suites' plots did each for themselves."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
+    try:
+        fig.savefig(tmp)
+    finally:
+        import matplotlib.pyplot as plt
+        plt.close(fig)
+    os.replace(tmp, path)
+    return str(path)
