@@ -38,15 +38,13 @@ configurations are (render + readback into NumPy, float32, interleaved rounds, m
 from __future__ import annotations
 
 import dataclasses
-import gc
-import random
 import time
 
 import numpy as np
 
 from wgpu_illum.bench.accuracy import clamp01, error_between, error_vs_gt, error_vs_reference
 from wgpu_illum.bench.configs import Config, bench_scene
-from wgpu_illum.bench.timing import summarize
+from wgpu_illum.bench.timing import head_to_head, summarize
 from wgpu_illum.core.paths import save_figure
 
 SOFT_SAMPLES = (1, 4, 16, 64, 128, 256)
@@ -168,23 +166,10 @@ def soft_reference(renderer, base):
 
 
 def _time(contestants: dict, rounds: int, warmup: int, seed: int, log) -> dict:
-    """Interleaved rounds, shuffled per round (as the bench's time_all, without the settle frame:
-    a 256-sample frame is ~17 s): name -> wall ms."""
-    for fn in contestants.values():
-        for _ in range(warmup):
-            fn()
-    gc.collect()
-    out = {n: [] for n in contestants}
-    rng = random.Random(seed)
-    order = list(contestants)
-    for r in range(rounds):
-        rng.shuffle(order)
-        for name in order:
-            t = time.perf_counter()
-            contestants[name]()
-            out[name].append(1e3 * (time.perf_counter() - t))
-        log(f"  gi axes round {r + 1}/{rounds}: " + ", ".join(f"{n} {v[-1]:.0f}" for n, v in out.items()) + " ms")
-    return out
+    """Interleaved rounds, shuffled per round: the bench's head_to_head without the settle frame
+    (a 256-sample frame is ~17 s): name -> wall ms."""
+    return head_to_head(contestants, rounds, warmup, progress=lambda line: log("  gi axes" + line[1:]),
+                        seed=seed, settle=0)
 
 
 def measure(renderer, gt, size=SIZE, rounds: int = 3, warmup: int = 1, ref_budget: int = 1_000_000,
