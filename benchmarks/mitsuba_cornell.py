@@ -25,10 +25,12 @@ light (one reflection), so N + 1 reflections need max_depth = N + 2; "converge" 
 (0.725^64 ~ 1e-9 of the energy left).  The emitter's own face (E, plus k_d L) is the same in both.
 
 Error: RMS of the difference over the RMS of the reference, over the pixels whose 3 x 3
-neighbourhood shows one object (ours is one sample at the pixel centre, Mitsuba's a box-filtered
-pixel: edges differ).  Mitsuba's reference is the mean of RUNS independent renders; the standard
-error of that mean, per pixel, gives its noise floor (noise_floor: the relative RMS it adds in
-quadrature), and its samples per pixel are chosen from a pilot's measured floor so that the floor is
+neighbourhood shows one face of one object (bench.mitsuba.interior with face_normals: ours is one
+sample at the pixel centre, Mitsuba's a box-filtered pixel, so pixels across an edge or a crease
+measure coverage, not light; the crease test took the short block's -7 % direct-light difference,
+which was its top/front crease's row of pixels, out: per face at 192^2 it agrees within 0.2 %).
+Mitsuba's reference is the mean of RUNS independent renders; the standard error of that mean, per
+pixel, gives its noise floor (noise_floor: the relative RMS it adds in quadrature), and its samples per pixel are chosen from a pilot's measured floor so that the floor is
 at most 1 / NOISE_RATIO = 1/3 of the smallest error it is compared with (an error inflated by at
 most sqrt(1 + 1/9) - 1 = 5.4 % before the floor is taken out); the errors are reported with that floor removed (sqrt(e^2 - floor^2)).
 References are cached in out/mitsuba-cache keyed by the scene's hash (mitsuba.scene_key), depth, spp.
@@ -101,7 +103,7 @@ def _say(cfg, *a):
 
 def _render(folder: Path, size: int, r):
     frame = r.render_frame(wi.load_scene(folder / "baked.toml").with_overrides(width=size, height=size), visibility=True)
-    return frame.color[..., :3].astype(np.float64), frame.visibility
+    return frame.color[..., :3].astype(np.float64), frame          # the frame: visibility and plan
 
 
 def _bake(scene, folder, res, rays, bounces, size, r, residual=None):
@@ -170,10 +172,10 @@ def run(cfg: Config) -> dict:
         _bake(scene, tmp / "warm", 2.0, 16, 1, cfg.size, r)                 # shaders and xatlas, untimed
         ref_row, ref_img, vis = _bake(scene, tmp / "ref", cfg.ref_res, cfg.ref_rays, "converge", cfg.size, r,
                                       cfg.ref_residual)
-        same = mb.interior(vis)
+        same = mb.interior(vis.visibility, mb.face_normals(vis))       # one object, one face
         _say(cfg, f"our reference: {cfg.ref_res:g} texels per unit, {cfg.ref_rays} rays, residual {cfg.ref_residual:g}, "
                   f"{ref_row['texels']} texels, {ref_row['bounces_done']} bounces, {ref_row['bake_s']:.1f} s; "
-                  f"{same.mean() * 100:.0f} % of the {cfg.size}^2 pixels inside one object")
+                  f"{same.mean() * 100:.0f} % of the {cfg.size}^2 pixels inside one face of one object")
         rows, imgs = [], []
         cases = [(cfg.base[0], cfg.base[1], b, "bounces") for b in cfg.bounces]
         cases += [(res, rays, "converge", "grid") for res in cfg.grid_res for rays in cfg.grid_rays
@@ -256,7 +258,7 @@ def run(cfg: Config) -> dict:
                 if row["bounces"] == "converge":
                     row["mi_equal_time_err"], row["mi_equal_time_extrapolated"] = equal_time(sweep, row["bake_s"])
                     row["mi_equal_err_s"], row["mi_equal_err_extrapolated"] = equal_error(sweep, max(row["err_mi"], 1e-6))
-        obj = np.asarray(vis)[..., 0].astype(np.int64) - 1          # the visibility buffer: object id + 1
+        obj = np.asarray(vis.visibility)[..., 0].astype(np.int64) - 1          # the visibility buffer: object id + 1
         names = [o.name or f"object {i}" for i, o in enumerate(scene.objects)]
         for k, row in enumerate(rows):          # where the difference to Mitsuba is, object by object
             if "mi_depth" in row:
@@ -350,8 +352,8 @@ def _target_lines(out, target) -> list[str]:
 
 def markdown(out) -> str:
     m = out["mitsuba"]
-    lines = [f"Cornell box, {out['size']}^2, relative RMS over the {100 * out['interior']:.0f} % of the pixels inside one "
-             f"object; Mitsuba {m['version']} {m['variant']}; load average {out['load_average'][0]:.1f}.", "",
+    lines = [f"Cornell box, {out['size']}^2, relative RMS over the {100 * out['interior']:.0f} % of the pixels inside one face "
+             f"of one object; Mitsuba {m['version']} {m['variant']}; load average {out['load_average'][0]:.1f}.", "",
              "| texels/unit | rays | bounces | texels | bake s (CPU s) | vs our ref | vs Mitsuba (depth, floor) "
              "| Mitsuba at equal time | Mitsuba time to equal error |", "|---|---|---|---|---|---|---|---|---|"]
     for r_ in out["rows"]:
@@ -403,7 +405,7 @@ def _readme_image(cfg, mi, variant, scene, tmp, rows, refs, r) -> dict:
         ax.set_title(t, fontsize=8)
         ax.set_axis_off()
     fig.text(0.5, 0.01, f"Cornell box (assets/scenes/cornell.toml), {baked['resolution']:g} texels per unit, {baked['rays']} rays; "
-             f"errors: relative RMS at {cfg.size}^2 over object interiors", ha="center", fontsize=7)
+             f"errors: relative RMS at {cfg.size}^2 over face interiors", ha="center", fontsize=7)
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp_png = dst.with_name(dst.stem + f".tmp{os.getpid()}.png")

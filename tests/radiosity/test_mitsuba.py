@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import wgpu_illum as wi
-from wgpu_illum.bench.mitsuba import compare, import_mitsuba, interior, mitsuba_scene, reference
+from wgpu_illum.bench.mitsuba import compare, face_normals, import_mitsuba, interior, mitsuba_scene, reference
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -32,7 +32,7 @@ def test_direct_light_matches_mitsuba(tmp_path):
         frame = r.render_frame(wi.load_scene(tmp_path / f"r{res}" / "baked.toml").with_overrides(width=48, height=48),
                                visibility=True)
         ours[res] = frame.color[..., :3].astype(np.float64)
-    same = interior(frame.visibility)
+    same = interior(frame.visibility, face_normals(frame))
     d = mitsuba_scene(mi, scene, tmp_path, 64, 2)
     m1, m2 = (np.asarray(mi.render(mi.load_dict(d), seed=s), np.float64)[..., :3] for s in (0, 1))
     ref = (m1 + m2) / 2
@@ -41,6 +41,39 @@ def test_direct_light_matches_mitsuba(tmp_path):
     err = compare(ours[8.0], ref, same)
     assert err <= 3 * (noise + disc), (err, noise, disc)
     assert err < 0.2                                      # and the bound is not vacuous
+
+
+@pytest.mark.gpu
+def test_interior_pixels_see_no_crease():
+    """The comparison's pixels measure light, not coverage: over interior(vis, face_normals) our
+    pixel-centre sample equals the pixel's mean (what Mitsuba's box filter integrates; here the
+    mean of a 4 x 4 render's sub-pixel centres) to second order.  The midpoint rule's error is
+    (h^2 / 24) |laplacian f| for a pixel footprint h; for f = I cos / d^2 the relative laplacian is
+    at most ~6 / d^2, so per object the mean relative difference is under h^2 / (4 d^2), with h =
+    the footprint at the far wall (2 z tan(fov / 2) / 64) and d = 1.35, the point light's nearest
+    surface (the ceiling).  With objects only (no crease test) the short block, whose top is seen
+    almost edge-on and whose front is unlit, fails by ~9 % (its lit pixels were the crease's row):
+    the -7 % of docs/cornell-mitsuba.md's direct-light row."""
+    scene = wi.load_scene(ROOT / "assets/scenes/cornell.toml")
+    r = wi.Renderer()
+    f = r.render_frame(scene.with_overrides(width=64, height=64), visibility=True)
+    fine = r.render_frame(scene.with_overrides(width=256, height=256)).color[..., :3].astype(np.float64)
+    centre, mean = f.color[..., :3].astype(np.float64), fine.reshape(64, 4, 64, 4, 3).mean((1, 3))
+    h = 2 * (scene.camera.eye[2] - 0.0) * np.tan(np.radians(scene.camera.fov_y) / 2) / 64
+    bound = h * h / (4 * 1.35 ** 2)
+    obj = f.visibility[..., 0].astype(np.int64) - 1
+
+    def worst(same):
+        rel = {}
+        for i, o in enumerate(scene.objects):
+            m = same & (obj == i)
+            if m.any() and mean[m].mean() > 0:
+                rel[o.name] = abs((centre[m] - mean[m]).mean() / mean[m].mean())
+        return rel
+    faces = worst(interior(f.visibility, face_normals(f)))
+    assert len(faces) >= 7 and max(faces.values()) <= bound, (faces, bound)
+    objects = worst(interior(f.visibility))
+    assert objects["short block"] > 10 * bound, (objects, bound)        # the crease test is what holds it
 
 
 def _cornell_bench():

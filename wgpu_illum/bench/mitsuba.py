@@ -60,13 +60,41 @@ def compare(ours: np.ndarray, ref: np.ndarray, same: np.ndarray) -> float:
     return float(np.sqrt((d ** 2).mean()) / np.sqrt((ref[same] ** 2).mean()))
 
 
-def interior(vis) -> np.ndarray:
-    """Pixels whose 3 x 3 neighbourhood shows one object (the visibility buffer's object ids)."""
+#: a fold between two faces of one object sharper than this (cosine of the angle between their
+#: normals: 8.1 degrees) is a crease: light may jump across it (a lit top beside an unlit side)
+CREASE_COS = 0.99
+
+
+def face_normals(frame) -> np.ndarray:
+    """(H, W, 3) unit geometric normals (eye space, from the plan's model-views) of the face each
+    pixel of ``frame`` (render_frame(..., visibility=True)) shows; zero on the background."""
+    vis = np.asarray(frame.visibility)
+    out = np.zeros(vis.shape[:2] + (3,))
+    for obj in frame.plan.objects:
+        sel = vis[..., 0] == obj.index + 1
+        if not sel.any():
+            continue
+        p = obj.mesh.positions.astype(np.float64) @ obj.model_view[:3, :3].T
+        f = obj.mesh.faces.astype(np.int64)[vis[..., 1][sel].astype(np.int64)]
+        n = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+        out[sel] = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
+    return out
+
+
+def interior(vis, normals: np.ndarray | None = None) -> np.ndarray:
+    """Pixels whose 3 x 3 neighbourhood shows one object (the visibility buffer's object ids) and,
+    given ``normals`` (face_normals), no crease: every neighbour's face normal within CREASE_COS of
+    the pixel's.  A pixel straddling an edge or a crease averages both sides in a path tracer's
+    pixel (Mitsuba's box filter) but shows one side at its centre in our raster, so such pixels
+    measure coverage, not light (on the Cornell box's short block, whose top is seen almost
+    edge-on: its only lit interior pixels were the top/front crease's row, -7 % of the block)."""
     obj = np.asarray(vis)[..., 0] if np.ndim(vis) == 3 else np.asarray(vis)
     same = np.ones(obj.shape, bool)
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             same &= np.roll(np.roll(obj, dy, 0), dx, 1) == obj
+            if normals is not None:
+                same &= (np.roll(np.roll(normals, dy, 0), dx, 1) * normals).sum(-1) >= CREASE_COS
     same[[0, -1], :] = False
     same[:, [0, -1]] = False
     return same
