@@ -292,14 +292,16 @@ def run(cfg: Config) -> dict:
 
 def per_object(img, ref, same, obj, names) -> dict:
     """Per object (over ``same``): the mean relative difference (ours - ref) / ref of the luminance
-    and the object's share of the squared difference."""
+    (None where the reference is 0 there: an unlit face, e.g. the short block's front in direct light),
+    the mean difference and the object's share of the squared difference."""
     d2 = ((img - ref) ** 2).sum(-1)
     total = float(d2[same].sum()) or 1.0
     out = {}
     for i in np.unique(obj[same]):
         m = same & (obj == i)
-        out[names[i]] = {"pixels": int(m.sum()), "mean_rel_diff": float((img[m] - ref[m]).mean() / ref[m].mean()),
-                         "share": float(d2[m].sum()) / total}
+        diff, base = float((img[m] - ref[m]).mean()), float(ref[m].mean())
+        out[names[i]] = {"pixels": int(m.sum()), "mean_rel_diff": diff / base if base > 0 else None,
+                         "mean_diff": diff, "share": float(d2[m].sum()) / total}
     return out
 
 
@@ -307,7 +309,8 @@ def _object_lines(out) -> list[str]:
     lines = []
     for r_ in out["rows"]:
         if r_["kind"] == "bounces" and r_["bounces"] in (0, "converge") and "per_object" in r_:
-            parts = ", ".join(f"{n} {100 * v['mean_rel_diff']:+.1f} % ({100 * v['share']:.0f} %)"
+            parts = ", ".join((f"{n} {100 * v['mean_rel_diff']:+.1f} %" if v["mean_rel_diff"] is not None else
+                               f"{n} unlit in Mitsuba, ours {v['mean_diff']:+.1e}") + f" ({100 * v['share']:.0f} %)"
                               for n, v in sorted(r_["per_object"].items(), key=lambda kv: -kv[1]["share"]))
             lines.append(f"by object, {r_['resolution']:g} texels per unit, {r_['rays']} rays, bounces {r_['bounces']} "
                          f"against Mitsuba max_depth {r_['mi_depth']}: mean difference (share of the squared "
