@@ -101,6 +101,8 @@ def test_cornell_bench_end_to_end_errors_shrink_with_bounces(tmp_path):
     error the missing or the extra bounce, 5-10x that)."""
     pytest.importorskip("mitsuba", reason="Mitsuba 3 is not installed (pip install mitsuba, the bench extra): "
                         "no outside reference")
+    pytest.importorskip("matplotlib", reason="matplotlib is not installed (the test extra): the command's plot "
+                        "and image need it")
     import io
     import json
     mc = _cornell_bench()
