@@ -21,12 +21,9 @@ buffer (the pre-pass for free); the images are compared byte for byte.
 from __future__ import annotations
 
 import argparse
-import gc
 import os
-import random
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +33,7 @@ from cull_upper_bound import keep_mask  # noqa: E402
 
 import wgpu_illum.gpu.passes as passes  # noqa: E402
 from wgpu_illum.bench.configs import bench_scene  # noqa: E402
+from wgpu_illum.bench.timing import wall_and_cpu  # noqa: E402
 from wgpu_illum.gpu.renderer import Renderer  # noqa: E402
 
 WG = int(os.environ.get("CULL_WG", "64"))
@@ -358,17 +356,8 @@ def main():
             if "indirect" in p.items[0][5]:
                 n = [int(np.frombuffer(r.ctx.read_buffer(it[3], 4), np.uint32)[0]) // 3 for it in p.items]
                 print(f"  {m}: kept {sum(n)} of {sum(it[1] for it in p.items)} triangles", flush=True)
-        wall, cpu_t = {k: [] for k in fns}, {k: [] for k in fns}
-        order, rng = list(fns), random.Random(1)
-        for _ in range(a.rounds):
-            rng.shuffle(order)
-            gc.collect()
-            for k in order:
-                fns[k]()
-                t, c0 = time.perf_counter(), time.process_time()
-                fns[k]()
-                wall[k].append(1e3 * (time.perf_counter() - t))
-                cpu_t[k].append(1e3 * (time.process_time() - c0))
+        timed = wall_and_cpu(fns, a.rounds, seed=1)
+        wall, cpu_t = {k: w for k, (w, _) in timed.items()}, {k: c for k, (_, c) in timed.items()}
         print(f"gouraud {density}, load {os.getloadavg()[0]:.2f}")
         base = None
         for k in fns:

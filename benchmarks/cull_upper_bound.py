@@ -10,15 +10,13 @@ rounds, an untimed frame before each timed one), and their images must be equal 
 from __future__ import annotations
 
 import argparse
-import gc
 import os
-import random
 import statistics
-import time
 
 import numpy as np
 
 from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.bench.timing import wall_and_cpu
 from wgpu_illum.gpu.renderer import Renderer
 from wgpu_illum.reference.image import vertex_stage
 from wgpu_illum.reference.raster import SUBPIXEL_BITS, _definitely_back_facing, project
@@ -90,19 +88,8 @@ def main():
             same = np.array_equal(*imgs.values())
             print(f"{shading} {density}: kept {kept} of {total} triangles ({100 * kept / total:.1f}%), "
                   f"images identical: {same}", flush=True)
-            wall = {k: [] for k in fns}
-            cpu = {k: [] for k in fns}
-            order = list(fns)
-            rng = random.Random(1)
-            for _ in range(a.rounds):
-                rng.shuffle(order)
-                gc.collect()
-                for k in order:
-                    fns[k]()
-                    t, c0 = time.perf_counter(), time.process_time()
-                    fns[k]()
-                    wall[k].append(1e3 * (time.perf_counter() - t))
-                    cpu[k].append(1e3 * (time.process_time() - c0))
+            timed = wall_and_cpu(fns, a.rounds, seed=1)
+            wall, cpu = {k: w for k, (w, _) in timed.items()}, {k: c for k, (_, c) in timed.items()}
             base = None
             print(f"  load {os.getloadavg()[0]:.2f}")
             for k in fns:

@@ -10,16 +10,14 @@ as in benchmarks/raster_ab.py.  Every pair of our frames is compared byte for by
 from __future__ import annotations
 
 import argparse
-import gc
 import math
 import os
-import random
 import statistics
-import time
 
 import numpy as np
 
 from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.bench.timing import wall_and_cpu
 from wgpu_illum.gpu.renderer import Renderer
 
 
@@ -88,19 +86,8 @@ def main():
         same &= np.array_equal(plain.render_frame(sa[0], color_format=fmt, dtype=dtype).color,
                                cached.render_frame(sa[1], color_format=fmt, dtype=dtype).color)
         print(f"{group} {a.density}: images identical: {same}", flush=True)
-        wall, cpu = {k: [] for k in fns}, {k: [] for k in fns}
-        order, rng = list(fns), random.Random(1)
-        for f in fns.values():
-            f()
-        for _ in range(a.rounds):
-            rng.shuffle(order)
-            gc.collect()
-            for k in order:
-                fns[k]()
-                t, c = time.perf_counter(), time.process_time()
-                fns[k]()
-                wall[k].append(1e3 * (time.perf_counter() - t))
-                cpu[k].append(1e3 * (time.process_time() - c))
+        timed = wall_and_cpu(fns, a.rounds, seed=1, warmup=1)
+        wall, cpu = {k: w for k, (w, _) in timed.items()}, {k: c for k, (_, c) in timed.items()}
         med = {k: (statistics.median(wall[k]), statistics.median(cpu[k])) for k in fns}
         print(f"{group} {a.density} (load {os.getloadavg()[0]:.2f}), medians of {a.rounds}; "
               f"cache hits {cached.plans.hits}, camera hits {cached.plans.camera_hits}, misses {cached.plans.misses}")

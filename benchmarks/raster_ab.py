@@ -17,12 +17,9 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import gc
 import os
-import random
 import statistics
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +27,7 @@ import numpy as np
 import wgpu_illum.gpu.pipelines as gp
 import wgpu_illum.gpu.shaders as shaders
 from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.bench.timing import wall_and_cpu
 from wgpu_illum.gpu.renderer import Renderer
 
 # name -> the switches of gpu/pipelines.py
@@ -136,24 +134,8 @@ def contestants(group: str, density: str, r: Renderer, base: str | None = None) 
 
 
 def run(fns: dict, rounds: int, seed: int = 1) -> dict:
-    """name -> (wall ms list, cpu ms list), interleaved in shuffled rounds."""
-    for f in fns.values():
-        f()
-        f()
-    wall = {k: [] for k in fns}
-    cpu = {k: [] for k in fns}
-    rng = random.Random(seed)
-    order = list(fns)
-    for _ in range(rounds):
-        rng.shuffle(order)
-        gc.collect()
-        for k in order:
-            fns[k]()
-            t, c = time.perf_counter(), time.process_time()
-            fns[k]()
-            wall[k].append(1e3 * (time.perf_counter() - t))
-            cpu[k].append(1e3 * (time.process_time() - c))
-    return {k: (wall[k], cpu[k]) for k in fns}
+    """name -> (wall ms list, cpu ms list), interleaved in shuffled rounds (two warm-up frames each)."""
+    return wall_and_cpu(fns, rounds, seed, warmup=2)
 
 
 def report(group: str, density: str, res: dict) -> None:
