@@ -7,7 +7,7 @@ import pytest
 
 from wgpu_illum.core.constants import RAY_UNFINISHED
 from wgpu_illum.core.errors import GPUError, InputError
-from wgpu_illum.gpu.raycast import BLAS_LEAF, SceneBVH, blas_leaf, object_bvh, ray_offset_gpu
+from wgpu_illum.gpu.raycast import BLAS_LEAF, SceneBVH, object_bvh, ray_offset_gpu
 from wgpu_illum.mesh.primitives import icosphere
 from wgpu_illum.reference import raycast as R
 
@@ -167,15 +167,15 @@ def _leaf_counts(nodes):
     return counts[counts > 0]
 
 
-def test_bottom_levels_hold_one_triangle_a_leaf_unless_too_large():
+def test_bottom_levels_hold_one_triangle_a_leaf():
     # one a leaf: lavapipe's SIMD lanes wait for the fullest leaf (docs/raycast-profile.md)
     p, f = icosphere(2)
-    tree, rec, _, _ = object_bvh(p, f, blas_leaf(len(f), 1, 128 << 20))
+    tree, rec, _, _ = object_bvh(p, f, BLAS_LEAF)
     assert (_leaf_counts(tree.nodes) == 1).all() and len(tree.nodes) == len(f) - 1
     assert sorted(rec[:, 0, 3].view(np.uint32)) == list(range(len(f)))
     # one a leaf at any size: the compact nodes' records (half a 48-byte record a triangle) stay
     # smaller than the triangles' own, whose buffer reaches the binding limit first
-    assert blas_leaf(2_200_000, 1, 128 << 20) == blas_leaf(2_200_000, 1, 1 << 30) == BLAS_LEAF == 1
+    assert BLAS_LEAF == 1
 
 
 def test_scene_bvh_builds_one_triangle_leaves_and_casts_the_same(ctx):

@@ -40,14 +40,6 @@ BLAS_LEAF = 1
 BLAS_BINARY_DEPTH = 2 * ((RAY_STACK_MAX - RAY_TOP_DEPTH_MIN) // 3)
 
 
-def blas_leaf(num_triangles: int, num_objects: int, limit: int) -> int:
-    """Triangles per bottom-level leaf: BLAS_LEAF (compact_wide takes one a leaf).  Its node
-    records (about half a 48-byte record a triangle) are smaller than the triangles' own 48
-    bytes, so the triangle buffer reaches the binding limit first, and SceneBVH refuses such a
-    scene with a message; the arguments are kept for callers."""
-    return BLAS_LEAF
-
-
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
     """One object's bottom level: its binary BVH (mesh/bvh.py) over the f32 triangles' boxes,
     ``leaf_max`` (1) triangles a leaf, its compact 4-wide records and their stack need
@@ -109,7 +101,7 @@ class SceneBVH:
         S = ctx.wgpu.BufferUsage
         self.num_objects = k = len(objs)
         limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
-        self.leaf_max = blas_leaf(sum(len(t) for _, t, _ in objs), k, limit)
+        self.leaf_max = BLAS_LEAF      # at every size: the triangle buffer, not the nodes, meets the binding limit first
         t0 = time.perf_counter()
         blas = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
         built = [(b, rec) for b, rec, _, _ in blas]
