@@ -44,16 +44,14 @@ same pixels, both delivering uint8 into NumPy, interleaved rounds, medians (wall
 from __future__ import annotations
 
 import dataclasses
-import gc
 import json
 import os
-import random
-import time
 from pathlib import Path
 
 import numpy as np
 
 from wgpu_illum.bench.configs import bench_scene
+from wgpu_illum.bench.timing import wall_and_cpu
 from wgpu_illum.core.paths import save_figure
 
 MAP_SIZES = (512, 1024, 2048, 4096)
@@ -267,24 +265,18 @@ def judged(ours_du, peer_U8, peer_A8, ch, ids):
 # ------------------------------------------------------------------------------------------------
 
 def time_frames(contestants: dict, rounds: int, seed: int = 0, log=None) -> dict:
-    """Interleaved rounds (order shuffled per round), one warm-up frame each: name -> wall and CPU ms medians."""
-    for fn in contestants.values():
-        fn()
-    gc.collect()
-    wall = {n: [] for n in contestants}
-    cpu = {n: [] for n in contestants}
-    rng = random.Random(seed)
-    order = list(contestants)
-    for r in range(rounds):
-        rng.shuffle(order)
-        for name in order:
-            t0, c0 = time.perf_counter(), time.process_time()
-            out = contestants[name]()
+    """Interleaved rounds (order shuffled per round), one warm-up frame each, no settle frame (the
+    bench's wall_and_cpu): name -> wall and CPU ms medians; every frame must be delivered as uint8."""
+    def uint8(fn):
+        def frame():
+            out = fn()
             assert out.dtype == np.uint8
-            wall[name].append(1e3 * (time.perf_counter() - t0))
-            cpu[name].append(1e3 * (time.process_time() - c0))
-        if log:
-            log(f"  round {r + 1}/{rounds}: " + ", ".join(f"{n} {v[-1]:.0f}" for n, v in wall.items()) + " ms")
+            return out
+        return frame
+    timed = wall_and_cpu({n: uint8(fn) for n, fn in contestants.items()}, rounds, seed, warmup=1, settle=0,
+                         progress=log)
+    wall = {n: w for n, (w, _) in timed.items()}
+    cpu = {n: c for n, (_, c) in timed.items()}
     return {n: {"wall_ms": float(np.median(wall[n])), "cpu_ms": float(np.median(cpu[n])),
                 "wall_samples": [round(x, 1) for x in wall[n]]} for n in contestants}
 

@@ -62,11 +62,12 @@ def head_to_head(contestants: dict, rounds: int, warmup: int, progress=None, see
     return out
 
 
-def wall_and_cpu(contestants: dict, rounds: int, seed: int = 1, warmup: int = 0) -> dict:
+def wall_and_cpu(contestants: dict, rounds: int, seed: int = 1, warmup: int = 0, settle: int = 1, progress=None) -> dict:
     """The A/B harnesses' interleaved timing (benchmarks/raster_ab.py, plan_cache_ab.py,
     cull_prepass.py, cull_upper_bound.py): ``warmup`` untimed calls of each contestant, then
     ``rounds`` rounds in an order shuffled per round (seeded), a garbage collection before each round
-    and one untimed call before each timed one (the settle frame of :func:`head_to_head`).  Returns
+    and ``settle`` untimed calls before each timed one (the settle frame of :func:`head_to_head`);
+    ``progress(line)`` after each round.  Returns
     name -> (wall ms list, process-time ms list): the process time counts lavapipe's threads and is
     disturbed far less by the other processes of a shared machine."""
     for fn in contestants.values():
@@ -76,15 +77,18 @@ def wall_and_cpu(contestants: dict, rounds: int, seed: int = 1, warmup: int = 0)
     cpu = {k: [] for k in contestants}
     rng = random.Random(seed)
     order = list(contestants)
-    for _ in range(rounds):
+    for r in range(rounds):
         rng.shuffle(order)
         gc.collect()
         for k in order:
-            contestants[k]()
+            for _ in range(settle):
+                contestants[k]()
             t, c = time.perf_counter(), time.process_time()
             contestants[k]()
             wall[k].append(1e3 * (time.perf_counter() - t))
             cpu[k].append(1e3 * (time.process_time() - c))
+        if progress:
+            progress(f"  round {r + 1}/{rounds}: " + ", ".join(f"{n} {v[-1]:.0f}" for n, v in wall.items()) + " ms")
     return {k: (wall[k], cpu[k]) for k in contestants}
 
 
