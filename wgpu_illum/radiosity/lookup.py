@@ -12,17 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
+from wgpu_illum.core.enums import WRAP_MODES
+from wgpu_illum.reference.texture import sample_bilinear
+
 
 def bilinear(img, uv) -> np.ndarray:
-    """sample_bilinear on level 0 with clamping: img (h, w, c), uv (k, 2) -> (k, c)."""
-    img = np.asarray(img, np.float64)
-    h, w = img.shape[:2]
-    x = np.asarray(uv, np.float64) * np.array([w, h]) - 0.5
-    i = np.floor(x).astype(np.int64)
-    f = x - i
-    at = lambda dx, dy: img[np.clip(i[:, 1] + dy, 0, h - 1), np.clip(i[:, 0] + dx, 0, w - 1)]  # noqa: E731
-    fx, fy = f[:, :1], f[:, 1:]
-    return (1 - fx) * ((1 - fy) * at(0, 0) + fy * at(0, 1)) + fx * ((1 - fy) * at(1, 0) + fy * at(1, 1))
+    """sample_bilinear on level 0 with clamping: img (h, w, c), uv (k, 2) -> (k, c), through the
+    texture twin (reference/texture.py sample_bilinear), so the measure reads what the renderer does."""
+    clamp = WRAP_MODES["clamp"]
+    return sample_bilinear([np.asarray(img, np.float64)], 0, 0, np.asarray(uv, np.float64), (clamp, clamp))
 
 
 def baked_mesh(out: Path, index: int):
