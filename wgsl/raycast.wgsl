@@ -11,6 +11,18 @@
 #include "constants.wgsl"
 #include "bindings/raycast.wgsl"
 
+// The records' texels (gpu/raycast.py SceneBVH): vec4 address a of rc_nodes or rc_tris is texel
+// (a mod RC_TEX_WIDTH, a div RC_TEX_WIDTH), four f32 as u32 bits.  Textures, not storage buffers:
+// lavapipe fetches a texel for 8 lanes as one gather but loads storage lane by lane, each with a
+// bounds test (core/constants.py RC_TEX_WIDTH; docs/raycast-profile.md).
+fn rc_node_at(a: u32) -> vec4f {
+    return bitcast<vec4f>(textureLoad(rc_nodes, vec2u(a & (RC_TEX_WIDTH - 1u), a >> RC_TEX_SHIFT), 0));
+}
+
+fn rc_tri_at(a: u32) -> vec4f {
+    return bitcast<vec4f>(textureLoad(rc_tris, vec2u(a & (RC_TEX_WIDTH - 1u), a >> RC_TEX_SHIFT), 0));
+}
+
 struct RayHit {
     t: f32,
     hit: bool,
@@ -108,8 +120,8 @@ fn triangle_hit(a: vec3f, b: vec3f, c: vec3f) -> TriangleHit {
 
 // Triangle k of the triangle array against a ray (o, shear) in its object's space.
 fn rc_triangle(k: u32, o: vec3f, r: RayShear) -> TriangleHit {
-    return triangle_hit(shear_vertex(rc_tris[3u * k].xyz, o, r), shear_vertex(rc_tris[3u * k + 1u].xyz, o, r),
-                        shear_vertex(rc_tris[3u * k + 2u].xyz, o, r));
+    return triangle_hit(shear_vertex(rc_tri_at(3u * k).xyz, o, r), shear_vertex(rc_tri_at(3u * k + 1u).xyz, o, r),
+                        shear_vertex(rc_tri_at(3u * k + 2u).xyz, o, r));
 }
 
 // 1 / d, with components below 1e-30 in size replaced by 1e30 (no 0 * inf = NaN in the slab test).
@@ -130,7 +142,7 @@ fn rc_box(lo: vec3f, hi: vec3f, o: vec3f, inv: vec3f, t_max: f32) -> f32 {
     return select(-1.0, t_near, t_near <= t_far);
 }
 
-// A node record's two children (rc_nodes[4 node .. 4 node + 3]: (left lo, index), (left hi,
+// A node record's two children (rc_node_at(4 node) .. rc_node_at(4 node + 3): (left lo, index), (left hi,
 // count), (right lo, index), (right hi, count)) against a ray: each child's entry t (-1: missed
 // or none), index and count (count > 0: a leaf's first entry and count; count = 0: an inner
 // node's record; index = count = 0: no child).
@@ -141,10 +153,10 @@ struct RcNode {
 }
 
 fn rc_node(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode {
-    let a = rc_nodes[4u * node];
-    let b = rc_nodes[4u * node + 1u];
-    let c = rc_nodes[4u * node + 2u];
-    let d = rc_nodes[4u * node + 3u];
+    let a = rc_node_at(4u * node);
+    let b = rc_node_at(4u * node + 1u);
+    let c = rc_node_at(4u * node + 2u);
+    let d = rc_node_at(4u * node + 3u);
     let index = vec2u(bitcast<u32>(a.w), bitcast<u32>(c.w));
     let count = vec2u(bitcast<u32>(b.w), bitcast<u32>(d.w));
     let none = (index == vec2u(0u)) & (count == vec2u(0u));
@@ -162,7 +174,7 @@ struct RcInstance {
 }
 
 fn rc_instance(k: u32) -> RcInstance {
-    return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
+    return RcInstance(rc_node_at(4u * k), rc_node_at(4u * k + 1u), rc_node_at(4u * k + 2u), bitcast<vec4u>(rc_node_at(4u * k + 3u)));
 }
 
 // Where a ray comes from: the object it leaves (its counter of cut-off traversals in rc_unfinished;
@@ -200,12 +212,12 @@ fn rc_ball_distance2(c: vec3f, o: vec3f, d: vec3f, t_max: f32) -> f32 {
 //     hit, with t = -1 so that every box rejects what is left on the stack.
 fn rc_passed(node: u32, skip: RcSkip, o: vec3f, d: vec3f, t_max: f32, any_hit: bool, best: ptr<function, RayHit>) -> bool {
     let slot = node & ~RC_INSTANCE;
-    let info = bitcast<vec4u>(rc_nodes[4u * slot + 3u]);
+    let info = bitcast<vec4u>(rc_node_at(4u * slot + 3u));
     if (info.w == skip.object && (info.x & skip.mask) != 0u) || (*best).t < 0.0 {
         return true;
     }
-    let ball = rc_nodes[4u * (rc_params.balls + slot)];
-    let r_out = rc_nodes[4u * (rc_params.balls + slot) + 1u].x;
+    let ball = rc_node_at(4u * (rc_params.balls + slot));
+    let r_out = rc_node_at(4u * (rc_params.balls + slot) + 1u).x;
     let s = exp2(-16.0) * (length(ball.xyz - o) + r_out);
     let dist2 = rc_ball_distance2(ball.xyz, o, d, t_max);
     if dist2 > (r_out + s) * (r_out + s) {
@@ -242,9 +254,9 @@ fn rc_bytes(w: u32) -> vec4f {
 }
 
 fn rc_node4(a: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {   // a: a vec4 address
-    let h = rc_nodes[a];
-    let qa = bitcast<vec4u>(rc_nodes[a + 1u]);
-    let qb = bitcast<vec4u>(rc_nodes[a + 2u]);
+    let h = rc_node_at(a);
+    let qa = bitcast<vec4u>(rc_node_at(a + 1u));
+    let qb = bitcast<vec4u>(rc_node_at(a + 2u));
     let eb = bitcast<u32>(h.w);
     let s = bitcast<vec3f>((vec3u(eb, eb >> 8u, eb >> 16u) & vec3u(0xFFu)) << vec3u(23u));
     let kind = (vec4u(eb >> 24u) >> vec4u(0u, 2u, 4u, 6u)) & vec4u(3u);
@@ -279,7 +291,7 @@ fn rc_leaves(n: RcNode4, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<func
                        n.index.x + j, j < e1);
         let h = rc_triangle(k, o, r);
         if h.hit && h.t > 0.0 && h.t < (*best).t {
-            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, (*best).steps);
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tri_at(3u * k).w), h.b1, h.b2, (*best).steps);
             if any_hit {
                 return true;
             }

@@ -60,6 +60,14 @@ RAY_OFFSET_INT_SCALE = 256.0
 # deep, would cost a second build: 1.5 s instead of 1.2 s).
 RAY_STACK_MAX = 64
 RAY_TOP_DEPTH_MIN = 6
+# The BVH's records live in two 2D textures of rgba32uint (gpu/raycast.py SceneBVH, wgsl/raycast.wgsl
+# rc_node_at, rc_tri_at), RC_TEX_WIDTH texels a row: vec4 address a is texel (a mod W, a div W).
+# Why textures and not storage buffers: on lavapipe a storage-buffer load with per-lane addresses
+# is a scalar loop over the 8 lanes with a bounds test each (gallivm lp_bld_nir_soa.c
+# emit_load_mem), a texel fetch one vector gather: 3.5 against 28 ns a dependent random vec4 load
+# in cache, 23 against 58 ns from 16 MB (benchmarks/texel_loads.py; docs/raycast-profile.md).
+RC_TEX_SHIFT = 12
+RC_TEX_WIDTH = 1 << RC_TEX_SHIFT
 # RayHit.steps of a traversal whose loop was ended from outside (wgsl/raycast.wgsl rc_trace).
 # Lavapipe ends loops after 65535 back edges without a word, counted over all the loops of the 8
 # invocations of a SIMD lane group together (measured: docs/raycast-profile.md), so one long
@@ -103,6 +111,7 @@ WGSL_VALUES = (
     ("RAY_OFFSET_ORIGIN", "f32", RAY_OFFSET_ORIGIN), ("RAY_OFFSET_FLOAT_SCALE", "f32", RAY_OFFSET_FLOAT_SCALE),
     ("RAY_OFFSET_INT_SCALE", "f32", RAY_OFFSET_INT_SCALE), ("RAY_T_FAR", "f32", RAY_T_FAR),
     ("RAY_STACK_MAX", "u32", RAY_STACK_MAX), ("RAY_UNFINISHED", "u32", RAY_UNFINISHED), ("RAY_BOX_SLACK", "f32", RAY_BOX_SLACK),
+    ("RC_TEX_SHIFT", "u32", RC_TEX_SHIFT), ("RC_TEX_WIDTH", "u32", RC_TEX_WIDTH),
     ("RC_CONVEX", "u32", RC_CONVEX), ("RC_PLANAR", "u32", RC_PLANAR), ("RC_WOUND_OUT", "u32", RC_WOUND_OUT),
     ("RC_VERTEX_OUT", "u32", RC_VERTEX_OUT),
     ("TEXEL_CHANNELS", "u32", TEXEL_CHANNELS), ("TEXEL_LUT", "u32", TEXEL_LUT),

@@ -114,20 +114,22 @@ SETS: dict[str, tuple[Binding, ...]] = {
     ),
     # group 2 of any pass that casts rays (wgsl/raycast.wgsl, feature RAYCAST): the scene's
     # instances, BVH nodes and triangles (gpu/raycast.py SceneBVH) and the counters of cut-off
-    # traversals; three storage buffers, so a mesh pass stays within WebGPU's eight per stage
+    # traversals; the records in textures (texel fetches, not storage loads: core/constants.py
+    # RC_TEX_WIDTH says why) and one storage buffer, so a mesh pass stays within WebGPU's eight per stage
     "raycast": (
         _b(2, 0, "rc_params", "uniform", "RcParams", ("RAYCAST",)),
-        _b(2, 1, "rc_nodes", "storage", "array<vec4f>", ("RAYCAST",),
-           "instances, top level, bottom levels: 4 per record (core/layout.py RcParams)"),
-        _b(2, 2, "rc_tris", "storage", "array<vec4f>", ("RAYCAST",),
-           "object space, 3 per triangle; v0.w: the triangle's index in its object (bitcast)"),
+        _b(2, 1, "rc_nodes", "texture", "texture_2d<u32>", ("RAYCAST",),
+           "instances, top level, bottom levels: 4 texels per record (core/layout.py RcParams), f32 bits"),
+        _b(2, 2, "rc_tris", "texture", "texture_2d<u32>", ("RAYCAST",),
+           "object space, 3 texels per triangle, f32 bits; v0.w: the triangle's index in its object"),
         _b(2, 3, "rc_unfinished", "storage_rw", "array<atomic<u32>>", ("RAYCAST",),
            "traversals cut off by lavapipe's loop limit: one counter per object the rays left from, then SceneBVH.cast's"),
     ),
     # the rays of cs_raycast.wgsl (SceneBVH.cast)
     "raycast_rays": (
-        _b(0, 0, "rays", "storage", "array<vec4f>", note="(origin, t_max), (direction, 0) per ray"),
-        _b(0, 1, "hits", "storage_rw", "array<RayRecord>"),
+        _b(0, 0, "rays", "texture", "texture_2d<u32>", note="ray i: texels 2i, 2i + 1 (origin, t_max), (direction, 0), f32 bits"),
+        _b(0, 1, "hits", "storage_texture", "texture_storage_2d<rgba32uint, write>",
+           note="ray i's RayRecord: texels 2i, 2i + 1 (a texel store is a vector scatter on lavapipe, a storage store a loop over lanes)"),
     ),
     # the Whitted ray tracer's shading pass (cs_raytrace.wgsl, gpu/raytrace.py), group 3
     "rt_rays": (

@@ -1,4 +1,4 @@
-"""Ray casting on the GPU: the scene's triangles and instances in storage buffers (the bind group
+"""Ray casting on the GPU: the scene's triangles and instances in two textures (the bind group
 of the set "raycast", wgsl/raycast.wgsl), and rays cast in a compute pass (cs_raycast.wgsl).
 
 ``SceneBVH(ctx, objects)`` takes each object as (positions in object space, triangles, model
@@ -14,15 +14,17 @@ import time
 import numpy as np
 
 from wgpu_illum.core import layout
-from wgpu_illum.core.constants import DISPATCH_GROUPS_MAX, RAY_STACK_MAX, RAY_TOP_DEPTH_MIN, RAY_UNFINISHED, WORKGROUP_SIZE, workgroups
+from wgpu_illum.core.constants import (DISPATCH_GROUPS_MAX, RAY_STACK_MAX, RAY_TOP_DEPTH_MIN, RAY_UNFINISHED, RC_TEX_WIDTH,
+                                       WORKGROUP_SIZE, workgroups)
 from wgpu_illum.core.errors import GPUError, InputError
-from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
+from wgpu_illum.core.rays import QUERIES, SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.mesh.bvh import build_bvh, compact_wide, world_box
 from wgpu_illum.mesh.occlusion import occlusion
 
 FEATURES = frozenset({"RAYCAST"})
+F32_MAX = float(np.finfo(np.float32).max)
 RC_INSTANCE = 0x80000000          # wgsl/raycast.wgsl: a traversal target that is instance (bits 0-30)
 _ENTRY = "cs_raycast.wgsl"
 
@@ -82,6 +84,19 @@ def _rebased_compact(compact: np.ndarray, node_base: int, tri_base: int) -> np.n
     return out.reshape(-1, 4)
 
 
+def _rows(texels: int) -> int:
+    """Rows of RC_TEX_WIDTH texels that hold ``texels`` (at least one)."""
+    return max(1, -(-texels // RC_TEX_WIDTH))
+
+
+def _texels(records: np.ndarray, rows: int) -> np.ndarray:
+    """(n, 4) float32 texels, their bits as uint32, padded with zeros to ``rows`` whole rows."""
+    flat = np.ascontiguousarray(records, np.float32).reshape(-1, 4).view(np.uint32)
+    out = np.zeros((rows * RC_TEX_WIDTH, 4), np.uint32)
+    out[:len(flat)] = flat
+    return out
+
+
 class SceneBVH:
     """The scene's two-level BVH for ray casting on the GPU (group 2 of a pass with feature
     RAYCAST): each object's bottom level is built once, here; the top level over the objects'
@@ -91,6 +106,10 @@ class SceneBVH:
     (the shadow scenes of gpu/shadows.py), mesh/occlusion.py certifies what it can of each object
     (flat, convex: a shadow ray leaving it outwards skips its own bottom level; up to CERTIFY_MAX
     triangles); without it (SceneBVH.cast's callers) no certificate, only the balls.
+    The records are texels of two rgba32uint textures, RC_TEX_WIDTH a row (wgsl/raycast.wgsl
+    rc_node_at, rc_tri_at; core/constants.py says why not storage buffers): rc_nodes holds the
+    instance, top-level and ball records in its first ``head_rows`` rows (rewritten by
+    :meth:`update_transforms`), then the bottom levels; rc_tris the triangles.
     ``rc_unfinished`` counts, per object the rays left from (and last for :meth:`cast`), the
     traversals lavapipe's loop limit cut off: :meth:`reset_unfinished` before a frame,
     :meth:`unfinished` after it."""
@@ -100,8 +119,8 @@ class SceneBVH:
         objs = check_objects(objects)
         S = ctx.wgpu.BufferUsage
         self.num_objects = k = len(objs)
-        limit = ctx.limits.get("max-storage-buffer-binding-size", 128 << 20)
-        self.leaf_max = BLAS_LEAF      # at every size: the triangle buffer, not the nodes, meets the binding limit first
+        max_rows = ctx.limits.get("max-texture-dimension-2d", 8192)
+        self.leaf_max = BLAS_LEAF      # at every size: the triangle texture, not the nodes, meets the size limit first
         t0 = time.perf_counter()
         blas = [object_bvh(p, t, self.leaf_max) for p, t, _ in objs]
         built = [(b, rec) for b, rec, _, _ in blas]
@@ -121,8 +140,9 @@ class SceneBVH:
         self.tlas_records = max(1, k - 1)
         self._balls = k + self.tlas_records               # the instances' ball records (wgsl/raycast.wgsl rc_passed)
         self._head = self._balls + k                      # instance, top-level and ball records
+        self.head_rows = _rows(4 * self._head)            # whole rows, so update_transforms writes only them
         tri_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        node_offsets = [self._head]
+        node_offsets = [self.head_rows * RC_TEX_WIDTH // 4]
         for w, _ in wide:
             node_offsets.append(node_offsets[-1] + -(-3 * len(w) // 4))   # 3 vec4 a record
         self._blas = [(node_offsets[i], int(tri_offsets[i]), counts[i]) for i in range(k)]
@@ -132,16 +152,15 @@ class SceneBVH:
             flat[4 * node_offsets[i]:4 * node_offsets[i] + 3 * len(w)] = _rebased_compact(w, node_offsets[i], int(tri_offsets[i]))
         tris = (np.zeros((1, 3, 4), np.float32) if not self.num_triangles else built[0][1] if k == 1
                 else np.concatenate([r for _, r in built]))
-        self.nbytes = nodes.nbytes + tris.nbytes
-        if max(nodes.nbytes, tris.nbytes) > limit:
-            raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a {max(nodes.nbytes, tris.nbytes)}-byte "
-                             f"buffer; the adapter binds at most {limit}")
+        node_rows, tri_rows = _rows(4 * len(nodes)), _rows(3 * len(tris))
+        if max(node_rows, tri_rows) > max_rows:
+            raise InputError(SOURCE, "objects", f"{self.num_triangles} triangles need a texture of {max(node_rows, tri_rows)} rows "
+                             f"of {RC_TEX_WIDTH} texels; the device allows at most {max_rows}")
         t1 = time.perf_counter()
-        self._nodes = ctx.buffer(nodes, S.STORAGE, label="rc_nodes")
-        self._node_bytes = nodes.nbytes
-        self._tris = ctx.buffer(tris, S.STORAGE, label="rc_tris")
-        self.upload_s = time.perf_counter() - t1         # the two large buffers' creation and upload
-        self._tri_bytes = tris.nbytes
+        self._nodes = self._texture(_texels(nodes, node_rows), "rc_nodes")
+        self._tris = self._texture(_texels(tris, tri_rows), "rc_tris")
+        self.nbytes = 16 * RC_TEX_WIDTH * (node_rows + tri_rows)
+        self.upload_s = time.perf_counter() - t1         # the two large textures' creation and upload
         self._params = ctx.buffer(size=layout.dtype("RcParams").itemsize, usage=S.UNIFORM | S.COPY_DST,
                                   label="rc_params")
         self._unfinished_bytes = 4 * (k + 1)
@@ -152,6 +171,23 @@ class SceneBVH:
                                             label="rc_unfinished readback")
         self._staged = False
         self.update_transforms([m for _, _, m in objs])
+
+    def _texture(self, texels: np.ndarray, label: str):
+        """An rgba32uint texture of RC_TEX_WIDTH x rows holding ``texels`` (whole rows), uploaded."""
+        ctx = self.ctx
+        rows = len(texels) // RC_TEX_WIDTH
+        tex = ctx.track_texture(ctx.device.create_texture(
+            size=(RC_TEX_WIDTH, rows, 1), format=ctx.wgpu.TextureFormat.rgba32uint,
+            usage=ctx.wgpu.TextureUsage.TEXTURE_BINDING | ctx.wgpu.TextureUsage.COPY_DST, label=label))
+        self._write_rows(tex, texels, 0)
+        return tex
+
+    def _write_rows(self, tex, texels: np.ndarray, row: int) -> None:
+        """Write whole rows of texels into ``tex`` from row ``row``."""
+        rows = len(texels) // RC_TEX_WIDTH
+        self.ctx.queue.write_texture({"texture": tex, "mip_level": 0, "origin": (0, row, 0)}, texels.tobytes(),
+                                     {"offset": 0, "bytes_per_row": 16 * RC_TEX_WIDTH, "rows_per_image": rows},
+                                     (RC_TEX_WIDTH, rows, 1))
 
     def update_transforms(self, models) -> None:
         """New model matrices, one per object: the top level is rebuilt over the objects' world
@@ -193,14 +229,13 @@ class SceneBVH:
         # not at a top-level record whose one child it is (a node record's loads saved a ray)
         params["tlas_root"] = RC_INSTANCE if k == 1 else k
         params["balls"] = self._balls
-        self.ctx.queue.write_buffer(self._nodes, 0, head.tobytes())
+        self._write_rows(self._nodes, _texels(head, self.head_rows), 0)
         self.ctx.queue.write_buffer(self._params, 0, params.tobytes())
         self.tlas_s = time.perf_counter() - t0
 
     def resources(self) -> dict:
-        """Binding name -> buffer resource, for bindings.entries of a set that includes "raycast"."""
-        return {"rc_params": self._params, "rc_nodes": {"buffer": self._nodes, "size": self._node_bytes},
-                "rc_tris": {"buffer": self._tris, "size": self._tri_bytes},
+        """Binding name -> resource, for bindings.entries of a set that includes "raycast"."""
+        return {"rc_params": self._params, "rc_nodes": self._nodes.create_view(), "rc_tris": self._tris.create_view(),
                 "rc_unfinished": {"buffer": self._unfinished, "size": self._unfinished_bytes}}
 
     def entries(self, features=FEATURES) -> list[dict]:
@@ -222,33 +257,36 @@ class SceneBVH:
     def cast(self, origins, dirs, t_max, query: str = "closest") -> np.ndarray:
         """Cast rays (world space) through cs_raycast.  ``query="closest"``: a RayRecord array (t,
         hit, object, triangle, b1, b2); ``"occluded"``: a bool array, any hit with t in (0, t_max)."""
-        o, d, t = check_rays(origins, dirs, t_max, query)
-        n = len(o)
+        rays = _packed_rays(origins, dirs, t_max, query)
+        n = len(rays)
         if n == 0:
             return layout.zeros("RayRecord", 0) if query == "closest" else np.zeros(0, bool)
-        rays = np.zeros((n, 2, 4), np.float32)
-        rays[:, 0, :3], rays[:, 0, 3], rays[:, 1, :3] = o, np.minimum(t, np.finfo(np.float32).max), d
         ctx = self.ctx
-        S = ctx.wgpu.BufferUsage
+        T = ctx.wgpu.TextureUsage
         pipe = self._pipeline(query)
-        rec = layout.dtype("RayRecord").itemsize
-        chunk = min(DISPATCH_GROUPS_MAX * WORKGROUP_SIZE, ctx.limits.get("max-storage-buffer-binding-size", 128 << 20) // rec)
+        rec = layout.dtype("RayRecord")
+        chunk = min(DISPATCH_GROUPS_MAX * WORKGROUP_SIZE, ctx.limits.get("max-texture-dimension-2d", 8192) * RC_TEX_WIDTH // 2)
         bg1 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(1), entries=[])
         bg2 = self.bind_group(pipe)
         out = []
         for s in range(0, n, chunk):
             sub = rays[s:s + chunk]
             m = len(sub)
-            ray_buf = ctx.buffer(sub, S.STORAGE, label="rays")
-            hit_buf = ctx.buffer(size=m * rec, usage=S.STORAGE | S.COPY_SRC, label="hits")
+            rows = _rows(2 * m)
+            ray_tex = self._texture(_texels(sub, rows), "rays")
+            hit_tex = ctx.track_texture(ctx.device.create_texture(
+                size=(RC_TEX_WIDTH, rows, 1), format=ctx.wgpu.TextureFormat.rgba32uint, usage=T.STORAGE_BINDING | T.COPY_SRC,
+                label="hits"))
             bg0 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
-                _ENTRY, 0, FEATURES, {"rays": {"buffer": ray_buf, "size": sub.nbytes},
-                                      "hits": {"buffer": hit_buf, "size": m * rec}}))
+                _ENTRY, 0, FEATURES, {"rays": ray_tex.create_view(), "hits": hit_tex.create_view()}))
             ctx.run_compute(pipe, [bg0, bg1, bg2], workgroups(m), f"casting rays ({query})")
-            out.append(np.frombuffer(ctx.read_buffer(hit_buf, m * rec), layout.dtype("RayRecord")).copy())
-            ray_buf.destroy()
-            hit_buf.destroy()
-        hits = np.concatenate(out)
+            raw = ctx.checked("reading back the hits", lambda: ctx.queue.read_texture(
+                {"texture": hit_tex, "mip_level": 0, "origin": (0, 0, 0)},
+                {"offset": 0, "bytes_per_row": 16 * RC_TEX_WIDTH, "rows_per_image": rows}, (RC_TEX_WIDTH, rows, 1)))
+            out.append(np.frombuffer(raw, rec, count=m).copy())             # ray i: texels 2i, 2i + 1
+            ray_tex.destroy()
+            hit_tex.destroy()
+        hits = out[0] if len(out) == 1 else np.concatenate(out)
         unfinished = int((hits["steps"] == RAY_UNFINISHED).sum())
         if unfinished:
             raise GPUError(f"{unfinished} of {n} rays ({query}) were cut off before their traversal finished (lavapipe "
@@ -284,6 +322,27 @@ class SceneBVH:
     def destroy(self) -> None:
         for b in (self._tris, self._nodes, self._params, self._unfinished, self._unfinished_stage):
             b.destroy()
+
+
+def _packed_rays(origins, dirs, t_max, query: str) -> np.ndarray:
+    """The rays as cs_raycast reads them, (n, 2, 4) float32: (origin, t_max), (direction, 0),
+    t_max capped at the largest float32.  Checked on the float32 values the GPU gets (finite, a
+    nonzero direction, t_max > 0: a float64 value that leaves float32's range fails here), in
+    about half the time of check_rays' float64 pass; where they fail, check_rays names the
+    field, or else the float32 range."""
+    o, d = np.asarray(origins), np.asarray(dirs)
+    if o.ndim == 2 and o.shape[1:] == (3,) and d.shape == o.shape and query in QUERIES and o.dtype.kind in "fiu" \
+            and d.dtype.kind in "fiu" and (np.ndim(t_max) == 0 or np.shape(t_max) == (len(o),)):
+        rays = np.zeros((len(o), 2, 4), np.float32)
+        with np.errstate(over="ignore", invalid="ignore"):
+            rays[:, 0, :3], rays[:, 1, :3] = o, d
+            t = np.asarray(t_max, np.float64)
+            rays[:, 0, 3] = np.where(t > F32_MAX, F32_MAX, t)
+            if np.isfinite(rays).all() and (rays[:, 0, 3] > 0).all() and (rays[:, 1, :3] != 0).any(axis=1).all():
+                return rays
+    check_rays(origins, dirs, t_max, query)          # the one-line error of each field
+    raise InputError(SOURCE, "origins", "origins, dirs and t_max must stay finite and dirs nonzero, t_max > 0, "
+                     f"in float32 (|x| <= {F32_MAX:.6g}, smallest {np.finfo(np.float32).smallest_subnormal:.3g})")
 
 
 def ray_offset_gpu(ctx: Context, p, n) -> np.ndarray:
