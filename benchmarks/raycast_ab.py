@@ -97,12 +97,13 @@ def _variants(ctx, objects, base: str, base_leaf: int):
     and this tree's."""
     base_src = {n: subprocess.run(["git", "show", f"{base}:wgsl/{n}"], check=True, capture_output=True, text=True).stdout
                 for n in _SOURCES}
-    # the base's declarations of the set "raycast" (storage buffers before the textures)
+    # the base's declarations of the sets "raycast" and "raycast_rays" (storage buffers before the textures)
     binds = types.ModuleType(f"bindings_{base}")
     sys.modules[binds.__name__] = binds              # (dataclasses look their module up)
     exec(compile(subprocess.run(["git", "show", f"{base}:wgpu_illum/gpu/bindings.py"], check=True, capture_output=True,
                                 text=True).stdout, f"{base}:wgpu_illum/gpu/bindings.py", "exec"), binds.__dict__)
-    base_src[binds.include_name("raycast")] = binds.wgsl("raycast")
+    for name in ("raycast", "raycast_rays"):
+        base_src[binds.include_name(name)] = binds.wgsl(name)
     base_mod = _base_module(base)
     base_mod.BLAS_LEAF = base_leaf
     stock = shaders.read_source
