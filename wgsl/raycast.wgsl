@@ -89,10 +89,7 @@ fn shear_vertex(v: vec3f, o: vec3f, r: RayShear) -> vec3f {
 // bit-for-bit opposite values whatever the compiler fuses: no ray passes between them.
 // Twin: edge_function.
 fn edge_function(p: vec3f, q: vec3f) -> f32 {
-    if p.x < q.x || (p.x == q.x && p.y < q.y) {
-        return p.x * q.y - p.y * q.x;
-    }
-    return -(q.x * p.y - q.y * p.x);
+    return select(-(q.x * p.y - q.y * p.x), p.x * q.y - p.y * q.x, p.x < q.x || (p.x == q.x && p.y < q.y));
 }
 
 // The watertight ray-triangle test on sheared vertices a, b, c:
@@ -111,11 +108,9 @@ fn triangle_hit(a: vec3f, b: vec3f, c: vec3f) -> TriangleHit {
     let v = edge_function(a, c);
     let w = edge_function(b, a);
     let det = u + v + w;
-    if ((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0)) || det == 0.0 {
-        return TriangleHit(false, 0.0, 0.0, 0.0);
-    }
+    let miss = ((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0)) || det == 0.0;
     let inv = 1.0 / det;
-    return TriangleHit(true, (u * a.z + v * b.z + w * c.z) * inv, v * inv, w * inv);
+    return TriangleHit(!miss, select((u * a.z + v * b.z + w * c.z) * inv, 0.0, miss), select(v * inv, 0.0, miss), select(w * inv, 0.0, miss));
 }
 
 // Triangle k of the triangle array against a ray (o, shear) in its object's space.
