@@ -219,3 +219,27 @@ def test_a_traversal_past_lavapipes_loop_limit_is_reported_not_partial(ctx):
             bvh.cast(o8, d8, t8)
     finally:
         bvh.destroy()
+
+
+def test_packed_rays_are_the_checked_rays_in_float32_and_refuse_what_float32_cannot_hold():
+    from wgpu_illum.core.rays import check_rays
+    from wgpu_illum.gpu.raycast import _packed_rays
+    rng = np.random.default_rng(11)
+    o, d = rng.normal(size=(500, 3)) * 10, rng.normal(size=(500, 3))
+    t = rng.uniform(0.1, 5.0, 500)
+    t[:3] = np.inf, 1e300, 3e38
+    rays = _packed_rays(o, d, t, "closest")
+    co, cd, ct = check_rays(o, d, t)
+    assert rays.dtype == np.float32 and rays.shape == (500, 2, 4)
+    assert (rays[:, 0, :3] == co.astype(np.float32)).all() and (rays[:, 1, :3] == cd.astype(np.float32)).all()
+    assert (rays[:, 0, 3] == np.minimum(ct, np.finfo(np.float32).max).astype(np.float32)).all() and (rays[:, 1, 3] == 0).all()
+    for args, field in (((np.zeros((1, 3)), np.zeros((1, 3)), 1.0), "dirs"),          # check_rays' own errors first
+                        (([[0, 0, np.nan]], [[0, 0, 1]], 1.0), "origins"),
+                        (([[0, 0, 0]], [[0, 0, 1]], -1.0), "t_max"),
+                        (([[1e39, 0, 0]], [[0, 0, 1]], 1.0), "origins"),                # finite in float64 only
+                        (([[0, 0, 0]], [[1e-50, 0, 0]], 1.0), "origins"),               # a direction float32 rounds to 0
+                        (([[0, 0, 0]], [[0, 0, 1]], 1e-60), "origins")):                # a t_max float32 rounds to 0
+        with pytest.raises(InputError) as e:
+            _packed_rays(*args, "closest")
+        assert e.value.field == field and "\n" not in str(e.value), (args, str(e.value))
+    assert "float32" in str(pytest.raises(InputError, _packed_rays, [[1e39, 0, 0]], [[0, 0, 1]], 1.0, "closest").value)
