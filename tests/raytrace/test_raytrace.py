@@ -158,6 +158,26 @@ def test_camera_and_lights_move_rebuild_nothing(renderer):
     assert (scene.builds, scene.transform_updates) == (builds, updates + 1)
 
 
+def test_shading_pass_reads_lights_and_parameters_from_storage(renderer, pipelines_asked):
+    """cs_rt_shade reads its lights from the storage array (not LIGHTS_UNIFORM) and its parameters
+    (ray count, spawn, k_r, ior, k_t) from a storage buffer, with shadows or without: lavapipe
+    inlines the uniform values a large shader branches on and compiles it again for each new
+    camera, light or ray count (whitted.toml at 128^2, Mesa's shader cache off: 28 s a repeated
+    frame, 1.5 s with no uniform branches), and with the lights in storage and rt_params uniform it
+    crashed in that path (docs/raycast-profile.md "The ray tracer's pass")."""
+    from wgpu_illum.gpu import bindings
+    s = glass_scene(1, size=(8, 6))
+    renderer.render(s)
+    for light in s.lights:
+        light.shadows = not light.shadows
+    renderer.render(s)
+    keys = [k for k in pipelines_asked.take() if k[0] == "cs_rt_shade"]
+    assert keys and all("HAS_LIGHTS" in k[1] and "LIGHTS_UNIFORM" not in k[1] for k in keys)
+    for k in keys:
+        assert [b.space for b in bindings.declared("cs_raytrace.wgsl", 0, k[1]) if b.name == "lights"] == ["storage"]
+        assert [b.name for b in bindings.declared("cs_raytrace.wgsl", 3, k[1]) if b.space == "uniform"] == []
+
+
 def test_oversized_ray_tree_is_refused(renderer, monkeypatch):
     """A wave past MAX_WAVE_RAYS is a one-line error naming raytrace.max_depth, not a cut tree."""
     from wgpu_illum.gpu import raytrace as RT

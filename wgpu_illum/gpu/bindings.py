@@ -131,9 +131,12 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(0, 1, "hits", "storage_texture", "texture_storage_2d<rgba32uint, write>",
            note="ray i's RayRecord: texels 2i, 2i + 1 (a texel store is a vector scatter on lavapipe, a storage store a loop over lanes)"),
     ),
-    # the Whitted ray tracer's shading pass (cs_raytrace.wgsl, gpu/raytrace.py), group 3
+    # the Whitted ray tracer's shading pass (cs_raytrace.wgsl, gpu/raytrace.py), group 3; its
+    # parameters in storage, not a uniform: cs_rt_shade branches on them, and lavapipe (Mesa 22.3)
+    # inlines uniform values a large shader branches on (a compile per new value) and crashed
+    # there once the lights left the uniform array (docs/raycast-profile.md "The ray tracer's pass")
     "rt_rays": (
-        _b(3, 0, "rt_params", "uniform", "array<vec4f, 3>", note="(count, spawn), (k_r, ior), (k_t, -)"),
+        _b(3, 0, "rt_params", "storage", "array<vec4f, 3>", note="(count, spawn), (k_r, ior), (k_t, -)"),
         _b(3, 1, "rt_in", "storage", "array<vec4f>", note="3 per ray: (d_eye, tri), (w, b1), (b2, flags)"),
         _b(3, 2, "rt_out", "storage_rw", "array<vec4f>", note="7 per ray: w I_local, reflected and refracted child"),
     ),

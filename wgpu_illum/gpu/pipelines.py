@@ -34,7 +34,7 @@ UNIFORM_LIGHTS_MAX = layout.uniform_lights_max()
 # compiles it again for every new camera or light position (bench scene 256x256, CPU a frame:
 # Phong ~600 ms against ~80 repeated, Gouraud ~900 against ~48, flat ~770 against ~75); from the
 # storage array no recompiles, steady frames as fast or faster (docs/raycast-profile.md "Shadow
-# overhead").  Same image.  (The ray tracer's cs_rt_shade keeps the uniform array: not measured.)
+# overhead").  Same image.  The ray tracer's cs_rt_shade reads the storage array too (gpu/raytrace.py).
 # True only to measure the difference.
 SHADOWED_UNIFORM_LIGHTS = False
 # A specialised Phong render pass can read its lights (at most FLAT_LIGHTS_MAX), material and the

@@ -37,10 +37,13 @@ MAX_WAVE_RAYS = 1 << 24
 
 def shade_features(pipes, obj, plan) -> tuple[frozenset, int]:
     """The WGSL features of ``obj``'s cs_rt_shade pass (the Phong pass's, maps included, with
-    RAYCAST and the mesh arrays the hit needs) and its fixed light count."""
+    RAYCAST and the mesh arrays the hit needs) and its fixed light count.  The lights come from
+    the storage array, never LIGHTS_UNIFORM: lavapipe inlines the uniform values a large shader
+    branches on and compiles it again for each new camera or light (as for the shadowed raster
+    passes, gpu/pipelines.py SHADOWED_UNIFORM_LIGHTS); its parameters (rt_params) are storage too."""
     feats = shading_features("phong", obj.specular_model, plan, pipes.specialise)
     feats |= {"NEEDS_NORMALS", "NEEDS_INDICES", "RAYCAST"} | map_features("phong", obj)
-    n_fixed = pipes.fix_light_count(feats, plan)
+    n_fixed = pipes.fix_light_count(feats, plan, uniform_lights=False)
     return frozenset(feats), n_fixed
 
 
@@ -125,7 +128,7 @@ def shade_object(renderer, plan, entry, records, spawn: bool) -> np.ndarray:
     for sl in ray_chunks(ctx, len(records), OUT_VEC4 * 16):
         sub = records[sl]
         n = len(sub)
-        params = ctx.buffer(_params(obj, n, spawn), S.UNIFORM)
+        params = ctx.buffer(_params(obj, n, spawn), S.STORAGE)
         rin = ctx.buffer(sub, S.STORAGE)
         out_bytes = n * OUT_VEC4 * 16
         rout = ctx.buffer(size=out_bytes, usage=S.STORAGE | S.COPY_SRC)
