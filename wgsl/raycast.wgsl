@@ -281,7 +281,8 @@ fn rc_leaves(n: RcNode4, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<func
     let e1 = c.x;
     let e2 = e1 + c.y;
     let e3 = e2 + c.z;
-    for (var j = 0u; j < e3 + c.w; j++) {
+    var j = 0u;
+    for (; j < e3 + c.w; j++) {
         let k = select(select(select(n.index.w + (j - e3), n.index.z + (j - e2), j < e3), n.index.y + (j - e1), j < e2),
                        n.index.x + j, j < e1);
         let h = rc_triangle(k, o, r);
@@ -291,6 +292,10 @@ fn rc_leaves(n: RcNode4, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<func
                 return true;
             }
         }
+    }
+    if j < e3 + c.w {               // ended by lavapipe's loop limit (no other exit): rc_trace marks it
+        (*best).steps = RAY_UNFINISHED;
+        return true;
     }
     return false;
 }
@@ -383,7 +388,10 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
                 best.steps++;
                 let n = rc_node4(bnode, o, inv, best.t);
                 if rc_leaves(n, inst, o, shear, &best, any_hit) {
-                    return best;
+                    if best.steps != RAY_UNFINISHED {
+                        return best;
+                    }
+                    break;          // its triangles' loop was cut: not finished, marked below
                 }
                 let go = (n.t >= vec4f(0.0)) & (n.t <= vec4f(best.t * RAY_BOX_SLACK)) & (n.count == vec4u(0u));
                 let key = select(vec4u(RC_NO_KEY), bitcast<vec4u>(n.t) & vec4u(0x7FFFFFFFu), go);
@@ -438,6 +446,17 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
     best.steps = RAY_UNFINISHED;
     atomicAdd(&rc_unfinished[min(skip.object, arrayLength(&rc_unfinished) - 1u)], 1u);
     return best;
+}
+
+// A loop of a shading pass around the traversals (shadows.wgsl's sample loop, light_loop.wgsl's
+// loop over the lights) that lavapipe's loop limit ended before its own condition did (its counter
+// short of the bound; the loop has no other exit), counted as a cut-off traversal is, for the
+// object the rays left from (gpu/shadows.py check_unfinished raises).  The limit counts the passes
+// of every loop of an 8-lane group together, so once the traversals have spent it every later loop
+// stops after one pass, finished traversals and all: a shading point's V_l of fewer samples, or a
+// light left out, with no traversal of that lane cut (docs/raycast-profile.md "Lavapipe's loop limit").
+fn rc_cut_off(object: u32) {
+    atomicAdd(&rc_unfinished[min(object, arrayLength(&rc_unfinished) - 1u)], 1u);
 }
 
 // The nearest hit with t in (0, t_max) over the objects' triangles (hit = false: none).

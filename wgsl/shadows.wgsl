@@ -93,7 +93,8 @@ fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
     let count = select(max(light.shadow_samples, 1u), 1u, directional);
     let w = safe_normalize(c - o);   // 0 for a light centre at the ray origin: a finite basis (orthonormal_basis)
     var visible = 0u;
-    for (var i = 0u; i < count; i++) {
+    var i = 0u;
+    for (; i < count; i++) {
         // a point light's one sample is its centre, even where w is undefined (the light at the point)
         let s = select(light_sample_point(c, light.radius, w, i, count), c, light.radius == 0.0);
         // the far end moved off any surface through it as the origin is (ray_offset along the ray,
@@ -102,6 +103,9 @@ fn shadow_visibility(light: Light, p: vec3f, n: vec3f) -> f32 {
         let dir = select(e - o, l_w, directional);
         let h = rc_trace(o, dir, select(1.0, SHADOW_T_FAR, directional), true, shadow_skip(face, o, p_w, dir));
         visible += select(1u, 0u, h.hit);        // (ray_occluded, with the skip)
+    }
+    if i < count {
+        rc_cut_off(object.object_id);   // lavapipe's loop limit ended the sample loop (its only other exit)
     }
     return f32(visible) / f32(count);
 }

@@ -4,7 +4,8 @@ raises a GPUError naming the object, its pass and the count (gpu/shadows.py chec
 
 The pathological comb of tests/raycast (thin tilted triangles along x whose boxes a ray along x at
 (y, z) = (0.9, 0.4) enters one after another, missing every one: some 2n traversal steps) lies
-between a small lit square and its point light."""
+between a small lit square and its point light.  The loops around the traversals (a sphere light's
+samples, the lights) are cut by the same limit and reported the same way."""
 
 from __future__ import annotations
 
@@ -56,3 +57,33 @@ def test_short_shadow_rays_past_the_comb_are_not_reported(renderer, tmp_path):
     res = renderer.render_frame(_scene(comb, "phong"), visibility=True)
     square = res.visibility[..., 0] == 1
     assert square.any() and (res.color[..., :3][square].max(-1) > 0.05).any()
+
+
+def _lit_square(method, shading, lights, shadows=True):
+    """A lone square under ``lights`` sphere lights of 256 samples each, nothing between them:
+    V_l = 1 for every light, and each shadow ray's traversal ends in its first pass (the square's
+    own bottom level skipped in raster, two triangles in the ray tracer)."""
+    return wi.Scene(
+        method=method,
+        camera=wi.Camera(eye=(0.0, 1.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0), fov_y=20.0, near=0.01, far=10.0),
+        output=wi.Output(width=4, height=4),
+        lights=[wi.PointLight(position=(0.1 * np.cos(k), 2.0, 0.1 * np.sin(k)), intensity=1.0 / lights, shadows=shadows,
+                              radius=0.05, shadow_samples=256) for k in range(lights)],
+        objects=[wi.Object(primitive=wi.Primitive("plane", {"size": (1.0, 1.0), "divisions": (1, 1)}), shading=shading,
+                           name="square")])
+
+
+@pytest.mark.parametrize("shading, method", [("phong", "raster"), ("gouraud", "raster"), ("flat", "raster"),
+                                             ("phong", "raytrace")])
+def test_cut_sample_and_light_loops_are_reported(renderer, shading, method):
+    """65 lights of 256 samples: more loop passes than lavapipe allows an 8-lane group (65535,
+    every loop counted together), spent in the sample loops (wgsl/shadows.wgsl) and the loop over
+    the lights (light_loop.wgsl) around traversals that all finish.  Those loops ended early with
+    nothing reported before (the frame drawn with the last lights' samples left out: 0.016 off
+    the unshadowed image at 65 lights, 0.29 at 100); now their early end is counted as a cut-off
+    traversal is and the frame refused.  60 lights stay within the limit: the frame equals the
+    unshadowed one (V_l = 1 exactly)."""
+    with pytest.raises(GPUError, match=r"cut off.* from object 0 \('square', "):
+        renderer.render(_lit_square(method, shading, 65))
+    assert np.array_equal(renderer.render(_lit_square(method, shading, 60)),
+                          renderer.render(_lit_square(method, shading, 60, shadows=False)))

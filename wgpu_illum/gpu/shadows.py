@@ -10,8 +10,9 @@ level too); a frame with the same meshes moved rewrites only the instance transf
 (SceneBVH.update_transforms), and moving the camera or a light changes neither: the rays are cast
 in world space (wgsl/shadows.wgsl moves the eye-space point back by Frame.eye_to_world).
 
-A traversal that lavapipe's loop limit cut off in a shading pass (wgsl/raycast.wgsl counts it in
-rc_unfinished, per object the rays left from) is reported after the frame by
+A traversal that lavapipe's loop limit cut off in a shading pass, or a loop around the traversals
+(a sphere light's samples, the lights; wgsl/raycast.wgsl counts each in rc_unfinished, per object
+the rays left from, rc_cut_off), is reported after the frame by
 :meth:`ShadowScene.check_unfinished`: a GPUError naming the object, its pass and the count, since
 its V_l would be partial (an image that looks right and is not), as SceneBVH.cast does.
 """
@@ -102,8 +103,9 @@ class ShadowScene:
                 parts.append(f"{counts[o.index]} from object {o.index} ({o.name!r}, {where})")
         if counts[-1]:
             parts.append(f"{counts[-1]} of cast rays")
-        raise GPUError("shadow rays were cut off before their traversal finished (lavapipe ends loops after 65535 "
-                       f"iterations of 8 invocations together), so their visibility would be partial: {'; '.join(parts)}")
+        raise GPUError("shadow rays were cut off before their traversal, or the loop over a light's samples or the "
+                       "lights, finished (lavapipe ends loops after 65535 iterations of 8 invocations together), so "
+                       f"their visibility would be partial: {'; '.join(parts)}")
 
     def release(self) -> None:
         if self.bvh is not None:
