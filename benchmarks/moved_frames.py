@@ -1,8 +1,9 @@
-"""Frames with a moved camera against the same frame again (issue 14): lavapipe (Mesa 22.3) compiles
-a pass again when a uniform it inlines changes (docs/raycast-profile.md, "Where the rest of the frame
-goes"); a pass that does shows moved frames several times slower than repeated ones.  The shadowed
-raster passes read their lights from storage for this reason; the ray tracer's pass still reads
-uniform lights.
+"""Frames with a moved camera or light against the same frame again (issue 14): lavapipe (Mesa 22.3)
+compiles a pass again when a uniform value it inlines changes (docs/raycast-profile.md, "The ray
+tracer's pass"); a pass that does shows moved frames several times slower than repeated ones.  The
+shadowed raster passes and the ray tracer's pass read their lights (and the ray tracer its
+parameters) from storage for this reason.  Wall and CPU ms a frame (process time: lavapipe's
+threads included), repeated, camera moved, first light moved, interleaved frame by frame.
 
     python benchmarks/moved_frames.py [--scene assets/scenes/whitted.toml] [--size 128] [--frames 4]
 """
@@ -10,6 +11,7 @@ uniform lights.
 import argparse
 import dataclasses
 import random
+import statistics
 import time
 
 import wgpu_illum as wi
@@ -27,19 +29,35 @@ def main(argv=None) -> int:
     r.render(scene)
 
     def timed(s):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r.render(s)
-        return 1e3 * (time.perf_counter() - t)
+        return 1e3 * (time.perf_counter() - t), 1e3 * (time.process_time() - c)
 
-    same = [timed(scene) for _ in range(a.frames)]
-    moved = []
     rng = random.Random()                 # unseeded: positions no earlier run has seen (Mesa's disk
-    for i in range(a.frames):             # shader cache would serve a repeated run's compiles)
+                                          # shader cache would serve a repeated run's compiles)
+    def camera_moved():
         eye = list(scene.camera.eye)
         eye[0] += 1e-4 * rng.random()     # a new camera position each frame, the same image to the eye
-        moved.append(timed(dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, eye=tuple(eye)))))
-    print(f"{a.scene} at {a.size}^2, ms a frame: the same frame again {[round(x) for x in same]}, "
-          f"the camera moved each frame {[round(x) for x in moved]}")
+        return dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, eye=tuple(eye)))
+
+    def light_moved():
+        lights = list(scene.lights)
+        if not lights:
+            return scene
+        field = "position" if getattr(lights[0], "position", None) is not None else "direction"
+        v = list(getattr(lights[0], field))
+        v[0] += 1e-4 * rng.random()
+        lights[0] = dataclasses.replace(lights[0], **{field: tuple(v)})
+        return dataclasses.replace(scene, lights=lights)
+
+    rows = {"the same frame again": [], "the camera moved": [], "the first light moved": []}
+    for _ in range(a.frames):
+        rows["the same frame again"].append(timed(scene))
+        rows["the camera moved"].append(timed(camera_moved()))
+        rows["the first light moved"].append(timed(light_moved()))
+    parts = [f"{k} {[round(w) for w, _ in v]} (median {statistics.median(w for w, _ in v):.0f}, "
+             f"CPU {statistics.median(c for _, c in v):.0f})" for k, v in rows.items()]
+    print(f"{a.scene} at {a.size}^2, ms a frame: " + "; ".join(parts))
     return 0
 
 

@@ -61,8 +61,8 @@ def test_short_shadow_rays_past_the_comb_are_not_reported(renderer, tmp_path):
 
 def _lit_square(method, shading, lights, shadows=True):
     """A lone square under ``lights`` sphere lights of 256 samples each, nothing between them:
-    V_l = 1 for every light, and each shadow ray's traversal ends in its first pass (the square's
-    own bottom level skipped in raster, two triangles in the ray tracer)."""
+    V_l = 1 for every light, and each shadow ray's traversal ends in a few passes (the square's
+    own bottom level skipped in raster, its two triangles tested in the ray tracer)."""
     return wi.Scene(
         method=method,
         camera=wi.Camera(eye=(0.0, 1.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0), fov_y=20.0, near=0.01, far=10.0),
