@@ -170,6 +170,8 @@ class SceneBVH:
         self._unfinished_stage = ctx.buffer(size=self._unfinished_bytes, usage=S.MAP_READ | S.COPY_DST,
                                             label="rc_unfinished readback")
         self._staged = False
+        self._views = None                # the records' texture views (resources)
+        self._io = None                   # cast's rays and hits textures and bind groups (_cast_io)
         self.update_transforms([m for _, _, m in objs])
 
     def _texture(self, texels: np.ndarray, label: str):
@@ -235,7 +237,9 @@ class SceneBVH:
 
     def resources(self) -> dict:
         """Binding name -> resource, for bindings.entries of a set that includes "raycast"."""
-        return {"rc_params": self._params, "rc_nodes": self._nodes.create_view(), "rc_tris": self._tris.create_view(),
+        if self._views is None:          # made once: a view a cast cost a create call each
+            self._views = (self._nodes.create_view(), self._tris.create_view())
+        return {"rc_params": self._params, "rc_nodes": self._views[0], "rc_tris": self._views[1],
                 "rc_unfinished": {"buffer": self._unfinished, "size": self._unfinished_bytes}}
 
     def entries(self, features=FEATURES) -> list[dict]:
@@ -262,36 +266,57 @@ class SceneBVH:
         if n == 0:
             return layout.zeros("RayRecord", 0) if query == "closest" else np.zeros(0, bool)
         ctx = self.ctx
-        T = ctx.wgpu.TextureUsage
         pipe = self._pipeline(query)
         rec = layout.dtype("RayRecord")
         chunk = min(DISPATCH_GROUPS_MAX * WORKGROUP_SIZE, ctx.limits.get("max-texture-dimension-2d", 8192) * RC_TEX_WIDTH // 2)
-        bg1 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(1), entries=[])
-        bg2 = self.bind_group(pipe)
         out = []
         for s in range(0, n, chunk):
             sub = rays[s:s + chunk]
             m = len(sub)
             rows = _rows(2 * m)
-            ray_tex = self._texture(_texels(sub, rows), "rays")
-            hit_tex = ctx.track_texture(ctx.device.create_texture(
-                size=(RC_TEX_WIDTH, rows, 1), format=ctx.wgpu.TextureFormat.rgba32uint, usage=T.STORAGE_BINDING | T.COPY_SRC,
-                label="hits"))
-            bg0 = ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
-                _ENTRY, 0, FEATURES, {"rays": ray_tex.create_view(), "hits": hit_tex.create_view()}))
-            ctx.run_compute(pipe, [bg0, bg1, bg2], workgroups(m), f"casting rays ({query})")
+            ray_tex, hit_tex, groups = self._cast_io(pipe, rows)
+            self._write_rows(ray_tex, _texels(sub, rows), 0)
+            ctx.run_compute(pipe, groups, workgroups(m), f"casting rays ({query})")
             raw = ctx.checked("reading back the hits", lambda: ctx.queue.read_texture(
                 {"texture": hit_tex, "mip_level": 0, "origin": (0, 0, 0)},
                 {"offset": 0, "bytes_per_row": 16 * RC_TEX_WIDTH, "rows_per_image": rows}, (RC_TEX_WIDTH, rows, 1)))
             out.append(np.frombuffer(raw, rec, count=m).copy())             # ray i: texels 2i, 2i + 1
-            ray_tex.destroy()
-            hit_tex.destroy()
         hits = out[0] if len(out) == 1 else np.concatenate(out)
         unfinished = int((hits["steps"] == RAY_UNFINISHED).sum())
         if unfinished:
             raise GPUError(f"{unfinished} of {n} rays ({query}) were cut off before their traversal finished (lavapipe "
                            "ends loops after 65535 iterations of 8 rays together): their answers would be partial")
         return hits if query == "closest" else hits["hit"].astype(bool)
+
+    def _cast_io(self, pipe, rows: int):
+        """The rays and hits textures of ``rows`` rows and ``pipe``'s three bind groups over them,
+        kept from the last cast of the same size (each cast writes its rays and reads its hits
+        back before it returns, so the next may reuse them); another size replaces them."""
+        ctx = self.ctx
+        if self._io is None or self._io[0] != rows:
+            self._release_io()
+            T = ctx.wgpu.TextureUsage
+            ray_tex = ctx.track_texture(ctx.device.create_texture(
+                size=(RC_TEX_WIDTH, rows, 1), format=ctx.wgpu.TextureFormat.rgba32uint, usage=T.TEXTURE_BINDING | T.COPY_DST,
+                label="rays"))
+            hit_tex = ctx.track_texture(ctx.device.create_texture(
+                size=(RC_TEX_WIDTH, rows, 1), format=ctx.wgpu.TextureFormat.rgba32uint, usage=T.STORAGE_BINDING | T.COPY_SRC,
+                label="hits"))
+            self._io = (rows, ray_tex, hit_tex, (ray_tex.create_view(), hit_tex.create_view()), {})
+        _, ray_tex, hit_tex, views, groups = self._io
+        if id(pipe) not in groups:       # (the pipeline kept beside its groups: its id stays its own)
+            groups[id(pipe)] = (pipe, [
+                ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
+                    _ENTRY, 0, FEATURES, {"rays": views[0], "hits": views[1]})),
+                ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(1), entries=[]),
+                self.bind_group(pipe)])
+        return ray_tex, hit_tex, groups[id(pipe)][1]
+
+    def _release_io(self) -> None:
+        if self._io is not None:
+            self._io[1].destroy()
+            self._io[2].destroy()
+            self._io = None
 
     def reset_unfinished(self) -> None:
         """Zero the cut-off counters (queued: before the next submission's passes)."""
@@ -320,6 +345,7 @@ class SceneBVH:
             stage.unmap()
 
     def destroy(self) -> None:
+        self._release_io()
         for b in (self._tris, self._nodes, self._params, self._unfinished, self._unfinished_stage):
             b.destroy()
 
@@ -338,8 +364,9 @@ def _packed_rays(origins, dirs, t_max, query: str) -> np.ndarray:
             rays[:, 0, :3], rays[:, 1, :3] = o, d
             t = np.asarray(t_max, np.float64)
             rays[:, 0, 3] = np.where(t > F32_MAX, F32_MAX, t)
-            if np.isfinite(rays).all() and (rays[:, 0, 3] > 0).all() and (rays[:, 1, :3] != 0).any(axis=1).all():
-                return rays
+            if np.isfinite(rays).all() and (rays[:, 0, 3] > 0).all() and ((rays[:, 1, 0] != 0) | (rays[:, 1, 1] != 0)
+                                                                             | (rays[:, 1, 2] != 0)).all():
+                return rays             # (the | of three columns: 0.2 ms for 65k rays, any(axis=1) 1.6)
     check_rays(origins, dirs, t_max, query)          # the one-line error of each field
     raise InputError(SOURCE, "origins", "origins, dirs and t_max must stay finite and dirs nonzero, t_max > 0, "
                      f"in float32 (|x| <= {F32_MAX:.6g}, smallest {np.finfo(np.float32).smallest_subnormal:.3g})")
