@@ -274,13 +274,25 @@ class SceneBVH:
             sub = rays[s:s + chunk]
             m = len(sub)
             rows = _rows(2 * m)
-            ray_tex, hit_tex, groups = self._cast_io(pipe, rows)
+            ray_tex, hit_tex, stage, groups = self._cast_io(pipe, rows)
             self._write_rows(ray_tex, _texels(sub, rows), 0)
-            ctx.run_compute(pipe, groups, workgroups(m), f"casting rays ({query})")
-            raw = ctx.checked("reading back the hits", lambda: ctx.queue.read_texture(
-                {"texture": hit_tex, "mip_level": 0, "origin": (0, 0, 0)},
-                {"offset": 0, "bytes_per_row": 16 * RC_TEX_WIDTH, "rows_per_image": rows}, (RC_TEX_WIDTH, rows, 1)))
-            out.append(np.frombuffer(raw, rec, count=m).copy())             # ray i: texels 2i, 2i + 1
+            # the dispatch and the hits' copy into the readback buffer in one submission (one wait)
+            enc = ctx.device.create_command_encoder(label=f"casting rays ({query})")
+            cp = enc.begin_compute_pass()
+            cp.set_pipeline(pipe)
+            for g, bg in enumerate(groups):
+                cp.set_bind_group(g, bg)
+            cp.dispatch_workgroups(workgroups(m))
+            cp.end()
+            enc.copy_texture_to_buffer({"texture": hit_tex, "mip_level": 0, "origin": (0, 0, 0)},
+                                       {"buffer": stage, "offset": 0, "bytes_per_row": 16 * RC_TEX_WIDTH, "rows_per_image": rows},
+                                       (RC_TEX_WIDTH, rows, 1))
+            ctx.checked(f"casting rays ({query})", lambda: ctx.queue.submit([enc.finish()]))
+            ctx.checked("reading back the hits", lambda: stage.map_sync(ctx.wgpu.MapMode.READ, 0, rec.itemsize * m))
+            try:
+                out.append(np.frombuffer(stage.read_mapped(0, rec.itemsize * m, copy=False), rec, count=m).copy())
+            finally:                                                    # ray i: texels 2i, 2i + 1
+                stage.unmap()
         hits = out[0] if len(out) == 1 else np.concatenate(out)
         unfinished = int((hits["steps"] == RAY_UNFINISHED).sum())
         if unfinished:
@@ -289,7 +301,7 @@ class SceneBVH:
         return hits if query == "closest" else hits["hit"].astype(bool)
 
     def _cast_io(self, pipe, rows: int):
-        """The rays and hits textures of ``rows`` rows and ``pipe``'s three bind groups over them,
+        """The rays and hits textures of ``rows`` rows, the hits' readback buffer and ``pipe``'s three bind groups,
         kept from the last cast of the same size (each cast writes its rays and reads its hits
         back before it returns, so the next may reuse them); another size replaces them."""
         ctx = self.ctx
@@ -302,20 +314,23 @@ class SceneBVH:
             hit_tex = ctx.track_texture(ctx.device.create_texture(
                 size=(RC_TEX_WIDTH, rows, 1), format=ctx.wgpu.TextureFormat.rgba32uint, usage=T.STORAGE_BINDING | T.COPY_SRC,
                 label="hits"))
-            self._io = (rows, ray_tex, hit_tex, (ray_tex.create_view(), hit_tex.create_view()), {})
-        _, ray_tex, hit_tex, views, groups = self._io
+            stage = ctx.buffer(size=16 * RC_TEX_WIDTH * rows, usage=ctx.wgpu.BufferUsage.MAP_READ | ctx.wgpu.BufferUsage.COPY_DST,
+                               label="hits readback")
+            self._io = (rows, ray_tex, hit_tex, (ray_tex.create_view(), hit_tex.create_view()), {}, stage)
+        _, ray_tex, hit_tex, views, groups, stage = self._io
         if id(pipe) not in groups:       # (the pipeline kept beside its groups: its id stays its own)
             groups[id(pipe)] = (pipe, [
                 ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(0), entries=bindings.entries(
                     _ENTRY, 0, FEATURES, {"rays": views[0], "hits": views[1]})),
                 ctx.device.create_bind_group(layout=pipe.get_bind_group_layout(1), entries=[]),
                 self.bind_group(pipe)])
-        return ray_tex, hit_tex, groups[id(pipe)][1]
+        return ray_tex, hit_tex, stage, groups[id(pipe)][1]
 
     def _release_io(self) -> None:
         if self._io is not None:
             self._io[1].destroy()
             self._io[2].destroy()
+            self._io[5].destroy()
             self._io = None
 
     def reset_unfinished(self) -> None:
