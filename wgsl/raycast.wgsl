@@ -113,12 +113,6 @@ fn triangle_hit(a: vec3f, b: vec3f, c: vec3f) -> TriangleHit {
     return TriangleHit(!miss, select((u * a.z + v * b.z + w * c.z) * inv, 0.0, miss), select(v * inv, 0.0, miss), select(w * inv, 0.0, miss));
 }
 
-// Triangle k of the triangle array against a ray (o, shear) in its object's space.
-fn rc_triangle(k: u32, o: vec3f, r: RayShear) -> TriangleHit {
-    return triangle_hit(shear_vertex(rc_tri_at(3u * k).xyz, o, r), shear_vertex(rc_tri_at(3u * k + 1u).xyz, o, r),
-                        shear_vertex(rc_tri_at(3u * k + 2u).xyz, o, r));
-}
-
 // 1 / d, with components below 1e-30 in size replaced by 1e30 (no 0 * inf = NaN in the slab test).
 fn rc_inv_dir(d: vec3f) -> vec3f {
     return select(1.0 / d, vec3f(1e30), abs(d) < vec3f(1e-30));
@@ -272,34 +266,6 @@ fn rc_node4(a: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {   // a: a vec
     return RcNode4(select(vec4f(-1.0), t_near, (t_near <= t_far) & !none), index, count);
 }
 
-// The triangles of a wide node's entered leaf children (child 0's [index, index + count), then
-// child 1's, ...) against the object-space ray, in one loop (on lavapipe a loop runs for as long
-// as its longest lane, so one loop over all leaves beats a loop each: 1.06-1.10x measured for
-// two, docs/raycast-profile.md): *best updated; true when any_hit found one.
-fn rc_leaves(n: RcNode4, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<function, RayHit>, any_hit: bool) -> bool {
-    let c = select(vec4u(0u), n.count, n.t >= vec4f(0.0));
-    let e1 = c.x;
-    let e2 = e1 + c.y;
-    let e3 = e2 + c.z;
-    var j = 0u;
-    for (; j < e3 + c.w; j++) {
-        let k = select(select(select(n.index.w + (j - e3), n.index.z + (j - e2), j < e3), n.index.y + (j - e1), j < e2),
-                       n.index.x + j, j < e1);
-        let h = rc_triangle(k, o, r);
-        if h.hit && h.t > 0.0 && h.t < (*best).t {
-            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tri_at(3u * k).w), h.b1, h.b2, (*best).steps);
-            if any_hit {
-                return true;
-            }
-        }
-    }
-    if j < e3 + c.w {               // ended by lavapipe's loop limit (no other exit): rc_trace marks it
-        (*best).steps = RAY_UNFINISHED;
-        return true;
-    }
-    return false;
-}
-
 // A wide node's inner children that the ray still enters once its leaves are tested (t_near
 // within the nearest hit so far, with rc_box's slack: a child's children lie in its box, so
 // their t_near is no smaller and none of them would be entered; the cut changes no answer),
@@ -356,7 +322,12 @@ var<private> rc_stack: array<u32, RAY_STACK_MAX>;
 // inner loop over its bottom level on top of the stack (from `base`), whose leaves are triangles.
 // Push the farther target, descend into the nearer, pop when none is left.  (Two loops: the hot
 // inner one carries no top-level work; 1.01-1.06x measured against one loop for both,
-// docs/raycast-profile.md.)  Depth: a top-level node pushes at most one entry, a bottom-level
+// docs/raycast-profile.md.)  A pass of the inner loop tests one triangle of the last node's
+// entered leaves (`pend`, lowest child first) and, once none of them is left, the next node: so
+// each lane tests the same triangles and nodes in the same order, with the same best.t at each
+// node, as a loop over a node's leaves after it would (the same hits, bit for bit), but the 8
+// lanes no longer wait in a triangle loop as long as their longest (a loop body runs at least
+// once on lavapipe, so that loop cost a triangle test every step; 1.06-1.35x CPU measured).  Depth: a top-level node pushes at most one entry, a bottom-level
 // (4-wide) node all but one of its entered inner children; gpu/raycast.py checks that the top
 // level's depth plus the bottom levels' most pushes along a path (mesh/bvh.py compact_wide) is
 // at most RAY_STACK_MAX, so the stack cannot overflow.  Every finished traversal returns from the outer loop or leaves the
@@ -383,47 +354,65 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
             let inv = rc_inv_dir(d);
             let base = size;
             var bnode = 4u * inst.info.z;           // the vec4 address of its root's record
+            var pend = 0u;                          // the last node's entered leaves not yet tested, a bit a child
+            var leaf = vec4u(0u);                   // their triangles (the node's RcNode4 index)
+            var more = true;                        // bnode is a node still to test
             var finished = false;
             loop {
                 best.steps++;
-                let n = rc_node4(bnode, o, inv, best.t);
-                if rc_leaves(n, inst, o, shear, &best, any_hit) {
-                    if best.steps != RAY_UNFINISHED {
-                        return best;
+                if pend != 0u {                     // one pending leaf's triangle, lowest child first
+                    let i = firstTrailingBit(pend);
+                    pend &= pend - 1u;
+                    let k = select(select(leaf.w, leaf.z, i == 2u), select(leaf.y, leaf.x, i == 0u), i < 2u);
+                    let v0 = rc_tri_at(3u * k);
+                    let h = triangle_hit(shear_vertex(v0.xyz, o, shear), shear_vertex(rc_tri_at(3u * k + 1u).xyz, o, shear),
+                                         shear_vertex(rc_tri_at(3u * k + 2u).xyz, o, shear));
+                    if h.hit && h.t > 0.0 && h.t < best.t {
+                        best = RayHit(h.t, true, inst.info.w, bitcast<u32>(v0.w), h.b1, h.b2, best.steps);
+                        if any_hit {
+                            return best;
+                        }
                     }
-                    break;          // its triangles' loop was cut: not finished, marked below
                 }
-                let go = (n.t >= vec4f(0.0)) & (n.t <= vec4f(best.t * RAY_BOX_SLACK)) & (n.count == vec4u(0u));
-                let key = select(vec4u(RC_NO_KEY), bitcast<vec4u>(n.t) & vec4u(0x7FFFFFFFu), go);
-                var c0 = vec2u(key.x, n.index.x);
-                var c1 = vec2u(key.y, n.index.y);
-                var c2 = vec2u(key.z, n.index.z);
-                var c3 = vec2u(key.w, n.index.w);
-                rc_exchange(&c0, &c1);
-                rc_exchange(&c2, &c3);
-                rc_exchange(&c0, &c2);
-                rc_exchange(&c1, &c3);
-                rc_exchange(&c1, &c2);
-                if c0.x != RC_NO_KEY {
-                    if c1.x != RC_NO_KEY {
-                        // the others onto the stack, farthest first; a missed one's slot is
-                        // written over by the next (rc_trace's bound: size + pushes <= RAY_STACK_MAX)
-                        rc_stack[min(size, RAY_STACK_MAX - 1u)] = c3.y;
-                        size += u32(c3.x != RC_NO_KEY);
-                        rc_stack[min(size, RAY_STACK_MAX - 1u)] = c2.y;
-                        size += u32(c2.x != RC_NO_KEY);
-                        rc_stack[min(size, RAY_STACK_MAX - 1u)] = c1.y;
-                        size += 1u;
+                if pend == 0u && more {             // the next node, once the last one's leaves are all tested
+                    let n = rc_node4(bnode, o, inv, best.t);
+                    let l = vec4u((n.t >= vec4f(0.0)) & (n.count != vec4u(0u)));   // one triangle a leaf
+                    pend = l.x | (l.y << 1u) | (l.z << 2u) | (l.w << 3u);
+                    leaf = n.index;
+                    let go = (n.t >= vec4f(0.0)) & (n.t <= vec4f(best.t * RAY_BOX_SLACK)) & (n.count == vec4u(0u));
+                    let key = select(vec4u(RC_NO_KEY), bitcast<vec4u>(n.t) & vec4u(0x7FFFFFFFu), go);
+                    var c0 = vec2u(key.x, n.index.x);
+                    var c1 = vec2u(key.y, n.index.y);
+                    var c2 = vec2u(key.z, n.index.z);
+                    var c3 = vec2u(key.w, n.index.w);
+                    rc_exchange(&c0, &c1);
+                    rc_exchange(&c2, &c3);
+                    rc_exchange(&c0, &c2);
+                    rc_exchange(&c1, &c3);
+                    rc_exchange(&c1, &c2);
+                    if c0.x != RC_NO_KEY {
+                        if c1.x != RC_NO_KEY {
+                            // the others onto the stack, farthest first; a missed one's slot is
+                            // written over by the next (rc_trace's bound: size + pushes <= RAY_STACK_MAX)
+                            rc_stack[min(size, RAY_STACK_MAX - 1u)] = c3.y;
+                            size += u32(c3.x != RC_NO_KEY);
+                            rc_stack[min(size, RAY_STACK_MAX - 1u)] = c2.y;
+                            size += u32(c2.x != RC_NO_KEY);
+                            rc_stack[min(size, RAY_STACK_MAX - 1u)] = c1.y;
+                            size += 1u;
+                        }
+                        bnode = c0.y;
+                    } else if size == base {
+                        more = false;
+                    } else {
+                        size--;
+                        bnode = rc_stack[size];
                     }
-                    bnode = c0.y;
-                    continue;
                 }
-                if size == base {
+                if pend == 0u && !more {
                     finished = true;
                     break;
                 }
-                size--;
-                bnode = rc_stack[size];
             }
             if !finished {
                 break;

@@ -3,7 +3,7 @@ the shading passes count them per object (wgsl/raycast.wgsl rc_unfinished) and t
 raises a GPUError naming the object, its pass and the count (gpu/shadows.py check_unfinished).
 
 The pathological comb of tests/raycast (thin tilted triangles along x whose boxes a ray along x at
-(y, z) = (0.9, 0.4) enters one after another, missing every one: some 2n traversal steps) lies
+(y, z) = (0.9, 0.4) enters one after another, missing every one: some 4n / 3 loop passes) lies
 between a small lit square and its point light.  The loops around the traversals (a sphere light's
 samples, the lights) are cut by the same limit and reported the same way."""
 
@@ -25,7 +25,7 @@ def _comb_file(path, n):
     return path
 
 
-def _scene(comb, shading, shadows=True, method="raster"):
+def _scene(comb, shading, shadows=True, method="raster", light_x=60.0):
     """A 0.1-wide square at x = -1 facing +x, centred on the comb's pathological line, lit along
     that line by a point light beyond the comb's far end; the camera sees the square from the side
     of the light, off the comb."""
@@ -33,7 +33,7 @@ def _scene(comb, shading, shadows=True, method="raster"):
         method=method,
         camera=wi.Camera(eye=(-0.6, 0.9, 0.6), target=(-1.0, 0.9, 0.4), fov_y=30.0, near=0.01, far=100.0),
         output=wi.Output(width=16, height=16),
-        lights=[wi.PointLight(position=(60.0, 0.9, 0.4), shadows=shadows)],
+        lights=[wi.PointLight(position=(light_x, 0.9, 0.4), shadows=shadows)],
         objects=[wi.Object(primitive=wi.Primitive("plane", {"size": (0.1, 0.1), "divisions": (2, 2)}), shading=shading,
                            name="square", transform=wi.Transform(translate=(-1.0, 0.9, 0.4), rotate=(0.0, 0.0, -90.0))),
                  wi.Object(mesh=str(comb), name="comb", shading="flat")])
@@ -43,9 +43,10 @@ def _scene(comb, shading, shadows=True, method="raster"):
                                                     ("gouraud", "raster", "Gouraud compute pass"),
                                                     ("phong", "raytrace", "ray tracer's shading pass")])
 def test_cut_off_shadow_rays_are_reported_with_their_pass(renderer, tmp_path, shading, method, named):
-    comb = _comb_file(tmp_path / "comb.obj", 40_000)
+    # 150k teeth to x = 150, the light beyond them: some 200k loop passes, three times the limit
+    comb = _comb_file(tmp_path / "comb.obj", 150_000)
     with pytest.raises(GPUError, match=r"cut off.* from object 0 \('square', " + named):
-        renderer.render(_scene(comb, shading, method=method))
+        renderer.render(_scene(comb, shading, method=method, light_x=160.0))
     # the counters start from zero each frame: the same scene without shadows draws
     img = renderer.render(_scene(comb, shading, shadows=False))
     assert np.isfinite(img).all()
@@ -76,14 +77,15 @@ def _lit_square(method, shading, lights, shadows=True):
 @pytest.mark.parametrize("shading, method", [("phong", "raster"), ("gouraud", "raster"), ("flat", "raster"),
                                              ("phong", "raytrace")])
 def test_cut_sample_and_light_loops_are_reported(renderer, shading, method):
-    """65 lights of 256 samples: more loop passes than lavapipe allows an 8-lane group (65535,
+    """100 lights of 256 samples: more loop passes than lavapipe allows an 8-lane group (65535,
     every loop counted together), spent in the sample loops (wgsl/shadows.wgsl) and the loop over
     the lights (light_loop.wgsl) around traversals that all finish.  Those loops ended early with
     nothing reported before (the frame drawn with the last lights' samples left out: 0.016 off
-    the unshadowed image at 65 lights, 0.29 at 100); now their early end is counted as a cut-off
-    traversal is and the frame refused.  60 lights stay within the limit: the frame equals the
-    unshadowed one (V_l = 1 exactly)."""
+    the unshadowed image at 65 lights, 0.29 at 100, when a traversal took one more loop pass a
+    node); now their early end is counted as a cut-off traversal is and the frame refused.  80
+    lights stay within the limit (about 3 passes a sample: cut from 85 on, measured): the frame
+    equals the unshadowed one (V_l = 1 exactly)."""
     with pytest.raises(GPUError, match=r"cut off.* from object 0 \('square', "):
-        renderer.render(_lit_square(method, shading, 65))
-    assert np.array_equal(renderer.render(_lit_square(method, shading, 60)),
-                          renderer.render(_lit_square(method, shading, 60, shadows=False)))
+        renderer.render(_lit_square(method, shading, 100))
+    assert np.array_equal(renderer.render(_lit_square(method, shading, 80)),
+                          renderer.render(_lit_square(method, shading, 80, shadows=False)))

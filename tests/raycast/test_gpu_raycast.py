@@ -194,7 +194,7 @@ def test_scene_bvh_builds_one_triangle_leaves_and_casts_the_same(ctx):
 
 def _comb(n):
     """n thin tilted triangles along x whose boxes a ray along x at (y, z) = (0.9, 0.4) enters
-    one after another while missing every triangle: a traversal of about 2n steps."""
+    one after another while missing every triangle: a traversal of about 4n / 3 loop passes."""
     x = np.arange(n, dtype=np.float64) * 1e-3
     p = np.stack([np.stack([x, np.zeros(n), np.full(n, -0.5)], 1), np.stack([x + 5e-4, np.zeros(n), np.full(n, 0.5)], 1),
                   np.stack([x, np.ones(n), np.zeros(n)], 1)], 1).reshape(-1, 3)
@@ -203,7 +203,7 @@ def _comb(n):
 
 def test_a_traversal_past_lavapipes_loop_limit_is_reported_not_partial(ctx):
     # lavapipe ends every loop after 65535 iterations (8 lanes together): the traversal that falls out is marked
-    bvh = SceneBVH(ctx, _comb(40_000))
+    bvh = SceneBVH(ctx, _comb(150_000))            # about 4n / 3 loop passes (a triangle or a node a pass)
     o, d = np.array([[-1.0, 0.9, 0.4]]), np.array([[1.0, 0.0, 0.0]])
     try:
         with pytest.raises(GPUError, match="cut off"):
