@@ -363,7 +363,7 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
                 if pend != 0u {                     // one pending leaf's triangle, lowest child first
                     let i = firstTrailingBit(pend);
                     pend &= pend - 1u;
-                    let k = select(select(leaf.w, leaf.z, i == 2u), select(leaf.y, leaf.x, i == 0u), i < 2u);
+                    let k = dot(leaf, vec4u(vec4<bool>(i == 0u, i == 1u, i == 2u, i == 3u)));   // (a select chain: 1.03-1.12x slower)
                     let v0 = rc_tri_at(3u * k);
                     let h = triangle_hit(shear_vertex(v0.xyz, o, shear), shear_vertex(rc_tri_at(3u * k + 1u).xyz, o, shear),
                                          shear_vertex(rc_tri_at(3u * k + 2u).xyz, o, shear));
