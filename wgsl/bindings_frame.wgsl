@@ -22,7 +22,17 @@
 // Light i of a pipeline fixed to LIGHT_COUNT lights (light_loop.wgsl), with the kind the pipeline
 // fixes; with FLAT_LIGHTS (a Phong fragment stage), the copy the vertex stage handed over
 // (render_mesh.wgsl: flat_lights).
+#if SHADOW_V_LOOKUP
+// the slot of the light fixed_light returned last: its V_l in the deferred shadows' texture
+// (render_mesh.wgsl deferred_visibility; each slot of light_loop.wgsl's shade calls fixed_light
+// just before add_light)
+var<private> shadow_slot: u32 = 0u;
+#endif
+
 fn fixed_light(i: u32) -> Light {
+#if SHADOW_V_LOOKUP
+    shadow_slot = i;
+#endif
 #if FLAT_LIGHTS
     var light = flat_lights[i];
 #if RAYCAST

@@ -4,6 +4,7 @@
 #include "bindings_frame.wgsl"
 #include "mesh_common.wgsl"
 #include "bindings/stored_colors.wgsl"
+#include "bindings/shadow_lookup.wgsl"
 #if RAYCAST
 #include "raycast.wgsl"
 #endif
@@ -160,16 +161,9 @@ fn vs_phong(v: MeshVertex) -> PhongVarying {
     return out;
 }
 
-// Phong shading: the model per fragment, with the interpolated normal renormalised.  With
-// EARLY_DEPTH_TEST (shadows: the storage write of raycast.wgsl's cut-off counter would make the
-// depth test late, so every hidden fragment would cast its rays) the test runs first: the same
-// image, as the stage neither discards nor writes depth.
-@fragment
-#if EARLY_DEPTH_TEST
-@early_depth_test(force)
-#endif
-fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
-    load_flat_varyings(in);
+// The fragment's shading inputs, P and N after bump mapping (make_geometry), and with RAYCAST its
+// shadow face (set_shadow_face): shared by fs_phong and, for the deferred shadows, fs_phong_gbuffer.
+fn phong_geometry(in: PhongVarying) -> Geometry {
 #if RAYCAST
     // the fragment's triangle's plane: the position's derivatives within a 2x2 quad come from
     // one triangle (helper invocations interpolate its plane too); oriented by the vertex normals
@@ -184,10 +178,39 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
     let grad = height_gradient(bump_texture, object.bump_format, in.bump_uv);
     let shading_normal = bump_normal(in.normal, in.pu, in.pv, grad, object.bump_scale);
 #endif
-    let geometry = make_geometry(frame.viewer, in.position, shading_normal);
+    return make_geometry(frame.viewer, in.position, shading_normal);
 #else
-    let geometry = make_geometry(frame.viewer, in.position, in.normal);
+    return make_geometry(frame.viewer, in.position, in.normal);
 #endif
+}
+
+#if SHADOW_V_LOOKUP
+// Deferred shadows, pass B (gpu/passes.py encode_deferred_shading): V_l of the light in fixed slot
+// shadow_slot (set by fixed_light, bindings_frame.wgsl) at this fragment's pixel, as the compute
+// pass cs_shadow_pixels cast it from pass A's P, N and face at that pixel (the same fragment: pass B
+// tests depth equal and the stencil lets the first such fragment through).  Called by
+// shadows.wgsl apply_shadow in place of shadow_visibility.
+var<private> shadow_pixel: vec2u = vec2u(0u);
+
+fn deferred_visibility() -> f32 {
+    return textureLoad(shadow_v_in, shadow_pixel, shadow_slot, 0).x;
+}
+#endif
+
+// Phong shading: the model per fragment, with the interpolated normal renormalised.  With
+// EARLY_DEPTH_TEST (shadows: the storage write of raycast.wgsl's cut-off counter would make the
+// depth test late, so every hidden fragment would cast its rays) the test runs first: the same
+// image, as the stage neither discards nor writes depth.
+@fragment
+#if EARLY_DEPTH_TEST
+@early_depth_test(force)
+#endif
+fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
+    load_flat_varyings(in);
+#if SHADOW_V_LOOKUP
+    shadow_pixel = vec2u(in.clip.xy);
+#endif
+    let geometry = phong_geometry(in);
 #if FLAT_MATERIAL
     var material = flat_material;
 #else
@@ -209,6 +232,26 @@ fn fs_phong(in: PhongVarying) -> @location(0) vec4f {
 #endif
     return vec4f(phong_color(geometry, material, mesh_uv, uv2), 1.0);
 }
+
+#if SHADOW_GBUFFER
+// Deferred shadows, pass A: the shading inputs fs_phong would shade with, as float32 (exact):
+// (P, object id), (N, 1: a Phong fragment; the cleared 0 elsewhere), (shadow face, its flag).
+// The ids and flags as small floats, not bit patterns (those would be denormals, which lavapipe
+// flushes).  cs_shadow_pixels.wgsl casts the rays from them.
+struct PhongGBuffer {
+    @location(0) position: vec4f,
+    @location(1) normal: vec4f,
+    @location(2) face: vec4f,
+}
+
+@fragment
+fn fs_phong_gbuffer(in: PhongVarying) -> PhongGBuffer {
+    load_flat_varyings(in);
+    let geometry = phong_geometry(in);
+    return PhongGBuffer(vec4f(geometry.position, f32(object.object_id)), vec4f(geometry.normal, 1.0),
+                        vec4f(shadow_face, f32(shadow_face_flag)));
+}
+#endif
 #endif
 
 #if HAS_TEXTURE

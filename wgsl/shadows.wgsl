@@ -112,6 +112,12 @@ fn apply_shadow(r: ReflectedLight, light: Light, geometry: Geometry) -> Reflecte
     if light.shadow_samples == 0u || !any(r.diffuse + r.specular > vec3f(0.0)) {
         return r;
     }
+#if SHADOW_V_LOOKUP
+    // deferred (render_mesh.wgsl deferred_visibility): this shadow_visibility, cast for this
+    // pixel's fragment by the compute pass cs_shadow_pixels.wgsl
+    let v = deferred_visibility();
+#else
     let v = shadow_visibility(light, geometry.position, geometry.normal);
+#endif
     return ReflectedLight(r.ambient, v * r.diffuse, v * r.specular);
 }

@@ -124,6 +124,23 @@ SETS: dict[str, tuple[Binding, ...]] = {
         _b(2, 3, "rc_unfinished", "storage_rw", "array<atomic<u32>>", ("RAYCAST",),
            "traversals cut off by lavapipe's loop limit: one counter per object the rays left from, then SceneBVH.cast's"),
     ),
+    # the deferred shadows (gpu/passes.py encode_deferred_shading): pass A's shading inputs and
+    # the V_l the compute pass casts from them (cs_shadow_pixels.wgsl), one layer per light slot
+    "shadow_pixels": (
+        _b(1, 0, "gb_position", "texture", "texture_2d<f32>", note="(P eye space, object id)"),
+        _b(1, 1, "gb_normal", "texture", "texture_2d<f32>", note="(N, 1 where a Phong fragment is)"),
+        _b(1, 2, "gb_face", "texture", "texture_2d<f32>", note="(shadow face, its flag)"),
+        _b(1, 3, "shadow_v", "storage_texture", "texture_storage_2d_array<r32float, write>"),
+        _b(1, 4, "shadow_rays", "storage_rw", "array<u32>", note="per light slot: the pixels to cast from"),
+        _b(1, 5, "shadow_counts", "storage_rw", "array<atomic<u32>>",
+           note="per light slot: pass C2's dispatch (x, 1, 1), the number of rays"),
+        _b(1, 6, "shadow_lights", "texture", "texture_2d<u32>", note="the Light records, a row of 6 texels each"),
+    ),
+    # ... read by pass B (fs_phong with SHADOW_V_LOOKUP, which casts nothing: group 2's ray-casting
+    # bindings are unused there, so the pipeline's group 2 is this alone)
+    "shadow_lookup": (
+        _b(2, 8, "shadow_v_in", "texture", "texture_2d_array<f32>", ("SHADOW_V_LOOKUP",)),
+    ),
     # the rays of cs_raycast.wgsl (SceneBVH.cast)
     "raycast_rays": (
         _b(0, 0, "rays", "storage", "array<vec4f>", note="(origin, t_max), (direction, 0) per ray"),
@@ -154,7 +171,8 @@ SETS: dict[str, tuple[Binding, ...]] = {
 
 # the sets each entry file includes (directly or through its includes)
 ENTRY_SETS: dict[str, tuple[str, ...]] = {
-    "render_mesh.wgsl": ("frame", "object", "stored_colors", "raycast"),
+    "render_mesh.wgsl": ("frame", "object", "stored_colors", "raycast", "shadow_lookup"),
+    "cs_shadow_pixels.wgsl": ("frame", "raycast", "shadow_pixels"),
     "cs_shade_mesh.wgsl": ("frame", "object", "shaded_colors", "raycast"),
     "cs_raycast.wgsl": ("raycast_rays", "raycast"),
     "cs_ray_offset.wgsl": ("ray_offset_points", "raycast"),
@@ -189,12 +207,29 @@ def declared(entry: str, group: int, features=()) -> list[Binding]:
     return [b for s in ENTRY_SETS[entry] for b in SETS[s] if b.group == group and b.kept(features)]
 
 
-def entries(entry: str, group: int, features, resources: dict) -> list[dict]:
-    """The bind-group entries of ``group`` for a pipeline of ``wgsl/<entry>`` with ``features``.
-    ``resources``: binding name -> a buffer (bound whole), a buffer resource dict (``{"buffer":
-    b, "offset": ..., "size": ...}``) or a texture view; names the features leave out may be
-    missing or None."""
-    return _resolve(declared(entry, group, features), resources)
+# the bindings the deferred shadows' pass A (render_mesh.wgsl fs_phong_gbuffer: feature
+# SHADOW_GBUFFER) leaves unused of what its module declares: the maps only fs_phong's colour
+# reads, and the lights where the vertex stage does not hand them on as flat varyings
+# (layout="auto" has no place for an unused binding)
+GBUFFER_UNUSED = frozenset({"base_texture", "base_mips", "map_lut", "env_map", "lightmap_texture", "emission_texture"})
+
+
+def unused_bindings(features) -> frozenset:
+    """The declared bindings a pass with ``features`` does not use (GBUFFER_UNUSED, "lights")."""
+    if "SHADOW_GBUFFER" not in features:
+        return frozenset()
+    return GBUFFER_UNUSED | (frozenset() if "FLAT_LIGHTS" in features else {"lights"})
+
+
+def entries(entry: str, group: int, features, resources: dict, only=None) -> list[dict]:
+    """The bind-group entries of ``group`` for a pipeline of ``wgsl/<entry>`` with ``features``
+    (less its :func:`unused_bindings`).  ``resources``: binding name -> a buffer (bound whole), a
+    buffer resource dict (``{"buffer": b, "offset": ..., "size": ...}``) or a texture view; names
+    the features leave out may be missing or None.  ``only``: the names an entry point uses, where
+    it uses fewer than its file declares (cs_shadow_pixels.wgsl's two)."""
+    unused = unused_bindings(features)
+    return _resolve([b for b in declared(entry, group, features) if b.name not in unused
+                     and (only is None or b.name in only)], resources)
 
 
 def set_entries(set_name: str, features, resources: dict) -> list[dict]:

@@ -127,8 +127,11 @@ class Context:
         # shader-early-depth-test: the shadowed Phong pass's fragment stage writes a storage buffer
         # (the cut-off counter of wgsl/raycast.wgsl), which makes lavapipe test depth after it runs
         # (every hidden fragment shaded, its shadow rays cast); @early_depth_test(force) keeps it early
+        # depth32float-stencil8: the deferred shadows' depth and stencil (gpu/passes.py
+        # encode_deferred_shading: the depth as exact as the frame's depth32float); subgroup: their
+        # ray lists, one atomic per subgroup (wgsl/cs_shadow_pixels.wgsl)
         features = [f for f in ("timestamp-query", "texture-format16bit-norm", "texture-adapter-specific-format-features",
-                                "shader-early-depth-test") if f in adapter.features]
+                                "shader-early-depth-test", "depth32float-stencil8", "subgroup") if f in adapter.features]
         # every inter-stage variable the adapter has (WebGPU's default is 16): the Phong pass hands
         # its lights to the fragment stage as flat varyings where they fit (gpu/pipelines.py: FLAT_LIGHTS)
         limits = {k: v for k, v in adapter.limits.items() if k == "max-inter-stage-shader-variables"}

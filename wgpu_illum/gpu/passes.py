@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from wgpu_illum.core.constants import workgroups
+from wgpu_illum.core.constants import WORKGROUP_SIZE_2D, workgroups
+from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.gpu.pipelines import Pipelines, vertex_attributes
+from wgpu_illum.gpu.pipelines import Pipelines, gpu_lights, vertex_attributes
 from wgpu_illum.gpu.resources import GpuResources
-from wgpu_illum.gpu.targets import VIS_FORMAT
+from wgpu_illum.gpu.targets import DEFERRED_DEPTH_FORMAT, VIS_FORMAT
 from wgpu_illum.plan.frame import FramePlan
 
 
@@ -36,7 +37,7 @@ class Timestamps:
     timed frame): ``start()`` per frame, ``writes(name)`` per pass, ``resolve`` into the
     encoder, ``read`` after the submission."""
 
-    QUERIES = 6          # begin and end of at most three passes
+    QUERIES = 10         # begin and end of at most five passes
 
     def __init__(self, ctx: Context):
         S = ctx.wgpu.BufferUsage
@@ -138,6 +139,116 @@ def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
     rp.end()
 
 
+def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
+                            stamps=None, rays=None) -> None:
+    """2, with the shadow rays deferred (Pipelines.deferred_shadows: every object Phong, one
+    sample a pixel): in place of encode_shading, three passes into the target's colour and its
+    deferred textures (RenderTargets.deferred), the depth in target["ds"]:
+
+    A. every object, in encode_shading's order, depth "less": fs_phong_gbuffer writes the shading
+       inputs fs_phong would shade with (P, N after bump mapping, the shadow face and its flag,
+       the object id) and stencil 1; so each pixel holds the first drawn of the fragments at the
+       least depth, the one fs_phong's pass would have kept;
+    C. cs_shadow_pixels: at each pixel with a Phong fragment, V_l = shadow_visibility of every
+       shadowed light, cast from those inputs where its diffuse or specular term could be > 0;
+    B. the background, then every object in the same order with depth "equal" and the stencil
+       equal to 1 (then zeroed): only the first fragment at pass A's depth, pass A's own, is
+       shaded, by fs_phong with V_l read at its pixel (SHADOW_V_LOOKUP) instead of cast.
+
+    The rasteriser gives both draws of an object the same fragments with the same interpolated
+    varyings (the same vertex stage on the same vertices), so pass B shades from the values pass
+    A stored, and V_l is what the fragment would have cast: the same image as encode_shading."""
+    w, h = target["color"].size[:2]
+    fmt = target["format"]
+    layers = len(plan.lights)
+    d = target
+    draw_order = sorted(objs, key=lambda o: -o[0].model_view[2, 3])
+    ds_view = d["ds"].create_view()
+
+    def pipelines_of(obj, which):
+        return pipes.render("phong", obj.specular_model, plan, fmt, 1, obj, obj.cull_back, False, which)
+
+    def draw(rp, obj, slot, mesh, pipeline, feats):
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, res.frame_group(pipeline, feats))
+        rp.set_bind_group(1, res.object_group(pipeline, feats, obj, slot, mesh, "render_mesh.wgsl"))
+        for k, name in enumerate(vertex_attributes(feats)):
+            rp.set_vertex_buffer(k, mesh[name])
+        rp.set_index_buffer(mesh["indices"], "uint32")
+        rp.draw_indexed(mesh["n_indices"])
+
+    # A: the shading inputs
+    gb = [{"view": d[n].create_view(), "clear_value": (0.0, 0.0, 0.0, 0.0), "load_op": "clear", "store_op": "store"}
+          for n in ("gb_position", "gb_normal", "gb_face")]
+    rp = encoder.begin_render_pass(
+        color_attachments=gb, timestamp_writes=_writes(stamps, "gbuffer"),
+        depth_stencil_attachment={"view": ds_view, "depth_clear_value": 1.0, "depth_load_op": "clear",
+                                  "depth_store_op": "store", "stencil_clear_value": 0, "stencil_load_op": "clear",
+                                  "stencil_store_op": "store"})
+    rp.set_stencil_reference(1)
+    for obj, slot, mesh in draw_order:
+        draw(rp, obj, slot, mesh, *pipelines_of(obj, "gbuffer"))
+    rp.end()
+
+    # C1: the rays to cast, listed per light; C2: cast, per light, over its list (indirect)
+    layers = len(plan.lights)
+    queue = res.ctx.queue
+    queue.write_buffer(d["shadow_counts"], 0, np.tile(np.array([0, 1, 1, 0], np.uint32), layers).tobytes())
+    # the Light records, 24 words a light, then a row with Frame.eye_to_world (column by column)
+    rows = np.zeros((layers + 1, 24), np.uint32)
+    rows[:layers] = np.ascontiguousarray(gpu_lights(plan)).view(np.uint32).reshape(layers, 24)
+    rows[layers, :16] = np.ascontiguousarray(plan.frame["eye_to_world"]).view(np.uint32).reshape(-1)
+    queue.write_texture({"texture": d["shadow_lights"]}, rows.tobytes(), {"bytes_per_row": 96, "rows_per_image": layers + 1},
+                        (6, layers + 1, 1))
+    resources = {"gb_position": d["gb_position"].create_view(), "gb_normal": d["gb_normal"].create_view(),
+                 "gb_face": d["gb_face"].create_view(), "shadow_v": d["shadow_v"].create_view(dimension="2d-array"),
+                 "shadow_rays": d["shadow_rays"], "shadow_counts": d["shadow_counts"],
+                 "shadow_lights": d["shadow_lights"].create_view()}
+    cp = encoder.begin_compute_pass(label="shadow ray lists", timestamp_writes=_writes(stamps, "shadow lists"))
+    pipeline, feats = pipes.shadow_pixels(plan, "cs_shadow_list")
+    cp.set_pipeline(pipeline)
+    cp.set_bind_group(0, res.bind(pipeline, 0, "empty", lambda: []))        # no frame uniforms here
+    cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_list", id(d["shadow_v"])), lambda: bindings.entries(
+        "cs_shadow_pixels.wgsl", 1, feats, resources,
+        only={"gb_position", "gb_normal", "shadow_rays", "shadow_counts", "shadow_lights"})))
+    cp.dispatch_workgroups(workgroups(w, WORKGROUP_SIZE_2D), workgroups(h, WORKGROUP_SIZE_2D))
+    cp.end()
+    encoder.copy_buffer_to_buffer(d["shadow_counts"], 0, d["shadow_args"], 0, 16 * layers)
+    cp = encoder.begin_compute_pass(label="shadow rays", timestamp_writes=_writes(stamps, "shadow cast"))
+    for i in range(layers):
+        if not plan.lights["shadow_samples"][i]:
+            continue
+        pipeline, feats = pipes.shadow_pixels(plan, "cs_shadow_cast", i)
+        cp.set_pipeline(pipeline)
+        cp.set_bind_group(0, res.bind(pipeline, 0, "empty", lambda: []))
+        cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_cast", id(d["shadow_v"])), lambda: bindings.entries(
+            "cs_shadow_pixels.wgsl", 1, feats, resources)))
+        cp.set_bind_group(2, rays.group(pipeline, feats))
+        cp.dispatch_workgroups_indirect(d["shadow_args"], 16 * i)
+    cp.end()
+
+    # B: shading, V_l read back
+    color_att = {"view": target["color"].create_view(), "clear_value": tuple(float(x) for x in plan.background),
+                 "load_op": "clear", "store_op": "store"}
+    rp = encoder.begin_render_pass(
+        color_attachments=[color_att], timestamp_writes=_writes(stamps, "render"),
+        depth_stencil_attachment={"view": ds_view, "depth_load_op": "load", "depth_store_op": "store",
+                                  "stencil_load_op": "load", "stencil_store_op": "store"})
+    rp.set_stencil_reference(1)
+    if plan.background_env is not None:
+        pipeline = pipes.background(fmt, 1, DEFERRED_DEPTH_FORMAT)
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, res.background_group(pipeline, plan.background_env))
+        rp.draw(3)
+    for obj, slot, mesh in draw_order:
+        b, b_feats = pipelines_of(obj, "shade")
+        rp.set_pipeline(b)
+        rp.set_bind_group(2, res.bind(b, 2, ("shadow_v_in", id(d["shadow_v"])), lambda: bindings.set_entries(
+            "shadow_lookup", b_feats, {"shadow_v_in": d["shadow_v"].create_view(dimension="2d-array")})))
+        draw(rp, obj, slot, mesh, b, b_feats)
+    rp.end()
+
+
 def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
                       stamps=None) -> None:
     """3. The visibility pass into the target's "vis" texture and its single-sample depth (also
@@ -157,13 +268,19 @@ def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FrameP
 
 
 def encode_frame(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
-                 stamps: Timestamps | None = None, rays=None, vertex_colors: bool = False) -> None:
+                 stamps: Timestamps | None = None, rays=None, vertex_colors: bool = False,
+                 deferred: bool = False) -> None:
     """Every pass of the frame, in order (the visibility pass where the target has its texture),
     and the timestamps' resolve.  ``rays``: the ShadowScene (gpu/shadows.py) of a plan with
     shadows, bound to the passes compiled with RAYCAST.  ``vertex_colors``: the frame reads the
-    compute pass's intensities back, so every Gouraud object is lit there."""
-    encode_compute(encoder, pipes, res, plan, objs, stamps, rays, vertex_colors)
-    encode_shading(encoder, pipes, res, plan, objs, target, stamps, rays, vertex_colors)
+    compute pass's intensities back, so every Gouraud object is lit there.  ``deferred``: the
+    shadow rays in a compute pass (encode_deferred_shading; Pipelines.deferred_shadows, the
+    target's deferred textures made), the frame's depth then in target["ds"]."""
+    if deferred:
+        encode_deferred_shading(encoder, pipes, res, plan, objs, target, stamps, rays)
+    else:
+        encode_compute(encoder, pipes, res, plan, objs, stamps, rays, vertex_colors)
+        encode_shading(encoder, pipes, res, plan, objs, target, stamps, rays, vertex_colors)
     if "vis" in target:
         encode_visibility(encoder, pipes, res, plan, objs, target, stamps)
     if stamps is not None:

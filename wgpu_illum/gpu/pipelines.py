@@ -13,7 +13,7 @@ from wgpu_illum.core import layout
 from wgpu_illum.core import enums
 from wgpu_illum.core.constants import FIXED_LIGHT_COUNT_MAX
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.gpu.targets import DEPTH_FORMAT
+from wgpu_illum.gpu.targets import DEFERRED_DEPTH_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT
 from wgpu_illum.gpu.unrolled import light_kind_override
 from wgpu_illum.gpu.varyings import FLAT_LIGHTS_MAX, FLAT_MATERIAL_LOCATIONS, light_locations
 from wgpu_illum.plan.frame import FramePlan, ObjectPlan, pixels_per_triangle
@@ -54,6 +54,11 @@ VERTEX_BUFFERS = True
 # and no colour buffer.  A frame that asks for the vertex intensities (render_frame(vertex_colors=))
 # runs the compute pass.  False only to measure the difference.
 VERTEX_LIGHTING = True
+# The shadowed Phong objects' shadow rays cast in a compute pass over the pixels instead of the
+# fragment stage (gpu/passes.py encode_deferred_shading: pass A writes each pixel's shading inputs,
+# cs_shadow_pixels casts, pass B shades with V_l read back), where that is exact and possible
+# (Pipelines.deferred_shadows).  False: every shadow ray in the fragment stage, as before.
+DEFERRED_SHADOWS = True
 # the vertex attributes of VERTEX_BUFFERS: (buffer slot, mesh buffer, its location in MeshVertex)
 VERTEX_ATTRIBUTES = (("positions", 0), ("normals", 1))
 
@@ -241,12 +246,48 @@ class Pipelines:
             return False
         return plan.light_indices is None and len(plan.lights) <= FIXED_LIGHT_COUNT_MAX
 
+    def deferred_shadows(self, plan: FramePlan) -> bool:
+        """Whether the frame's shadow rays are cast in the deferred compute pass (DEFERRED_SHADOWS;
+        gpu/passes.py encode_deferred_shading) rather than in the Phong fragment stage: a frame
+        with shadows, one sample a pixel (under MSAA a pixel's samples are shaded by one fragment
+        that pass A cannot single out), every object Phong (the stencil picks pass A's fragment
+        among every object's), the pass specialised to at most FIXED_LIGHT_COUNT_MAX lights with
+        no light lists (V_l is kept per fixed light slot) and a device with depth32float-stencil8.
+        Elsewhere the fragment stage casts, as before; the image is the same either way."""
+        return (DEFERRED_SHADOWS and bool(plan.shadow_lights) and plan.samples == 1 and self.specialise
+                and "depth32float-stencil8" in self.ctx.features and plan.light_indices is None
+                and 0 < len(plan.lights) <= FIXED_LIGHT_COUNT_MAX
+                and all(o.shading == "phong" for o in plan.objects))
+
+    def shadow_pixels(self, plan: FramePlan, entry: str, slot: int = 0):
+        """A deferred shadows' compute pipeline of cs_shadow_pixels.wgsl and its features: the
+        frame's lights as the Phong pass fixes them (their kinds, the storage array), RAYCAST;
+        ``entry`` cs_shadow_list (pass C1) or cs_shadow_cast (pass C2, for light ``slot``)."""
+        feats = shading_features("phong", "phong", plan, self.specialise)
+        n_fixed = self.fix_light_count(feats, plan, uniform_lights=False)
+        if entry == "cs_shadow_list" and "subgroup" in self.ctx.features:
+            feats.add("SUBGROUPS")
+        feats = frozenset(feats)
+        module, _ = self.ctx.shader("cs_shadow_pixels.wgsl", feats)
+        constants = light_constants(plan, n_fixed)
+        if entry == "cs_shadow_cast":
+            constants["SHADOW_SLOT"] = slot
+
+        def create():
+            return self.ctx.device.create_compute_pipeline(
+                layout="auto", compute={"module": module, "entry_point": entry, "constants": constants})
+        return self.ctx.pipeline((entry, feats, n_fixed, fixed_kinds(plan, n_fixed), slot), create), feats
+
     def render(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
-               cull: bool = False, vertex_colors: bool = False):
+               cull: bool = False, vertex_colors: bool = False, deferred: str = ""):
         """The render pipeline of a pass of ``mode`` (phong, gouraud, flat or visibility) for
         ``obj`` (its maps; None: none) into a ``fmt`` target of ``samples``, and its features.
         vertex_colors: the frame reads the Gouraud compute pass's intensities back (no
-        VERTEX_LIGHTING)."""
+        VERTEX_LIGHTING).  deferred (Phong, gpu/passes.py encode_deferred_shading): "gbuffer"
+        for pass A (fs_phong_gbuffer into three GBUFFER_FORMAT targets, depth "less", stencil 1
+        where it drew), "shade" for pass B (fs_phong reading V_l, SHADOW_V_LOOKUP; depth "equal",
+        stencil: equal to 1, then zeroed), both with DEFERRED_DEPTH_FORMAT (pass A's bind groups
+        leave out what it does not use: gpu/bindings.py unused_bindings)."""
         n_fixed = 0
         if mode == "visibility":
             feats = frozenset({"VISIBILITY", "NEEDS_INDICES"})
@@ -256,7 +297,11 @@ class Pipelines:
                 feats = shading_features(mode, specular_model, plan, self.specialise) | {"NEEDS_NORMALS"}
                 n_fixed = self.fix_light_count(feats, plan, uniform_lights=SHADOWED_UNIFORM_LIGHTS or "RAYCAST" not in feats)
                 self.add_flat_varyings(feats, n_fixed, obj, plan)
-                if "RAYCAST" in feats and "shader-early-depth-test" in self.ctx.features:
+                if deferred:
+                    # pass A casts nothing, pass B reads V_l: neither writes storage, so the depth
+                    # test is early without EARLY_DEPTH_TEST
+                    feats.add("SHADOW_GBUFFER" if deferred == "gbuffer" else "SHADOW_V_LOOKUP")
+                elif "RAYCAST" in feats and "shader-early-depth-test" in self.ctx.features:
                     feats.add("EARLY_DEPTH_TEST")     # exact: fs_phong neither discards nor writes depth
             elif mode == "gouraud" and obj is not None and self.lit_in_vertex_stage(obj, plan, vertex_colors):
                 # the compute pass's features (Pipelines.compute), here for the vertex stage
@@ -273,27 +318,45 @@ class Pipelines:
         module, _ = self.ctx.shader("render_mesh.wgsl", feats)
         constants = {"constants": light_constants(plan, n_fixed)} if n_fixed else {}
 
+        depth_stencil = {"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"}
+        targets = [{"format": fmt}]
+        entry = f"fs_{mode}"
+        if deferred:
+            # pass A: stencil 1 wherever a fragment passed; pass B: only where it is 1, then 0, so
+            # that of the fragments at pass A's depth only the first drawn is shaded (pass A's)
+            op = "replace" if deferred == "gbuffer" else "zero"
+            face = {"compare": "always" if deferred == "gbuffer" else "equal", "fail_op": "keep",
+                    "depth_fail_op": "keep", "pass_op": op}
+            depth_stencil = {"format": DEFERRED_DEPTH_FORMAT, "depth_write_enabled": deferred == "gbuffer",
+                             "depth_compare": "less" if deferred == "gbuffer" else "equal",
+                             "stencil_front": face, "stencil_back": face, "stencil_read_mask": 0xFF,
+                             "stencil_write_mask": 0xFF}
+        if deferred == "gbuffer":
+            targets = [{"format": GBUFFER_FORMAT}] * 3
+            entry = "fs_phong_gbuffer"
+
         def create():
             return self.ctx.device.create_render_pipeline(
                 layout="auto",
                 vertex={"module": module, "entry_point": f"vs_{mode}", "buffers": vertex_buffer_layouts(feats),
                         **(constants if "VERTEX_LIGHTING" in feats else {})},
                 primitive={"topology": "triangle-list", "cull_mode": "back" if cull else "none", "front_face": "ccw"},
-                depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "less"},
+                depth_stencil=depth_stencil,
                 multisample={"count": samples},
-                fragment={"module": module, "entry_point": f"fs_{mode}", "targets": [{"format": fmt}],
+                fragment={"module": module, "entry_point": entry, "targets": targets,
                           **(constants if "VERTEX_LIGHTING" not in feats else {})},
             )
-        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed, fixed_kinds(plan, n_fixed)),
-                                 create), feats
+        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed, fixed_kinds(plan, n_fixed),
+                                  deferred), create), feats
 
-    def background(self, fmt: str, samples: int):
-        """The environment-background pipeline: a full-screen triangle, no depth write."""
+    def background(self, fmt: str, samples: int, depth_format: str = DEPTH_FORMAT):
+        """The environment-background pipeline: a full-screen triangle, no depth write (into a
+        pass with ``depth_format``: the deferred shadows' pass B has DEFERRED_DEPTH_FORMAT)."""
         ctx = self.ctx
         module, _ = ctx.shader("render_background.wgsl", ())
-        return ctx.pipeline(("render_background", fmt, samples), lambda: ctx.device.create_render_pipeline(
+        return ctx.pipeline(("render_background", fmt, samples, depth_format), lambda: ctx.device.create_render_pipeline(
             layout="auto", vertex={"module": module, "entry_point": "vs_background", "buffers": []},
             primitive={"topology": "triangle-list", "cull_mode": "none"},
-            depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": False, "depth_compare": "always"},
+            depth_stencil={"format": depth_format, "depth_write_enabled": False, "depth_compare": "always"},
             multisample={"count": samples},
             fragment={"module": module, "entry_point": "fs_background", "targets": [{"format": fmt}]}))

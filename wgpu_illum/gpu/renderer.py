@@ -200,7 +200,13 @@ class Renderer:
         rays = self.shadow_scene if self.shadow_scene.for_plan(plan) is not None else None
         if rays is not None:
             rays.bvh.reset_unfinished()
-        passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays, want_colors)
+        # the shadow rays in a compute pass over the pixels where that is exact (gpu/passes.py
+        # encode_deferred_shading), else in the Phong fragment stage
+        deferred = rays is not None and not want_depth and self.pipelines.deferred_shadows(plan)
+        if deferred:
+            self.targets.deferred(target, w, h, len(plan.lights))
+        passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays, want_colors,
+                            deferred)
         # the colour readback's copy goes into the frame's own submission, into the target's
         # persistent staging buffer: one submission and one wait per frame, not two (measured on
         # lavapipe, bench scene: 1-light Phong at rgba32float 56 -> 52 ms, Gouraud at 8 bits 25 -> 23)
@@ -211,7 +217,7 @@ class Renderer:
         ctx.checked("submitting the frame", lambda: ctx.queue.submit([encoder.finish()]))
         res = RenderResult(color=ctx.checked("reading back the frame", lambda: read_stage(ctx, stage, fmt, w, h, dtype)))
         if rays is not None:
-            rays.check_unfinished(plan)
+            rays.check_unfinished(plan, "Phong shadow compute pass (per pixel)" if deferred else "")
         if stamps is not None:
             res.timings["gpu_ms"] = stamps.read(ctx)
         if want_depth:

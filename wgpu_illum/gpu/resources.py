@@ -160,14 +160,15 @@ class GpuResources:
                 layout=pipeline.get_bind_group_layout(group), entries=entries_fn())
         return self.bind_groups[k]
 
-    def frame_group(self, pipeline, feats):
-        """Group 0 of a mesh pass: the frame uniforms and the lights."""
+    def frame_group(self, pipeline, feats, only=None):
+        """Group 0 of a mesh pass: the frame uniforms and the lights (``only``: the names its
+        entry point uses, as bindings.entries)."""
         def entries():
             lights = {"buffer": self.light_buf}
             if "LIGHTS_UNIFORM" in feats:     # the first records only: the buffer may be far larger
                 lights.update(offset=0, size=UNIFORM_LIGHTS_MAX * layout.dtype("Light").itemsize)
             # every pass of render_mesh.wgsl and cs_shade_mesh.wgsl shares group 0 ("frame")
-            return bindings.entries("render_mesh.wgsl", 0, feats, {"frame": self.frame_buf, "lights": lights})
+            return bindings.entries("render_mesh.wgsl", 0, feats, {"frame": self.frame_buf, "lights": lights}, only)
         return self.bind(pipeline, 0, ("frame", id(self.light_buf)), entries)
 
     def object_group(self, pipeline, feats, obj: ObjectPlan, slot, mesh, entry: str):

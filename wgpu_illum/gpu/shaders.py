@@ -61,6 +61,11 @@ FEATURES = frozenset({
     # ray casting against the scene (wgsl/raycast.wgsl, group 2); the Phong fragment stage's depth
     # test forced before it runs (it writes the cut-off counter, which would otherwise make it late)
     "RAYCAST", "EARLY_DEPTH_TEST",
+    # the deferred shadows (gpu/passes.py encode_deferred_shading): pass A's shading inputs
+    # (fs_phong_gbuffer), pass B's V_l read from the compute pass's texture instead of cast
+    "SHADOW_GBUFFER", "SHADOW_V_LOOKUP",
+    # the device's subgroup operations (device feature "subgroup"; cs_shadow_pixels.wgsl's ray lists)
+    "SUBGROUPS",
     # the emission map (on the mesh uvs), and the Phong pass's mesh-uv varying (bump or emission map)
     "HAS_EMISSION_MAP", "MESH_UV_VARYING",
 })
@@ -69,6 +74,7 @@ GENERATED = {"layout.wgsl": layout.wgsl_structs, "constants.wgsl": constants.wgs
              "cube_faces.wgsl": constants.wgsl_cube_faces,
              "flat_varyings_fields.wgsl": varyings.fields_wgsl, "flat_varyings_copy.wgsl": varyings.copy_wgsl,
              "fixed_light_kinds.wgsl": unrolled.light_kinds_wgsl, "fixed_light_slots.wgsl": unrolled.light_slots_wgsl,
+             "shadow_list_slots.wgsl": unrolled.shadow_list_slots_wgsl,
              **{bindings.include_name(s): (lambda s=s: bindings.wgsl(s)) for s in bindings.SETS}}
 
 

@@ -16,6 +16,11 @@ COLOR_FORMAT = "rgba32float"
 MSAA_COLOR_FORMAT = "rgba16float"      # rgba32float is not multisample-resolvable on lavapipe
 DEPTH_FORMAT = "depth32float"
 VIS_FORMAT = "rgba32uint"
+# the deferred shadows (gpu/passes.py encode_deferred_shading): pass A's shading inputs, exact
+# float32; the depth (as exact as DEPTH_FORMAT) with the stencil that picks pass A's fragment
+GBUFFER_FORMAT = "rgba32float"
+DEFERRED_DEPTH_FORMAT = "depth32float-stencil8"
+SHADOW_V_FORMAT = "r32float"
 COLOR_FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
 # render_frame(dtype=...): the element type of RenderResult.color, and the target format each
 # non-default one needs (the target's own values, read back without conversion)
@@ -65,6 +70,42 @@ class RenderTargets:
                     tex.destroy()
         self.cache[key] = t
         return t
+
+    def deferred(self, target: dict, w: int, h: int, layers: int) -> dict:
+        """The deferred shadows' textures of a (single-sample) target, made on first use and
+        destroyed with it: "gb_position", "gb_normal", "gb_face" (pass A's GBUFFER_FORMAT targets),
+        "ds" (its DEFERRED_DEPTH_FORMAT depth and stencil, kept by pass B), "shadow_v" (V_l,
+        ``layers`` layers: one per fixed light slot), "shadow_rays" and "shadow_counts" (per slot
+        the pixels to cast from, and pass C2's dispatch size and the count; "shadow_args" their
+        copy for the indirect dispatch), "shadow_lights" (the frame's Light records as texels)."""
+        T = self.ctx.wgpu.TextureUsage
+        device = self.ctx.device
+        if "ds" not in target:
+            for name in ("gb_position", "gb_normal", "gb_face"):
+                target[name] = device.create_texture(size=(w, h, 1), format=GBUFFER_FORMAT,
+                                                     usage=T.RENDER_ATTACHMENT | T.TEXTURE_BINDING)
+            target["ds"] = device.create_texture(size=(w, h, 1), format=DEFERRED_DEPTH_FORMAT,
+                                                 usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+            for name in ("gb_position", "gb_normal", "gb_face", "ds"):
+                self.ctx.track_texture(target[name])
+        if "shadow_v" not in target or target["shadow_v"].size[2] != layers:
+            for name in ("shadow_v", "shadow_rays", "shadow_counts", "shadow_args", "shadow_lights"):
+                if name in target:
+                    target.pop(name).destroy()
+            target["shadow_v"] = device.create_texture(size=(w, h, layers), format=SHADOW_V_FORMAT,
+                                                       usage=T.STORAGE_BINDING | T.TEXTURE_BINDING)
+            self.ctx.track_texture(target["shadow_v"])
+            S = self.ctx.wgpu.BufferUsage
+            target["shadow_rays"] = self.ctx.buffer(size=4 * w * h * layers, usage=S.STORAGE, label="shadow rays")
+            target["shadow_counts"] = self.ctx.buffer(size=16 * layers, usage=S.STORAGE | S.COPY_SRC | S.COPY_DST,
+                                                      label="shadow ray counts")
+            # their copy that pass C2's dispatch takes (a buffer bound as storage in a dispatch
+            # cannot be its indirect argument too)
+            target["shadow_lights"] = device.create_texture(size=(6, layers + 1, 1), format="rgba32uint",
+                                                            usage=T.TEXTURE_BINDING | T.COPY_DST)
+            target["shadow_args"] = self.ctx.buffer(size=16 * layers, usage=S.INDIRECT | S.COPY_DST,
+                                                    label="shadow ray dispatch")
+        return target
 
     def color_stage(self, target: dict, w: int, h: int):
         """The target's persistent staging buffer for the colour readback (made with the target,
