@@ -53,7 +53,15 @@ fn vertex_normal(v: MeshVertex) -> vec3f {
 #endif
 
 struct PhongVarying {
+#if SHADOW_GBUFFER
+    // the deferred shadows' passes A and B must rasterise the same fragments at the same depth
+    // (pass B tests "equal"): the same position computation in both modules
+    @builtin(position) @invariant clip: vec4f,
+#elif SHADOW_V_LOOKUP
+    @builtin(position) @invariant clip: vec4f,
+#else
     @builtin(position) clip: vec4f,
+#endif
     @location(0) position: vec3f,     // eye space
     @location(1) normal: vec3f,       // eye space, not normalised (renormalised per fragment)
 #if HAS_TEXTURE

@@ -24,7 +24,7 @@ def _comb_file(path, n):
     return path
 
 
-def _scene(comb, shading, shadows=True, method="raster"):
+def _scene(comb, shading, shadows=True, method="raster", comb_shading="flat"):
     """A 0.1-wide square at x = -1 facing +x, centred on the comb's pathological line, lit along
     that line by a point light beyond the comb's far end; the camera sees the square from the side
     of the light, off the comb."""
@@ -35,16 +35,18 @@ def _scene(comb, shading, shadows=True, method="raster"):
         lights=[wi.PointLight(position=(60.0, 0.9, 0.4), shadows=shadows)],
         objects=[wi.Object(primitive=wi.Primitive("plane", {"size": (0.1, 0.1), "divisions": (2, 2)}), shading=shading,
                            name="square", transform=wi.Transform(translate=(-1.0, 0.9, 0.4), rotate=(0.0, 0.0, -90.0))),
-                 wi.Object(mesh=str(comb), name="comb", shading="flat")])
+                 wi.Object(mesh=str(comb), name="comb", shading=comb_shading)])
 
 
-@pytest.mark.parametrize("shading, method, named", [("phong", "raster", "Phong render pass"),
-                                                    ("gouraud", "raster", "Gouraud compute pass"),
-                                                    ("phong", "raytrace", "ray tracer's shading pass")])
-def test_cut_off_shadow_rays_are_reported_with_their_pass(renderer, tmp_path, shading, method, named):
+@pytest.mark.parametrize("shading, method, comb_shading, named", [
+    ("phong", "raster", "flat", "Phong render pass"), ("gouraud", "raster", "flat", "Gouraud compute pass"),
+    ("phong", "raytrace", "flat", "ray tracer's shading pass"),
+    # every object Phong: the rays are cast in the deferred compute pass (gpu/passes.py encode_deferred_shading)
+    ("phong", "raster", "phong", "Phong shadow compute pass")])
+def test_cut_off_shadow_rays_are_reported_with_their_pass(renderer, tmp_path, shading, method, comb_shading, named):
     comb = _comb_file(tmp_path / "comb.obj", 40_000)
     with pytest.raises(GPUError, match=r"cut off.* from object 0 \('square', " + named):
-        renderer.render(_scene(comb, shading, method=method))
+        renderer.render(_scene(comb, shading, method=method, comb_shading=comb_shading))
     # the counters start from zero each frame: the same scene without shadows draws
     img = renderer.render(_scene(comb, shading, shadows=False))
     assert np.isfinite(img).all()

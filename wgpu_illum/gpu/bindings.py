@@ -141,6 +141,8 @@ SETS: dict[str, tuple[Binding, ...]] = {
     "shadow_lookup": (
         _b(2, 8, "shadow_v_in", "texture", "texture_2d_array<f32>", ("SHADOW_V_LOOKUP",)),
     ),
+    # ... their depth, copied into the frame's depth target (copy_depth.wgsl)
+    "copy_depth": (_b(0, 0, "depth_src", "texture", "texture_depth_2d"),),
     # the rays of cs_raycast.wgsl (SceneBVH.cast)
     "raycast_rays": (
         _b(0, 0, "rays", "storage", "array<vec4f>", note="(origin, t_max), (direction, 0) per ray"),
@@ -172,7 +174,8 @@ SETS: dict[str, tuple[Binding, ...]] = {
 # the sets each entry file includes (directly or through its includes)
 ENTRY_SETS: dict[str, tuple[str, ...]] = {
     "render_mesh.wgsl": ("frame", "object", "stored_colors", "raycast", "shadow_lookup"),
-    "cs_shadow_pixels.wgsl": ("frame", "raycast", "shadow_pixels"),
+    "cs_shadow_pixels.wgsl": ("raycast", "shadow_pixels"),
+    "copy_depth.wgsl": ("copy_depth",),
     "cs_shade_mesh.wgsl": ("frame", "object", "shaded_colors", "raycast"),
     "cs_raycast.wgsl": ("raycast_rays", "raycast"),
     "cs_ray_offset.wgsl": ("ray_offset_points", "raycast"),

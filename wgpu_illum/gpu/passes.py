@@ -140,10 +140,12 @@ def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
 
 
 def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
-                            stamps=None, rays=None) -> None:
+                            stamps=None, rays=None, copy_depth: bool = False) -> None:
     """2, with the shadow rays deferred (Pipelines.deferred_shadows: every object Phong, one
     sample a pixel): in place of encode_shading, three passes into the target's colour and its
     deferred textures (RenderTargets.deferred), the depth in target["ds"]:
+
+    ``copy_depth``: then copy the depth into target["depth"] (copy_depth.wgsl), for its readback.
 
     A. every object, in encode_shading's order, depth "less": fs_phong_gbuffer writes the shading
        inputs fs_phong would shade with (P, N after bump mapping, the shadow face and its flag,
@@ -248,6 +250,17 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
         draw(rp, obj, slot, mesh, b, b_feats)
     rp.end()
 
+    if copy_depth:      # the depth into the frame's own target, for its readback
+        pipeline = pipes.copy_depth()
+        rp = encoder.begin_render_pass(color_attachments=[], depth_stencil_attachment={
+            "view": target["depth"].create_view(), "depth_clear_value": 1.0, "depth_load_op": "clear",
+            "depth_store_op": "store"})
+        rp.set_pipeline(pipeline)
+        rp.set_bind_group(0, res.bind(pipeline, 0, ("copy_depth", id(d["ds"])), lambda: bindings.set_entries(
+            "copy_depth", (), {"depth_src": d["ds"].create_view(format="depth32float", aspect="depth-only")})))
+        rp.draw(3)
+        rp.end()
+
 
 def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
                       stamps=None) -> None:
@@ -269,15 +282,17 @@ def encode_visibility(encoder, pipes: Pipelines, res: GpuResources, plan: FrameP
 
 def encode_frame(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
                  stamps: Timestamps | None = None, rays=None, vertex_colors: bool = False,
-                 deferred: bool = False) -> None:
+                 deferred: bool = False, copy_depth: bool = False) -> None:
     """Every pass of the frame, in order (the visibility pass where the target has its texture),
     and the timestamps' resolve.  ``rays``: the ShadowScene (gpu/shadows.py) of a plan with
     shadows, bound to the passes compiled with RAYCAST.  ``vertex_colors``: the frame reads the
     compute pass's intensities back, so every Gouraud object is lit there.  ``deferred``: the
     shadow rays in a compute pass (encode_deferred_shading; Pipelines.deferred_shadows, the
-    target's deferred textures made), the frame's depth then in target["ds"]."""
+    target's deferred textures made), the frame's depth then in target["ds"], and with
+    ``copy_depth`` (the frame reads its depth back) in target["depth"] too (or the visibility
+    pass's there, as in encode_shading's frames)."""
     if deferred:
-        encode_deferred_shading(encoder, pipes, res, plan, objs, target, stamps, rays)
+        encode_deferred_shading(encoder, pipes, res, plan, objs, target, stamps, rays, copy_depth and "vis" not in target)
     else:
         encode_compute(encoder, pipes, res, plan, objs, stamps, rays, vertex_colors)
         encode_shading(encoder, pipes, res, plan, objs, target, stamps, rays, vertex_colors)

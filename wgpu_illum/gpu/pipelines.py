@@ -346,8 +346,20 @@ class Pipelines:
                 fragment={"module": module, "entry_point": entry, "targets": targets,
                           **(constants if "VERTEX_LIGHTING" not in feats else {})},
             )
-        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, n_fixed, fixed_kinds(plan, n_fixed),
-                                  deferred), create), feats
+        return self.ctx.pipeline((f"render_{mode}", feats, fmt, samples, cull, deferred, n_fixed,
+                                  fixed_kinds(plan, n_fixed)), create), feats
+
+    def copy_depth(self):
+        """The deferred shadows' depth copy (copy_depth.wgsl): a full-screen triangle that writes
+        its texel as the fragment's depth into a DEPTH_FORMAT target, no colour."""
+        ctx = self.ctx
+        module, _ = ctx.shader("copy_depth.wgsl", ())
+        return ctx.pipeline(("copy_depth",), lambda: ctx.device.create_render_pipeline(
+            layout="auto", vertex={"module": module, "entry_point": "vs_copy_depth", "buffers": []},
+            primitive={"topology": "triangle-list", "cull_mode": "none"},
+            depth_stencil={"format": DEPTH_FORMAT, "depth_write_enabled": True, "depth_compare": "always"},
+            multisample={"count": 1},
+            fragment={"module": module, "entry_point": "fs_copy_depth", "targets": []}))
 
     def background(self, fmt: str, samples: int, depth_format: str = DEPTH_FORMAT):
         """The environment-background pipeline: a full-screen triangle, no depth write (into a

@@ -202,11 +202,11 @@ class Renderer:
             rays.bvh.reset_unfinished()
         # the shadow rays in a compute pass over the pixels where that is exact (gpu/passes.py
         # encode_deferred_shading), else in the Phong fragment stage
-        deferred = rays is not None and not want_depth and self.pipelines.deferred_shadows(plan)
+        deferred = rays is not None and self.pipelines.deferred_shadows(plan)
         if deferred:
             self.targets.deferred(target, w, h, len(plan.lights))
         passes.encode_frame(encoder, self.pipelines, self.resources, plan, objs, target, stamps, rays, want_colors,
-                            deferred)
+                            deferred, want_depth)
         # the colour readback's copy goes into the frame's own submission, into the target's
         # persistent staging buffer: one submission and one wait per frame, not two (measured on
         # lavapipe, bench scene: 1-light Phong at rgba32float 56 -> 52 ms, Gouraud at 8 bits 25 -> 23)

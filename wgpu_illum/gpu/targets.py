@@ -85,7 +85,7 @@ class RenderTargets:
                 target[name] = device.create_texture(size=(w, h, 1), format=GBUFFER_FORMAT,
                                                      usage=T.RENDER_ATTACHMENT | T.TEXTURE_BINDING)
             target["ds"] = device.create_texture(size=(w, h, 1), format=DEFERRED_DEPTH_FORMAT,
-                                                 usage=T.RENDER_ATTACHMENT | T.COPY_SRC)
+                                                 usage=T.RENDER_ATTACHMENT | T.TEXTURE_BINDING)
             for name in ("gb_position", "gb_normal", "gb_face", "ds"):
                 self.ctx.track_texture(target[name])
         if "shadow_v" not in target or target["shadow_v"].size[2] != layers:
