@@ -9,6 +9,12 @@ Passes of one frame::
     render   vs_/fs_background (with an environment background), then
              vs_/fs_phong | vs_/fs_gouraud | vs_/fs_flat, depth-tested, into rgba32float
              (rgba16float with MSAA: rgba32float is not multisample-resolvable on lavapipe)
+    or, with shadows where every object is Phong and a pixel has one sample (the deferred
+    shadows, Pipelines.deferred_shadows; encode_deferred_shading), in place of the two above:
+    render   A: vs_phong / fs_phong_gbuffer: each pixel's shading inputs (P, N, shadow face)
+    compute  cs_shadow_list, cs_shadow_cast (per shadowed light): V_l at those pixels
+    render   B: vs_/fs_background, then vs_/fs_phong with V_l read, depth "equal" + stencil
+    render   vs_/fs_copy_depth (a frame that reads its depth back, no visibility pass)
     render   vs_/fs_visibility (on request, and under MSAA for depth) into rgba32uint:
              object, face, barycentrics
     copy     colour -> the target's staging buffer, in the same submission (gpu/readback.py);
