@@ -80,12 +80,13 @@ fn shadow_needed(light: Light, p: vec3f, n: vec3f) -> bool {
     return inside && dot(n, incident.direction) > -1e-3;
 }
 
-// Pass C1: the rays to cast, listed per light slot i (shadow_rays[i * pixels + k], the pixel's
-// index; shadow_counts[4 i ..]: the dispatch size of pass C2 (x, 1, 1) and the count): so that pass
+// Pass C1: the rays to cast, listed per light slot i (layer i of shadow_rays, entry k at texel
+// (k % width, k / width): the pixel's index; a texture, not a storage buffer, which lavapipe
+// would write lane by lane; shadow_counts[4 i ..]: the dispatch size of pass C2 (x, 1, 1) and the count): so that pass
 // C2's groups of 8 lanes are all rays, and a pixel that needs none costs it nothing.
 // Slot i of cs_shadow_list: list pixel ``pixel`` (P = p, N = n; ``ok``: a Phong fragment there) if
 // light i needs a ray from it.  ``lane``: the invocation's place in its subgroup (SUBGROUPS).
-fn shadow_list_slot(i: u32, ok: bool, p: vec3f, n: vec3f, pixel: u32, pixels: u32, lane: u32) {
+fn shadow_list_slot(i: u32, ok: bool, p: vec3f, n: vec3f, pixel: u32, width: u32, lane: u32) {
     let need = ok && shadow_needed(texel_light(i), p, n);
 #if SUBGROUPS
     // one atomic per subgroup: its lanes' rays at consecutive places (lavapipe makes an atomic a
@@ -100,12 +101,12 @@ fn shadow_list_slot(i: u32, ok: bool, p: vec3f, n: vec3f, pixel: u32, pixels: u3
     }
     let k = subgroupBroadcastFirst(base) + before;
     if need {
-        shadow_rays[i * pixels + k] = pixel;
+        textureStore(shadow_rays, vec2u(k % width, k / width), i, vec4u(pixel, 0u, 0u, 0u));
     }
 #else
     if need {
         let k = atomicAdd(&shadow_counts[4u * i + 3u], 1u);
-        shadow_rays[i * pixels + k] = pixel;
+        textureStore(shadow_rays, vec2u(k % width, k / width), i, vec4u(pixel, 0u, 0u, 0u));
         atomicMax(&shadow_counts[4u * i], k / WORKGROUP_SIZE + 1u);
     }
 #endif
@@ -130,12 +131,16 @@ fn cs_shadow_list(@builtin(workgroup_id) tile: vec3u, @builtin(local_invocation_
     let n = pn.xyz;
     let ok = inside && pn.w == 1.0;
     let pixel = gid.y * size.x + gid.x;
-    let pixels = size.x * size.y;
+    let width = size.x;
 #include "shadow_list_slots.wgsl"
 }
 
-// The light slot pass C2 casts for (one pipeline per slot: the light's record and kind constant).
+// The light slot pass C2 casts for (one pipeline per slot: the light's record and kind constant),
+// and whether its radius is 0 (a point or spot light's hard shadow: the radius a constant 0, so
+// that shadow_visibility's sample point off the centre, which select computes either way, folds
+// away; the same value, so the same V).
 override SHADOW_SLOT: u32 = 0u;
+override SHADOW_HARD: bool = false;
 
 // Pass C2: V_l of light SHADOW_SLOT at each listed pixel, into shadow_v's layer SHADOW_SLOT.
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -145,7 +150,7 @@ fn cs_shadow_cast(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let size = textureDimensions(gb_position);
-    let e = shadow_rays[SHADOW_SLOT * size.x * size.y + k];
+    let e = textureLoad(shadow_rays_in, vec2u(k % size.x, k / size.x), SHADOW_SLOT, 0).x;
     let px = vec2u(e % size.x, e / size.x);
     let pp = textureLoad(gb_position, px, 0);
     let pn = textureLoad(gb_normal, px, 0);
@@ -153,6 +158,8 @@ fn cs_shadow_cast(@builtin(global_invocation_id) gid: vec3u) {
     object.object_id = u32(pp.w);
     set_shadow_face(pf.xyz, u32(pf.w));
     load_frame();
-    let v = shadow_visibility(texel_light(SHADOW_SLOT), pp.xyz, pn.xyz);
+    var light = texel_light(SHADOW_SLOT);
+    light.radius = select(light.radius, 0.0, SHADOW_HARD);
+    let v = shadow_visibility(light, pp.xyz, pn.xyz);
     textureStore(shadow_v, px, SHADOW_SLOT, vec4f(v, 0.0, 0.0, 0.0));
 }

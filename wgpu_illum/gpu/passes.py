@@ -210,7 +210,8 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
                         (6, layers + 1, 1))
     resources = {"gb_position": d["gb_position"].create_view(), "gb_normal": d["gb_normal"].create_view(),
                  "gb_face": d["gb_face"].create_view(), "shadow_v": d["shadow_v"].create_view(dimension="2d-array"),
-                 "shadow_rays": d["shadow_rays"], "shadow_counts": d["shadow_counts"],
+                 "shadow_rays": d["shadow_rays"].create_view(dimension="2d-array"),
+                 "shadow_rays_in": d["shadow_rays"].create_view(dimension="2d-array"), "shadow_counts": d["shadow_counts"],
                  "shadow_lights": d["shadow_lights"].create_view()}
     cp = encoder.begin_compute_pass(label="shadow ray lists", timestamp_writes=_writes(stamps, "shadow lists"))
     pipeline, feats = pipes.shadow_pixels(plan, "cs_shadow_list")
@@ -230,7 +231,7 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
         cp.set_pipeline(pipeline)
         cp.set_bind_group(0, res.bind(pipeline, 0, "empty", lambda: []))
         cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_cast", id(d["shadow_v"])), lambda: bindings.entries(
-            "cs_shadow_pixels.wgsl", 1, feats, resources)))
+            "cs_shadow_pixels.wgsl", 1, feats, resources, only=set(resources) - {"shadow_rays"})))
         cp.set_bind_group(2, rays.group(pipeline, feats))
         cp.dispatch_workgroups_indirect(d["shadow_args"], 16 * i)
     cp.end()

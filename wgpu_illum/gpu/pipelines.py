@@ -262,7 +262,8 @@ class Pipelines:
     def shadow_pixels(self, plan: FramePlan, entry: str, slot: int = 0):
         """A deferred shadows' compute pipeline of cs_shadow_pixels.wgsl and its features: the
         frame's lights as the Phong pass fixes them (their kinds, the storage array), RAYCAST;
-        ``entry`` cs_shadow_list (pass C1) or cs_shadow_cast (pass C2, for light ``slot``)."""
+        ``entry`` cs_shadow_list (pass C1) or cs_shadow_cast (pass C2, for light ``slot``; with
+        SHADOW_HARD where its radius is 0)."""
         feats = shading_features("phong", "phong", plan, self.specialise)
         n_fixed = self.fix_light_count(feats, plan, uniform_lights=False)
         if entry == "cs_shadow_list" and "subgroup" in self.ctx.features:
@@ -270,13 +271,15 @@ class Pipelines:
         feats = frozenset(feats)
         module, _ = self.ctx.shader("cs_shadow_pixels.wgsl", feats)
         constants = light_constants(plan, n_fixed)
+        hard = False
         if entry == "cs_shadow_cast":
-            constants["SHADOW_SLOT"] = slot
+            hard = bool(plan.lights["radius"][slot] == 0.0)
+            constants.update(SHADOW_SLOT=slot, SHADOW_HARD=hard)
 
         def create():
             return self.ctx.device.create_compute_pipeline(
                 layout="auto", compute={"module": module, "entry_point": entry, "constants": constants})
-        return self.ctx.pipeline((entry, feats, n_fixed, fixed_kinds(plan, n_fixed), slot), create), feats
+        return self.ctx.pipeline((entry, feats, n_fixed, fixed_kinds(plan, n_fixed), slot, hard), create), feats
 
     def render(self, mode: str, specular_model: str, plan: FramePlan, fmt: str, samples: int, obj=None,
                cull: bool = False, vertex_colors: bool = False, deferred: str = ""):

@@ -96,7 +96,9 @@ class RenderTargets:
                                                        usage=T.STORAGE_BINDING | T.TEXTURE_BINDING)
             self.ctx.track_texture(target["shadow_v"])
             S = self.ctx.wgpu.BufferUsage
-            target["shadow_rays"] = self.ctx.buffer(size=4 * w * h * layers, usage=S.STORAGE, label="shadow rays")
+            target["shadow_rays"] = device.create_texture(size=(w, h, layers), format="r32uint",
+                                                          usage=T.STORAGE_BINDING | T.TEXTURE_BINDING)
+            self.ctx.track_texture(target["shadow_rays"])
             target["shadow_counts"] = self.ctx.buffer(size=16 * layers, usage=S.STORAGE | S.COPY_SRC | S.COPY_DST,
                                                       label="shadow ray counts")
             # their copy that pass C2's dispatch takes (a buffer bound as storage in a dispatch
