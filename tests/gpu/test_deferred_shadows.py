@@ -92,3 +92,14 @@ def test_frames_outside_the_argument_keep_the_fragment_rays(renderer, monkeypatc
     keys = pipelines_asked.take()
     assert not any(k[0].startswith("cs_shadow") for k in keys)
     assert any(k[0] == "render_phong" and "EARLY_DEPTH_TEST" in k[1] for k in keys)
+
+
+def test_new_sizes_and_light_counts_remake_the_deferred_textures(renderer, monkeypatch):
+    # the textures of a target are remade for another light count (one V_l layer a light) or
+    # size; their bind groups with them (a cached group must never hold a destroyed texture)
+    s = sphere_scene(size=(40, 30))
+    frames = [s, dataclasses.replace(s, lights=s.lights[:2]), dataclasses.replace(s, lights=s.lights[:2]),
+              sphere_scene(size=(33, 21)), s]
+    for scene in frames:
+        a, b = _both(renderer, scene, monkeypatch)
+        _same(a, b)

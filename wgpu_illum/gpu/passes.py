@@ -217,7 +217,7 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
     pipeline, feats = pipes.shadow_pixels(plan, "cs_shadow_list")
     cp.set_pipeline(pipeline)
     cp.set_bind_group(0, res.bind(pipeline, 0, "empty", lambda: []))        # no frame uniforms here
-    cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_list", id(d["shadow_v"])), lambda: bindings.entries(
+    cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_list", d["deferred_id"]), lambda: bindings.entries(
         "cs_shadow_pixels.wgsl", 1, feats, resources,
         only={"gb_position", "gb_normal", "shadow_rays", "shadow_counts", "shadow_lights"})))
     cp.dispatch_workgroups(workgroups(w, WORKGROUP_SIZE_2D), workgroups(h, WORKGROUP_SIZE_2D))
@@ -230,7 +230,7 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
         pipeline, feats = pipes.shadow_pixels(plan, "cs_shadow_cast", i)
         cp.set_pipeline(pipeline)
         cp.set_bind_group(0, res.bind(pipeline, 0, "empty", lambda: []))
-        cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_cast", id(d["shadow_v"])), lambda: bindings.entries(
+        cp.set_bind_group(1, res.bind(pipeline, 1, ("shadow_cast", d["deferred_id"]), lambda: bindings.entries(
             "cs_shadow_pixels.wgsl", 1, feats, resources, only=set(resources) - {"shadow_rays"})))
         cp.set_bind_group(2, rays.group(pipeline, feats))
         cp.dispatch_workgroups_indirect(d["shadow_args"], 16 * i)
@@ -252,7 +252,7 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
     for obj, slot, mesh in draw_order:
         b, b_feats = pipelines_of(obj, "shade")
         rp.set_pipeline(b)
-        rp.set_bind_group(2, res.bind(b, 2, ("shadow_v_in", id(d["shadow_v"])), lambda: bindings.set_entries(
+        rp.set_bind_group(2, res.bind(b, 2, ("shadow_v_in", d["deferred_id"]), lambda: bindings.set_entries(
             "shadow_lookup", b_feats, {"shadow_v_in": d["shadow_v"].create_view(dimension="2d-array")})))
         draw(rp, obj, slot, mesh, b, b_feats)
     rp.end()
@@ -263,7 +263,7 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
             "view": target["depth"].create_view(), "depth_clear_value": 1.0, "depth_load_op": "clear",
             "depth_store_op": "store"})
         rp.set_pipeline(pipeline)
-        rp.set_bind_group(0, res.bind(pipeline, 0, ("copy_depth", id(d["ds"])), lambda: bindings.set_entries(
+        rp.set_bind_group(0, res.bind(pipeline, 0, ("copy_depth", d["deferred_id"]), lambda: bindings.set_entries(
             "copy_depth", (), {"depth_src": d["ds"].create_view(format="depth32float", aspect="depth-only")})))
         rp.draw(3)
         rp.end()

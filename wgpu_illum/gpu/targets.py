@@ -9,6 +9,8 @@ old set, so it keeps only the current ones.
 
 from __future__ import annotations
 
+import itertools
+
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.gpu.readback import stage_buffer
 
@@ -21,6 +23,9 @@ VIS_FORMAT = "rgba32uint"
 GBUFFER_FORMAT = "rgba32float"
 DEFERRED_DEPTH_FORMAT = "depth32float-stencil8"
 SHADOW_V_FORMAT = "r32float"
+# a fresh number for every set of deferred textures made (RenderTargets.deferred: "deferred_id"),
+# for keying the bind groups that hold them: id() of a destroyed texture may be reused by the next
+_DEFERRED_IDS = itertools.count(1)
 COLOR_FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
 # render_frame(dtype=...): the element type of RenderResult.color, and the target format each
 # non-default one needs (the target's own values, read back without conversion)
@@ -66,7 +71,7 @@ class RenderTargets:
         # drop targets of other sizes (a renderer re-used at many sizes keeps only the current ones)
         for k in [k for k in self.cache if k[:3] != key[:3] or k[4] != key[4]]:
             for name, tex in self.cache.pop(k).items():
-                if name != "format":
+                if name not in ("format", "deferred_id"):
                     tex.destroy()
         self.cache[key] = t
         return t
@@ -77,7 +82,8 @@ class RenderTargets:
         "ds" (its DEFERRED_DEPTH_FORMAT depth and stencil, kept by pass B), "shadow_v" (V_l,
         ``layers`` layers: one per fixed light slot), "shadow_rays" and "shadow_counts" (per slot
         the pixels to cast from, and pass C2's dispatch size and the count; "shadow_args" their
-        copy for the indirect dispatch), "shadow_lights" (the frame's Light records as texels)."""
+        copy for the indirect dispatch), "shadow_lights" (the frame's Light records as texels);
+        "deferred_id": a number new with each of these sets, for the bind groups' keys."""
         T = self.ctx.wgpu.TextureUsage
         device = self.ctx.device
         if "ds" not in target:
@@ -88,7 +94,9 @@ class RenderTargets:
                                                  usage=T.RENDER_ATTACHMENT | T.TEXTURE_BINDING)
             for name in ("gb_position", "gb_normal", "gb_face", "ds"):
                 self.ctx.track_texture(target[name])
+            target["deferred_id"] = next(_DEFERRED_IDS)
         if "shadow_v" not in target or target["shadow_v"].size[2] != layers:
+            target["deferred_id"] = next(_DEFERRED_IDS)
             for name in ("shadow_v", "shadow_rays", "shadow_counts", "shadow_args", "shadow_lights"):
                 if name in target:
                     target.pop(name).destroy()
