@@ -6,7 +6,8 @@
 //
 // Why: lavapipe runs rc_trace's set-up, one pass of its loops and the triangle test for every
 // fragment and shadowed light even where no lane needs a ray (docs/raycast-profile.md "Shadow
-// overhead"); here only a group of 8 pixels of which one needs the ray pays for it.
+// overhead"); here cs_shadow_list lists the pixels each light needs a ray from, and
+// cs_shadow_cast runs over the list, so that every lane of its 8-lane groups casts.
 // A ray is cast where the light's diffuse or specular term could be > 0 at that fragment (a
 // superset of apply_shadow's test, light_loop.wgsl: both terms are 0 unless N.L > 0 and, for a
 // spotlight, the point is inside the cone; the tests here have a margin of 1e-3, so that a rounding

@@ -103,3 +103,65 @@ def test_new_sizes_and_light_counts_remake_the_deferred_textures(renderer, monke
     for scene in frames:
         a, b = _both(renderer, scene, monkeypatch)
         _same(a, b)
+
+
+def test_an_environment_background_and_maps(renderer, monkeypatch, pipelines_asked):
+    # envmap.toml (an environment background, reflective and refractive environment maps) with
+    # its light casting shadows: pass B draws the background into the depth-stencil pass first
+    from pathlib import Path
+
+    from wgpu_illum.scene.files import load_scene
+    s = load_scene(Path(__file__).parents[2] / "assets" / "scenes" / "envmap.toml")
+    s = dataclasses.replace(s, lights=[dataclasses.replace(x, shadows=True) for x in s.lights],
+                            output=dataclasses.replace(s.output, width=96, height=72, samples=1))
+    a, b = _both(renderer, s, monkeypatch)
+    assert _deferred_used(pipelines_asked)
+    _same(a, b)
+
+
+def test_the_light_texels_follow_the_light_layout():
+    # cs_shadow_pixels.wgsl texel_light reads a Light as six rgba32uint texels: a vec3 and a
+    # scalar each, in core/layout.py's order
+    from wgpu_illum.core import layout
+    dt = layout.dtype("Light")
+    assert dt.itemsize == 96
+    order = ["position", "kind", "direction", "cos_cutoff", "diffuse", "spot_exponent", "specular", "radius",
+             "ambient", "shadow_samples", "attenuation", "range"]
+    assert sorted(dt.names, key=lambda n: dt.fields[n][1]) == order
+    assert [dt.fields[n][1] for n in order] == [0, 12, 16, 28, 32, 44, 48, 60, 64, 76, 80, 92]
+
+
+@pytest.mark.gpu
+def test_pass_b_sees_the_varyings_pass_a_stored(monkeypatch):
+    # the exactness argument's premise, checked directly: with every Phong pixel listed for every
+    # light, cs_shadow_cast stores pass A's P (x, y, z for lights 0, 1, 2) instead of V, and pass B
+    # writes its own interpolated eye-space position less those: 0 at every covered pixel, to the bit
+    from wgpu_illum.gpu import shaders
+    from wgpu_illum.gpu.context import Context
+    from wgpu_illum.gpu.renderer import Renderer
+
+    original = shaders.read_source
+    swaps = {"cs_shadow_pixels.wgsl": [("return inside && dot(n, incident.direction) > -1e-3;", "return true;"),
+                                       ("vec4f(v, 0.0, 0.0, 0.0)", "vec4f(pp[SHADOW_SLOT % 3u] + 0.0 * v, 0.0, 0.0, 0.0)")],
+             "render_mesh.wgsl": [("return vec4f(phong_color(geometry, material, mesh_uv, uv2), 1.0);",
+                                   "#if SHADOW_V_LOOKUP\n"
+                                   "let px = vec2u(in.clip.xy);\n    return vec4f(in.position - vec3f("
+                                   "textureLoad(shadow_v_in, px, 0u, 0).x, textureLoad(shadow_v_in, px, 1u, 0).x, "
+                                   "textureLoad(shadow_v_in, px, 2u, 0).x), 1.0 + 0.0 * phong_color(geometry, material, "
+                                   "mesh_uv, uv2).x);\n#else\n    return vec4f(phong_color(geometry, material, mesh_uv, uv2), 1.0);\n#endif")]}
+
+    def read_source(name):
+        text = original(name)
+        for old, new in swaps.get(name, ()):
+            assert old in text, (name, old)
+            text = text.replace(old, new)
+        return text
+    monkeypatch.setattr(shaders, "read_source", read_source)
+    monkeypatch.setattr(P, "DEFERRED_SHADOWS", True)
+    s = sphere_scene(size=(57, 41))
+    assert len(s.lights) == 3
+    res = Renderer(Context()).render_frame(s, depth=True)       # its own context: patched shaders only there
+    covered = res.depth < 1.0
+    assert covered.sum() > 1000
+    # (unpatched, or with pass A's values missing, these would be colours or positions, not 0)
+    assert np.array_equal(res.color[..., :3][covered], np.zeros((int(covered.sum()), 3), np.float32))

@@ -148,24 +148,25 @@ def encode_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan
 def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: FramePlan, objs, target: dict,
                             stamps=None, rays=None, copy_depth: bool = False) -> None:
     """2, with the shadow rays deferred (Pipelines.deferred_shadows: every object Phong, one
-    sample a pixel): in place of encode_shading, three passes into the target's colour and its
+    sample a pixel): in place of encode_shading, four passes into the target's colour and its
     deferred textures (RenderTargets.deferred), the depth in target["ds"]:
-
-    ``copy_depth``: then copy the depth into target["depth"] (copy_depth.wgsl), for its readback.
 
     A. every object, in encode_shading's order, depth "less": fs_phong_gbuffer writes the shading
        inputs fs_phong would shade with (P, N after bump mapping, the shadow face and its flag,
        the object id) and stencil 1; so each pixel holds the first drawn of the fragments at the
        least depth, the one fs_phong's pass would have kept;
-    C. cs_shadow_pixels: at each pixel with a Phong fragment, V_l = shadow_visibility of every
-       shadowed light, cast from those inputs where its diffuse or specular term could be > 0;
+    C1. cs_shadow_list: per shadowed light, the pixels with a Phong fragment where its diffuse
+       or specular term could be > 0, listed (and counted into C2's indirect dispatch);
+    C2. cs_shadow_cast, per shadowed light over its list: V_l = shadow_visibility, cast from A's
+       inputs at the pixel, into the light's layer of target["shadow_v"];
     B. the background, then every object in the same order with depth "equal" and the stencil
        equal to 1 (then zeroed): only the first fragment at pass A's depth, pass A's own, is
        shaded, by fs_phong with V_l read at its pixel (SHADOW_V_LOOKUP) instead of cast.
 
     The rasteriser gives both draws of an object the same fragments with the same interpolated
     varyings (the same vertex stage on the same vertices), so pass B shades from the values pass
-    A stored, and V_l is what the fragment would have cast: the same image as encode_shading."""
+    A stored, and V_l is what the fragment would have cast: the same image as encode_shading.
+    ``copy_depth``: then copy the depth into target["depth"] (copy_depth.wgsl), for its readback."""
     w, h = target["color"].size[:2]
     fmt = target["format"]
     layers = len(plan.lights)
@@ -199,7 +200,6 @@ def encode_deferred_shading(encoder, pipes: Pipelines, res: GpuResources, plan: 
     rp.end()
 
     # C1: the rays to cast, listed per light; C2: cast, per light, over its list (indirect)
-    layers = len(plan.lights)
     queue = res.ctx.queue
     queue.write_buffer(d["shadow_counts"], 0, np.tile(np.array([0, 1, 1, 0], np.uint32), layers).tobytes())
     # the Light records, 24 words a light, then a row with Frame.eye_to_world (column by column)
