@@ -5,7 +5,7 @@ would be too deep, and the padded world boxes of the top level."""
 import numpy as np
 import pytest
 
-from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, compact_wide, morton_keys, world_box
+from wgpu_illum.mesh.bvh import LEAF_MAX, build_bvh, build_wide, compact_wide, morton_keys, world_box
 from wgpu_illum.mesh.primitives import icosphere
 
 
@@ -165,3 +165,43 @@ def test_compact_wide_nodes_take_one_primitive_a_leaf():
     lo, hi = _boxes("random", 100, np.random.default_rng(3))
     with pytest.raises(ValueError, match="one primitive a leaf"):
         compact_wide(build_bvh(lo, hi, leaf_max=4))
+
+
+@pytest.mark.parametrize("kind, m, max_depth", [("random", 0, 64), ("random", 1, 64), ("random", 2, 64), ("random", 3, 64),
+                                                ("random", 5, 64), ("random", 1000, 64), ("same", 333, 64),
+                                                ("octaves", 200, 64), ("octaves", 200, 8), ("far", 500, 64),
+                                                ("ulps", 300, 64), ("icosphere", 3, 64), ("icosphere", 5, 58),
+                                                ("icosphere", 5, 16), ("signed zeros", 777, 64)])
+def test_the_wide_build_is_compact_wide_of_the_binary_build_bit_for_bit(kind, m, max_depth):
+    # build_wide walks the radix tree two binary levels at a time instead of storing the binary
+    # records (gpu/raycast.py's bottom levels): the records, stack need, triangle order, depth
+    # and root box must be those of compact_wide(build_bvh(...)), bit for bit (the boxes' signed
+    # zeros included: the refit takes each binary node's min/max in the binary build's order)
+    if kind == "signed zeros":
+        rng = np.random.default_rng(5)
+        c = rng.choice([-0.0, 0.0, -1.0, 1.0, 0.5], (m, 3))
+        lo, hi = c.astype(np.float32), (c + rng.choice([-0.0, 0.0, 0.25], (m, 3))).astype(np.float32)
+        hi = np.maximum(lo, hi)
+    elif kind == "icosphere":
+        p, f = icosphere(m)
+        t = p[f.astype(np.int64)].astype(np.float32)
+        lo, hi = t.min(1), t.max(1)
+    else:
+        lo, hi = _boxes(kind, m, np.random.default_rng(m))
+    tree = build_bvh(lo, hi, 1, max_depth)
+    rec, need, leaf_order = compact_wide(tree)
+    wide = build_wide(lo, hi, max_depth)
+    assert wide.nodes.tobytes() == rec.tobytes() and wide.nodes.shape == rec.shape
+    assert wide.need == need and wide.depth == tree.depth <= max_depth
+    assert (wide.order == tree.order[leaf_order]).all()
+    assert wide.lo.tobytes() == tree.lo.tobytes() and wide.hi.tobytes() == tree.hi.tobytes()
+    if kind == "octaves" and max_depth == 8:
+        assert build_bvh(lo, hi, 1).depth > 8                           # the balanced fallback taken
+
+
+def test_the_wide_build_refuses_a_tree_too_deep_as_the_binary_one_does():
+    lo, hi = _boxes("octaves", 200, None)
+    with pytest.raises(ValueError, match="over 200 primitives is 8 deep, over the 7 allowed"):
+        build_bvh(lo, hi, 1, 7)
+    with pytest.raises(ValueError, match="over 200 primitives is 8 deep, over the 7 allowed"):
+        build_wide(lo, hi, 7)

@@ -161,18 +161,22 @@ def test_many_objects_under_a_deep_top_level(ctx):
         bvh.destroy()
 
 
-def _leaf_counts(nodes):
-    """The triangle counts of every leaf of node records (mesh/bvh.py's layout)."""
-    counts = nodes.view(np.uint32)[:, [1, 3], 3].ravel()
-    return counts[counts > 0]
+def _slot_kinds(compact):
+    """Each compact record's four child kinds (0 none, 1 inner node, 2 leaf; mesh/bvh.py compact_wide)."""
+    meta = compact.view(np.uint32)[:, 0, 3] >> 24
+    return (meta[:, None] >> np.array([0, 2, 4, 6], np.uint32)) & 3
 
 
 def test_bottom_levels_hold_one_triangle_a_leaf():
     # one a leaf: lavapipe's SIMD lanes wait for the fullest leaf (docs/raycast-profile.md)
     p, f = icosphere(2)
-    tree, rec, _, _ = object_bvh(p, f, BLAS_LEAF)
-    assert (_leaf_counts(tree.nodes) == 1).all() and len(tree.nodes) == len(f) - 1
+    tree, rec, compact, _ = object_bvh(p, f, BLAS_LEAF)
+    kinds = _slot_kinds(compact)
+    assert (kinds == 2).sum() == len(f) and (kinds == 1).sum() == len(compact) - 1   # a leaf slot a triangle
     assert sorted(rec[:, 0, 3].view(np.uint32)) == list(range(len(f)))
+    assert (rec[:, 0, 3].view(np.uint32) == tree.order).all()
+    with pytest.raises(ValueError, match="one primitive a leaf"):
+        object_bvh(p, f, 4)
     # one a leaf at any size: the compact nodes' records (half a 48-byte record a triangle) stay
     # smaller than the triangles' own, whose buffer reaches the binding limit first
     assert BLAS_LEAF == 1

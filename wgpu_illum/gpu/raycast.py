@@ -19,7 +19,7 @@ from wgpu_illum.core.errors import GPUError, InputError
 from wgpu_illum.core.rays import SOURCE, check_objects, check_rays
 from wgpu_illum.gpu import bindings
 from wgpu_illum.gpu.context import Context
-from wgpu_illum.mesh.bvh import build_bvh, compact_wide, world_box
+from wgpu_illum.mesh.bvh import build_bvh, build_wide, world_box
 from wgpu_illum.mesh.occlusion import occlusion
 
 FEATURES = frozenset({"RAYCAST"})
@@ -41,19 +41,21 @@ BLAS_BINARY_DEPTH = 2 * ((RAY_STACK_MAX - RAY_TOP_DEPTH_MIN) // 3)
 
 
 def object_bvh(positions: np.ndarray, triangles: np.ndarray, leaf_max: int = BLAS_LEAF):
-    """One object's bottom level: its binary BVH (mesh/bvh.py) over the f32 triangles' boxes,
-    ``leaf_max`` (1) triangles a leaf, its compact 4-wide records and their stack need
-    (compact_wide), and its rc_tris records in their order: (tree, rec, compact, need).  The binary tree is at most
-    BLAS_BINARY_DEPTH deep, so that its 4-wide form (compact_wide; a wide node pushes at most 3
-    entries and covers two binary levels) needs at most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN
-    entries of the traversal stack, leaving the top level room."""
+    """One object's bottom level: its compact 4-wide BVH over the f32 triangles' boxes, one
+    triangle a leaf (mesh/bvh.py build_wide: compact_wide of the binary build_bvh, without the
+    binary records), its records and their stack need, and its rc_tris records in their order:
+    (tree, rec, compact, need).  The binary tree is at most BLAS_BINARY_DEPTH deep, so that its
+    4-wide form (a wide node pushes at most 3 entries and covers two binary levels) needs at
+    most RAY_STACK_MAX - RAY_TOP_DEPTH_MIN entries of the traversal stack, leaving the top
+    level room."""
+    if leaf_max != 1:
+        raise ValueError("compact BVH nodes take one primitive a leaf")
     p = np.ascontiguousarray(positions, np.float32)
     f = np.asarray(triangles, np.int64)
     v = [np.take(p, f[:, j], axis=0) for j in range(3)]
-    tree = build_bvh(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]),
-                     leaf_max, BLAS_BINARY_DEPTH)
-    compact, need, leaf_order = compact_wide(tree)
-    order = np.take(tree.order, leaf_order)                             # each node's leaves consecutive
+    tree = build_wide(np.minimum(np.minimum(v[0], v[1]), v[2]), np.maximum(np.maximum(v[0], v[1]), v[2]),
+                      BLAS_BINARY_DEPTH)
+    compact, need, order = tree.nodes, tree.need, tree.order           # each node's leaves consecutive
     rec = np.zeros((len(f), 3, 4), np.float32)
     for j in range(3):
         rec[:, j, :3] = np.take(v[j], order, axis=0)

@@ -321,6 +321,122 @@ def compact_wide(tree: BVH) -> tuple[np.ndarray, int, np.ndarray]:
     return rec, int(need[0]), leaf_order
 
 
+@dataclass
+class WideBVH:
+    nodes: np.ndarray     # (k, 3, 4) float32: compact 4-wide records (compact_wide's layout)
+    need: int             # the traversal stack's need (compact_wide's)
+    order: np.ndarray     # (m,) int64: leaf slot j holds primitive order[j]
+    depth: int            # the binary tree's depth (BVH.depth), at most the max_depth asked for
+    lo: np.ndarray        # (3,) float32: the root's box
+    hi: np.ndarray
+
+
+def build_wide(lo: np.ndarray, hi: np.ndarray, max_depth: int = RAY_STACK_MAX) -> WideBVH:
+    """compact_wide(build_bvh(lo, hi, 1, max_depth)) without the binary records: the same tree
+    (Morton-sorted primitives, one a leaf, the radix tree over their keys, or over 0, 1, 2, ...
+    where that is deeper than ``max_depth``), walked from the root two binary levels at a time,
+    so that each wide level is produced in its breadth-first order (the binary nodes of the odd
+    levels are never stored); the same records, bit for bit (tests/raycast/test_bvh.py), and
+    the triangle order composed (tree.order[leaf_order])."""
+    lo = np.asarray(lo, np.float32)
+    hi = np.asarray(hi, np.float32)
+    m = len(lo)
+    if m < 2:
+        tree = build_bvh(lo, hi, 1, max_depth)
+        rec, need, leaf_order = compact_wide(tree)
+        return WideBVH(rec, need, np.take(tree.order, leaf_order), tree.depth, tree.lo, tree.hi)
+    keys, index_bits = morton_keys(lo + hi)                  # twice the centres: the same order
+    keys = np.sort(keys)
+    order = (keys & np.uint64((1 << index_bits) - 1)).astype(np.int64)
+    leaf_lo, leaf_hi = np.take(lo, order, axis=0), np.take(hi, order, axis=0)
+    for last, leaf_keys in ((False, keys), (True, np.arange(m, dtype=np.uint64))):
+        levels, depth = _wide_levels(leaf_keys, None if last else max_depth)
+        if depth <= max_depth:
+            break
+    else:
+        raise ValueError(f"a balanced BVH over {m} primitives is {depth} deep, over the {max_depth} allowed")
+    rec, need, leaf_order = _wide_records(levels, leaf_lo, leaf_hi)
+    return WideBVH(rec, need, np.take(order, leaf_order), depth, _colmin(leaf_lo), _colmax(leaf_hi))
+
+
+def _split(keys: np.ndarray, f: np.ndarray, l: np.ndarray) -> np.ndarray:
+    """The radix tree's split of each node [f, l] (f < l) of sorted unique keys: the last index
+    whose key has the first bit where keys[f] and keys[l] differ clear (Karras's gamma)."""
+    kf = np.take(keys, f)
+    b = (63 - _clz64(kf ^ np.take(keys, l))).astype(np.uint64)     # that bit, from the lowest
+    one = np.uint64(1)
+    return np.searchsorted(keys, ((kf >> b) | one) << b) - 1
+
+
+def _wide_levels(keys: np.ndarray, max_depth):
+    """The radix tree over sorted unique keys, from the root, two binary levels a wide level:
+    for each wide level (its nodes in breadth-first order), each node's four slots' first and
+    last leaf index (n, 4) and kind (0 none, 1 inner, 2 leaf), an empty slot taking its
+    sibling's leaf (the binary child that is a leaf).  Returns (levels, binary depth); the walk
+    stops once the depth exceeds ``max_depth`` (None: never)."""
+    m = len(keys)
+    f, l = np.zeros(1, np.int64), np.full(1, m - 1, np.int64)
+    levels, depth = [], 0
+    while len(f):
+        g = _split(keys, f, l)
+        sf = np.empty((len(f), 4), np.int64)
+        sl = np.empty((len(f), 4), np.int64)
+        kind = np.empty((len(f), 4), np.int64)
+        odd = False                                                     # inner nodes on the odd level below
+        for side, (a, b) in enumerate(((f, g), (g + 1, l))):
+            inner = a < b
+            sf[:, 2 * side] = sl[:, 2 * side] = sf[:, 2 * side + 1] = sl[:, 2 * side + 1] = a
+            kind[:, 2 * side], kind[:, 2 * side + 1] = 2, 0
+            if inner.any():
+                odd = True
+                ai, bi = a[inner], b[inner]
+                gi = _split(keys, ai, bi)
+                sl[inner, 2 * side] = gi
+                sf[inner, 2 * side + 1], sl[inner, 2 * side + 1] = gi + 1, bi
+                kind[inner, 2 * side] = np.where(ai < gi, 1, 2)
+                kind[inner, 2 * side + 1] = np.where(gi + 1 < bi, 1, 2)
+        depth += 1 + odd
+        levels.append((sf, kind))
+        if max_depth is not None and depth > max_depth:
+            break
+        nxt = kind == 1
+        f, l = sf[nxt], sl[nxt]
+    return levels, depth
+
+
+def _wide_records(levels, leaf_lo: np.ndarray, leaf_hi: np.ndarray):
+    """The compact records of _wide_levels' tree over the leaves' boxes (in key order), their
+    stack need and the leaf order (compact_wide's three results)."""
+    k = sum(len(sf) for sf, _ in levels)
+    bounds = np.concatenate([[0], np.cumsum([len(sf) for sf, _ in levels])])
+    sf = np.concatenate([s for s, _ in levels])
+    kind = np.concatenate([kd for _, kd in levels])
+    kid, leaf = kind == 1, kind == 2
+    # breadth first, the inner slots in (node, slot) order are the nodes 1, 2, ..., k - 1
+    target = np.cumsum(kid.reshape(-1)).reshape(k, 4)
+    inner = kid.sum(1)
+    child_base = np.where(inner > 0, np.concatenate([[1], 1 + np.cumsum(inner)[:-1]]), 0)
+    tri_base = np.concatenate([[0], np.cumsum(leaf.sum(1))[:-1]])
+    leaf_order = sf[leaf]
+    at = np.where(kid, target, k + sf)                                 # into [wide nodes' boxes, leaves' boxes]
+    need = np.zeros(k, np.int64)
+    box_lo = np.concatenate([np.empty((k, 3), np.float32), leaf_lo])
+    box_hi = np.concatenate([np.empty((k, 3), np.float32), leaf_hi])
+    for w in range(len(levels) - 1, -1, -1):                           # bottom-up, a wide level a slice
+        sl = slice(bounds[w], bounds[w + 1])
+        kk = kid[sl]
+        b = np.where(kk, np.take(need, np.where(kk, target[sl], 0)), 0)
+        need[sl] = np.maximum(inner[sl] - 1, 0) + b.max(1)
+        # the binary refit's order: each binary child's box from its two, then the node's
+        for box, op in ((box_lo, np.minimum), (box_hi, np.maximum)):
+            s4 = np.take(box, at[sl], axis=0)                           # (n, 4, 3)
+            op(op(s4[:, 0], s4[:, 1]), op(s4[:, 2], s4[:, 3]), out=box[sl])
+    flat = at.T.ravel()                                                 # slot-major
+    lo4 = np.ascontiguousarray(np.take(box_lo, flat, axis=0).reshape(4, k, 3).transpose(0, 2, 1))
+    hi4 = np.ascontiguousarray(np.take(box_hi, flat, axis=0).reshape(4, k, 3).transpose(0, 2, 1))
+    return _quantised(lo4, hi4, kind > 0, kind, child_base, tri_base), int(need[0]), leaf_order
+
+
 def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base) -> np.ndarray:
     """The compact records of children boxes lo, hi (4 children, 3 axes, k nodes) float32 (see
     compact_wide; the nodes on the last axis, so NumPy's inner loops run over them)."""
