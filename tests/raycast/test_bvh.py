@@ -178,10 +178,10 @@ def test_the_wide_build_is_compact_wide_of_the_binary_build_bit_for_bit(kind, m,
     # and root box must be those of compact_wide(build_bvh(...)), bit for bit (the boxes' signed
     # zeros included: the refit takes each binary node's min/max in the binary build's order)
     if kind == "signed zeros":
-        rng = np.random.default_rng(5)
-        c = rng.choice([-0.0, 0.0, -1.0, 1.0, 0.5], (m, 3))
-        lo, hi = c.astype(np.float32), (c + rng.choice([-0.0, 0.0, 0.25], (m, 3))).astype(np.float32)
-        hi = np.maximum(lo, hi)
+        rng = np.random.default_rng(5)                                  # zeros of both signs at every level, the root's too
+        axes = ([-0.0, 0.0, 0.5], [-0.0, 0.0, -0.5], [-0.0, 0.0])
+        lo = np.stack([rng.choice(a, m) for a in axes], 1).astype(np.float32)
+        hi = np.maximum(lo, np.stack([rng.choice(a, m) for a in axes], 1).astype(np.float32))
     elif kind == "icosphere":
         p, f = icosphere(m)
         t = p[f.astype(np.int64)].astype(np.float32)
@@ -194,7 +194,11 @@ def test_the_wide_build_is_compact_wide_of_the_binary_build_bit_for_bit(kind, m,
     assert wide.nodes.tobytes() == rec.tobytes() and wide.nodes.shape == rec.shape
     assert wide.need == need and wide.depth == tree.depth <= max_depth
     assert (wide.order == tree.order[leaf_order]).all()
-    assert wide.lo.tobytes() == tree.lo.tobytes() and wide.hi.tobytes() == tree.hi.tobytes()
+    # the root's box: the root's refit (binary order) where build_bvh reduces the leaves' boxes
+    # column by column, so a zero's sign may differ; equal values, and the same world boxes
+    assert (wide.lo == tree.lo).all() and (wide.hi == tree.hi).all()
+    for model in (np.eye(4), np.array([[0.0, -2.0, 0.0, 1e5], [1.0, 0.0, 0.0, 0.0], [0.0, 0.3, 0.5, -3.0], [0, 0, 0, 1]])):
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(world_box(model, wide.lo, wide.hi), world_box(model, tree.lo, tree.hi)))
     if kind == "octaves" and max_depth == 8:
         assert build_bvh(lo, hi, 1).depth > 8                           # the balanced fallback taken
 

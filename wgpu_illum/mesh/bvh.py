@@ -348,15 +348,14 @@ def build_wide(lo: np.ndarray, hi: np.ndarray, max_depth: int = RAY_STACK_MAX) -
     keys, index_bits = morton_keys(lo + hi)                  # twice the centres: the same order
     keys = np.sort(keys)
     order = (keys & np.uint64((1 << index_bits) - 1)).astype(np.int64)
-    leaf_lo, leaf_hi = np.take(lo, order, axis=0), np.take(hi, order, axis=0)
     for last, leaf_keys in ((False, keys), (True, np.arange(m, dtype=np.uint64))):
         levels, depth = _wide_levels(leaf_keys, None if last else max_depth)
         if depth <= max_depth:
             break
     else:
         raise ValueError(f"a balanced BVH over {m} primitives is {depth} deep, over the {max_depth} allowed")
-    rec, need, leaf_order = _wide_records(levels, leaf_lo, leaf_hi)
-    return WideBVH(rec, need, np.take(order, leaf_order), depth, _colmin(leaf_lo), _colmax(leaf_hi))
+    rec, need, leaf_order, root_lo, root_hi = _wide_records(levels, lo, hi, order)
+    return WideBVH(rec, need, np.take(order, leaf_order), depth, root_lo, root_hi)
 
 
 def _split(keys: np.ndarray, f: np.ndarray, l: np.ndarray) -> np.ndarray:
@@ -404,10 +403,12 @@ def _wide_levels(keys: np.ndarray, max_depth):
     return levels, depth
 
 
-def _wide_records(levels, leaf_lo: np.ndarray, leaf_hi: np.ndarray):
-    """The compact records of _wide_levels' tree over the leaves' boxes (in key order), their
-    stack need and the leaf order (compact_wide's three results)."""
+def _wide_records(levels, lo: np.ndarray, hi: np.ndarray, order: np.ndarray):
+    """The compact records of _wide_levels' tree over the primitives' boxes lo, hi (m, 3) in
+    ``order`` (the leaves'), their stack need and leaf order (compact_wide's three results),
+    and the root's box."""
     k = sum(len(sf) for sf, _ in levels)
+    m = len(order)
     bounds = np.concatenate([[0], np.cumsum([len(sf) for sf, _ in levels])])
     sf = np.concatenate([s for s, _ in levels])
     kind = np.concatenate([kd for _, kd in levels])
@@ -418,23 +419,28 @@ def _wide_records(levels, leaf_lo: np.ndarray, leaf_hi: np.ndarray):
     child_base = np.where(inner > 0, np.concatenate([[1], 1 + np.cumsum(inner)[:-1]]), 0)
     tri_base = np.concatenate([[0], np.cumsum(leaf.sum(1))[:-1]])
     leaf_order = sf[leaf]
-    at = np.where(kid, target, k + sf)                                 # into [wide nodes' boxes, leaves' boxes]
+    at = np.ascontiguousarray(np.where(kid, target, k + sf).T)        # (4, k): into [wide nodes' boxes, leaves' boxes]
     need = np.zeros(k, np.int64)
-    box_lo = np.concatenate([np.empty((k, 3), np.float32), leaf_lo])
-    box_hi = np.concatenate([np.empty((k, 3), np.float32), leaf_hi])
+    # the boxes with the nodes on the last axis (NumPy's gathers and inner loops run over them)
+    boxes, slots = [], []
+    for b, op in ((lo, np.minimum), (hi, np.maximum)):
+        box = np.empty((3, k + m), np.float32)
+        box[:, k:] = np.take(np.ascontiguousarray(b.T), order, axis=1)
+        boxes.append((box, op))
+        slots.append(np.empty((4, 3, k), np.float32))
     for w in range(len(levels) - 1, -1, -1):                           # bottom-up, a wide level a slice
         sl = slice(bounds[w], bounds[w + 1])
         kk = kid[sl]
         b = np.where(kk, np.take(need, np.where(kk, target[sl], 0)), 0)
         need[sl] = np.maximum(inner[sl] - 1, 0) + b.max(1)
         # the binary refit's order: each binary child's box from its two, then the node's
-        for box, op in ((box_lo, np.minimum), (box_hi, np.maximum)):
-            s4 = np.take(box, at[sl], axis=0)                           # (n, 4, 3)
-            op(op(s4[:, 0], s4[:, 1]), op(s4[:, 2], s4[:, 3]), out=box[sl])
-    flat = at.T.ravel()                                                 # slot-major
-    lo4 = np.ascontiguousarray(np.take(box_lo, flat, axis=0).reshape(4, k, 3).transpose(0, 2, 1))
-    hi4 = np.ascontiguousarray(np.take(box_hi, flat, axis=0).reshape(4, k, 3).transpose(0, 2, 1))
-    return _quantised(lo4, hi4, kind > 0, kind, child_base, tri_base), int(need[0]), leaf_order
+        for (box, op), s4 in zip(boxes, slots):
+            c = np.take(box, at[:, sl], axis=1)                         # (3, 4, n)
+            s4[:, :, sl] = c.transpose(1, 0, 2)
+            op(op(c[:, 0], c[:, 1]), op(c[:, 2], c[:, 3]), out=box[:, sl])
+    (box_lo, _), (box_hi, _) = boxes
+    rec = _quantised(slots[0], slots[1], kind > 0, kind, child_base, tri_base)
+    return rec, int(need[0]), leaf_order, box_lo[:, 0].copy(), box_hi[:, 0].copy()
 
 
 def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base) -> np.ndarray:
