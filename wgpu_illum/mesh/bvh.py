@@ -272,10 +272,11 @@ def compact_wide(tree: BVH) -> tuple[np.ndarray, int, np.ndarray]:
     for side in (0, 1):
         c, cnt = ref[kept, 2 * side], ref[kept, 2 * side + 1]
         own = (cnt == 0) & (c > 0)
+        none = (cnt == 0) & (c == 0)                                    # (a tree of one primitive's right)
         for t in (0, 1):
             src_rec[:, 2 * side + t] = np.where(own, c, kept)
-            src_side[:, 2 * side + t] = np.where(own, t, side)
-        empty[:, 2 * side + 1] = ~own
+            src_side[:, 2 * side + t] = np.where(own, t, np.where(none, 0, side))   # _quantised: a box before it
+        empty[:, 2 * side], empty[:, 2 * side + 1] = none, ~own
     child = ref[src_rec, 2 * src_side]
     count = ref[src_rec, 2 * src_side + 1]
     child[empty] = 0
@@ -445,26 +446,26 @@ def _wide_records(levels, lo: np.ndarray, hi: np.ndarray, order: np.ndarray):
 
 def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base) -> np.ndarray:
     """The compact records of children boxes lo, hi (4 children, 3 axes, k nodes) float32 (see
-    compact_wide; the nodes on the last axis, so NumPy's inner loops run over them)."""
+    compact_wide; the nodes on the last axis, so NumPy's inner loops run over them).  A slot
+    without a child must carry the box of one before it in its node (or the node has none):
+    then the minimum over all four slots is that over those used, bit for bit (a zero's sign
+    included), and no slot needs a mask until the records' q are written."""
     k = lo.shape[2]
-    big = np.float32(np.finfo(np.float32).max)
     u = used.T[:, None, :]                                              # (4, 1, k)
-    p = np.where(u, lo, big).min(0)                                     # (3, k): the exact corner
+    p = lo.min(0)                                                       # (3, k): the exact corner
     p[:, ~used.any(1)] = 0
-    top = np.where(u, hi, -big).max(0)
+    top = hi.max(0)
     extent = np.maximum(top.astype(np.float64) - p, 0.0)
     e = np.ceil(np.log2(np.maximum(extent, 2.0 ** -140) / 254.0))
     e = np.clip(e + (extent / np.exp2(e) > 254.0), -126, 127)         # 254 s covers the extent, a step spare
     s = np.exp2(e).astype(np.float32)
     inv_s = (1.0 / s.astype(np.float64)).astype(np.float32)             # exact: powers of 2
-    free = ~np.broadcast_to(u, lo.shape)
     qs = []
     for box, rnd in ((lo, np.floor), (hi, np.ceil)):
         q = np.subtract(box, p)
         with np.errstate(over="ignore", invalid="ignore"):
             q *= inv_s
         rnd(q, out=q)
-        q[free] = 0                                                     # no child: 0 (and no NaN)
         np.clip(q, 0, 255, out=q)
         qs.append(q)
     q_lo, q_hi = qs
@@ -479,7 +480,6 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base)
         np.multiply(q, s, out=dec)
         dec += p
         (np.greater if step < 0 else np.less)(dec, box, out=miss)
-        miss[free] = False
         bad = np.flatnonzero(miss)
         qf, bf = q.reshape(-1), box.reshape(-1)
         for _ in range(256):
@@ -491,16 +491,18 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base)
             bad = bad[(d > bf[bad]) if step < 0 else (d < bf[bad])]
         if len(bad) or q.min() < 0 or q.max() > 255:
             raise ValueError("compact BVH node: a decoded box does not contain its child")
-    out = np.zeros((k, 3, 4), "<u4")
-    out[:, 0, :3] = p.T.view(np.uint32)
+    # the record's twelve words, a row each (contiguous), then one transpose into (k, 3, 4)
+    words = np.empty((12, k), "<u4")
+    words[0:3] = p.view(np.uint32)
     ebits = (e + 127).astype(np.uint32)
-    meta = (kind.astype(np.uint32) << np.array([0, 2, 4, 6], np.uint32)).sum(1, dtype=np.uint32)
-    out[:, 0, 3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16) | (meta << 24)
-    b = out.view(np.uint8).reshape(k, 3, 4, 4)                          # record, row, word, byte (little-endian)
-    for axis in range(3):
-        row, word = 1 + axis // 2, 2 * (axis % 2)
-        b[:, row, word] = q_lo[:, axis].T
-        b[:, row, word + 1] = q_hi[:, axis].T
-    out[:, 2, 2] = child_base
-    out[:, 2, 3] = tri_base
-    return out.view(np.float32)
+    kd = kind.astype(np.uint32)
+    meta = kd[:, 0] | (kd[:, 1] << 2) | (kd[:, 2] << 4) | (kd[:, 3] << 6)
+    words[3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16) | (meta << 24)
+    uf = u.astype(np.float32)
+    for side, q in enumerate(qs):
+        q *= uf                                                         # no child: 0 (q is finite, at least 0)
+        q8 = np.ascontiguousarray(q.astype(np.uint8).transpose(1, 2, 0)).view("<u4")[..., 0]   # (3, k): slot c in byte c
+        words[4 + side:10:2] = q8
+    words[10] = child_base
+    words[11] = tri_base
+    return np.ascontiguousarray(words.T).reshape(k, 3, 4).view(np.float32)
