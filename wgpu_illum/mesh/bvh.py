@@ -14,6 +14,11 @@ child is rejected without being read):
 count > 0: a leaf of primitives [child, child + count) of ``order``; count = 0: an inner node,
 child its record's index (never 0, the root's); child = count = 0: no child.  Indices are
 relative to the tree's first record and first primitive.
+
+The ray caster's bottom levels take the compact 4-wide records instead (compact_wide, below);
+build_wide makes them straight from the same radix tree, walked from the root two levels at a
+time (each node's split found by a binary search for the first key with its first differing bit
+set), without these binary records: the same records bit for bit, in about a third of the time.
 """
 
 from __future__ import annotations
