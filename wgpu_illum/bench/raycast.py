@@ -284,7 +284,7 @@ def format_rates(label: str, rows: list[dict]) -> str:
 
 
 def format_builds(rows: list[dict]) -> str:
-    out = ["BVH build (icosphere, median, wall s): the bottom level on the CPU (binary tree, then compact 4-wide), the "
+    out = ["BVH build (icosphere, median, wall s): the bottom level on the CPU (compact 4-wide, mesh/bvh.py build_wide), the "
            "buffers' upload, SceneBVH in all and its CPU time (lavapipe's threads included), Embree's scene build",
            f"  {'triangles':>10} {'build s':>9} {'upload s':>9} {'SceneBVH s':>11} {'(CPU s)':>8} {'Embree s':>9}"]
     for r in rows:
