@@ -11,6 +11,18 @@
 #include "constants.wgsl"
 #include "bindings/raycast.wgsl"
 
+// The records' texels (gpu/raycast.py SceneBVH): vec4 address a of rc_nodes or rc_tris is texel
+// (a mod RC_TEX_WIDTH, a div RC_TEX_WIDTH), four f32 as u32 bits.  Textures, not storage buffers:
+// lavapipe fetches a texel for 8 lanes as one gather but loads storage lane by lane, each with a
+// bounds test (core/constants.py RC_TEX_WIDTH; docs/raycast-profile.md).
+fn rc_node_at(a: u32) -> vec4f {
+    return bitcast<vec4f>(textureLoad(rc_nodes, vec2u(a & (RC_TEX_WIDTH - 1u), a >> RC_TEX_SHIFT), 0));
+}
+
+fn rc_tri_at(a: u32) -> vec4f {
+    return bitcast<vec4f>(textureLoad(rc_tris, vec2u(a & (RC_TEX_WIDTH - 1u), a >> RC_TEX_SHIFT), 0));
+}
+
 struct RayHit {
     t: f32,
     hit: bool,
@@ -77,10 +89,7 @@ fn shear_vertex(v: vec3f, o: vec3f, r: RayShear) -> vec3f {
 // bit-for-bit opposite values whatever the compiler fuses: no ray passes between them.
 // Twin: edge_function.
 fn edge_function(p: vec3f, q: vec3f) -> f32 {
-    if p.x < q.x || (p.x == q.x && p.y < q.y) {
-        return p.x * q.y - p.y * q.x;
-    }
-    return -(q.x * p.y - q.y * p.x);
+    return select(-(q.x * p.y - q.y * p.x), p.x * q.y - p.y * q.x, p.x < q.x || (p.x == q.x && p.y < q.y));
 }
 
 // The watertight ray-triangle test on sheared vertices a, b, c:
@@ -99,17 +108,15 @@ fn triangle_hit(a: vec3f, b: vec3f, c: vec3f) -> TriangleHit {
     let v = edge_function(a, c);
     let w = edge_function(b, a);
     let det = u + v + w;
-    if ((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0)) || det == 0.0 {
-        return TriangleHit(false, 0.0, 0.0, 0.0);
-    }
+    let miss = ((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0)) || det == 0.0;
     let inv = 1.0 / det;
-    return TriangleHit(true, (u * a.z + v * b.z + w * c.z) * inv, v * inv, w * inv);
+    return TriangleHit(!miss, select((u * a.z + v * b.z + w * c.z) * inv, 0.0, miss), select(v * inv, 0.0, miss), select(w * inv, 0.0, miss));
 }
 
 // Triangle k of the triangle array against a ray (o, shear) in its object's space.
 fn rc_triangle(k: u32, o: vec3f, r: RayShear) -> TriangleHit {
-    return triangle_hit(shear_vertex(rc_tris[3u * k].xyz, o, r), shear_vertex(rc_tris[3u * k + 1u].xyz, o, r),
-                        shear_vertex(rc_tris[3u * k + 2u].xyz, o, r));
+    return triangle_hit(shear_vertex(rc_tri_at(3u * k).xyz, o, r), shear_vertex(rc_tri_at(3u * k + 1u).xyz, o, r),
+                        shear_vertex(rc_tri_at(3u * k + 2u).xyz, o, r));
 }
 
 // 1 / d, with components below 1e-30 in size replaced by 1e30 (no 0 * inf = NaN in the slab test).
@@ -130,7 +137,7 @@ fn rc_box(lo: vec3f, hi: vec3f, o: vec3f, inv: vec3f, t_max: f32) -> f32 {
     return select(-1.0, t_near, t_near <= t_far);
 }
 
-// A node record's two children (rc_nodes[4 node .. 4 node + 3]: (left lo, index), (left hi,
+// A node record's two children (rc_node_at(4 node) .. rc_node_at(4 node + 3): (left lo, index), (left hi,
 // count), (right lo, index), (right hi, count)) against a ray: each child's entry t (-1: missed
 // or none), index and count (count > 0: a leaf's first entry and count; count = 0: an inner
 // node's record; index = count = 0: no child).
@@ -141,10 +148,10 @@ struct RcNode {
 }
 
 fn rc_node(node: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode {
-    let a = rc_nodes[4u * node];
-    let b = rc_nodes[4u * node + 1u];
-    let c = rc_nodes[4u * node + 2u];
-    let d = rc_nodes[4u * node + 3u];
+    let a = rc_node_at(4u * node);
+    let b = rc_node_at(4u * node + 1u);
+    let c = rc_node_at(4u * node + 2u);
+    let d = rc_node_at(4u * node + 3u);
     let index = vec2u(bitcast<u32>(a.w), bitcast<u32>(c.w));
     let count = vec2u(bitcast<u32>(b.w), bitcast<u32>(d.w));
     let none = (index == vec2u(0u)) & (count == vec2u(0u));
@@ -162,7 +169,7 @@ struct RcInstance {
 }
 
 fn rc_instance(k: u32) -> RcInstance {
-    return RcInstance(rc_nodes[4u * k], rc_nodes[4u * k + 1u], rc_nodes[4u * k + 2u], bitcast<vec4u>(rc_nodes[4u * k + 3u]));
+    return RcInstance(rc_node_at(4u * k), rc_node_at(4u * k + 1u), rc_node_at(4u * k + 2u), bitcast<vec4u>(rc_node_at(4u * k + 3u)));
 }
 
 // Where a ray comes from: the object it leaves (its counter of cut-off traversals in rc_unfinished;
@@ -200,12 +207,12 @@ fn rc_ball_distance2(c: vec3f, o: vec3f, d: vec3f, t_max: f32) -> f32 {
 //     hit, with t = -1 so that every box rejects what is left on the stack.
 fn rc_passed(node: u32, skip: RcSkip, o: vec3f, d: vec3f, t_max: f32, any_hit: bool, best: ptr<function, RayHit>) -> bool {
     let slot = node & ~RC_INSTANCE;
-    let info = bitcast<vec4u>(rc_nodes[4u * slot + 3u]);
+    let info = bitcast<vec4u>(rc_node_at(4u * slot + 3u));
     if (info.w == skip.object && (info.x & skip.mask) != 0u) || (*best).t < 0.0 {
         return true;
     }
-    let ball = rc_nodes[4u * (rc_params.balls + slot)];
-    let r_out = rc_nodes[4u * (rc_params.balls + slot) + 1u].x;
+    let ball = rc_node_at(4u * (rc_params.balls + slot));
+    let r_out = rc_node_at(4u * (rc_params.balls + slot) + 1u).x;
     let s = exp2(-16.0) * (length(ball.xyz - o) + r_out);
     let dist2 = rc_ball_distance2(ball.xyz, o, d, t_max);
     if dist2 > (r_out + s) * (r_out + s) {
@@ -242,9 +249,9 @@ fn rc_bytes(w: u32) -> vec4f {
 }
 
 fn rc_node4(a: u32, o: vec3f, inv: vec3f, t_max: f32) -> RcNode4 {   // a: a vec4 address
-    let h = rc_nodes[a];
-    let qa = bitcast<vec4u>(rc_nodes[a + 1u]);
-    let qb = bitcast<vec4u>(rc_nodes[a + 2u]);
+    let h = rc_node_at(a);
+    let qa = bitcast<vec4u>(rc_node_at(a + 1u));
+    let qb = bitcast<vec4u>(rc_node_at(a + 2u));
     let eb = bitcast<u32>(h.w);
     let s = bitcast<vec3f>((vec3u(eb, eb >> 8u, eb >> 16u) & vec3u(0xFFu)) << vec3u(23u));
     let kind = (vec4u(eb >> 24u) >> vec4u(0u, 2u, 4u, 6u)) & vec4u(3u);
@@ -274,16 +281,21 @@ fn rc_leaves(n: RcNode4, inst: RcInstance, o: vec3f, r: RayShear, best: ptr<func
     let e1 = c.x;
     let e2 = e1 + c.y;
     let e3 = e2 + c.z;
-    for (var j = 0u; j < e3 + c.w; j++) {
+    var j = 0u;
+    for (; j < e3 + c.w; j++) {
         let k = select(select(select(n.index.w + (j - e3), n.index.z + (j - e2), j < e3), n.index.y + (j - e1), j < e2),
                        n.index.x + j, j < e1);
         let h = rc_triangle(k, o, r);
         if h.hit && h.t > 0.0 && h.t < (*best).t {
-            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tris[3u * k].w), h.b1, h.b2, (*best).steps);
+            *best = RayHit(h.t, true, inst.info.w, bitcast<u32>(rc_tri_at(3u * k).w), h.b1, h.b2, (*best).steps);
             if any_hit {
                 return true;
             }
         }
+    }
+    if j < e3 + c.w {               // ended by lavapipe's loop limit (no other exit): rc_trace marks it
+        (*best).steps = RAY_UNFINISHED;
+        return true;
     }
     return false;
 }
@@ -376,7 +388,10 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
                 best.steps++;
                 let n = rc_node4(bnode, o, inv, best.t);
                 if rc_leaves(n, inst, o, shear, &best, any_hit) {
-                    return best;
+                    if best.steps != RAY_UNFINISHED {
+                        return best;
+                    }
+                    break;          // its triangles' loop was cut: not finished, marked below
                 }
                 let go = (n.t >= vec4f(0.0)) & (n.t <= vec4f(best.t * RAY_BOX_SLACK)) & (n.count == vec4u(0u));
                 let key = select(vec4u(RC_NO_KEY), bitcast<vec4u>(n.t) & vec4u(0x7FFFFFFFu), go);
@@ -431,6 +446,17 @@ fn rc_trace(origin: vec3f, dir: vec3f, t_max: f32, any_hit: bool, skip: RcSkip) 
     best.steps = RAY_UNFINISHED;
     atomicAdd(&rc_unfinished[min(skip.object, arrayLength(&rc_unfinished) - 1u)], 1u);
     return best;
+}
+
+// A loop of a shading pass around the traversals (shadows.wgsl's sample loop, light_loop.wgsl's
+// loop over the lights) that lavapipe's loop limit ended before its own condition did (its counter
+// short of the bound; the loop has no other exit), counted as a cut-off traversal is, for the
+// object the rays left from (gpu/shadows.py check_unfinished raises).  The limit counts the passes
+// of every loop of an 8-lane group together, so once the traversals have spent it every later loop
+// stops after one pass, finished traversals and all: a shading point's V_l of fewer samples, or a
+// light left out, with no traversal of that lane cut (docs/raycast-profile.md "Lavapipe's loop limit").
+fn rc_cut_off(object: u32) {
+    atomicAdd(&rc_unfinished[min(object, arrayLength(&rc_unfinished) - 1u)], 1u);
 }
 
 // The nearest hit with t in (0, t_max) over the objects' triangles (hit = false: none).
