@@ -18,7 +18,8 @@ relative to the tree's first record and first primitive.
 The ray caster's bottom levels take the compact 4-wide records instead (compact_wide, below);
 build_wide makes them straight from the same radix tree, walked from the root two levels at a
 time (each node's split found by a binary search for the first key with its first differing bit
-set), without these binary records: the same records bit for bit, in about a third of the time.
+set), without these binary records: the same records bit for bit, in about a third of the time
+at 1.3M triangles (docs/raycast-profile.md, "BVH build times").
 """
 
 from __future__ import annotations
