@@ -9,6 +9,8 @@ old set, so it keeps only the current ones.
 
 from __future__ import annotations
 
+import itertools
+
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.gpu.readback import stage_buffer
 
@@ -16,6 +18,14 @@ COLOR_FORMAT = "rgba32float"
 MSAA_COLOR_FORMAT = "rgba16float"      # rgba32float is not multisample-resolvable on lavapipe
 DEPTH_FORMAT = "depth32float"
 VIS_FORMAT = "rgba32uint"
+# the deferred shadows (gpu/passes.py encode_deferred_shading): pass A's shading inputs, exact
+# float32; the depth (as exact as DEPTH_FORMAT) with the stencil that picks pass A's fragment
+GBUFFER_FORMAT = "rgba32float"
+DEFERRED_DEPTH_FORMAT = "depth32float-stencil8"
+SHADOW_V_FORMAT = "r32float"
+# a fresh number for every set of deferred textures made (RenderTargets.deferred: "deferred_id"),
+# for keying the bind groups that hold them: id() of a destroyed texture may be reused by the next
+_DEFERRED_IDS = itertools.count(1)
 COLOR_FORMATS = ("rgba32float", "rgba16float", "rgba8unorm")
 # render_frame(dtype=...): the element type of RenderResult.color, and the target format each
 # non-default one needs (the target's own values, read back without conversion)
@@ -61,10 +71,51 @@ class RenderTargets:
         # drop targets of other sizes (a renderer re-used at many sizes keeps only the current ones)
         for k in [k for k in self.cache if k[:3] != key[:3] or k[4] != key[4]]:
             for name, tex in self.cache.pop(k).items():
-                if name != "format":
+                if name not in ("format", "deferred_id"):
                     tex.destroy()
         self.cache[key] = t
         return t
+
+    def deferred(self, target: dict, w: int, h: int, layers: int) -> dict:
+        """The deferred shadows' textures of a (single-sample) target, made on first use and
+        destroyed with it: "gb_position", "gb_normal", "gb_face" (pass A's GBUFFER_FORMAT targets),
+        "ds" (its DEFERRED_DEPTH_FORMAT depth and stencil, kept by pass B), "shadow_v" (V_l,
+        ``layers`` layers: one per fixed light slot), "shadow_rays" and "shadow_counts" (per slot
+        the pixels to cast from, and pass C2's dispatch size and the count; "shadow_args" their
+        copy for the indirect dispatch), "shadow_lights" (the frame's Light records as texels);
+        "deferred_id": a number new with each of these sets, for the bind groups' keys."""
+        T = self.ctx.wgpu.TextureUsage
+        device = self.ctx.device
+        if "ds" not in target:
+            for name in ("gb_position", "gb_normal", "gb_face"):
+                target[name] = device.create_texture(size=(w, h, 1), format=GBUFFER_FORMAT,
+                                                     usage=T.RENDER_ATTACHMENT | T.TEXTURE_BINDING)
+            target["ds"] = device.create_texture(size=(w, h, 1), format=DEFERRED_DEPTH_FORMAT,
+                                                 usage=T.RENDER_ATTACHMENT | T.TEXTURE_BINDING)
+            for name in ("gb_position", "gb_normal", "gb_face", "ds"):
+                self.ctx.track_texture(target[name])
+            target["deferred_id"] = next(_DEFERRED_IDS)
+        if "shadow_v" not in target or target["shadow_v"].size[2] != layers:
+            target["deferred_id"] = next(_DEFERRED_IDS)
+            for name in ("shadow_v", "shadow_rays", "shadow_counts", "shadow_args", "shadow_lights"):
+                if name in target:
+                    target.pop(name).destroy()
+            target["shadow_v"] = device.create_texture(size=(w, h, layers), format=SHADOW_V_FORMAT,
+                                                       usage=T.STORAGE_BINDING | T.TEXTURE_BINDING)
+            self.ctx.track_texture(target["shadow_v"])
+            S = self.ctx.wgpu.BufferUsage
+            target["shadow_rays"] = device.create_texture(size=(w, h, layers), format="r32uint",
+                                                          usage=T.STORAGE_BINDING | T.TEXTURE_BINDING)
+            self.ctx.track_texture(target["shadow_rays"])
+            target["shadow_counts"] = self.ctx.buffer(size=16 * layers, usage=S.STORAGE | S.COPY_SRC | S.COPY_DST,
+                                                      label="shadow ray counts")
+            # their copy that pass C2's dispatch takes (a buffer bound as storage in a dispatch
+            # cannot be its indirect argument too)
+            target["shadow_lights"] = device.create_texture(size=(6, layers + 1, 1), format="rgba32uint",
+                                                            usage=T.TEXTURE_BINDING | T.COPY_DST)
+            target["shadow_args"] = self.ctx.buffer(size=16 * layers, usage=S.INDIRECT | S.COPY_DST,
+                                                    label="shadow ray dispatch")
+        return target
 
     def color_stage(self, target: dict, w: int, h: int):
         """The target's persistent staging buffer for the colour readback (made with the target,

@@ -14,6 +14,12 @@ child is rejected without being read):
 count > 0: a leaf of primitives [child, child + count) of ``order``; count = 0: an inner node,
 child its record's index (never 0, the root's); child = count = 0: no child.  Indices are
 relative to the tree's first record and first primitive.
+
+The ray caster's bottom levels take the compact 4-wide records instead (compact_wide, below);
+build_wide makes them straight from the same radix tree, walked from the root two levels at a
+time (each node's split found by a binary search for the first key with its first differing bit
+set), without these binary records: the same records bit for bit, in about a third of the time
+at 1.3M triangles (docs/raycast-profile.md, "BVH build times").
 """
 
 from __future__ import annotations
@@ -272,10 +278,11 @@ def compact_wide(tree: BVH) -> tuple[np.ndarray, int, np.ndarray]:
     for side in (0, 1):
         c, cnt = ref[kept, 2 * side], ref[kept, 2 * side + 1]
         own = (cnt == 0) & (c > 0)
+        none = (cnt == 0) & (c == 0)                                    # (a tree of one primitive's right)
         for t in (0, 1):
             src_rec[:, 2 * side + t] = np.where(own, c, kept)
-            src_side[:, 2 * side + t] = np.where(own, t, side)
-        empty[:, 2 * side + 1] = ~own
+            src_side[:, 2 * side + t] = np.where(own, t, np.where(none, 0, side))   # _quantised: a box before it
+        empty[:, 2 * side], empty[:, 2 * side + 1] = none, ~own
     child = ref[src_rec, 2 * src_side]
     count = ref[src_rec, 2 * src_side + 1]
     child[empty] = 0
@@ -321,28 +328,150 @@ def compact_wide(tree: BVH) -> tuple[np.ndarray, int, np.ndarray]:
     return rec, int(need[0]), leaf_order
 
 
+@dataclass
+class WideBVH:
+    nodes: np.ndarray     # (k, 3, 4) float32: compact 4-wide records (compact_wide's layout)
+    need: int             # the traversal stack's need (compact_wide's)
+    order: np.ndarray     # (m,) int64: leaf slot j holds primitive order[j]
+    depth: int            # the binary tree's depth (BVH.depth), at most the max_depth asked for
+    lo: np.ndarray        # (3,) float32: the root's box
+    hi: np.ndarray
+
+
+def build_wide(lo: np.ndarray, hi: np.ndarray, max_depth: int = RAY_STACK_MAX) -> WideBVH:
+    """compact_wide(build_bvh(lo, hi, 1, max_depth)) without the binary records: the same tree
+    (Morton-sorted primitives, one a leaf, the radix tree over their keys, or over 0, 1, 2, ...
+    where that is deeper than ``max_depth``), walked from the root two binary levels at a time,
+    so that each wide level is produced in its breadth-first order (the binary nodes of the odd
+    levels are never stored); the same records, bit for bit (tests/raycast/test_bvh.py), and
+    the triangle order composed (tree.order[leaf_order])."""
+    lo = np.asarray(lo, np.float32)
+    hi = np.asarray(hi, np.float32)
+    m = len(lo)
+    if m < 2:
+        tree = build_bvh(lo, hi, 1, max_depth)
+        rec, need, leaf_order = compact_wide(tree)
+        return WideBVH(rec, need, np.take(tree.order, leaf_order), tree.depth, tree.lo, tree.hi)
+    keys, index_bits = morton_keys(lo + hi)                  # twice the centres: the same order
+    keys = np.sort(keys)
+    order = (keys & np.uint64((1 << index_bits) - 1)).astype(np.int64)
+    for last, leaf_keys in ((False, keys), (True, np.arange(m, dtype=np.uint64))):
+        levels, depth = _wide_levels(leaf_keys, None if last else max_depth)
+        if depth <= max_depth:
+            break
+    else:
+        raise ValueError(f"a balanced BVH over {m} primitives is {depth} deep, over the {max_depth} allowed")
+    rec, need, leaf_order, root_lo, root_hi = _wide_records(levels, lo, hi, order)
+    return WideBVH(rec, need, np.take(order, leaf_order), depth, root_lo, root_hi)
+
+
+def _split(keys: np.ndarray, f: np.ndarray, l: np.ndarray) -> np.ndarray:
+    """The radix tree's split of each node [f, l] (f < l) of sorted unique keys: the last index
+    whose key has the first bit where keys[f] and keys[l] differ clear (Karras's gamma)."""
+    kf = np.take(keys, f)
+    b = (63 - _clz64(kf ^ np.take(keys, l))).astype(np.uint64)     # that bit, from the lowest
+    one = np.uint64(1)
+    return np.searchsorted(keys, ((kf >> b) | one) << b) - 1
+
+
+def _wide_levels(keys: np.ndarray, max_depth):
+    """The radix tree over sorted unique keys, from the root, two binary levels a wide level:
+    for each wide level (its nodes in breadth-first order), each node's four slots' first and
+    last leaf index (n, 4) and kind (0 none, 1 inner, 2 leaf), an empty slot taking its
+    sibling's leaf (the binary child that is a leaf).  Returns (levels, binary depth); the walk
+    stops once the depth exceeds ``max_depth`` (None: never)."""
+    m = len(keys)
+    f, l = np.zeros(1, np.int64), np.full(1, m - 1, np.int64)
+    levels, depth = [], 0
+    while len(f):
+        g = _split(keys, f, l)
+        sf = np.empty((len(f), 4), np.int64)
+        sl = np.empty((len(f), 4), np.int64)
+        kind = np.empty((len(f), 4), np.int64)
+        odd = False                                                     # inner nodes on the odd level below
+        for side, (a, b) in enumerate(((f, g), (g + 1, l))):
+            inner = a < b
+            sf[:, 2 * side] = sl[:, 2 * side] = sf[:, 2 * side + 1] = sl[:, 2 * side + 1] = a
+            kind[:, 2 * side], kind[:, 2 * side + 1] = 2, 0
+            if inner.any():
+                odd = True
+                ai, bi = a[inner], b[inner]
+                gi = _split(keys, ai, bi)
+                sl[inner, 2 * side] = gi
+                sf[inner, 2 * side + 1], sl[inner, 2 * side + 1] = gi + 1, bi
+                kind[inner, 2 * side] = np.where(ai < gi, 1, 2)
+                kind[inner, 2 * side + 1] = np.where(gi + 1 < bi, 1, 2)
+        depth += 1 + odd
+        levels.append((sf, kind))
+        if max_depth is not None and depth > max_depth:
+            break
+        nxt = kind == 1
+        f, l = sf[nxt], sl[nxt]
+    return levels, depth
+
+
+def _wide_records(levels, lo: np.ndarray, hi: np.ndarray, order: np.ndarray):
+    """The compact records of _wide_levels' tree over the primitives' boxes lo, hi (m, 3) in
+    ``order`` (the leaves'), their stack need and leaf order (compact_wide's three results),
+    and the root's box."""
+    k = sum(len(sf) for sf, _ in levels)
+    m = len(order)
+    bounds = np.concatenate([[0], np.cumsum([len(sf) for sf, _ in levels])])
+    sf = np.concatenate([s for s, _ in levels])
+    kind = np.concatenate([kd for _, kd in levels])
+    kid, leaf = kind == 1, kind == 2
+    # breadth first, the inner slots in (node, slot) order are the nodes 1, 2, ..., k - 1
+    target = np.cumsum(kid.reshape(-1)).reshape(k, 4)
+    inner = kid.sum(1)
+    child_base = np.where(inner > 0, np.concatenate([[1], 1 + np.cumsum(inner)[:-1]]), 0)
+    tri_base = np.concatenate([[0], np.cumsum(leaf.sum(1))[:-1]])
+    leaf_order = sf[leaf]
+    at = np.ascontiguousarray(np.where(kid, target, k + sf).T)        # (4, k): into [wide nodes' boxes, leaves' boxes]
+    need = np.zeros(k, np.int64)
+    # the boxes with the nodes on the last axis (NumPy's gathers and inner loops run over them)
+    boxes, slots = [], []
+    for b, op in ((lo, np.minimum), (hi, np.maximum)):
+        box = np.empty((3, k + m), np.float32)
+        box[:, k:] = np.take(np.ascontiguousarray(b.T), order, axis=1)
+        boxes.append((box, op))
+        slots.append(np.empty((4, 3, k), np.float32))
+    for w in range(len(levels) - 1, -1, -1):                           # bottom-up, a wide level a slice
+        sl = slice(bounds[w], bounds[w + 1])
+        kk = kid[sl]
+        b = np.where(kk, np.take(need, np.where(kk, target[sl], 0)), 0)
+        need[sl] = np.maximum(inner[sl] - 1, 0) + b.max(1)
+        # the binary refit's order: each binary child's box from its two, then the node's
+        for (box, op), s4 in zip(boxes, slots):
+            c = np.take(box, at[:, sl], axis=1)                         # (3, 4, n)
+            s4[:, :, sl] = c.transpose(1, 0, 2)
+            op(op(c[:, 0], c[:, 1]), op(c[:, 2], c[:, 3]), out=box[:, sl])
+    (box_lo, _), (box_hi, _) = boxes
+    rec = _quantised(slots[0], slots[1], kind > 0, kind, child_base, tri_base)
+    return rec, int(need[0]), leaf_order, box_lo[:, 0].copy(), box_hi[:, 0].copy()
+
+
 def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base) -> np.ndarray:
     """The compact records of children boxes lo, hi (4 children, 3 axes, k nodes) float32 (see
-    compact_wide; the nodes on the last axis, so NumPy's inner loops run over them)."""
+    compact_wide; the nodes on the last axis, so NumPy's inner loops run over them).  A slot
+    without a child must carry the box of one before it in its node (or the node has none):
+    then the minimum over all four slots is that over those used, bit for bit (a zero's sign
+    included), and no slot needs a mask until the records' q are written."""
     k = lo.shape[2]
-    big = np.float32(np.finfo(np.float32).max)
     u = used.T[:, None, :]                                              # (4, 1, k)
-    p = np.where(u, lo, big).min(0)                                     # (3, k): the exact corner
+    p = lo.min(0)                                                       # (3, k): the exact corner
     p[:, ~used.any(1)] = 0
-    top = np.where(u, hi, -big).max(0)
+    top = hi.max(0)
     extent = np.maximum(top.astype(np.float64) - p, 0.0)
     e = np.ceil(np.log2(np.maximum(extent, 2.0 ** -140) / 254.0))
     e = np.clip(e + (extent / np.exp2(e) > 254.0), -126, 127)         # 254 s covers the extent, a step spare
     s = np.exp2(e).astype(np.float32)
     inv_s = (1.0 / s.astype(np.float64)).astype(np.float32)             # exact: powers of 2
-    free = ~np.broadcast_to(u, lo.shape)
     qs = []
     for box, rnd in ((lo, np.floor), (hi, np.ceil)):
         q = np.subtract(box, p)
         with np.errstate(over="ignore", invalid="ignore"):
             q *= inv_s
         rnd(q, out=q)
-        q[free] = 0                                                     # no child: 0 (and no NaN)
         np.clip(q, 0, 255, out=q)
         qs.append(q)
     q_lo, q_hi = qs
@@ -357,7 +486,6 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base)
         np.multiply(q, s, out=dec)
         dec += p
         (np.greater if step < 0 else np.less)(dec, box, out=miss)
-        miss[free] = False
         bad = np.flatnonzero(miss)
         qf, bf = q.reshape(-1), box.reshape(-1)
         for _ in range(256):
@@ -369,16 +497,18 @@ def _quantised(lo: np.ndarray, hi: np.ndarray, used, kind, child_base, tri_base)
             bad = bad[(d > bf[bad]) if step < 0 else (d < bf[bad])]
         if len(bad) or q.min() < 0 or q.max() > 255:
             raise ValueError("compact BVH node: a decoded box does not contain its child")
-    out = np.zeros((k, 3, 4), "<u4")
-    out[:, 0, :3] = p.T.view(np.uint32)
+    # the record's twelve words, a row each (contiguous), then one transpose into (k, 3, 4)
+    words = np.empty((12, k), "<u4")
+    words[0:3] = p.view(np.uint32)
     ebits = (e + 127).astype(np.uint32)
-    meta = (kind.astype(np.uint32) << np.array([0, 2, 4, 6], np.uint32)).sum(1, dtype=np.uint32)
-    out[:, 0, 3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16) | (meta << 24)
-    b = out.view(np.uint8).reshape(k, 3, 4, 4)                          # record, row, word, byte (little-endian)
-    for axis in range(3):
-        row, word = 1 + axis // 2, 2 * (axis % 2)
-        b[:, row, word] = q_lo[:, axis].T
-        b[:, row, word + 1] = q_hi[:, axis].T
-    out[:, 2, 2] = child_base
-    out[:, 2, 3] = tri_base
-    return out.view(np.float32)
+    kd = kind.astype(np.uint32)
+    meta = kd[:, 0] | (kd[:, 1] << 2) | (kd[:, 2] << 4) | (kd[:, 3] << 6)
+    words[3] = ebits[0] | (ebits[1] << 8) | (ebits[2] << 16) | (meta << 24)
+    uf = u.astype(np.float32)
+    for side, q in enumerate(qs):
+        q *= uf                                                         # no child: 0 (q is finite, at least 0)
+        q8 = np.ascontiguousarray(q.astype(np.uint8).transpose(1, 2, 0)).view("<u4")[..., 0]   # (3, k): slot c in byte c
+        words[4 + side:10:2] = q8
+    words[10] = child_base
+    words[11] = tri_base
+    return np.ascontiguousarray(words.T).reshape(k, 3, 4).view(np.float32)
