@@ -222,16 +222,21 @@ class Context:
         self.counters["textures"] += 1
         return self.memory.add(tex, texture_bytes(tex))
 
-    def run_compute(self, pipeline, bind_groups, workgroups, what: str = "a compute pass"):
-        """Encode and submit one compute pass: ``bind_groups`` at groups 0, 1, ..., one dispatch of
-        ``workgroups`` (an int or an (x, y, z) tuple).  GPU errors are reported as ``what``."""
-        enc = self.device.create_command_encoder(label=what)
+    @staticmethod
+    def encode_compute(enc, pipeline, bind_groups, workgroups) -> None:
+        """Record one compute pass into ``enc``: ``bind_groups`` at groups 0, 1, ..., one dispatch of
+        ``workgroups`` (an int or an (x, y, z) tuple)."""
         cp = enc.begin_compute_pass()
         cp.set_pipeline(pipeline)
         for k, bg in enumerate(bind_groups):
             cp.set_bind_group(k, bg)
         cp.dispatch_workgroups(*((workgroups,) if isinstance(workgroups, int) else workgroups))
         cp.end()
+
+    def run_compute(self, pipeline, bind_groups, workgroups, what: str = "a compute pass"):
+        """Encode (:meth:`encode_compute`) and submit one compute pass.  GPU errors are reported as ``what``."""
+        enc = self.device.create_command_encoder(label=what)
+        self.encode_compute(enc, pipeline, bind_groups, workgroups)
         self.checked(what, lambda: self.queue.submit([enc.finish()]))
 
     def read_buffer(self, buf, size: int | None = None) -> memoryview:

@@ -280,12 +280,7 @@ class SceneBVH:
             self._write_rows(ray_tex, _texels(sub, rows), 0)
             # the dispatch and the hits' copy into the readback buffer in one submission (one wait)
             enc = ctx.device.create_command_encoder(label=f"casting rays ({query})")
-            cp = enc.begin_compute_pass()
-            cp.set_pipeline(pipe)
-            for g, bg in enumerate(groups):
-                cp.set_bind_group(g, bg)
-            cp.dispatch_workgroups(workgroups(m))
-            cp.end()
+            ctx.encode_compute(enc, pipe, groups, workgroups(m))
             enc.copy_texture_to_buffer({"texture": hit_tex, "mip_level": 0, "origin": (0, 0, 0)},
                                        {"buffer": stage, "offset": 0, "bytes_per_row": 16 * RC_TEX_WIDTH, "rows_per_image": rows},
                                        (RC_TEX_WIDTH, rows, 1))

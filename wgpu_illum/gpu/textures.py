@@ -155,11 +155,7 @@ class GpuTexture:
             bg = ctx.device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=bindings.entries(
                 "cs_mipmap.wgsl", 0, feats, {"src": src, "dst": dst, "map_lut": self.lut_buffer}))
             dw, dh = level_size(w, h, k)
-            cp = enc.begin_compute_pass()
-            cp.set_pipeline(pipeline)
-            cp.set_bind_group(0, bg)
-            cp.dispatch_workgroups(workgroups(dw, WORKGROUP_SIZE_2D), workgroups(dh, WORKGROUP_SIZE_2D))
-            cp.end()
+            ctx.encode_compute(enc, pipeline, [bg], (workgroups(dw, WORKGROUP_SIZE_2D), workgroups(dh, WORKGROUP_SIZE_2D)))
         ctx.checked("building mip levels", lambda: ctx.queue.submit([enc.finish()]))
 
     def read_level(self, k: int) -> np.ndarray:
