@@ -15,8 +15,12 @@ why) and the results go out through textureStore.  The sort between them is NumP
 sort would add its own passes), and the rest of a GPU build (bottom-up boxes with atomics, the
 collapse into compact 4-wide nodes) is not written: the GPU column is a lower bound on a whole GPU
 build.  Stage 2's (gamma, first, last) is checked equal to mesh/bvh.py _karras on the same keys.
+The CPU column is the work the CPU build does for the same result: morton_keys, the sort and the
+radix tree's splits as mesh/bvh.py build_wide finds them (_wide_levels: one clz and one
+searchsorted a split, two binary levels at a time), not Karras's per-node searches, which the CPU
+build no longer runs.
 Printed: each GPU stage's wall time (dispatch, upload and readback included) with NumPy's argsort
-between them, the CPU's morton_keys + sort + _karras (the same work), and gpu/raycast.py
+between them, the CPU's morton_keys + sort + _wide_levels (the same tree), and gpu/raycast.py
 object_bvh's whole bottom-level build.
 """
 
@@ -28,10 +32,10 @@ import time
 
 import numpy as np
 
-from wgpu_illum.core.constants import RC_TEX_SHIFT, RC_TEX_WIDTH, WORKGROUP_SIZE, workgroups
+from wgpu_illum.core.constants import RAY_STACK_MAX, RC_TEX_SHIFT, RC_TEX_WIDTH, WORKGROUP_SIZE, workgroups
 from wgpu_illum.gpu.context import Context
 from wgpu_illum.gpu.raycast import object_bvh
-from wgpu_illum.mesh.bvh import _karras, morton_keys
+from wgpu_illum.mesh.bvh import _karras, _wide_levels, morton_keys
 from wgpu_illum.mesh.primitives import icosphere
 
 _HEAD = f"""
@@ -176,7 +180,7 @@ def main(argv=None) -> int:
     pm, pk = _pipeline(ctx, _MORTON), _pipeline(ctx, _KARRAS)
     print(f"{ctx.info()['adapter']}; load average {os.getloadavg()[0]:.1f}; medians of {a.rounds} interleaved rounds, wall s")
     print(f"{'triangles':>10} | {'GPU Morton':>10} {'NumPy sort':>10} {'GPU Karras':>10} {'sum':>7} | "
-          f"{'CPU Morton+sort+Karras':>22} | {'CPU object_bvh (whole)':>22} | Karras equal")
+          f"{'CPU Morton+sort+splits':>22} | {'CPU object_bvh (whole)':>22} | Karras equal")
     for label in a.sizes.split(","):
         unit = {"k": 1e3, "M": 1e6}.get(label[-1], 1.0)
         target = float(label.rstrip("kM")) * unit
@@ -196,7 +200,7 @@ def main(argv=None) -> int:
             g = gpu_karras(ctx, pk, sorted_codes)
             t3 = time.perf_counter()
             keys, _ = morton_keys(centres)
-            cpu_tree = _karras(np.sort(keys))
+            cpu_tree = _wide_levels(np.sort(keys), RAY_STACK_MAX)
             t4 = time.perf_counter()
             object_bvh(p, f)
             t5 = time.perf_counter()
