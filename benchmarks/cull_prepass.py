@@ -56,21 +56,12 @@ fn win(c: vec4<f32>) -> vec2<f32> {
     return vec2<f32>((c.x / c.w + 1.0) * 0.5 * u.size.x, (1.0 - c.y / c.w) * 0.5 * u.size.y);
 }
 fn keep(t: u32) -> bool {
-    let i0 = idx_in[3u * t]; let i1 = idx_in[3u * t + 1u]; let i2 = idx_in[3u * t + 2u];
-    let c0 = clip(i0); let c1 = clip(i1); let c2 = clip(i2);
-    // a corner behind the near plane (z_clip < 0) or at w <= 0: clipping makes new corners, keep
-    if (min(min(c0.z, c1.z), c2.z) < 0.0 || min(min(c0.w, c1.w), c2.w) <= 0.0) { return true; }
-    let v0 = win(c0); let v1 = win(c1); let v2 = win(c2);
-    let e1 = v1 - v0; let e2 = v2 - v0;
-    let a2 = e1.x * e2.y - e1.y * e2.x;
-    let perim = length(e1) + length(e2) + length(v2 - v1);
-    if (u.cull_back != 0u && a2 > 2.0 * u.margin * perim) { return false; }            // back-facing by the margin
-    let lo = max(ceil(min(min(v0, v1), v2) - 0.5 - u.margin), vec2<f32>(0.0));
-    let hi = min(floor(max(max(v0, v1), v2) - 0.5 + u.margin), u.size - 1.0);
-    if (!(all(hi >= lo))) { return false; }                        // no pixel centre in the box
-    // a NaN/Inf corner fails the comparisons above only in the keeping direction: keep it
-    return true;
+    let c0 = clip(idx_in[3u * t]); let c1 = clip(idx_in[3u * t + 1u]); let c2 = clip(idx_in[3u * t + 2u]);
+    return test(c0, c1, c2, win(c0), win(c1), win(c2));
 }
+// the rule: keep a triangle with a corner behind the near plane (z_clip < 0) or at w <= 0
+// (clipping makes new corners), drop one back-facing by the margin or whose window box grown by
+// the margin holds no pixel centre; a NaN/Inf corner fails the comparisons only in the keeping direction
 fn test(c0: vec4<f32>, c1: vec4<f32>, c2: vec4<f32>, v0: vec2<f32>, v1: vec2<f32>, v2: vec2<f32>) -> bool {
     if (min(min(c0.z, c1.z), c2.z) < 0.0 || min(min(c0.w, c1.w), c2.w) <= 0.0) { return true; }
     let e1 = v1 - v0; let e2 = v2 - v0;
@@ -81,6 +72,18 @@ fn test(c0: vec4<f32>, c1: vec4<f32>, c2: vec4<f32>, v0: vec2<f32>, v1: vec2<f32
     let hi = min(floor(max(max(v0, v1), v2) - 0.5 + u.margin), u.size - 1.0);
     if (!(all(hi >= lo))) { return false; }
     return true;
+}
+// a kept triangle's first index in idx_out, appended with one atomic on draw[0] a workgroup (k
+// false: the value is unused); called by every invocation of the workgroup (its barriers)
+fn wg_append(k: bool, li: u32) -> u32 {
+    if (li == 0u) { atomicStore(&wg_count, 0u); }
+    workgroupBarrier();
+    var slot = 0u;
+    if (k) { slot = atomicAdd(&wg_count, 1u); }
+    workgroupBarrier();
+    if (li == 0u) { wg_base = atomicAdd(&draw[0], 3u * atomicLoad(&wg_count)); }
+    workgroupBarrier();
+    return workgroupUniformLoad(&wg_base) + 3u * slot;
 }
 // two stages: each vertex once (window x, y, clip z, w), then each triangle from those
 @compute @workgroup_size(%WG%)
@@ -93,8 +96,6 @@ fn cs_vertices(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(%WG%)
 fn cs_compact2(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let t = gid.x;
-    if (li == 0u) { atomicStore(&wg_count, 0u); }
-    workgroupBarrier();
     var k = false;
     var i0 = 0u; var i1 = 0u; var i2 = 0u;
     if (t < u.ntri) {
@@ -102,14 +103,8 @@ fn cs_compact2(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_inv
         let a = wv[i0]; let b = wv[i1]; let c = wv[i2];
         k = test(vec4<f32>(0.0, 0.0, a.z, a.w), vec4<f32>(0.0, 0.0, b.z, b.w), vec4<f32>(0.0, 0.0, c.z, c.w), a.xy, b.xy, c.xy);
     }
-    var slot = 0u;
-    if (k) { slot = atomicAdd(&wg_count, 1u); }
-    workgroupBarrier();
-    if (li == 0u) { wg_base = atomicAdd(&draw[0], 3u * atomicLoad(&wg_count)); }
-    workgroupBarrier();
-    let b = workgroupUniformLoad(&wg_base);
+    let o = wg_append(k, li);
     if (k) {
-        let o = b + 3u * slot;
         idx_out[o] = i0; idx_out[o + 1u] = i1; idx_out[o + 2u] = i2;
     }
 }
@@ -133,18 +128,10 @@ fn cs_degenerate(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(%WG%)
 fn cs_compact(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let t = gid.x;
-    if (li == 0u) { atomicStore(&wg_count, 0u); }
-    workgroupBarrier();
     var k = false;
     if (t < u.ntri) { k = keep(t); }
-    var slot = 0u;
-    if (k) { slot = atomicAdd(&wg_count, 1u); }
-    workgroupBarrier();
-    if (li == 0u) { wg_base = atomicAdd(&draw[0], 3u * atomicLoad(&wg_count)); }
-    workgroupBarrier();
-    let b = workgroupUniformLoad(&wg_base);
+    let o = wg_append(k, li);
     if (k) {
-        let o = b + 3u * slot;
         idx_out[o] = idx_in[3u * t]; idx_out[o + 1u] = idx_in[3u * t + 1u]; idx_out[o + 2u] = idx_in[3u * t + 2u];
     }
 }
